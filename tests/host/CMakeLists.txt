@@ -1,0 +1,1 @@
+# host tests are added here

@@ -1,0 +1,1 @@
+# tests for rtl_model/ are added here
