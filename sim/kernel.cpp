@@ -1,0 +1,341 @@
+#include "sim/kernel.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "sim/vcd.h"
+
+namespace sim {
+
+std::string indexed(std::string_view base, std::size_t index) {
+  std::string s(base);
+  s += '[';
+  s += std::to_string(index);
+  s += ']';
+  return s;
+}
+
+// ----------------------------------------------------------------------------------- Module --
+
+Module::Module(Simulator& sim, std::string name)
+    : sim_(&sim), parent_(nullptr), name_(std::move(name)), path_(name_) {
+  if (name_.empty()) throw ModelError("module with an empty name");
+  if (sim.find(path_)) throw ModelError("two modules named '" + path_ + "'");
+  sim.modules_.push_back(this);
+  sim.active_.push_back(this);
+  sim.elaborated_ = false;
+}
+
+Module::Module(Module& parent, std::string name)
+    : sim_(parent.sim_), parent_(&parent), name_(std::move(name)),
+      path_(parent.path_ + "." + name_) {
+  if (name_.empty()) throw ModelError("module with an empty name under '" + parent.path_ + "'");
+  if (sim_->find(path_)) throw ModelError("two modules named '" + path_ + "'");
+  parent.children_.push_back(this);
+  sim_->modules_.push_back(this);
+  sim_->active_.push_back(this);
+  sim_->elaborated_ = false;
+}
+
+void Module::evaluate(Cycle) {
+  // Not overridden: a pure hierarchy node. Sleep for good (no wake sources).
+  evaluates_ = false;
+  sleep();
+}
+
+int Module::stallCause(std::string_view cause) {
+  for (std::size_t i = 0; i < causes_.size(); ++i)
+    if (causes_[i] == cause) return int(i);
+  causes_.emplace_back(cause);
+  stalls_.push_back(0);
+  return int(causes_.size() - 1);
+}
+
+std::uint64_t Module::stallCycles() const {
+  std::uint64_t n = 0;
+  for (auto s : stalls_) n += s;
+  return n;
+}
+
+std::uint64_t Module::stallCycles(std::string_view cause) const {
+  for (std::size_t i = 0; i < causes_.size(); ++i)
+    if (causes_[i] == cause) return stalls_[i];
+  return 0;
+}
+
+std::uint64_t Module::idleCycles() const { return sim_->now_ - busy_ - stallCycles(); }
+
+Counter& Module::counter(const std::string& name) { return sim_->registry_.counter(path_ + "." + name); }
+
+Histogram& Module::histogram(const std::string& name, double lo, double hi, std::size_t bins) {
+  return sim_->registry_.histogram(path_ + "." + name, lo, hi, bins);
+}
+
+// ------------------------------------------------------------------------- Ports, Channels --
+
+namespace detail {
+
+PortBase::PortBase(Module& owner, std::string name, bool isInput)
+    : owner_(&owner), path_(owner.path() + "." + std::move(name)), input_(isInput) {
+  owner.wakeSources_.push_back(this);
+  owner.sim_->ports_.push_back(this);
+  owner.sim_->elaborated_ = false;
+}
+
+ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
+                         std::size_t capacity)
+    : sim_(&sim), path_(std::move(path)), latency_(latency), width_(width),
+      capacity_(capacity ? capacity : std::size_t(latency + 1) * width) {
+  if (latency < 1) throw ModelError("channel '" + path_ + "': latency must be >= 1 cycle");
+  if (width < 1) throw ModelError("channel '" + path_ + "': width must be >= 1 word per cycle");
+  sim.channels_.push_back(this);
+  sim.elaborated_ = false;
+}
+
+void ChannelBase::bind(PortBase& from, PortBase& to) {
+  if (from_ || to_)
+    throw ModelError("channel '" + path_ + "' connected twice: already '" + from_->path() +
+                     "' -> '" + to_->path() + "', again '" + from.path() + "' -> '" + to.path() +
+                     "'");
+  if (from.channel_)
+    throw ModelError("port '" + from.path() + "' of module '" + from.owner().path() +
+                     "' connected twice: to '" + from.channel_->path() + "' and '" + path_ + "'");
+  if (to.channel_)
+    throw ModelError("port '" + to.path() + "' of module '" + to.owner().path() +
+                     "' connected twice: to '" + to.channel_->path() + "' and '" + path_ + "'");
+  if (from.owner_->sim_ != sim_ || to.owner_->sim_ != sim_)
+    throw ModelError("channel '" + path_ + "' connects modules of another simulator");
+  from_ = &from;
+  to_ = &to;
+  from.channel_ = this;
+  to.channel_ = this;
+  writer_ = from.owner_;
+  reader_ = to.owner_;
+}
+
+void ChannelBase::failPush() const {
+  const Cycle now = sim_->now_;
+  std::string why = (pushStamp_ == now && pushes_ >= width_)
+                        ? "more than width=" + std::to_string(width_) + " words in one cycle"
+                        : "channel full (capacity " + std::to_string(capacity_) + ")";
+  throw ModelError("module '" + writer_->path() + "' pushed to channel '" + path_ + "' in cycle " +
+                   std::to_string(now) + " without canPush(): " + why);
+}
+
+void ChannelBase::failPop() const {
+  const Cycle now = sim_->now_;
+  std::string why = (popStamp_ == now && pops_ >= width_)
+                        ? "more than width=" + std::to_string(width_) + " words in one cycle"
+                        : "nothing visible (empty)";
+  throw ModelError("module '" + reader_->path() + "' popped channel '" + path_ + "' in cycle " +
+                   std::to_string(now) + " without canPop(): " + why);
+}
+
+}  // namespace detail
+
+// -------------------------------------------------------------------------------- Simulator --
+
+Simulator::Simulator() = default;
+
+Simulator::~Simulator() { closeVcd(); }
+
+Module* Simulator::find(std::string_view path) const {
+  for (Module* m : modules_)
+    if (m->path() == path) return m;
+  return nullptr;
+}
+
+void Simulator::setEvaluationOrderSeed(std::uint64_t seed) {
+  shuffle_ = true;
+  rng_.seed(seed);
+}
+
+void Simulator::elaborate() {
+  for (auto* p : ports_)
+    if (!p->channel())
+      throw ModelError("port '" + p->path() + "' of module '" + p->owner().path() +
+                       "' is not connected");
+  for (auto* c : channels_)
+    if (!c->writerPort())
+      throw ModelError("channel '" + c->path() + "' is never connected");
+  elaborated_ = true;
+}
+
+void Simulator::pushWake(Cycle c, Module* m) {
+  wakeHeap_.push_back({c, m});
+  std::push_heap(wakeHeap_.begin(), wakeHeap_.end(),
+                 [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
+}
+
+void Simulator::run(Cycle cycles) {
+  Cycle end = (cycles > kNever - now_) ? kNever : now_ + cycles;
+  runTo(end, nullptr);
+}
+
+Cycle Simulator::runUntil(const std::function<bool()>& done, Cycle maxCycles) {
+  Cycle start = now_;
+  Cycle end = (maxCycles > kNever - now_) ? kNever : now_ + maxCycles;
+  if (!done()) runTo(end, &done);
+  return now_ - start;
+}
+
+void Simulator::processSleepers() {
+  bool removed = false;
+  for (Module* m : sleepers_) {
+    m->sleepRequested_ = false;
+    Cycle limit = m->sleepLimit_;
+    m->sleepLimit_ = kNever;
+    if (!skipping_) continue;  // forced cycle-by-cycle: sleep is ignored
+    Cycle w = limit <= now_ ? now_ + 1 : limit;
+    for (const detail::WakeSource* s : m->wakeSources_) w = std::min(w, s->nextEventAfter(now_));
+    m->asleep_ = true;
+    m->wake_ = kNever;
+    removed = true;
+    if (w != kNever) schedule(m, w);
+  }
+  sleepers_.clear();
+  if (removed)
+    active_.erase(std::remove_if(active_.begin(), active_.end(), [](Module* m) { return m->asleep_; }),
+                  active_.end());
+}
+
+void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
+  if (!elaborated_) elaborate();
+  auto t0 = std::chrono::steady_clock::now();
+  auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
+  if (!skipping_) {
+    // Forced mode: everybody evaluates, including modules that were asleep.
+    for (Module* m : modules_)
+      if (m->asleep_) {
+        m->asleep_ = false;
+        m->wake_ = kNever;
+        active_.push_back(m);
+      }
+    wakeHeap_.clear();
+  }
+  while (now_ < end) {
+    while (!wakeHeap_.empty() && wakeHeap_.front().cycle <= now_) {
+      Wake w = wakeHeap_.front();
+      std::pop_heap(wakeHeap_.begin(), wakeHeap_.end(), later);
+      wakeHeap_.pop_back();
+      Module* m = w.m;
+      if (m->asleep_ && m->wake_ == w.cycle) {
+        m->asleep_ = false;
+        m->wake_ = kNever;
+        active_.push_back(m);
+      }
+    }
+    if (active_.empty()) {
+      // Nothing can happen before the next wake-up: skip the stretch in one step.
+      Cycle next = wakeHeap_.empty() ? end : std::min(end, wakeHeap_.front().cycle);
+      if (vcd_) vcdCover(now_, next);
+      skipped_ += next - now_;
+      now_ = next;
+      if (done && (*done)()) break;
+      continue;
+    }
+    if (shuffle_) std::shuffle(active_.begin(), active_.end(), rng_);
+    if (vcd_) vcdCover(now_, now_ + 1);
+    for (Module* m : active_) {
+      current_ = m;
+      m->evaluate(now_);
+    }
+    current_ = nullptr;
+    evaluations_ += active_.size();
+    for (detail::Updatable* u : dirty_) u->commit();
+    dirty_.clear();
+    if (!sleepers_.empty()) processSleepers();
+    ++now_;
+    if (done && (*done)()) break;
+  }
+  current_ = nullptr;
+  wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---------------------------------------------------------------------------------------- VCD --
+
+struct Simulator::Tracing {
+  std::string path;
+  Cycle begin = 0, end = 0;
+  struct Var {
+    std::string path;
+    unsigned width;
+    std::function<std::uint64_t()> value;
+  };
+  std::vector<Var> vars;
+  std::vector<std::uint64_t> values;
+  std::unique_ptr<VcdWriter> writer;  // opened at the first sample
+  bool done = false;
+};
+
+void Simulator::traceVcd(const std::string& path, Cycle begin, Cycle end) {
+  if (vcd_ && vcd_->writer) throw ModelError("traceVcd('" + path + "'): a VCD file is already being written");
+  if (!vcd_) vcd_ = std::make_unique<Tracing>();
+  vcd_->path = path;
+  vcd_->begin = begin;
+  vcd_->end = end;
+}
+
+void Simulator::trace(const std::string& path, unsigned width, std::function<std::uint64_t()> value) {
+  if (!vcd_) vcd_ = std::make_unique<Tracing>();
+  if (vcd_->writer) throw ModelError("trace('" + path + "') after the VCD window began");
+  if (width < 1 || width > 64) throw ModelError("trace('" + path + "'): width must be 1..64 bits");
+  vcd_->vars.push_back({path, width, std::move(value)});
+}
+
+void Simulator::vcdCover(Cycle from, Cycle to) {
+  // Values are constant over [from, to): sample them at the first cycle of the window inside it.
+  Tracing& t = *vcd_;
+  if (t.done || t.path.empty()) return;
+  Cycle a = std::max(from, t.begin);
+  if (a < to && a < t.end) {
+    if (!t.writer) {
+      t.writer = std::make_unique<VcdWriter>(t.path);
+      for (auto& v : t.vars) t.writer->addVar(v.path, v.width);
+      t.values.resize(t.vars.size());
+    }
+    for (std::size_t i = 0; i < t.vars.size(); ++i) t.values[i] = t.vars[i].value();
+    t.writer->sample(a, t.values);
+  }
+  if (to >= t.end) closeVcd();
+}
+
+void Simulator::closeVcd() {
+  if (!vcd_ || vcd_->done || vcd_->path.empty()) return;
+  Tracing& t = *vcd_;
+  if (t.writer) t.writer->finish(std::min(now_ + 1, t.end));
+  t.done = true;
+}
+
+// -------------------------------------------------------------------------------- Statistics --
+
+Stats Simulator::stats() const {
+  Stats s = registry_;
+  for (const Module* m : modules_) {
+    if (!m->evaluates_) continue;
+    const std::string& p = m->path();
+    s.counter(p + ".busy").set(m->busyCycles());
+    s.counter(p + ".idle").set(m->idleCycles());
+    s.counter(p + ".stall").set(m->stallCycles());
+    for (std::size_t i = 0; i < m->causes_.size(); ++i)
+      s.counter(p + ".stall." + m->causes_[i]).set(m->stalls_[i]);
+  }
+  for (const detail::ChannelBase* c : channels_) {
+    s.counter(c->path() + ".words").set(c->words());
+    s.counter(c->path() + ".transfers").set(c->transfers());
+    s.counter(c->path() + ".max_occupancy").set(c->maxOccupancy());
+  }
+  std::uint64_t evaluating = 0;
+  for (const Module* m : modules_) evaluating += m->evaluates_ ? 1 : 0;
+  s.counter("kernel.cycles").set(now_);
+  s.counter("kernel.modules").set(evaluating);
+  s.counter("kernel.evaluations").set(evaluations_);
+  s.counter("kernel.skipped_cycles").set(skipped_);
+  s.setValue("kernel.wall_seconds", wall_);
+  s.setValue("kernel.cycles_per_second", wall_ > 0 ? double(now_) / wall_ : 0.0);
+  s.setValue("kernel.module_cycles_per_second", wall_ > 0 ? double(now_) * double(evaluating) / wall_ : 0.0);
+  s.setValue("kernel.evaluations_per_second", wall_ > 0 ? double(evaluations_) / wall_ : 0.0);
+  return s;
+}
+
+}  // namespace sim

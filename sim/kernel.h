@@ -1,0 +1,623 @@
+// sim/kernel.h: the ercube cycle-based simulation kernel.
+//
+// A clocked world of modules. Each cycle the simulator calls evaluate() on every awake module
+// (evaluate phase), then commits what was written (update phase). Everything a module writes in
+// cycle t (Register::write, Out::push, In::pop freeing space) becomes visible to other modules in
+// cycle t+1 or later, so results never depend on the order modules are evaluated in.
+// docs/sim-kernel.md has the full semantics.
+//
+// Usage:
+//
+//   struct Stage : sim::Module {
+//     sim::In<int> in{*this, "in"};
+//     sim::Out<int> out{*this, "out"};
+//     sim::Register<int> count{*this, "count", 0};
+//     using Module::Module;
+//     void evaluate(sim::Cycle) override {
+//       if (!in.canPop()) return sleep();          // idle; woken when a word arrives
+//       if (!out.canPush()) return stall("out_full"); // back-pressure (could also sleep())
+//       out.push(in.pop() + 1); count.write(count.read() + 1); busy();
+//     }
+//   };
+//   sim::Simulator s;
+//   sim::Module top(s, "top");                     // plain hierarchy node (never evaluated)
+//   auto& a = s.add<Stage>(top, "a"); auto& b = s.add<Stage>(top, "b");   // "top.a", "top.b"
+//   sim::Channel<int> ab(s, "top.ab", /*latency*/ 3, /*width*/ 1), ba(s, "top.ba", 1, 1);
+//   ab.connect(a.out, b.in); ba.connect(b.out, a.in); ab.preload(0);
+//   s.traceVcd("ring.vcd", 0, 100); s.trace(a.count);  // optional waveform
+//   s.run(1000);                                   // or s.runUntil([&]{ ... })
+//   s.stats().writeJson("stats.json");             // top.a.busy, top.ab.words, kernel.cycles...
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <vector>
+
+#include "sim/stats.h"
+
+namespace sim {
+
+using Cycle = std::uint64_t;
+inline constexpr Cycle kNever = std::numeric_limits<Cycle>::max();
+
+// Misuse of the kernel by a model: the message is one line and names the modules / channels.
+class ModelError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+// "pe" , 3 -> "pe[3]"
+std::string indexed(std::string_view base, std::size_t index);
+
+class Simulator;
+class Module;
+class VcdWriter;
+template <class T> class Register;
+template <class T> class Channel;
+
+namespace detail {
+// Committed in the update phase of a cycle in which it was written.
+class Updatable {
+public:
+  virtual void commit() = 0;
+
+protected:
+  ~Updatable() = default;
+};
+// Something that can wake a sleeping module: reports the first cycle after `now` in which its
+// state, as seen by the module, changes (kNever if no such change is pending).
+class WakeSource {
+public:
+  virtual Cycle nextEventAfter(Cycle now) const = 0;
+
+protected:
+  ~WakeSource() = default;
+};
+class PortBase;
+class ChannelBase;
+}  // namespace detail
+
+// ---------------------------------------------------------------------------------------------
+// Module: a named node of the hierarchy with a per-cycle evaluate step.
+class Module {
+public:
+  Module(Simulator& sim, std::string name);  // top-level
+  Module(Module& parent, std::string name);  // child: path is parent.path() + "." + name
+  virtual ~Module() = default;
+  Module(const Module&) = delete;
+  Module& operator=(const Module&) = delete;
+
+  // Called once per cycle while awake. Modules that do not override it are pure hierarchy nodes
+  // and are never evaluated.
+  virtual void evaluate(Cycle now);
+
+  const std::string& name() const { return name_; }
+  const std::string& path() const { return path_; }
+  Module* parent() const { return parent_; }
+  const std::vector<Module*>& children() const { return children_; }
+  Simulator& simulator() const { return *sim_; }
+  Cycle now() const;
+
+  // Classify the current cycle. Precedence busy > stall > idle; the first stall cause of a cycle
+  // wins. A cycle in which neither is called (or in which the module sleeps) is idle.
+  void busy();
+  void stall(std::string_view cause);
+  void stall(int causeId);
+  int stallCause(std::string_view cause);  // intern a cause name once, then stall(id) is cheap
+
+  // Stop being evaluated after this cycle until woken by: a word becoming visible on one of our
+  // In ports, space being freed on one of our Out ports, a change of a watched register, or the
+  // wake-up cycle. Contract: only sleep when evaluate() would do nothing until one of those.
+  void sleep();
+  void sleepUntil(Cycle wakeCycle);  // sleep, waking at wakeCycle at the latest
+  void sleepFor(Cycle cycles) { sleepUntil(now() + cycles); }
+  bool asleep() const { return asleep_; }
+
+  // Statistics under this module's path ("<path>.<name>").
+  Counter& counter(const std::string& name);
+  Histogram& histogram(const std::string& name, double lo, double hi, std::size_t bins);
+
+  std::uint64_t busyCycles() const { return busy_; }
+  std::uint64_t stallCycles() const;  // all causes
+  std::uint64_t stallCycles(std::string_view cause) const;
+  std::uint64_t idleCycles() const;   // simulated cycles - busy - stall
+  const std::vector<std::string>& stallCauses() const { return causes_; }
+
+private:
+  friend class Simulator;
+  friend class detail::PortBase;
+  friend class detail::ChannelBase;
+  template <class T> friend class Register;
+  template <class T> friend class Channel;
+
+  Simulator* sim_;
+  Module* parent_;
+  std::string name_, path_;
+  std::vector<Module*> children_;
+  std::vector<const detail::WakeSource*> wakeSources_;
+  bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
+  bool asleep_ = false;
+  bool sleepRequested_ = false;
+  Cycle sleepLimit_ = kNever;  // requested latest wake-up
+  Cycle wake_ = kNever;        // scheduled wake-up while asleep
+  Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
+  int markKind_ = 0;
+  std::uint64_t busy_ = 0;
+  std::vector<std::string> causes_;
+  std::vector<std::uint64_t> stalls_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Simulator: owns the clock, the schedule and the statistics registry.
+class Simulator {
+public:
+  Simulator();
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  // Construct a module owned by the simulator: add<M>(parentOrSim, args...) calls
+  // M(parentOrSim, args...). Modules may also be owned by the caller; they must outlive runs.
+  template <class M, class... A>
+  M& add(A&&... args) {
+    auto p = std::make_unique<M>(std::forward<A>(args)...);
+    M& r = *p;
+    owned_.push_back(std::move(p));
+    return r;
+  }
+
+  // Run `cycles` cycles (executed or skipped). Checks connections first (ModelError).
+  void run(Cycle cycles);
+  // Run until done() is true (checked after every executed cycle and every skipped stretch) or
+  // maxCycles have passed. Returns the number of cycles run.
+  Cycle runUntil(const std::function<bool()>& done, Cycle maxCycles = kNever);
+  // Check that every port and channel is connected; run() calls it when something was added.
+  void elaborate();
+
+  Cycle now() const { return now_; }
+
+  // Shuffle the evaluation order every cycle with this seed (for order-independence tests).
+  void setEvaluationOrderSeed(std::uint64_t seed);
+  // Off: every module is evaluated every cycle, sleep() is ignored and no stretch is skipped.
+  // Statistics of a correct model are identical either way.
+  void setSkipping(bool on) { skipping_ = on; }
+  bool skipping() const { return skipping_; }
+
+  // Waveforms: write the traced values for cycles [begin, end) to a VCD file (1 cycle = 1 ns).
+  void traceVcd(const std::string& path, Cycle begin, Cycle end);
+  // Trace a value under a hierarchical name; width in bits (1..64).
+  void trace(const std::string& path, unsigned width, std::function<std::uint64_t()> value);
+  template <class T> void trace(const Register<T>& r, unsigned width = 0);
+  template <class T> void trace(const Channel<T>& c, unsigned width = 32);  // occupancy
+  void closeVcd();  // flush and close now (also done by the destructor)
+
+  // Live registry for user counters and histograms (Module::counter() lands here).
+  Stats& registry() { return registry_; }
+  // Snapshot: registry + per-module busy/idle/stall.<cause>, per-channel words/transfers/
+  // max_occupancy, kernel.cycles/evaluations/skipped_cycles/wall_seconds/cycles_per_second.
+  Stats stats() const;
+
+  double wallSeconds() const { return wall_; }
+  std::uint64_t evaluations() const { return evaluations_; }
+  std::uint64_t skippedCycles() const { return skipped_; }
+  const std::vector<Module*>& modules() const { return modules_; }
+  Module* find(std::string_view path) const;
+
+  // The module whose evaluate() is running (nullptr outside the evaluate phase).
+  Module* current() const { return current_; }
+
+private:
+  friend class Module;
+  friend class detail::PortBase;
+  friend class detail::ChannelBase;
+  template <class T> friend class Register;
+  template <class T> friend class Channel;
+
+  void runTo(Cycle end, const std::function<bool()>* done);
+  void schedule(Module* m, Cycle c) {
+    if (c < m->wake_) {
+      m->wake_ = c;
+      pushWake(c, m);
+    }
+  }
+  void pushWake(Cycle c, Module* m);
+  void processSleepers();
+  void vcdCover(Cycle from, Cycle to);
+  void markDirty(detail::Updatable* u) { dirty_.push_back(u); }
+
+  Cycle now_ = 0;
+  Module* current_ = nullptr;
+  bool elaborated_ = false;
+  bool skipping_ = true;
+  bool shuffle_ = false;
+  std::mt19937_64 rng_;
+  std::vector<Module*> modules_;       // all, in construction order
+  std::vector<Module*> active_;        // awake modules that evaluate
+  std::vector<Module*> sleepers_;      // asked to sleep this cycle
+  std::vector<detail::Updatable*> dirty_;
+  struct Wake {
+    Cycle cycle;
+    Module* m;
+  };
+  std::vector<Wake> wakeHeap_;         // min-heap on cycle; stale entries skipped
+  std::vector<detail::PortBase*> ports_;
+  std::vector<detail::ChannelBase*> channels_;
+  std::vector<std::unique_ptr<Module>> owned_;
+  Stats registry_;
+  double wall_ = 0;
+  std::uint64_t evaluations_ = 0, skipped_ = 0;
+  struct Tracing;
+  std::unique_ptr<Tracing> vcd_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Register<T> (alias Signal<T>): read() returns the value committed at the end of the previous
+// cycle; write() stages a value that becomes visible next cycle (the last write of a cycle wins).
+// One writer: the first module that writes it; a write from any other module is a ModelError.
+template <class T>
+class Register final : public detail::Updatable, public detail::WakeSource {
+public:
+  Register(Module& owner, std::string name, T init = T{})
+      : sim_(owner.sim_), owner_(&owner), path_(owner.path_ + "." + std::move(name)),
+        cur_(init), next_(init) {}
+  Register(const Register&) = delete;
+  Register& operator=(const Register&) = delete;
+
+  const T& read() const { return cur_; }
+  const T& operator*() const { return cur_; }
+
+  void write(const T& v) {
+    Simulator& s = *sim_;
+    Module* w = s.current_;
+    if (w != writer_ || !w) writerMismatch(w);
+    if (stamp_ != s.now_) {
+      stamp_ = s.now_;
+      s.markDirty(this);
+    }
+    next_ = v;
+  }
+  // Set the value immediately, outside the evaluate phase (initialisation, testbenches).
+  void reset(const T& v) {
+    if (sim_->current_) throw ModelError("register '" + path_ + "': reset() called during evaluate of '" + sim_->current_->path() + "'");
+    cur_ = next_ = v;
+  }
+  // Wake `m` (if asleep) in the cycle after a write that changes the value.
+  void watch(Module& m) {
+    watchers_.push_back(&m);
+    m.wakeSources_.push_back(this);
+  }
+
+  const std::string& path() const { return path_; }
+  Module& owner() const { return *owner_; }
+  Module* writer() const { return writer_; }
+
+  void commit() override {
+    if (!watchers_.empty()) {
+      bool changed = true;
+      if constexpr (std::equality_comparable<T>) changed = !(cur_ == next_);
+      if (changed) {
+        for (Module* m : watchers_)
+          if (m->asleep_) sim_->schedule(m, sim_->now_ + 1);
+      } else {
+        stamp_ = kNever;  // no change: not an event for nextEventAfter
+      }
+    }
+    cur_ = next_;
+  }
+  // Called after commit: a changing write in cycle `now` is an event at now+1.
+  Cycle nextEventAfter(Cycle now) const override { return stamp_ == now ? now + 1 : kNever; }
+
+private:
+  void writerMismatch(Module* w) {
+    if (!w)
+      throw ModelError("register '" + path_ + "' written outside the evaluate phase (use reset())");
+    if (!writer_) {
+      writer_ = w;
+      return;
+    }
+    throw ModelError("register '" + path_ + "' has two writers: '" + writer_->path() + "' and '" +
+                     w->path() + "'");
+  }
+
+  Simulator* sim_;
+  Module* owner_;
+  Module* writer_ = nullptr;
+  std::string path_;
+  Cycle stamp_ = kNever;  // cycle of the last write
+  T cur_, next_;
+  std::vector<Module*> watchers_;
+};
+template <class T> using Signal = Register<T>;
+
+// ---------------------------------------------------------------------------------------------
+namespace detail {
+
+class PortBase : public WakeSource {
+public:
+  PortBase(Module& owner, std::string name, bool isInput);
+  PortBase(const PortBase&) = delete;
+  PortBase& operator=(const PortBase&) = delete;
+  Module& owner() const { return *owner_; }
+  const std::string& path() const { return path_; }
+  bool isInput() const { return input_; }
+  ChannelBase* channel() const { return channel_; }
+
+protected:
+  friend class ChannelBase;
+  Module* owner_;
+  std::string path_;
+  bool input_;
+  ChannelBase* channel_ = nullptr;
+};
+
+class ChannelBase {
+public:
+  ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
+              std::size_t capacity);
+  ChannelBase(const ChannelBase&) = delete;
+  ChannelBase& operator=(const ChannelBase&) = delete;
+  virtual ~ChannelBase() = default;
+
+  const std::string& path() const { return path_; }
+  unsigned latency() const { return latency_; }
+  unsigned width() const { return width_; }
+  std::size_t capacity() const { return capacity_; }
+  PortBase* writerPort() const { return from_; }
+  PortBase* readerPort() const { return to_; }
+  std::uint64_t words() const { return words_; }          // words pushed
+  std::uint64_t transfers() const { return transfers_; }  // cycles with at least one push
+  std::size_t maxOccupancy() const { return maxOcc_; }
+  virtual std::size_t occupancy() const = 0;              // words inside (in flight + waiting)
+
+protected:
+  void bind(PortBase& from, PortBase& to);
+  [[noreturn]] void failPush() const;
+  [[noreturn]] void failPop() const;
+
+  Simulator* sim_;
+  std::string path_;
+  unsigned latency_, width_;
+  std::size_t capacity_;
+  PortBase* from_ = nullptr;
+  PortBase* to_ = nullptr;
+  Module* writer_ = nullptr;
+  Module* reader_ = nullptr;
+  std::uint64_t words_ = 0, transfers_ = 0;
+  std::size_t maxOcc_ = 0;
+  Cycle pushStamp_ = kNever, popStamp_ = kNever;  // lazily reset per-cycle counts
+  unsigned pushes_ = 0, pops_ = 0;
+};
+
+}  // namespace detail
+
+template <class T> class In;
+template <class T> class Out;
+
+// Channel<T>: point-to-point, latency L >= 1 cycles, width W words per cycle on each side,
+// capacity C words (default (L+1)*W: full throughput when the reader pops every cycle).
+// A word pushed in cycle t can be popped from cycle t+L on. At most W pushes and W pops per
+// cycle. A pop in cycle t frees its slot for the writer from cycle t+1 on. canPush() is false
+// when W words were pushed this cycle or the channel is full (back-pressure).
+template <class T>
+class Channel : public detail::ChannelBase {
+public:
+  Channel(Simulator& sim, std::string path, unsigned latency = 1, unsigned width = 1,
+          std::size_t capacity = 0)
+      : ChannelBase(sim, std::move(path), latency, width, capacity) {
+    std::size_t n = 1;
+    while (n < capacity_) n <<= 1;
+    ring_.resize(n);
+    mask_ = n - 1;
+  }
+  Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1,
+          std::size_t capacity = 0)
+      : Channel(parent.simulator(), parent.path() + "." + name, latency, width, capacity) {}
+
+  void connect(Out<T>& from, In<T>& to);
+
+  // Put a word in before the run (or between runs); it is visible to the reader immediately.
+  void preload(const T& v) {
+    if (sim_->current_) throw ModelError("channel '" + path_ + "': preload() during evaluate");
+    if (count_ + 1 > capacity_) throw ModelError("channel '" + path_ + "': preload beyond capacity");
+    Slot& s = ring_[(head_ + count_) & mask_];
+    s.arrival = sim_->now_;
+    s.value = v;
+    ++count_;
+  }
+
+  std::size_t occupancy() const override { return count_; }
+
+private:
+  friend class In<T>;
+  friend class Out<T>;
+  struct Slot {
+    Cycle arrival;
+    T value;
+  };
+
+  // Writer side.
+  bool canPush() const {
+    const Cycle now = sim_->now_;
+    std::size_t occ = count_ + (popStamp_ == now ? pops_ : 0);
+    if (pushStamp_ == now && pushes_ >= width_) return false;
+    return occ < capacity_;
+  }
+  void push(const T& v) {
+    if (!canPush()) failPush();
+    const Cycle now = sim_->now_;
+    if (pushStamp_ != now) {
+      pushStamp_ = now;
+      pushes_ = 0;
+      ++transfers_;
+    }
+    ++pushes_;
+    ++words_;
+    Slot& s = ring_[(head_ + count_) & mask_];
+    s.arrival = now + latency_;
+    s.value = v;
+    ++count_;
+    if (count_ > maxOcc_) maxOcc_ = count_;
+    if (reader_->asleep_) sim_->schedule(reader_, now + latency_);
+  }
+  // Reader side.
+  bool canPop() const {
+    const Cycle now = sim_->now_;
+    if (count_ == 0 || ring_[head_].arrival > now) return false;
+    return popStamp_ != now || pops_ < width_;
+  }
+  const T& peek() const {
+    if (!canPop()) failPop();
+    return ring_[head_].value;
+  }
+  T pop() {
+    if (!canPop()) failPop();
+    const Cycle now = sim_->now_;
+    if (popStamp_ != now) {
+      popStamp_ = now;
+      pops_ = 0;
+    }
+    ++pops_;
+    T v = std::move(ring_[head_].value);
+    head_ = (head_ + 1) & mask_;
+    --count_;
+    if (writer_->asleep_) sim_->schedule(writer_, now + 1);
+    return v;
+  }
+  // Words the reader can see now (ignoring the per-cycle width limit).
+  std::size_t visible() const {
+    const Cycle now = sim_->now_;
+    std::size_t n = 0;
+    while (n < count_ && ring_[(head_ + n) & mask_].arrival <= now) ++n;
+    return n;
+  }
+  Cycle nextArrivalAfter(Cycle now) const {
+    for (std::size_t i = 0; i < count_; ++i) {
+      Cycle a = ring_[(head_ + i) & mask_].arrival;
+      if (a > now) return a;
+    }
+    return kNever;
+  }
+  Cycle nextSpaceAfter(Cycle now) const {
+    return (popStamp_ == now && pops_ > 0) ? now + 1 : kNever;
+  }
+
+  std::vector<Slot> ring_;
+  std::size_t mask_ = 0, head_ = 0, count_ = 0;
+};
+
+// Fifo<T>: a bounded FIFO of `depth` words: a channel of latency 1 (a word pushed in cycle t can
+// be popped from t+1 on), `width` pushes and pops per cycle (default 1) and capacity `depth`.
+// A full FIFO stalls its writer (canPush() false), an empty one its reader (canPop() false).
+template <class T>
+class Fifo : public Channel<T> {
+public:
+  Fifo(Simulator& sim, std::string path, std::size_t depth, unsigned width = 1)
+      : Channel<T>(sim, std::move(path), 1, width, depth) {}
+  Fifo(Module& parent, const std::string& name, std::size_t depth, unsigned width = 1)
+      : Channel<T>(parent, name, 1, width, depth) {}
+  std::size_t depth() const { return this->capacity(); }
+};
+
+// In<T>: the reading end of a Channel/Fifo, owned by a module. Popping when canPop() is false is
+// a ModelError naming the module and the channel.
+template <class T>
+class In final : public detail::PortBase {
+public:
+  In(Module& owner, std::string name) : PortBase(owner, std::move(name), true) {}
+  bool canPop() const { return ch()->canPop(); }
+  const T& peek() const { return ch()->peek(); }
+  T pop() { return ch()->pop(); }
+  std::size_t visible() const { return ch()->visible(); }
+  Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
+
+private:
+  Channel<T>* ch() const { return static_cast<Channel<T>*>(channel_); }
+};
+
+// Out<T>: the writing end. Pushing when canPush() is false is a ModelError.
+template <class T>
+class Out final : public detail::PortBase {
+public:
+  Out(Module& owner, std::string name) : PortBase(owner, std::move(name), false) {}
+  bool canPush() const { return ch()->canPush(); }
+  void push(const T& v) { ch()->push(v); }
+  Cycle nextEventAfter(Cycle now) const override { return ch()->nextSpaceAfter(now); }
+
+private:
+  Channel<T>* ch() const { return static_cast<Channel<T>*>(channel_); }
+};
+
+template <class T>
+void Channel<T>::connect(Out<T>& from, In<T>& to) {
+  bind(from, to);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inline members that need the full Simulator.
+
+inline Cycle Module::now() const { return sim_->now_; }
+
+inline void Module::busy() {
+  const Cycle n = sim_->now_;
+  if (markCycle_ == n) {
+    if (markKind_ >= 0) {
+      --stalls_[std::size_t(markKind_)];
+      ++busy_;
+      markKind_ = -1;
+    }
+    return;
+  }
+  markCycle_ = n;
+  markKind_ = -1;
+  ++busy_;
+}
+
+inline void Module::stall(int causeId) {
+  const Cycle n = sim_->now_;
+  if (markCycle_ == n) return;
+  markCycle_ = n;
+  markKind_ = causeId;
+  ++stalls_[std::size_t(causeId)];
+}
+
+inline void Module::stall(std::string_view cause) { stall(stallCause(cause)); }
+
+inline void Module::sleep() {
+  if (!sleepRequested_) {
+    sleepRequested_ = true;
+    sim_->sleepers_.push_back(this);
+  }
+}
+
+inline void Module::sleepUntil(Cycle c) {
+  if (c < sleepLimit_) sleepLimit_ = c;
+  sleep();
+}
+
+template <class T>
+void Simulator::trace(const Register<T>& r, unsigned width) {
+  if constexpr (std::is_integral_v<T> || std::is_enum_v<T>) {
+    if (width == 0) width = std::is_same_v<T, bool> ? 1 : unsigned(sizeof(T) * 8);
+    const Register<T>* p = &r;
+    trace(r.path(), width, [p] { return static_cast<std::uint64_t>(p->read()); });
+  } else {
+    static_assert(std::is_integral_v<T>, "trace(Register<T>) needs an integral or enum T; use "
+                                         "trace(path, width, function) for other types");
+  }
+}
+
+template <class T>
+void Simulator::trace(const Channel<T>& c, unsigned width) {
+  const Channel<T>* p = &c;
+  trace(c.path() + ".occupancy", width, [p] { return std::uint64_t(p->occupancy()); });
+}
+
+}  // namespace sim
