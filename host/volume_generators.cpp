@@ -145,7 +145,7 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
     bool rear;      // keeps heading to large z until it gets there
   };
   std::vector<Branch> stack;
-  const int primaries = 5 + int(rng() % 3);
+  const int primaries = 6 + int(rng() % 4);
   for (int i = 0; i < primaries; ++i) {
     Branch b;
     b.rear = i < 2;  // the first two always run to the rear: thin features far from the viewer
@@ -153,7 +153,7 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
                    : randomUnit(rng);
     b.pos = soma + b.dir * (somaR * 0.8f);
     b.radius = uniformIn(rng, 1.2f, 1.5f);
-    b.budget = b.rear ? 2.0f * fsize.z : uniformIn(rng, 0.3f, 0.6f) * minSize;
+    b.budget = b.rear ? 2.0f * fsize.z : uniformIn(rng, 0.2f, 0.4f) * minSize;
     b.depth = 0;
     stack.push_back(b);
   }
@@ -165,14 +165,20 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
     stack.pop_back();
     while (b.budget > 0) {
       const float len = uniformIn(rng, 2.5f, 5.0f);
-      glm::vec3 dir = b.dir + 0.35f * randomUnit(rng);
+      glm::vec3 dir = b.dir + 0.25f * randomUnit(rng);
       if (b.rear) dir.z = std::max(dir.z, 0.6f);
       dir = glm::normalize(dir);
       glm::vec3 next = b.pos + dir * len;
-      for (int a = 0; a < 3; ++a)  // bounce off the volume's faces instead of leaving it
+      bool leaves = false;
+      for (int a = 0; a < 3; ++a)
         if (next[a] < lo[a] || next[a] > hi[a]) {
-          dir[a] = -dir[a];
-          next[a] = std::min(hi[a], std::max(lo[a], b.pos[a] + dir[a] * len));
+          if (b.rear && a < 2) {  // a rear-bound dendrite bounces off the side faces
+            dir[a] = -dir[a];
+            next[a] = b.pos[a] + dir[a] * len;
+          } else {
+            leaves = true;
+          }
+          next[a] = std::min(hi[a], std::max(lo[a], next[a]));
         }
       const float r1 = std::max(0.6f, b.radius * 0.95f);
       drawTube(density, size, b.pos, b.radius, next, r1, 0.9f);
@@ -185,12 +191,13 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
         b.rear = false;  // arrived: wander a little further, then stop
         b.budget = std::min(b.budget, 4.0f);
       }
-      if (b.depth < 4 && uniform01(rng) < 0.18f) {  // fork a thinner side branch
+      if (leaves) break;  // reached a face of the volume
+      if (b.depth < 3 && uniform01(rng) < (b.rear ? 0.08f : 0.12f)) {  // fork a thinner side branch
         Branch c = b;
         c.rear = false;
         c.dir = glm::normalize(b.dir + 0.9f * randomUnit(rng));
         c.radius = std::max(0.6f, b.radius * 0.8f);
-        c.budget = uniformIn(rng, 0.15f, 0.35f) * minSize;
+        c.budget = uniformIn(rng, 0.08f, 0.25f) * minSize;
         c.depth = b.depth + 1;
         stack.push_back(c);
       }
