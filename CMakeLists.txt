@@ -18,12 +18,26 @@ option(ERCUBE_BUILD_BENCH "Build the benchmarks" ON)
 # Every dependency is a Debian package (host/scripts/setup.sh installs them); docs/dependencies.md
 # says why each one is here.
 find_package(glm REQUIRED)
-find_package(OpenImageIO REQUIRED)
+# Debian's OpenImageIOConfig.cmake lists /usr/include/opencv4 (not installed without OpenCV), so
+# OpenImageIO is found through its pkg-config file; it needs Imath's headers.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(Imath REQUIRED)
+add_library(ercube_oiio INTERFACE)
+target_link_libraries(ercube_oiio INTERFACE PkgConfig::OIIO Imath::Imath)
 find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
-find_package(NIFTI REQUIRED)
+# Debian's NIFTIConfig.cmake points at /usr/lib/libznz.so.3.0.0, which the package does not
+# install, so the NIfTI-1 I/O library is found directly.
+find_path(NIFTI_INCLUDE_DIR nifti1_io.h PATH_SUFFIXES nifti REQUIRED)
+find_library(NIFTIIO_LIBRARY niftiio REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
+find_package(ZLIB REQUIRED)
+add_library(ercube_nifti INTERFACE)
+target_include_directories(ercube_nifti INTERFACE ${NIFTI_INCLUDE_DIR})
+target_link_libraries(ercube_nifti INTERFACE ${NIFTIIO_LIBRARY} ${ZNZ_LIBRARY} ZLIB::ZLIB m)
 find_package(Threads REQUIRED)
 
 # Paths in #include are written from the repository root ("sim/kernel.h", "host/scene.h").

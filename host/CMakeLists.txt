@@ -1,0 +1,12 @@
+# host/: the driver. Scene and volume loading, the golden model, the double-precision reference,
+# the warp, reports and the command line. Depends on rtl_model/ (and through it sim/).
+file(GLOB ERCUBE_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM ERCUBE_HOST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(ercube_host STATIC ${ERCUBE_HOST_SOURCES})
+target_include_directories(ercube_host PUBLIC ${ERCUBE_ROOT})
+target_link_libraries(ercube_host PUBLIC ercube_rtl glm::glm ercube_oiio CLI11::CLI11
+                      tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json ercube_nifti
+                      Threads::Threads)
+
+add_executable(ercube main.cpp)
+target_link_libraries(ercube PRIVATE ercube_host)

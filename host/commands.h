@@ -1,0 +1,30 @@
+#pragma once
+// The subcommands of `ercube`. Each returns the process exit code; user errors are thrown as
+// ercube::Error and reported by main().
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ercube {
+
+struct SceneArgs {
+  std::filesystem::path scene;          // empty: the embedded default scene
+  std::vector<std::string> overrides;   // -p key=value
+  std::optional<std::string> method;    // --method
+};
+
+struct RenderArgs {
+  SceneArgs scene;
+  bool reference = false;
+  std::filesystem::path out = "out/render";
+};
+int runRender(const RenderArgs& args);
+
+struct InfoArgs {
+  SceneArgs scene;
+  bool json = false;
+};
+int runInfo(const InfoArgs& args);
+
+}  // namespace ercube

@@ -1,0 +1,40 @@
+#pragma once
+// Everything the host computes once per frame before rendering: geometry, ray plan and tables.
+// The golden model, the double-precision renderer and the array are all driven from one of these.
+#include <cstdint>
+
+#include "host/geometry.h"
+#include "host/scene.h"
+#include "host/tables.h"
+#include "host/volume.h"
+
+namespace ercube {
+
+struct FrameSetup {
+  const Volume* volume = nullptr;
+  Geometry geometry;
+  RayPlan plan;
+  ClassificationLut classification;
+  ShadingLut shading;
+  PhongModel phong;
+  num::Datapath datapath;
+  std::vector<TransferPoint> transfer;
+  double early_termination = 0;
+};
+
+FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method);
+
+// Slice-coordinate access to the volume by strides: the index permutation and flip of the slice
+// frame, applied to addresses, never to the data (§1: no volume rotation).
+struct SliceView {
+  const uint16_t* data = nullptr;
+  int64_t offset = 0, stride_u = 0, stride_v = 0, stride_s = 0;
+  glm::ivec3 dims{0};
+  SliceView(const Volume& vol, const SliceFrame& frame);
+  int at(int u, int v, int s) const {  // zero outside the volume
+    if (u < 0 || v < 0 || s < 0 || u >= dims.x || v >= dims.y || s >= dims.z) return 0;
+    return data[offset + u * stride_u + v * stride_v + s * stride_s];
+  }
+};
+
+}  // namespace ercube

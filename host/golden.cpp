@@ -1,0 +1,329 @@
+#include "host/golden.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <glm/geometric.hpp>
+
+#include "rtl_model/numerics.h"
+
+namespace ercube {
+namespace {
+
+// Runs fn(row, count) for rows lo..hi on `threads` threads, each with its own sample counter.
+template <class F>
+int64_t parallelRows(int lo, int hi, int threads, F&& fn) {
+  const int rows = hi - lo + 1;
+  if (rows <= 0) return 0;
+  const int t = std::max(1, std::min(threads, rows / 4));
+  if (t == 1) {
+    int64_t count = 0;
+    for (int n = lo; n <= hi; ++n) fn(n, count);
+    return count;
+  }
+  std::vector<int64_t> counts(t, 0);
+  std::vector<std::thread> pool;
+  for (int k = 0; k < t; ++k)
+    pool.emplace_back([&, k] {
+      for (int n = lo + k; n <= hi; n += t) fn(n, counts[k]);
+    });
+  for (auto& th : pool) th.join();
+  int64_t total = 0;
+  for (int64_t c : counts) total += c;
+  return total;
+}
+
+// One slice's voxels and central-difference gradients (on the voxel grid, in slice coordinates),
+// padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test.
+struct Slab {
+  int pitch = 0;
+  std::vector<int32_t> density;
+  std::vector<std::array<int32_t, 3>> gradient;
+
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) {
+    density.assign(size_t(pitch) * (dims.y + 2), 0);
+    gradient.assign(density.size(), {0, 0, 0});
+  }
+  int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
+
+  void fill(const SliceView& vol, int s) {
+    for (int v = 0; v < vol.dims.y; ++v)
+      for (int u = 0; u < vol.dims.x; ++u) {
+        const int i = index(u, v);
+        density[i] = vol.at(u, v, s);
+        gradient[i] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
+                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+      }
+  }
+};
+
+// A level's compositing buffer: rays [m_lo, m_lo + width) x [n_lo, n_lo + height).
+template <class Ray>
+struct RayBuffer {
+  int m_lo = 0, n_lo = 0, width = 0, height = 0;
+  std::vector<Ray> rays;
+  Ray zero{};
+
+  RayBuffer(const Level& l, Ray z)
+      : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())),
+        rays(size_t(width) * height, z), zero(z) {}
+  Ray& at(int m, int n) { return rays[size_t(n - n_lo) * width + (m - m_lo)]; }
+  const Ray& get(int m, int n) const {  // rays outside the buffer are empty
+    const int x = m - m_lo, y = n - n_lo;
+    if (x < 0 || y < 0 || x >= width || y >= height) return zero;
+    return rays[size_t(y) * width + x];
+  }
+};
+
+// §2.3: parent ray (m, n) is the 3x3 Bartlett-weighted sum of children (2m + a, 2n + b), a, b in
+// {-1, 0, 1}, with weights (1, 2, 1) x (1, 2, 1) / 16. The centre child is the parent's own
+// continuation, so every merge keeps the ray lattice exact.
+template <class Ray, class Arith>
+RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+  RayBuffer<Ray> out(parent, child.zero);
+  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
+    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
+      Ray sum = child.zero;
+      for (int b = -1; b <= 1; ++b)
+        for (int a = -1; a <= 1; ++a)
+          A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]);
+      out.at(m, n) = A.finishMerge(sum);
+    }
+  return out;
+}
+
+// §2.3, front to back: child rays between parents are their bilinear interpolation.
+template <class Ray, class Arith>
+RayBuffer<Ray> bilinearSplit(const RayBuffer<Ray>& parent, const Level& child, const Arith& A) {
+  RayBuffer<Ray> out(child, parent.zero);
+  for (int n = child.n_lo; n <= child.n_hi; ++n)
+    for (int m = child.m_lo; m <= child.m_hi; ++m) {
+      const int pm = int(num::floorDiv(m, 2)), pn = int(num::floorDiv(n, 2));
+      const bool oddM = m - 2 * pm, oddN = n - 2 * pn;
+      const Ray& p00 = parent.get(pm, pn);
+      if (!oddM && !oddN) out.at(m, n) = p00;
+      else if (oddM && !oddN) out.at(m, n) = A.mid2(p00, parent.get(pm + 1, pn));
+      else if (!oddM && oddN) out.at(m, n) = A.mid2(p00, parent.get(pm, pn + 1));
+      else out.at(m, n) = A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1));
+    }
+  return out;
+}
+
+// Fixed-point datapath arithmetic (docs/numerics.md).
+struct FixedArith {
+  using Ray = std::array<int64_t, 4>;
+  struct Sample { Ray c; int64_t alpha; };
+
+  const FrameSetup& f;
+  int wbits, wshift, nbits;
+  int64_t mb, mc, ma, opaqueCode;
+
+  explicit FixedArith(const FrameSetup& frame)
+      : f(frame), wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
+        nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
+        mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
+        opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0) {}
+
+  Ray zero() const { return {0, 0, 0, 0}; }
+
+  // Bilinear interpolation in the slice (§2.4): along u in rows v and v+1, then along v.
+  template <class Get>
+  int64_t bilinear(Get get, int i00, int pitch, int64_t fu, int64_t fv) const {
+    const int64_t r0 = num::lerpRound(get(i00), get(i00 + 1), fu, wbits);
+    const int64_t r1 = num::lerpRound(get(i00 + pitch), get(i00 + pitch + 1), fu, wbits);
+    return num::lerpRound(r0, r1, fv, wbits);
+  }
+
+  // Returns false when the sample is transparent: compositing it would change nothing.
+  bool sample(const Slab& slab, const Level&, const SliceSetup& ss, int m, int n, Sample& out) const {
+    const int64_t u = ss.origin_u + m * ss.step, v = ss.origin_v + n * ss.step;
+    const int64_t fracMask = num::kPositionOne - 1;
+    const int i00 = slab.index(int(u >> num::kPositionFracBits), int(v >> num::kPositionFracBits));
+    const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
+    const int64_t density = bilinear([&](int i) { return slab.density[i]; }, i00, slab.pitch, fu, fv);
+    const auto& rgba = f.classification.rgba[density];
+    const int64_t a = rgba[3];
+    if (a == 0) return false;
+    int64_t g[3];
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
+    const auto& shade = f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
+    for (int k = 0; k < 3; ++k) {
+      const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], mc) + shade[1], 0, mc);
+      out.c[k] = num::scaleRound(lit, a * mb, mc * ma);  // premultiplied, buffer precision
+    }
+    out.c[3] = num::scaleRound(a, mb, ma);
+    out.alpha = a;
+    return true;
+  }
+  // Back to front: ray = sample + (1 - alpha) ray.
+  void over(Ray& r, const Sample& s) const {
+    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, s.c[k] + num::scaleRound(r[k], ma - s.alpha, ma));
+  }
+  // Front to back: ray = ray + (1 - ray alpha) sample.
+  void under(Ray& r, const Sample& s) const {
+    const int64_t transparency = mb - r[3];
+    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, mb));
+  }
+  bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < 4; ++k) acc[k] += w * x[k]; }
+  Ray finishMerge(const Ray& sum) const {
+    Ray r;
+    for (int k = 0; k < 4; ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
+    return r;
+  }
+  Ray mid2(const Ray& a, const Ray& b) const {
+    Ray r;
+    for (int k = 0; k < 4; ++k) r[k] = num::midpoint2(a[k], b[k]);
+    return r;
+  }
+  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
+    Ray r;
+    for (int k = 0; k < 4; ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
+    return r;
+  }
+};
+
+// The same method in double precision: exact ray positions, weights, transfer function and Phong.
+struct DoubleArith {
+  using Ray = glm::dvec4;
+  struct Sample { Ray c; double alpha; };
+
+  const FrameSetup& f;
+  double vmax;
+
+  explicit DoubleArith(const FrameSetup& frame) : f(frame), vmax(double(num::unormMax(frame.volume->bits))) {}
+  Ray zero() const { return Ray(0.0); }
+
+  template <class Get>
+  static double bilinear(Get get, int i00, int pitch, double fu, double fv) {
+    const double r0 = get(i00) + (get(i00 + 1) - get(i00)) * fu;
+    const double r1 = get(i00 + pitch) + (get(i00 + pitch + 1) - get(i00 + pitch)) * fu;
+    return r0 + (r1 - r0) * fv;
+  }
+
+  bool sample(const Slab& slab, const Level& l, const SliceSetup& ss, int m, int n, Sample& out) const {
+    const double d = f.geometry.e_z + ss.slice, rate = f.plan.rate;
+    const double u = f.geometry.eye_slice.x + (m / rate + l.phase.x) * d / l.lattice_depth;
+    const double v = f.geometry.eye_slice.y + (n / rate + l.phase.y) * d / l.lattice_depth;
+    const int iu = std::clamp(int(std::floor(u)), -1, slab.pitch - 3), iv = int(std::floor(v));
+    const double fu = u - iu, fv = v - iv;
+    const int i00 = slab.index(iu, iv);
+    const double density = bilinear([&](int i) { return double(slab.density[i]); }, i00, slab.pitch, fu, fv) / vmax;
+    const glm::dvec4 rgba = evalTransfer(f.transfer, density);
+    if (rgba.a <= 0) return false;
+    glm::dvec3 g;
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient[i][k]); }, i00, slab.pitch, fu, fv);
+    const double len = glm::length(g);
+    const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
+    const glm::dvec3 lit = glm::min(glm::dvec3(rgba) * shade.x + shade.y, 1.0);
+    out.c = glm::dvec4(lit * rgba.a, rgba.a);
+    out.alpha = rgba.a;
+    return true;
+  }
+  void over(Ray& r, const Sample& s) const { r = s.c + r * (1 - s.alpha); }
+  void under(Ray& r, const Sample& s) const { r += s.c * (1 - r.a); }
+  bool opaque(const Ray& r) const { return f.early_termination > 0 && r.a >= f.early_termination; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const { acc += double(w) * x; }
+  Ray finishMerge(const Ray& sum) const { return sum / 16.0; }
+  Ray mid2(const Ray& a, const Ray& b) const { return (a + b) * 0.5; }
+  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const { return (a + b + c + d) * 0.25; }
+};
+
+// Algorithm 1 (back to front, merging) and its front-to-back form (splitting); under- and
+// oversampling are the one-level case of the back-to-front loop.
+template <class Arith>
+RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts) {
+  using Ray = typename Arith::Ray;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& levels = f.plan.levels;
+  const int L = static_cast<int>(levels.size());
+  const SliceView view(*f.volume, f.geometry.frame);
+  Slab slab(f.geometry.frame.dims);
+  counts.samples_per_slice.assign(f.geometry.slices(), 0);
+  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+
+  auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
+    if (ss.samples() == 0) return;
+    slab.fill(view, ss.slice);
+    const int64_t taken = parallelRows(ss.n_lo, ss.n_hi, threads, [&](int n, int64_t& count) {
+      typename Arith::Sample s;
+      for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+        Ray& ray = buf.at(m, n);
+        if (frontToBack && A.opaque(ray)) continue;  // early ray termination
+        ++count;
+        if (!A.sample(slab, level, ss, m, n, s)) continue;
+        if (frontToBack) A.under(ray, s); else A.over(ray, s);
+      }
+    });
+    counts.samples_per_slice[ss.slice] += taken;
+    counts.samples += taken;
+  };
+
+  RayBuffer<Ray> buf(levels[f.plan.method == Method::ErFrontToBack ? 0 : L - 1], A.zero());
+  if (f.plan.method != Method::ErFrontToBack) {
+    for (int i = L - 1; i >= 0; --i) {
+      for (const SliceSetup& ss : levels[i].slices) compositeSlice(levels[i], ss, buf, false);
+      if (i > 0) buf = bartlettMergeBuffer(buf, levels[i - 1], A);
+    }
+  } else {
+    for (int i = 0; i < L; ++i) {
+      if (i > 0) buf = bilinearSplit(buf, levels[i], A);
+      for (auto it = levels[i].slices.rbegin(); it != levels[i].slices.rend(); ++it)
+        compositeSlice(levels[i], *it, buf, true);
+    }
+    // The deepest rays hold the whole composite; the cascaded Bartlett merge (the adjoint of the
+    // splits, §2.3) filters them back to the baseplane lattice.
+    for (int i = L - 1; i > 0; --i) buf = bartlettMergeBuffer(buf, levels[i - 1], A);
+  }
+  counts.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return buf;
+}
+
+}  // namespace
+
+GoldenResult renderGolden(const FrameSetup& frame, int threads) {
+  GoldenResult result;
+  const FixedArith arith(frame);
+  const auto buf = runSliceOrder(frame, arith, threads, result.counts);
+  result.bits = frame.datapath.buffer_bits;
+  result.baseplane.width = buf.width;
+  result.baseplane.height = buf.height;
+  result.baseplane.rays.resize(buf.rays.size());
+  for (size_t i = 0; i < buf.rays.size(); ++i)
+    for (int k = 0; k < 4; ++k) result.baseplane.rays[i][k] = static_cast<uint32_t>(buf.rays[i][k]);
+  return result;
+}
+
+DoubleResult renderDouble(const FrameSetup& frame, int threads) {
+  DoubleResult result;
+  const DoubleArith arith(frame);
+  const auto buf = runSliceOrder(frame, arith, threads, result.counts);
+  result.baseplane.width = buf.width;
+  result.baseplane.height = buf.height;
+  result.baseplane.rays = buf.rays;
+  return result;
+}
+
+std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                                   int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+  struct Scalar {
+    using Ray = std::array<int64_t, 1>;
+    void addWeighted(Ray& acc, const Ray& x, int w) const { acc[0] += w * x[0]; }
+    Ray finishMerge(const Ray& s) const { return {num::roundShift(s[0], num::kBartlettShift)}; }
+  };
+  Level childLevel, parentLevel;
+  childLevel.m_lo = m_lo; childLevel.m_hi = m_lo + width - 1;
+  childLevel.n_lo = n_lo; childLevel.n_hi = n_lo + height - 1;
+  parentLevel.m_lo = pm_lo; parentLevel.m_hi = pm_hi;
+  parentLevel.n_lo = pn_lo; parentLevel.n_hi = pn_hi;
+  RayBuffer<Scalar::Ray> c(childLevel, {0});
+  for (size_t i = 0; i < child.size(); ++i) c.rays[i] = {child[i]};
+  const auto p = bartlettMergeBuffer(c, parentLevel, Scalar{});
+  std::vector<int64_t> out;
+  for (const auto& r : p.rays) out.push_back(r[0]);
+  return out;
+}
+
+}  // namespace ercube

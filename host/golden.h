@@ -1,0 +1,52 @@
+#pragma once
+// The golden model: slice-order ER-Perspective (Algorithm 1) and its relatives, written as plain
+// nested loops over levels, slices, rows and rays, with no notion of processing elements or
+// cycles. The fixed-point renderer is the reference the array is held to bit for bit; the
+// double-precision renderer runs the same method exactly, to measure the fixed-point error.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec4.hpp>
+
+#include "host/frame.h"
+
+namespace ercube {
+
+// A baseplane of premultiplied RGBA rays. Fixed: unorm codes of `bits` bits. Real: 0..1.
+template <class T>
+struct Baseplane {
+  int width = 0, height = 0;
+  std::vector<T> rays;  // row-major, ray (m_lo, n_lo) first
+  const T& at(int x, int y) const { return rays[size_t(y) * width + x]; }
+};
+using FixedRay = std::array<uint32_t, 4>;
+using FixedBaseplane = Baseplane<FixedRay>;
+using RealBaseplane = Baseplane<glm::dvec4>;
+
+struct RenderCounts {
+  int64_t samples = 0;                   // samples taken (composited or classified)
+  std::vector<int64_t> samples_per_slice;  // front to back
+  double seconds = 0;
+};
+
+struct GoldenResult {
+  FixedBaseplane baseplane;
+  int bits = 16;
+  RenderCounts counts;
+};
+GoldenResult renderGolden(const FrameSetup& frame, int threads);
+
+struct DoubleResult {
+  RealBaseplane baseplane;
+  RenderCounts counts;
+};
+DoubleResult renderDouble(const FrameSetup& frame, int threads);
+
+// 3x3 Bartlett merge of one compositing buffer into the next coarser one (§2.3), on unorm codes:
+// exposed for the tests of §3.1 and Eq. 7. `child` holds width x height rays starting at index
+// (m_lo, n_lo); the result covers parents [pm_lo, pm_hi] x [pn_lo, pn_hi].
+std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
+                                   int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+
+}  // namespace ercube

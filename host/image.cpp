@@ -1,0 +1,154 @@
+#include "host/image.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <Imath/ImathMatrix.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <glm/matrix.hpp>
+
+#include "host/error.h"
+#include "rtl_model/numerics.h"
+
+namespace ercube {
+
+namespace {
+OIIO::ImageBuf rgbaBuffer(int w, int h) {
+  return OIIO::ImageBuf(OIIO::ImageSpec(std::max(1, w), std::max(1, h), 4, OIIO::TypeDesc::FLOAT));
+}
+
+std::filesystem::path temporaryBeside(const std::filesystem::path& file) {
+  auto tmp = file;
+  tmp += ".partial";
+  return tmp;
+}
+}  // namespace
+
+OIIO::ImageBuf baseplaneImage(const FixedBaseplane& b, int bits) {
+  OIIO::ImageBuf img = rgbaBuffer(b.width, b.height);
+  const double scale = 1.0 / double(num::unormMax(bits));
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x) {
+      const auto& r = b.at(x, y);
+      const float px[4] = {float(r[0] * scale), float(r[1] * scale), float(r[2] * scale), float(r[3] * scale)};
+      img.setpixel(x, y, px, 4);
+    }
+  return img;
+}
+
+OIIO::ImageBuf baseplaneImage(const RealBaseplane& b) {
+  OIIO::ImageBuf img = rgbaBuffer(b.width, b.height);
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x) {
+      const auto& r = b.at(x, y);
+      const float px[4] = {float(r.r), float(r.g), float(r.b), float(r.a)};
+      img.setpixel(x, y, px, 4);
+    }
+  return img;
+}
+
+OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, const Camera& camera, const RayPlan& plan) {
+  OIIO::ImageBuf source = baseplane;
+  if (plan.method == Method::Er || plan.method == Method::ErFrontToBack) {
+    // The last merge (§2.4): region 0 ends with two rays per voxel at the front face.
+    OIIO::ImageSpec ks(3, 3, 1, OIIO::TypeDesc::FLOAT);
+    ks.x = ks.y = ks.full_x = ks.full_y = -1;
+    ks.full_width = ks.full_height = 3;
+    OIIO::ImageBuf kernel(ks);
+    for (int y = -1; y <= 1; ++y)
+      for (int x = -1; x <= 1; ++x) {
+        const float w = float(num::kBartlettTap[x + 1] * num::kBartlettTap[y + 1]) / 16.0f;
+        kernel.setpixel(x, y, &w, 1);
+      }
+    source = OIIO::ImageBufAlgo::convolve(baseplane, kernel, false);
+  }
+  // OIIO maps source points (row vectors) through M into the image: M is the inverse of the
+  // image-to-baseplane homography, transposed into Imath's convention.
+  const glm::dmat3 K = glm::inverse(imageToBaseplane(g, camera, plan));
+  Imath::M33f M;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) M[i][j] = float(K[i][j]);
+  OIIO::ImageBuf warped(OIIO::ImageSpec(camera.image.x, camera.image.y, 4, OIIO::TypeDesc::FLOAT));
+  OIIO::ImageBufAlgo::zero(warped);
+  if (!OIIO::ImageBufAlgo::warp(warped, source, M, "triangle", 0.0f, false, OIIO::ImageBuf::WrapBlack))
+    throw Error(fmt::format("image warp failed: {}", warped.geterror()));
+  // Premultiplied colour over a black background is the colour itself.
+  return OIIO::ImageBufAlgo::channels(warped, 3, {0, 1, 2});
+}
+
+ImageError compareImages(const OIIO::ImageBuf& image, const OIIO::ImageBuf& reference, const std::vector<bool>& mask) {
+  const auto& s = image.spec();
+  ImageError e;
+  double sum = 0;
+  for (int y = 0; y < s.height; ++y)
+    for (int x = 0; x < s.width; ++x) {
+      if (!mask.empty() && !mask[size_t(y) * s.width + x]) continue;
+      float a[3], b[3];
+      image.getpixel(x, y, a, 3);
+      reference.getpixel(x, y, b, 3);
+      for (int k = 0; k < 3; ++k) {
+        const double d = 255.0 * (std::clamp(a[k], 0.f, 1.f) - std::clamp(b[k], 0.f, 1.f));
+        sum += d * d;
+        e.max_abs = std::max(e.max_abs, std::abs(d));
+      }
+      ++e.pixels;
+    }
+  if (e.pixels == 0) return e;
+  e.rmse = std::sqrt(sum / (3.0 * e.pixels));
+  e.psnr_db = e.rmse > 0 ? 20 * std::log10(255.0 / e.rmse) : 99.0;  // 99 dB stands for identical
+  return e;
+}
+
+double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file) {
+  const auto& s = a.spec();
+  std::vector<float> grey(size_t(s.width) * s.height);
+  float peak = 0;
+  for (int y = 0; y < s.height; ++y)
+    for (int x = 0; x < s.width; ++x) {
+      float pa[3], pb[3];
+      a.getpixel(x, y, pa, 3);
+      b.getpixel(x, y, pb, 3);
+      float g = 0;
+      for (int k = 0; k < 3; ++k) g += std::abs(std::clamp(pa[k], 0.f, 1.f) - std::clamp(pb[k], 0.f, 1.f)) / 3;
+      grey[size_t(y) * s.width + x] = g;
+      peak = std::max(peak, g);
+    }
+  OIIO::ImageBuf out(OIIO::ImageSpec(s.width, s.height, 1, OIIO::TypeDesc::FLOAT));
+  for (int y = 0; y < s.height; ++y)
+    for (int x = 0; x < s.width; ++x) {
+      const float v = peak > 0 ? grey[size_t(y) * s.width + x] / peak : 0.f;
+      out.setpixel(x, y, &v, 1);
+    }
+  writeImage(out, file);
+  return 255.0 * peak;
+}
+
+void writeImage(const OIIO::ImageBuf& image, const std::filesystem::path& file) {
+  const bool exr = file.extension() == ".exr";
+  OIIO::ImageBuf out = image;
+  if (!exr) {
+    // Clamp to the displayable range and quantise to 8 bits.
+    out = OIIO::ImageBufAlgo::clamp(image, 0.0f, 1.0f);
+    out.set_write_format(OIIO::TypeDesc::UINT8);
+  }
+  const auto tmp = temporaryBeside(file);
+  if (!out.write(tmp.string(), OIIO::TypeUnknown, exr ? "openexr" : "png")) {
+    std::filesystem::remove(tmp);
+    throw Error(fmt::format("{}: cannot write image: {}", file.string(), out.geterror()));
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+void writeTextFile(const std::string& text, const std::filesystem::path& file) {
+  const auto tmp = temporaryBeside(file);
+  {
+    std::ofstream os(tmp);
+    os << text;
+    if (!os) throw Error(fmt::format("{}: cannot write", file.string()));
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+}  // namespace ercube

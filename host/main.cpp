@@ -1,0 +1,53 @@
+// ercube: a cycle-accurate simulator of a Cube-style perspective volume-rendering array.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "host/commands.h"
+#include "host/error.h"
+
+namespace {
+
+void addSceneOptions(CLI::App* cmd, ercube::SceneArgs& a) {
+  cmd->add_option("scene", a.scene, "scene file (TOML); the embedded default scene when omitted")->check(CLI::ExistingFile);
+  cmd->add_option("-p,--param", a.overrides, "override a scene key, e.g. -p camera.eye=[128,128,-64]");
+  cmd->add_option("--method", a.method, "under | over | er | er-f2b (same as -p render.method=...)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ercube: cycle-accurate simulator of a Cube-style ER-Perspective volume-rendering array"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "ercube 0.1.0");
+
+  ercube::RenderArgs render;
+  auto* renderCmd = app.add_subcommand("render", "render a scene with the golden model and write images and a report");
+  addSceneOptions(renderCmd, render.scene);
+  renderCmd->add_flag("--reference", render.reference, "also render the high-quality reference and report the error");
+  renderCmd->add_option("--out", render.out, "output folder")->capture_default_str();
+
+  ercube::InfoArgs info;
+  auto* infoCmd = app.add_subcommand("info", "print the geometry and predicted sample counts without rendering");
+  addSceneOptions(infoCmd, info.scene);
+  infoCmd->add_flag("--json", info.json, "one JSON object on standard output");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : ercube::kExitUsage;
+  }
+  try {
+    if (*renderCmd) return ercube::runRender(render);
+    if (*infoCmd) return ercube::runInfo(info);
+  } catch (const ercube::Error& e) {
+    std::fprintf(stderr, "ercube: %s\n", e.what());
+    return ercube::kExitFailure;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ercube: internal error: %s\n", e.what());
+    return ercube::kExitFailure;
+  }
+  return ercube::kExitUsage;
+}

@@ -1,0 +1,127 @@
+#include "host/reference.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <glm/geometric.hpp>
+
+namespace ercube {
+namespace {
+
+struct Tracer {
+  const FrameSetup& f;
+  SliceView vol;
+  double vmax;
+
+  double voxel(int u, int v, int s) const { return vol.at(u, v, s); }
+
+  // Trilinear interpolation of fn over the 8 voxels around p.
+  template <class Fn>
+  auto trilinear(glm::dvec3 p, Fn fn) const {
+    const glm::dvec3 base = glm::floor(p);
+    const glm::dvec3 t = p - base;
+    const int u = int(base.x), v = int(base.y), s = int(base.z);
+    decltype(fn(0, 0, 0)) acc{};
+    for (int c = 0; c < 8; ++c) {
+      const int du = c & 1, dv = (c >> 1) & 1, ds = (c >> 2) & 1;
+      const double w = (du ? t.x : 1 - t.x) * (dv ? t.y : 1 - t.y) * (ds ? t.z : 1 - t.z);
+      acc += w * fn(u + du, v + dv, s + ds);
+    }
+    return acc;
+  }
+
+  glm::dvec3 gradientAt(int u, int v, int s) const {
+    return {voxel(u + 1, v, s) - voxel(u - 1, v, s), voxel(u, v + 1, s) - voxel(u, v - 1, s),
+            voxel(u, v, s + 1) - voxel(u, v, s - 1)};
+  }
+
+  // Front to back along origin + t dir, sampled every `step` along s inside the volume.
+  // Returns premultiplied RGB, and adds to depthSum/weightSum for the mean depth.
+  glm::dvec3 trace(glm::dvec3 origin, glm::dvec3 dir, double step, double& depthSum, double& weightSum, int64_t& samples) const {
+    const glm::dvec3 hi = glm::dvec3(vol.dims) - 1.0;
+    double t0 = 0, t1 = 1e30;
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(dir[k]) < 1e-12) {
+        if (origin[k] < 0 || origin[k] > hi[k]) return glm::dvec3(0);
+        continue;
+      }
+      double a = (0 - origin[k]) / dir[k], b = (hi[k] - origin[k]) / dir[k];
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+    }
+    if (t0 >= t1 || dir.z <= 1e-12) return glm::dvec3(0);
+    const double dt = step / dir.z;  // `step` voxels along the major axis per sample
+    glm::dvec3 colour(0);
+    double alpha = 0;
+    for (double t = t0 + 0.5 * dt; t <= t1 && alpha < 0.9995; t += dt) {
+      const glm::dvec3 p = origin + t * dir;
+      ++samples;
+      const double density = trilinear(p, [&](int u, int v, int s) { return voxel(u, v, s); }) / vmax;
+      const glm::dvec4 rgba = evalTransfer(f.transfer, density);
+      if (rgba.a <= 0) continue;
+      const glm::dvec3 g = trilinear(p, [&](int u, int v, int s) { return gradientAt(u, v, s); });
+      const double len = glm::length(g);
+      const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
+      const glm::dvec3 lit = glm::min(glm::dvec3(rgba) * shade.x + shade.y, 1.0);
+      // Opacity per unit length along the major axis, as the slice-order methods assume.
+      const double a = 1 - std::pow(1 - rgba.a, step);
+      const double w = (1 - alpha) * a;
+      colour += w * lit;
+      alpha += w;
+      depthSum += w * p.z;
+      weightSum += w;
+    }
+    return colour;
+  }
+};
+
+}  // namespace
+
+ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const ReferenceSettings& settings, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Tracer tracer{f, SliceView(*f.volume, f.geometry.frame), double(num::unormMax(f.volume->bits))};
+  const CameraBasis basis = cameraBasis(camera, "");
+  const int W = camera.image.x, H = camera.image.y, ss = settings.supersample;
+  std::vector<glm::dvec3> pixels(size_t(W) * H);
+  ReferenceImage ref;
+  ref.mean_depth.assign(pixels.size(), -1);
+  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  std::atomic<int> nextRow{0};
+  std::atomic<int64_t> samples{0};
+  auto worker = [&] {
+    int64_t local = 0;
+    for (int y; (y = nextRow++) < H;) {
+      for (int x = 0; x < W; ++x) {
+        glm::dvec3 sum(0);
+        double depthSum = 0, weightSum = 0;
+        for (int sy = 0; sy < ss; ++sy)
+          for (int sx = 0; sx < ss; ++sx) {
+            const glm::dvec3 dir = basis.direction(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss, camera.image);
+            sum += tracer.trace(f.geometry.eye_slice, f.geometry.frame.dirToSlice(dir), settings.step, depthSum, weightSum, local);
+          }
+        pixels[size_t(y) * W + x] = sum / double(ss * ss);
+        if (weightSum > 1e-6) ref.mean_depth[size_t(y) * W + x] = depthSum / weightSum;
+      }
+    }
+    samples += local;
+  };
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  ref.image = OIIO::ImageBuf(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const glm::dvec3 c = pixels[size_t(y) * W + x];
+      const float px[3] = {float(c.r), float(c.g), float(c.b)};
+      ref.image.setpixel(x, y, px, 3);
+    }
+  ref.samples = samples;
+  ref.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ref;
+}
+
+}  // namespace ercube

@@ -1,0 +1,24 @@
+#pragma once
+// The high-quality reference for measuring error: image-order rays through every pixel of the
+// final image (supersampled on a regular grid), trilinear interpolation, exact transfer function
+// and Phong shading, a fine step along the major axis with opacity corrected for the step, all in
+// double precision. It shares only the scene's definitions (camera, transfer, light) with the
+// slice-order renderers.
+#include <vector>
+
+#include <OpenImageIO/imagebuf.h>
+
+#include "host/frame.h"
+
+namespace ercube {
+
+struct ReferenceImage {
+  OIIO::ImageBuf image;            // RGB, black background
+  std::vector<double> mean_depth;  // per pixel, opacity-weighted mean slice index (-1: empty)
+  int64_t samples = 0;
+  double seconds = 0;
+};
+
+ReferenceImage renderReference(const FrameSetup& frame, const Camera& camera, const ReferenceSettings& settings, int threads);
+
+}  // namespace ercube

@@ -1,0 +1,316 @@
+#include "host/scene.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "host/error.h"
+
+namespace ercube {
+namespace {
+
+// Every key a scene may hold lives here, with its default. An [arch] table is passed through to
+// the array model, which checks its own keys.
+constexpr const char* kDefaultScene = R"toml(# ercube embedded default scene: the paper's antialiasing test volume (§3.2) as in Fig 6, left
+[volume]
+generator = "checker"     # checker | neuron | impulse | sphere, or give file = "..."
+size = [256, 256, 256]    # generator size, or the dimensions of a raw file
+cube = 5                  # checker subcube edge, voxels
+type = "u8"               # raw files: u8 | u12 | u16 | f32
+seed = 1                  # neuron generator
+file = ""
+
+[camera]
+eye = [128.0, 128.0, -64.0] # voxel units; voxel centres on integer coordinates
+look_at = [128.0, 128.0, 128.0]
+up = [0.0, 1.0, 0.0]
+fov_deg = 127.0           # full vertical field of view
+image = [256, 256]
+
+[render]
+method = "er"             # under | over | er | er-f2b
+base_rate = 1.0           # rays per voxel at region rears
+early_termination = 0.0   # er-f2b: stop rays at this opacity (0 = off)
+threads = 0               # 0 = all cores
+
+[transfer]
+# piecewise-linear density (0..1) -> r, g, b, a
+points = [
+  [0.00, 0.0, 0.0, 0.0, 0.0],
+  [0.25, 0.0, 0.0, 0.0, 0.0],
+  [0.40, 0.15, 0.30, 1.0, 0.85],
+  [0.60, 0.55, 0.60, 0.9, 0.85],
+  [0.90, 1.0, 1.0, 1.0, 0.9],
+  [1.00, 1.0, 1.0, 1.0, 0.9],
+]
+
+[light]
+direction = [0.3, 0.5, -1.0]  # toward the light, world coordinates
+ambient = 0.25
+diffuse = 0.65
+specular = 0.35
+shininess = 24.0
+
+[datapath]
+voxel_bits = 8
+weight_bits = 8
+color_bits = 8
+alpha_bits = 8
+buffer_bits = 16
+normal_bits = 5
+
+[reference]
+supersample = 2
+step = 0.25
+)toml";
+
+[[noreturn]] void fail(const std::string& source, const std::string& key, const std::string& what) {
+  throw Error(fmt::format("{}: {}: {}", source, key, what));
+}
+
+std::string describe(const toml::node& n) {
+  if (n.is_table()) return "a table";
+  std::ostringstream os;
+  n.visit([&](auto&& v) { os << v; });
+  return os.str();
+}
+
+// Writes every leaf of `from` into `into`, reporting keys the defaults do not have.
+void mergeInto(toml::table& into, const toml::table& from, const std::string& source,
+               const std::string& prefix, bool checkKnown) {
+  for (auto&& [k, v] : from) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    toml::node* existing = into.get(k.str());
+    if (prefix.empty() && k.str() == "arch") {
+      if (!v.is_table()) fail(source, key, "expected a table");
+      if (!existing) into.insert("arch", toml::table{});
+      mergeInto(*into.get_as<toml::table>("arch"), *v.as_table(), source, key, false);
+      continue;
+    }
+    if (checkKnown && !existing) {
+      std::string known;
+      for (auto&& [kk, _] : into) known += (known.empty() ? "" : ", ") + std::string(kk.str());
+      fail(source, key, fmt::format("unknown key (known here: {})", known));
+    }
+    if (v.is_table() && existing && existing->is_table()) {
+      mergeInto(*existing->as_table(), *v.as_table(), source, key, checkKnown);
+    } else if (v.is_table() != (existing && existing->is_table()) && checkKnown) {
+      fail(source, key, existing->is_table() ? "expected a table" : "expected a value, got a table");
+    } else {
+      into.insert_or_assign(k.str(), v);
+    }
+  }
+}
+
+// Parses the value of an override "a.b.c=value": TOML syntax, or a bare word as a string.
+toml::table overrideTable(const std::string& spec) {
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", spec));
+  const std::string key = spec.substr(0, eq), text = spec.substr(eq + 1);
+  toml::table value;
+  try {
+    value = toml::parse(std::string_view("v = " + text));
+  } catch (const toml::parse_error&) {
+    value = toml::table{{"v", text}};
+  }
+  // Build the nested table a.b.c = value.
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) {
+    if (p.empty()) throw Error(fmt::format("-p {}: empty key component", spec));
+    parts.push_back(p);
+  }
+  toml::table leaf;
+  leaf.insert("__v", *value.get("v"));
+  toml::table root;
+  toml::table* cur = &root;
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    cur->insert(parts[i], toml::table{});
+    cur = cur->get_as<toml::table>(parts[i]);
+  }
+  cur->insert(parts.back(), *leaf.get("__v"));
+  return root;
+}
+
+// Typed readers with one-line errors naming the key.
+struct Reader {
+  const toml::table& t;
+  const std::string& source;
+
+  const toml::node& node(const std::string& key) const {
+    auto n = t.at_path(key);
+    if (!n) fail(source, key, "missing");
+    return *n.node();
+  }
+  double number(const std::string& key, double lo, double hi, bool openLo = false) const {
+    const auto& n = node(key);
+    if (!n.is_number()) fail(source, key, fmt::format("expected a number, got {}", describe(n)));
+    const double v = n.value<double>().value();
+    if (!(openLo ? v > lo : v >= lo) || v > hi || !std::isfinite(v))
+      fail(source, key, fmt::format("expected a number in {}{}, {}], got {}", openLo ? "(" : "[", lo, hi, v));
+    return v;
+  }
+  int integer(const std::string& key, int lo, int hi) const {
+    const auto& n = node(key);
+    if (!n.is_integer()) fail(source, key, fmt::format("expected an integer, got {}", describe(n)));
+    const int64_t v = n.value<int64_t>().value();
+    if (v < lo || v > hi) fail(source, key, fmt::format("expected an integer in [{}, {}], got {}", lo, hi, v));
+    return static_cast<int>(v);
+  }
+  std::string string(const std::string& key) const {
+    const auto& n = node(key);
+    if (!n.is_string()) fail(source, key, fmt::format("expected a string, got {}", describe(n)));
+    return n.value<std::string>().value();
+  }
+  std::vector<double> numbers(const std::string& key, size_t count) const {
+    const auto& n = node(key);
+    const auto* a = n.as_array();
+    if (!a || a->size() != count)
+      fail(source, key, fmt::format("expected an array of {} numbers, got {}", count, describe(n)));
+    std::vector<double> out;
+    for (auto&& e : *a) {
+      if (!e.is_number()) fail(source, key, fmt::format("expected numbers, got {}", describe(n)));
+      out.push_back(e.value<double>().value());
+    }
+    return out;
+  }
+  glm::dvec3 vec3(const std::string& key) const {
+    auto v = numbers(key, 3);
+    return {v[0], v[1], v[2]};
+  }
+};
+
+void validate(Scene& s) {
+  const Reader r{s.resolved, s.source};
+  // [volume]
+  s.volume.generator = r.string("volume.generator");
+  s.volume.file = r.string("volume.file");
+  if (!s.volume.file.empty() && s.source != "<default>" && s.volume.file.is_relative()) {
+    // Relative volume paths are relative to the scene file.
+    const auto base = std::filesystem::path(s.source).parent_path();
+    if (!std::filesystem::exists(s.volume.file) && std::filesystem::exists(base / s.volume.file))
+      s.volume.file = base / s.volume.file;
+  }
+  if (!s.volume.file.empty()) s.volume.generator.clear();
+  if (s.volume.generator.empty() && s.volume.file.empty())
+    fail(s.source, "volume", "expected volume.generator or volume.file");
+  const auto size = r.numbers("volume.size", 3);
+  for (int i = 0; i < 3; ++i) {
+    if (size[i] < 2 || size[i] > 4096 || size[i] != std::floor(size[i]))
+      fail(s.source, "volume.size", fmt::format("expected three integers in [2, 4096], got {}", size[i]));
+    s.volume.size[i] = static_cast<int>(size[i]);
+  }
+  s.volume.cube = r.integer("volume.cube", 1, 4096);
+  s.volume.type = r.string("volume.type");
+  s.volume.seed = static_cast<unsigned>(r.integer("volume.seed", 0, 1 << 30));
+  // [camera]
+  s.camera.eye = r.vec3("camera.eye");
+  s.camera.look_at = r.vec3("camera.look_at");
+  s.camera.up = r.vec3("camera.up");
+  s.camera.fov_deg = r.number("camera.fov_deg", 0, 179, true);
+  const auto img = r.numbers("camera.image", 2);
+  for (int i = 0; i < 2; ++i) {
+    if (img[i] < 1 || img[i] > 16384 || img[i] != std::floor(img[i]))
+      fail(s.source, "camera.image", fmt::format("expected two integers in [1, 16384], got {}", img[i]));
+    s.camera.image[i] = static_cast<int>(img[i]);
+  }
+  // [render]
+  s.render.method = parseMethod(r.string("render.method"), s.source + ": render.method");
+  s.render.base_rate = r.number("render.base_rate", 0.125, 8);
+  s.render.early_termination = r.number("render.early_termination", 0, 1);
+  s.render.threads = r.integer("render.threads", 0, 256);
+  // [transfer]
+  const auto* pts = s.resolved.at_path("transfer.points").as_array();
+  if (!pts || pts->size() < 2) fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");
+  s.transfer.clear();
+  for (auto&& p : *pts) {
+    const auto* a = p.as_array();
+    if (!a || a->size() != 5) fail(s.source, "transfer.points", fmt::format("expected [density, r, g, b, a], got {}", describe(p)));
+    double v[5];
+    for (int i = 0; i < 5; ++i) {
+      auto x = (*a)[i].value<double>();
+      if (!x || *x < 0 || *x > 1) fail(s.source, "transfer.points", fmt::format("expected numbers in [0, 1], got {}", describe(p)));
+      v[i] = *x;
+    }
+    if (!s.transfer.empty() && v[0] < s.transfer.back().density)
+      fail(s.source, "transfer.points", "expected densities in increasing order");
+    s.transfer.push_back({v[0], {v[1], v[2], v[3], v[4]}});
+  }
+  // [light]
+  s.light.direction = r.vec3("light.direction");
+  if (glm::dvec3(0) == s.light.direction) fail(s.source, "light.direction", "expected a non-zero vector");
+  s.light.ambient = r.number("light.ambient", 0, 1);
+  s.light.diffuse = r.number("light.diffuse", 0, 1);
+  s.light.specular = r.number("light.specular", 0, 1);
+  s.light.shininess = r.number("light.shininess", 0, 1000);
+  // [datapath]
+  s.datapath.voxel_bits = r.integer("datapath.voxel_bits", 4, 16);
+  s.datapath.weight_bits = r.integer("datapath.weight_bits", 1, 15);
+  s.datapath.color_bits = r.integer("datapath.color_bits", 4, 16);
+  s.datapath.alpha_bits = r.integer("datapath.alpha_bits", 4, 16);
+  s.datapath.buffer_bits = r.integer("datapath.buffer_bits", 8, 24);
+  s.datapath.normal_bits = r.integer("datapath.normal_bits", 1, 8);
+  if (s.datapath.buffer_bits < s.datapath.color_bits || s.datapath.buffer_bits < s.datapath.alpha_bits)
+    fail(s.source, "datapath.buffer_bits", "expected at least color_bits and alpha_bits");
+  // [reference]
+  s.reference.supersample = r.integer("reference.supersample", 1, 8);
+  s.reference.step = r.number("reference.step", 0.01, 1);
+  // [arch] is checked by the array model.
+  if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
+}
+
+}  // namespace
+
+std::string methodName(Method m) {
+  switch (m) {
+    case Method::Under: return "under";
+    case Method::Over: return "over";
+    case Method::Er: return "er";
+    case Method::ErFrontToBack: return "er-f2b";
+  }
+  return "?";
+}
+
+Method parseMethod(const std::string& name, const std::string& where) {
+  for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack})
+    if (methodName(m) == name) return m;
+  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, got \"{}\"", where, name));
+}
+
+const char* defaultSceneToml() { return kDefaultScene; }
+
+Scene loadScene(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
+  Scene s;
+  s.resolved = toml::parse(std::string_view(kDefaultScene), std::string_view("<default>"));
+  s.source = "<default>";
+  if (!file.empty()) {
+    s.source = file.string();
+    std::ifstream in(file);
+    if (!in) throw Error(fmt::format("{}: cannot open scene file", file.string()));
+    std::stringstream text;
+    text << in.rdbuf();
+    toml::table t;
+    try {
+      t = toml::parse(text.str(), file.string());
+    } catch (const toml::parse_error& e) {
+      throw Error(fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line,
+                              e.source().begin.column, e.description()));
+    }
+    mergeInto(s.resolved, t, s.source, "", true);
+  }
+  for (const auto& o : overrides) mergeInto(s.resolved, overrideTable(o), "-p " + o, "", true);
+  validate(s);
+  return s;
+}
+
+std::string toToml(const Scene& scene) {
+  std::ostringstream os;
+  os << "# resolved ercube scene (defaults + " << scene.source << " + overrides)\n" << scene.resolved << "\n";
+  return os.str();
+}
+
+}  // namespace ercube

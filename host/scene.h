@@ -1,0 +1,80 @@
+#pragma once
+// A scene: what to render and how (docs/scene-format.md). A scene is built in three layers, each
+// overriding the one before: the embedded defaults, a TOML file, and `-p key=value` overrides.
+// The merged table is kept (`resolved`) so every run can write the scene it actually used.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+#include <toml++/toml.h>
+
+#include "host/volume.h"
+#include "rtl_model/numerics.h"
+
+namespace ercube {
+
+enum class Method { Under, Over, Er, ErFrontToBack };
+std::string methodName(Method m);
+Method parseMethod(const std::string& name, const std::string& where);  // throws Error
+
+struct TransferPoint {
+  double density;    // normalised density, 0..1
+  glm::dvec4 rgba;   // colour and opacity, each 0..1
+};
+
+struct Camera {
+  glm::dvec3 eye{0, 0, -64};
+  glm::dvec3 look_at{0, 0, 0};
+  glm::dvec3 up{0, 1, 0};
+  double fov_deg = 90;          // full vertical field of view
+  glm::ivec2 image{256, 256};   // final image width, height in pixels
+};
+
+struct RenderSettings {
+  Method method = Method::Er;
+  double base_rate = 1;          // rays per voxel at region rears (ER), or at the front / rear
+  double early_termination = 0;  // front-to-back: stop a ray at this opacity (0 = never)
+  int threads = 0;               // golden and reference renderers (0 = all cores)
+};
+
+struct Light {
+  glm::dvec3 direction{0.3, 0.5, -1};  // toward the light, world coordinates
+  double ambient = 0.25;
+  double diffuse = 0.65;
+  double specular = 0.35;
+  double shininess = 24;
+};
+
+struct ReferenceSettings {
+  int supersample = 2;   // rays per pixel along each image axis
+  double step = 0.25;    // sample spacing along the major axis, voxels
+};
+
+struct Scene {
+  std::string source;            // file name, or "<default>", for messages
+  VolumeSpec volume;
+  Camera camera;
+  RenderSettings render;
+  std::vector<TransferPoint> transfer;
+  Light light;
+  num::Datapath datapath;
+  ReferenceSettings reference;
+  toml::table arch;              // [arch] as given; rtl_model parameters are read from it by `ercube sim`
+  toml::table resolved;          // defaults + file + overrides, exactly what was used
+};
+
+// The embedded default scene (TOML text), also the source of every default value.
+const char* defaultSceneToml();
+
+// Loads `file` (or only the defaults when empty), applies `overrides` ("a.b=value", the value
+// written as in TOML; bare words are taken as strings) and validates everything.
+// Throws Error with "<file>: <key>: expected ..., got ..." on any problem.
+Scene loadScene(const std::filesystem::path& file, const std::vector<std::string>& overrides);
+
+// The resolved scene as TOML text.
+std::string toToml(const Scene& scene);
+
+}  // namespace ercube

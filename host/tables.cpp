@@ -1,0 +1,74 @@
+#include "host/tables.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+namespace ercube {
+
+glm::dvec4 evalTransfer(const std::vector<TransferPoint>& tf, double x) {
+  if (x <= tf.front().density) return tf.front().rgba;
+  for (size_t i = 1; i < tf.size(); ++i) {
+    if (x <= tf[i].density) {
+      const double span = tf[i].density - tf[i - 1].density;
+      const double t = span > 0 ? (x - tf[i - 1].density) / span : 1;
+      return glm::mix(tf[i - 1].rgba, tf[i].rgba, t);
+    }
+  }
+  return tf.back().rgba;
+}
+
+glm::dvec2 PhongModel::factors(glm::dvec3 n) const {
+  const double diffuse = params.ambient + params.diffuse * std::abs(glm::dot(n, light));
+  const double specular = params.specular * std::pow(std::abs(glm::dot(n, half)), params.shininess);
+  return {std::min(diffuse, 1.0), std::min(specular, 1.0)};
+}
+
+PhongModel phongModel(const Scene& scene, const Geometry& g) {
+  PhongModel p;
+  p.params = scene.light;
+  p.light = glm::normalize(g.frame.dirToSlice(scene.light.direction));
+  const glm::dvec3 toEye = -glm::normalize(g.frame.dirToSlice(scene.camera.look_at - scene.camera.eye));
+  p.half = glm::normalize(p.light + toEye);
+  return p;
+}
+
+ClassificationLut buildClassificationLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp) {
+  const int64_t vmax = num::unormMax(dp.voxel_bits), cmax = num::unormMax(dp.color_bits),
+                amax = num::unormMax(dp.alpha_bits);
+  ClassificationLut lut;
+  lut.rgba.resize(vmax + 1);
+  for (int64_t i = 0; i <= vmax; ++i) {
+    const glm::dvec4 c = evalTransfer(tf, double(i) / vmax);
+    for (int k = 0; k < 3; ++k) lut.rgba[i][k] = static_cast<uint16_t>(std::lround(c[k] * cmax));
+    lut.rgba[i][3] = static_cast<uint16_t>(std::lround(c[3] * amax));
+  }
+  return lut;
+}
+
+glm::dvec3 shadingCellNormal(int index, int normal_bits) {
+  if (index == 0) return glm::dvec3(0);
+  const int cells = 1 << normal_bits;
+  const int rest = index - 1;
+  const int face = rest / (cells * cells), ia = (rest / cells) % cells, ib = rest % cells;
+  const int axis = face / 2;
+  glm::dvec3 g;
+  g[axis] = (face % 2) ? -1.0 : 1.0;
+  g[(axis + 1) % 3] = -1 + 2.0 * ia / (cells - 1);
+  g[(axis + 2) % 3] = -1 + 2.0 * ib / (cells - 1);
+  return glm::normalize(g);
+}
+
+ShadingLut buildShadingLut(const PhongModel& phong, const num::Datapath& dp) {
+  const int64_t cmax = num::unormMax(dp.color_bits);
+  ShadingLut lut;
+  lut.entries.resize(num::shadingLutSize(dp.normal_bits));
+  for (size_t i = 0; i < lut.entries.size(); ++i) {
+    const glm::dvec2 f = i == 0 ? phong.ambientOnly() : phong.factors(shadingCellNormal(int(i), dp.normal_bits));
+    lut.entries[i] = {static_cast<uint16_t>(std::lround(f.x * cmax)), static_cast<uint16_t>(std::lround(f.y * cmax))};
+  }
+  return lut;
+}
+
+}  // namespace ercube

@@ -1,0 +1,45 @@
+#pragma once
+// The look-up tables the host loads into the datapath: classification (density -> RGBA, from the
+// scene's piecewise-linear transfer function) and Phong shading (gradient direction -> diffuse
+// and specular factors, for this frame's light and view). The exact functions they tabulate are
+// here too, for the double-precision renderers.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include "host/geometry.h"
+#include "host/scene.h"
+#include "rtl_model/numerics.h"
+
+namespace ercube {
+
+// The transfer function at normalised density x (linear between control points, clamped).
+glm::dvec4 evalTransfer(const std::vector<TransferPoint>& tf, double x);
+
+// Phong factors (ambient + diffuse |N.L|, specular |N.H|^n), two-sided, for a unit normal.
+struct PhongModel {
+  glm::dvec3 light{0, 0, -1};  // unit, slice coordinates
+  glm::dvec3 half{0, 0, -1};   // unit, slice coordinates
+  Light params;
+  glm::dvec2 factors(glm::dvec3 unit_normal) const;  // (ambient + diffuse, specular)
+  glm::dvec2 ambientOnly() const { return {params.ambient, 0}; }
+};
+PhongModel phongModel(const Scene& scene, const Geometry& g);
+
+struct ClassificationLut {
+  std::vector<std::array<uint16_t, 4>> rgba;  // [2^voxel_bits]: r, g, b in color_bits, a in alpha_bits
+};
+ClassificationLut buildClassificationLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp);
+
+struct ShadingLut {
+  std::vector<std::array<uint16_t, 2>> entries;  // [shadingLutSize]: diffuse, specular in color_bits
+};
+// The unit normal a shading-LUT cell stands for (cell 0 has none and returns 0).
+glm::dvec3 shadingCellNormal(int index, int normal_bits);
+ShadingLut buildShadingLut(const PhongModel& phong, const num::Datapath& dp);
+
+}  // namespace ercube

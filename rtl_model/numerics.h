@@ -1,0 +1,84 @@
+#pragma once
+// The fixed-point formats of the ercube datapath, defined once. The golden model (host/) and the
+// array (rtl_model/) share this header and nothing else of each other's arithmetic: each builds
+// its interpolation, compositing and merging from these primitives, so a rounding rule cannot
+// drift between them without the bit-exact check seeing it. docs/numerics.md explains each
+// format and rule; a raw shift or division in datapath code outside this header is a smell.
+#include <cstdint>
+
+namespace ercube::num {
+
+// Widths of the datapath, all scene parameters ([datapath] table).
+struct Datapath {
+  int voxel_bits = 8;    // U<voxel_bits> density, 0 .. 2^v - 1
+  int weight_bits = 8;   // U0.<weight_bits> interpolation weight, 1.0 = 2^w (never reached)
+  int color_bits = 8;    // unorm colour of a sample: 2^c - 1 means 1.0
+  int alpha_bits = 8;    // unorm opacity of a sample: 2^a - 1 means 1.0
+  int buffer_bits = 16;  // unorm colour and opacity of a ray in the compositing buffer
+  int normal_bits = 5;   // the shading LUT has 2^n x 2^n cells per cube-map face
+};
+
+// Ray positions in the slice plane: signed Q47.16 in an int64. The host computes each slice's
+// origin and ray step in this format; a ray's position is origin + index * step, exactly.
+inline constexpr int kPositionFracBits = 16;
+inline constexpr int64_t kPositionOne = int64_t{1} << kPositionFracBits;
+
+// Largest code of an unsigned normalised (unorm) value of `bits` bits: it stands for 1.0.
+constexpr int64_t unormMax(int bits) { return (int64_t{1} << bits) - 1; }
+
+// Arithmetic right shift by n >= 0 with rounding half up (toward +infinity): floor(x/2^n + 1/2).
+constexpr int64_t roundShift(int64_t x, int n) {
+  return n == 0 ? x : (x + (int64_t{1} << (n - 1))) >> n;
+}
+
+// floor(x / d) and ceil(x / d) for d > 0 and any sign of x.
+constexpr int64_t floorDiv(int64_t x, int64_t d) { return x >= 0 ? x / d : -((-x + d - 1) / d); }
+constexpr int64_t ceilDiv(int64_t x, int64_t d) { return -floorDiv(-x, d); }
+
+// round(x * num / den) for x, num >= 0 and den > 0, ties up: the one rule for rescaling unorm
+// values and multiplying them (a * b as unorm = scaleRound(a, b, max)).
+constexpr int64_t scaleRound(int64_t x, int64_t num, int64_t den) {
+  return (x * num + den / 2) / den;
+}
+
+constexpr int64_t clampTo(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+// Linear interpolation a + (b - a) * f / 2^fbits, rounded half up. The one rule for bilinear
+// interpolation: first along u (rows v and v+1), then along v.
+constexpr int64_t lerpRound(int64_t a, int64_t b, int64_t f, int fbits) {
+  return a + roundShift((b - a) * f, fbits);
+}
+
+// The 3-tap Bartlett weights (1, 2, 1) / 4 of §2.3, as integers; a 3x3 merge sums the products
+// (total 16) and divides once: roundShift(sum, kBartlettShift).
+inline constexpr int kBartlettTap[3] = {1, 2, 1};
+inline constexpr int kBartlettShift = 4;  // log2(16)
+
+// Splitting for front-to-back (§2.3): the midpoint of two rays, rounded half up; the centre of four.
+constexpr int64_t midpoint2(int64_t a, int64_t b) { return roundShift(a + b, 1); }
+constexpr int64_t midpoint4(int64_t a, int64_t b, int64_t c, int64_t d) { return roundShift(a + b + c + d, 2); }
+
+// Address of a gradient in the shading LUT: a cube map of the gradient direction. Cell 0 is the
+// "no gradient" entry (ambient only); otherwise the face is the component of largest magnitude
+// (ties to the lower axis) and its sign, and the two other components, divided by the largest,
+// are quantised to S = 2^normal_bits steps over [-1, 1]:
+//   index = 1 + (2 * axis + negative) * S^2 + i1 * S + i2,  i = round((g + |g_max|) (S-1) / (2 |g_max|)).
+constexpr int shadingLutSize(int normal_bits) { return 1 + 6 * (1 << normal_bits) * (1 << normal_bits); }
+
+constexpr int shadingIndex(int64_t g0, int64_t g1, int64_t g2, int normal_bits) {
+  const int64_t g[3] = {g0, g1, g2};
+  const int64_t mag[3] = {g0 < 0 ? -g0 : g0, g1 < 0 ? -g1 : g1, g2 < 0 ? -g2 : g2};
+  int axis = 0;
+  if (mag[1] > mag[axis]) axis = 1;
+  if (mag[2] > mag[axis]) axis = 2;
+  const int64_t m = mag[axis];
+  if (m == 0) return 0;
+  const int64_t cells = int64_t{1} << normal_bits;
+  const int64_t a = g[(axis + 1) % 3], b = g[(axis + 2) % 3];
+  const int64_t ia = ((a + m) * (cells - 1) + m) / (2 * m);
+  const int64_t ib = ((b + m) * (cells - 1) + m) / (2 * m);
+  const int face = 2 * axis + (g[axis] < 0 ? 1 : 0);
+  return static_cast<int>(1 + (face * cells + ia) * cells + ib);
+}
+
+}  // namespace ercube::num
