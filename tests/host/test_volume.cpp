@@ -307,7 +307,7 @@ TEST_F(DenReader, Errors) {
   const fs::path bad = write("brain.den", denFile(4, 3, 2, data, false, 0x1234));
   expectError([&] { ercube::readDen(bad, 8); }, {"brain.den", "not a VolPack .den file", "0x1234"});
   std::vector<unsigned char> t = denFile(4, 3, 2, data, false);
-  t.resize(t.size() - 1);
+  t.pop_back();
   const fs::path trunc = write("trunc.den", t);
   expectError([&] { ercube::readDen(trunc, 8); }, {"trunc.den", "truncated"});
   const fs::path hdr = write("hdr.den", std::vector<unsigned char>{1, 0, 5, 0});
