@@ -22,6 +22,7 @@ Module::Module(Simulator& sim, std::string name)
   if (name_.empty()) throw ModelError("module with an empty name");
   if (sim.find(path_)) throw ModelError("two modules named '" + path_ + "'");
   sim.modules_.push_back(this);
+  sim.byPath_[path_] = this;
   sim.active_.push_back(this);
   sim.elaborated_ = false;
 }
@@ -33,6 +34,7 @@ Module::Module(Module& parent, std::string name)
   if (sim_->find(path_)) throw ModelError("two modules named '" + path_ + "'");
   parent.children_.push_back(this);
   sim_->modules_.push_back(this);
+  sim_->byPath_[path_] = this;
   sim_->active_.push_back(this);
   sim_->elaborated_ = false;
 }
@@ -54,12 +56,17 @@ int Module::stallCause(std::string_view cause) {
 std::uint64_t Module::stallCycles() const {
   std::uint64_t n = 0;
   for (auto s : stalls_) n += s;
+  if (asleep_ && sleepCause_ >= 0) n += sim_->now_ - sleepSince_;  // the stretch so far
   return n;
 }
 
 std::uint64_t Module::stallCycles(std::string_view cause) const {
   for (std::size_t i = 0; i < causes_.size(); ++i)
-    if (causes_[i] == cause) return stalls_[i];
+    if (causes_[i] == cause) {
+      std::uint64_t n = stalls_[i];
+      if (asleep_ && sleepCause_ == int(i)) n += sim_->now_ - sleepSince_;
+      return n;
+    }
   return 0;
 }
 
@@ -140,9 +147,8 @@ Simulator::Simulator() = default;
 Simulator::~Simulator() { closeVcd(); }
 
 Module* Simulator::find(std::string_view path) const {
-  for (Module* m : modules_)
-    if (m->path() == path) return m;
-  return nullptr;
+  auto it = byPath_.find(std::string(path));
+  return it == byPath_.end() ? nullptr : it->second;
 }
 
 void Simulator::setEvaluationOrderSeed(std::uint64_t seed) {
@@ -167,6 +173,14 @@ void Simulator::pushWake(Cycle c, Module* m) {
                  [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
 }
 
+void Simulator::wakeUp(Module* m) {
+  if (m->sleepCause_ >= 0) m->stalls_[std::size_t(m->sleepCause_)] += now_ - m->sleepSince_;
+  m->sleepCause_ = -1;
+  m->asleep_ = false;
+  m->wake_ = kNever;
+  active_.push_back(m);
+}
+
 void Simulator::run(Cycle cycles) {
   Cycle end = (cycles > kNever - now_) ? kNever : now_ + cycles;
   runTo(end, nullptr);
@@ -185,7 +199,11 @@ void Simulator::processSleepers() {
     m->sleepRequested_ = false;
     Cycle limit = m->sleepLimit_;
     m->sleepLimit_ = kNever;
+    int cause = m->reqCause_;
+    m->reqCause_ = -1;
     if (!skipping_) continue;  // forced cycle-by-cycle: sleep is ignored
+    m->sleepSince_ = now_ + 1;
+    m->sleepCause_ = cause;
     Cycle w = limit <= now_ ? now_ + 1 : limit;
     for (const detail::WakeSource* s : m->wakeSources_) w = std::min(w, s->nextEventAfter(now_));
     m->asleep_ = true;
@@ -206,11 +224,7 @@ void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
   if (!skipping_) {
     // Forced mode: everybody evaluates, including modules that were asleep.
     for (Module* m : modules_)
-      if (m->asleep_) {
-        m->asleep_ = false;
-        m->wake_ = kNever;
-        active_.push_back(m);
-      }
+      if (m->asleep_) wakeUp(m);
     wakeHeap_.clear();
   }
   while (now_ < end) {
@@ -218,12 +232,7 @@ void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
       Wake w = wakeHeap_.front();
       std::pop_heap(wakeHeap_.begin(), wakeHeap_.end(), later);
       wakeHeap_.pop_back();
-      Module* m = w.m;
-      if (m->asleep_ && m->wake_ == w.cycle) {
-        m->asleep_ = false;
-        m->wake_ = kNever;
-        active_.push_back(m);
-      }
+      if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
     }
     if (active_.empty()) {
       // Nothing can happen before the next wake-up: skip the stretch in one step.
@@ -297,13 +306,17 @@ void Simulator::vcdCover(Cycle from, Cycle to) {
     for (std::size_t i = 0; i < t.vars.size(); ++i) t.values[i] = t.vars[i].value();
     t.writer->sample(a, t.values);
   }
-  if (to >= t.end) closeVcd();
+  if (to >= t.end) closeVcdAt(t.end);
 }
 
 void Simulator::closeVcd() {
+  if (vcd_) closeVcdAt(std::min(now_, vcd_->end));
+}
+
+void Simulator::closeVcdAt(Cycle at) {
   if (!vcd_ || vcd_->done || vcd_->path.empty()) return;
   Tracing& t = *vcd_;
-  if (t.writer) t.writer->finish(std::min(now_ + 1, t.end));
+  if (t.writer) t.writer->finish(at);
   t.done = true;
 }
 
@@ -318,7 +331,7 @@ Stats Simulator::stats() const {
     s.counter(p + ".idle").set(m->idleCycles());
     s.counter(p + ".stall").set(m->stallCycles());
     for (std::size_t i = 0; i < m->causes_.size(); ++i)
-      s.counter(p + ".stall." + m->causes_[i]).set(m->stalls_[i]);
+      s.counter(p + ".stall." + m->causes_[i]).set(m->stallCycles(m->causes_[i]));
   }
   for (const detail::ChannelBase* c : channels_) {
     s.counter(c->path() + ".words").set(c->words());

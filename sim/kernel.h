@@ -39,6 +39,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 #include "sim/stats.h"
@@ -116,7 +117,12 @@ public:
   // Stop being evaluated after this cycle until woken by: a word becoming visible on one of our
   // In ports, space being freed on one of our Out ports, a change of a watched register, or the
   // wake-up cycle. Contract: only sleep when evaluate() would do nothing until one of those.
+  // The cycles spent asleep count as idle, or, with a cause, as stalled on that cause (e.g. a
+  // module waiting for space in a full FIFO: sleep("out_full")). sleep(cause) also classes the
+  // current cycle as stall(cause) unless busy() was called.
   void sleep();
+  void sleep(std::string_view cause) { sleepStalled(stallCause(cause)); }
+  void sleepStalled(int causeId);
   void sleepUntil(Cycle wakeCycle);  // sleep, waking at wakeCycle at the latest
   void sleepFor(Cycle cycles) { sleepUntil(now() + cycles); }
   bool asleep() const { return asleep_; }
@@ -148,6 +154,9 @@ private:
   bool sleepRequested_ = false;
   Cycle sleepLimit_ = kNever;  // requested latest wake-up
   Cycle wake_ = kNever;        // scheduled wake-up while asleep
+  Cycle sleepSince_ = 0;       // first cycle asleep
+  int sleepCause_ = -1;        // stall cause of the asleep cycles (-1: idle)
+  int reqCause_ = -1;          // requested this cycle
   Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
   int markKind_ = 0;
   std::uint64_t busy_ = 0;
@@ -231,6 +240,8 @@ private:
   void pushWake(Cycle c, Module* m);
   void processSleepers();
   void vcdCover(Cycle from, Cycle to);
+  void closeVcdAt(Cycle t);
+  void wakeUp(Module* m);
   void markDirty(detail::Updatable* u) { dirty_.push_back(u); }
 
   Cycle now_ = 0;
@@ -240,6 +251,7 @@ private:
   bool shuffle_ = false;
   std::mt19937_64 rng_;
   std::vector<Module*> modules_;       // all, in construction order
+  std::unordered_map<std::string, Module*> byPath_;
   std::vector<Module*> active_;        // awake modules that evaluate
   std::vector<Module*> sleepers_;      // asked to sleep this cycle
   std::vector<detail::Updatable*> dirty_;
@@ -464,7 +476,9 @@ private:
     s.arrival = now + latency_;
     s.value = v;
     ++count_;
-    if (count_ > maxOcc_) maxOcc_ = count_;
+    // Occupancy as the writer sees it (pops of this cycle still count): order-independent.
+    std::size_t occ = count_ + (popStamp_ == now ? pops_ : 0);
+    if (occ > maxOcc_) maxOcc_ = occ;
     if (reader_->asleep_) sim_->schedule(reader_, now + latency_);
   }
   // Reader side.
@@ -484,11 +498,12 @@ private:
       popStamp_ = now;
       pops_ = 0;
     }
+    // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
+    if (writer_->asleep_ && count_ + pops_ == capacity_) sim_->schedule(writer_, now + 1);
     ++pops_;
     T v = std::move(ring_[head_].value);
     head_ = (head_ + 1) & mask_;
     --count_;
-    if (writer_->asleep_) sim_->schedule(writer_, now + 1);
     return v;
   }
   // Words the reader can see now (ignoring the per-cycle width limit).
@@ -505,8 +520,10 @@ private:
     }
     return kNever;
   }
+  // For a writer going to sleep at the end of cycle `now`: canPush() turns from false to true
+  // in now+1 if the channel is full (counting this cycle's pops) and something was popped.
   Cycle nextSpaceAfter(Cycle now) const {
-    return (popStamp_ == now && pops_ > 0) ? now + 1 : kNever;
+    return (popStamp_ == now && pops_ > 0 && count_ + pops_ >= capacity_) ? now + 1 : kNever;
   }
 
   std::vector<Slot> ring_;
@@ -595,6 +612,12 @@ inline void Module::sleep() {
     sleepRequested_ = true;
     sim_->sleepers_.push_back(this);
   }
+}
+
+inline void Module::sleepStalled(int causeId) {
+  stall(causeId);  // this cycle too (unless it was busy)
+  reqCause_ = causeId;
+  sleep();
 }
 
 inline void Module::sleepUntil(Cycle c) {
