@@ -83,7 +83,7 @@ Histogram& Module::histogram(const std::string& name, double lo, double hi, std:
 namespace detail {
 
 PortBase::PortBase(Module& owner, std::string name, bool isInput)
-    : owner_(&owner), path_(owner.path() + "." + std::move(name)), input_(isInput) {
+    : owner_(&owner), input_(isInput), path_(owner.path() + "." + std::move(name)) {
   owner.wakeSources_.push_back(this);
   owner.sim_->ports_.push_back(this);
   owner.sim_->elaborated_ = false;
@@ -91,8 +91,10 @@ PortBase::PortBase(Module& owner, std::string name, bool isInput)
 
 ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
                          std::size_t capacity)
-    : sim_(&sim), path_(std::move(path)), latency_(latency), width_(width),
-      capacity_(capacity ? capacity : std::size_t(latency + 1) * width) {
+    : sim_(&sim), width_(width), latency_(latency),
+      cap_(std::uint32_t(capacity ? capacity : std::size_t(latency + 1) * width)),
+      capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
+  if (capacity_ >= (std::size_t(1) << 31)) throw ModelError("channel '" + path_ + "': capacity too large");
   if (latency < 1) throw ModelError("channel '" + path_ + "': latency must be >= 1 cycle");
   if (width < 1) throw ModelError("channel '" + path_ + "': width must be >= 1 word per cycle");
   sim.channels_.push_back(this);

@@ -364,10 +364,10 @@ public:
 
 protected:
   friend class ChannelBase;
+  ChannelBase* channel_ = nullptr;  // hot: first after the vtable
   Module* owner_;
-  std::string path_;
   bool input_;
-  ChannelBase* channel_ = nullptr;
+  std::string path_;
 };
 
 class ChannelBase {
@@ -387,25 +387,28 @@ public:
   std::uint64_t words() const { return words_; }          // words pushed
   std::uint64_t transfers() const { return transfers_; }  // cycles with at least one push
   std::size_t maxOccupancy() const { return maxOcc_; }
-  virtual std::size_t occupancy() const = 0;              // words inside (in flight + waiting)
+  std::size_t occupancy() const { return count_; }      // words inside (in flight + waiting)
 
 protected:
   void bind(PortBase& from, PortBase& to);
   [[noreturn]] void failPush() const;
   [[noreturn]] void failPop() const;
 
+  // Hot state first (one or two cache lines), names and wiring last.
   Simulator* sim_;
-  std::string path_;
-  unsigned latency_, width_;
-  std::size_t capacity_;
-  PortBase* from_ = nullptr;
-  PortBase* to_ = nullptr;
+  Cycle pushStamp_ = kNever, popStamp_ = kNever;  // lazily reset per-cycle counts
+  unsigned pushes_ = 0, pops_ = 0;
+  unsigned width_, latency_;
+  std::uint32_t count_ = 0, head_ = 0, mask_ = 0;
+  std::uint32_t cap_;
   Module* writer_ = nullptr;
   Module* reader_ = nullptr;
   std::uint64_t words_ = 0, transfers_ = 0;
   std::size_t maxOcc_ = 0;
-  Cycle pushStamp_ = kNever, popStamp_ = kNever;  // lazily reset per-cycle counts
-  unsigned pushes_ = 0, pops_ = 0;
+  std::size_t capacity_;
+  PortBase* from_ = nullptr;
+  PortBase* to_ = nullptr;
+  std::string path_;
 };
 
 }  // namespace detail
@@ -426,8 +429,11 @@ public:
       : ChannelBase(sim, std::move(path), latency, width, capacity) {
     std::size_t n = 1;
     while (n < capacity_) n <<= 1;
-    ring_.resize(n);
-    mask_ = n - 1;
+    if (n > kInline) {
+      heap_ = std::make_unique<Slot[]>(n);
+      ring_ = heap_.get();
+    }
+    mask_ = std::uint32_t(n - 1);
   }
   Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1,
           std::size_t capacity = 0)
@@ -438,14 +444,12 @@ public:
   // Put a word in before the run (or between runs); it is visible to the reader immediately.
   void preload(const T& v) {
     if (sim_->current_) throw ModelError("channel '" + path_ + "': preload() during evaluate");
-    if (count_ + 1 > capacity_) throw ModelError("channel '" + path_ + "': preload beyond capacity");
+    if (count_ + 1 > cap_) throw ModelError("channel '" + path_ + "': preload beyond capacity");
     Slot& s = ring_[(head_ + count_) & mask_];
     s.arrival = sim_->now_;
     s.value = v;
     ++count_;
   }
-
-  std::size_t occupancy() const override { return count_; }
 
 private:
   friend class In<T>;
@@ -458,9 +462,9 @@ private:
   // Writer side.
   bool canPush() const {
     const Cycle now = sim_->now_;
-    std::size_t occ = count_ + (popStamp_ == now ? pops_ : 0);
+    std::uint32_t occ = count_ + (popStamp_ == now ? pops_ : 0);
     if (pushStamp_ == now && pushes_ >= width_) return false;
-    return occ < capacity_;
+    return occ < cap_;
   }
   void push(const T& v) {
     if (!canPush()) failPush();
@@ -499,7 +503,7 @@ private:
       pops_ = 0;
     }
     // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
-    if (writer_->asleep_ && count_ + pops_ == capacity_) sim_->schedule(writer_, now + 1);
+    if (writer_->asleep_ && count_ + pops_ == cap_) sim_->schedule(writer_, now + 1);
     ++pops_;
     T v = std::move(ring_[head_].value);
     head_ = (head_ + 1) & mask_;
@@ -523,11 +527,13 @@ private:
   // For a writer going to sleep at the end of cycle `now`: canPush() turns from false to true
   // in now+1 if the channel is full (counting this cycle's pops) and something was popped.
   Cycle nextSpaceAfter(Cycle now) const {
-    return (popStamp_ == now && pops_ > 0 && count_ + pops_ >= capacity_) ? now + 1 : kNever;
+    return (popStamp_ == now && pops_ > 0 && count_ + pops_ >= cap_) ? now + 1 : kNever;
   }
 
-  std::vector<Slot> ring_;
-  std::size_t mask_ = 0, head_ = 0, count_ = 0;
+  static constexpr std::size_t kInline = sizeof(Slot) <= 32 ? 4 : 1;
+  Slot* ring_ = inline_;
+  Slot inline_[kInline];  // small rings live inside the channel
+  std::unique_ptr<Slot[]> heap_;
 };
 
 // Fifo<T>: a bounded FIFO of `depth` words: a channel of latency 1 (a word pushed in cycle t can
