@@ -6,8 +6,11 @@
 //   sim_ring_bench                  all P in {4,16,64,256,1024}, one JSON line each
 //   sim_ring_bench --p 256          one P
 //   sim_ring_bench --scale 0.1      fewer cycles (quick check)
+//   sim_ring_bench --repeat 3       run every measurement 3 times, report the best (fastest)
+//   sim_ring_bench --ercube-only    skip SystemC (profiling the kernel)
 //   sim_ring_bench --systemc P C    (internal) run the SystemC sc_signal ring, print the rate
 //   sim_ring_bench --systemc-fifo P C   (internal) the same with sc_fifo
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -187,6 +190,8 @@ int realMain(int argc, char** argv) {
   ::setenv("SYSTEMC_DISABLE_COPYRIGHT_MESSAGE", "1", 1);
   std::vector<int> ps{4, 16, 64, 256, 1024};
   double scale = 1.0;
+  int repeat = 1;
+  bool systemc = true;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if ((a == "--systemc" || a == "--systemc-fifo") && i + 2 < argc) {
@@ -201,8 +206,12 @@ int realMain(int argc, char** argv) {
       ps = {std::atoi(argv[++i])};
     } else if (a == "--scale" && i + 1 < argc) {
       scale = std::atof(argv[++i]);
+    } else if (a == "--repeat" && i + 1 < argc) {
+      repeat = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--ercube-only") {
+      systemc = false;
     } else {
-      std::fprintf(stderr, "usage: %s [--p P] [--scale S]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--p P] [--scale S] [--repeat R] [--ercube-only]\n", argv[0]);
       return 2;
     }
   }
@@ -210,13 +219,23 @@ int realMain(int argc, char** argv) {
     // Enough module-cycles for ~1 s of ercube and a few seconds of SystemC at most.
     auto ec = std::uint64_t(std::max(1000.0, scale * 3e8 / p));
     auto sc = std::uint64_t(std::max(100.0, scale * 5e7 / p));
-    std::uint64_t checksum = 0;
-    double e = runErcube(p, ec, checksum);
-    double c = 0, cf = 0;
+    // Best of `repeat` runs each, ercube and SystemC interleaved: on a shared machine other load
+    // only ever slows a run down, so the fastest run is the least disturbed one.
+    std::vector<double> es, cs, cfs;
+    for (int r = 0; r < repeat; ++r) {
+      std::uint64_t checksum = 0;
+      es.push_back(runErcube(p, ec, checksum));
 #ifdef ERCUBE_HAVE_SYSTEMC
-    c = childSystemc(p, sc, "--systemc");
-    cf = childSystemc(p, sc, "--systemc-fifo");
+      if (systemc) {
+        cs.push_back(childSystemc(p, sc, "--systemc"));
+        cfs.push_back(childSystemc(p, sc, "--systemc-fifo"));
+      }
 #endif
+    }
+    auto best = [](const std::vector<double>& v) {
+      return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+    };
+    double e = best(es), c = best(cs), cf = best(cfs);
     // ratio: against the faster SystemC variant (sc_signal); ratio_fifo: against sc_fifo.
     std::printf("{\"p\": %d, \"ercube_cycles\": %llu, \"systemc_cycles\": %llu, "
                 "\"ercube_module_cycles_per_s\": %.4g, \"systemc_module_cycles_per_s\": %.4g, "
