@@ -91,9 +91,8 @@ PortBase::PortBase(Module& owner, std::string name, bool isInput)
 
 ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
                          std::size_t capacity)
-    : sim_(&sim), width_(width), latency_(latency),
-      cap_(std::uint32_t(capacity ? capacity : std::size_t(latency + 1) * width)),
-      capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
+    : sim_(&sim), cap_(std::uint32_t(capacity ? capacity : std::size_t(latency + 1) * width)),
+      width_(width), latency_(latency), capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
   if (capacity_ >= (std::size_t(1) << 31)) throw ModelError("channel '" + path_ + "': capacity too large");
   if (latency < 1) throw ModelError("channel '" + path_ + "': latency must be >= 1 cycle");
   if (width < 1) throw ModelError("channel '" + path_ + "': width must be >= 1 word per cycle");
@@ -124,7 +123,7 @@ void ChannelBase::bind(PortBase& from, PortBase& to) {
 
 void ChannelBase::failPush() const {
   const Cycle now = sim_->now_;
-  std::string why = (pushStamp_ == now && pushes_ >= width_)
+  std::string why = (pushStamp_ == now && std::uint32_t(tail_) - pushBase_ >= width_)
                         ? "more than width=" + std::to_string(width_) + " words in one cycle"
                         : "channel full (capacity " + std::to_string(capacity_) + ")";
   throw ModelError("module '" + writer_->path() + "' pushed to channel '" + path_ + "' in cycle " +
@@ -133,7 +132,7 @@ void ChannelBase::failPush() const {
 
 void ChannelBase::failPop() const {
   const Cycle now = sim_->now_;
-  std::string why = (popStamp_ == now && pops_ >= width_)
+  std::string why = (popStamp_ == now && std::uint32_t(head_) - popBase_ >= width_)
                         ? "more than width=" + std::to_string(width_) + " words in one cycle"
                         : "nothing visible (empty)";
   throw ModelError("module '" + reader_->path() + "' popped channel '" + path_ + "' in cycle " +
@@ -247,12 +246,18 @@ void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
     }
     if (shuffle_) std::shuffle(active_.begin(), active_.end(), rng_);
     if (vcd_) vcdCover(now_, now_ + 1);
-    for (Module* m : active_) {
+    // The active list does not change during the evaluate phase (sleep() and wake-ups are
+    // applied after it), and evaluate() cannot move the clock: hoist both out of the loop.
+    const Cycle now = now_;
+    Module* const* it = active_.data();
+    Module* const* const last = it + active_.size();
+    for (; it != last; ++it) {
+      Module* m = *it;
       current_ = m;
-      m->evaluate(now_);
+      m->evaluate(now);
     }
     current_ = nullptr;
-    evaluations_ += active_.size();
+    evaluations_ += std::uint64_t(last - active_.data());
     for (detail::Updatable* u : dirty_) u->commit();
     dirty_.clear();
     if (!sleepers_.empty()) processSleepers();

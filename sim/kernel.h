@@ -144,24 +144,26 @@ private:
   template <class T> friend class Register;
   template <class T> friend class Channel;
 
+  // Hot state first (what busy()/stall()/sleep() and the channels' wake-up checks touch: the
+  // first cache line after the vtable pointer), names and hierarchy last.
   Simulator* sim_;
+  Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
+  int markKind_ = 0;           // (not next to busy_: GCC would pair the stores in SSE)
+  bool asleep_ = false;
+  bool sleepRequested_ = false;
+  bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
+  std::uint64_t busy_ = 0;
+  Cycle wake_ = kNever;        // scheduled wake-up while asleep
+  Cycle sleepLimit_ = kNever;  // requested latest wake-up
+  int sleepCause_ = -1;        // stall cause of the asleep cycles (-1: idle)
+  int reqCause_ = -1;          // requested this cycle
+  Cycle sleepSince_ = 0;       // first cycle asleep
+  std::vector<std::uint64_t> stalls_;
+  std::vector<const detail::WakeSource*> wakeSources_;
   Module* parent_;
   std::string name_, path_;
   std::vector<Module*> children_;
-  std::vector<const detail::WakeSource*> wakeSources_;
-  bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
-  bool asleep_ = false;
-  bool sleepRequested_ = false;
-  Cycle sleepLimit_ = kNever;  // requested latest wake-up
-  Cycle wake_ = kNever;        // scheduled wake-up while asleep
-  Cycle sleepSince_ = 0;       // first cycle asleep
-  int sleepCause_ = -1;        // stall cause of the asleep cycles (-1: idle)
-  int reqCause_ = -1;          // requested this cycle
-  Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
-  int markKind_ = 0;
-  std::uint64_t busy_ = 0;
   std::vector<std::string> causes_;
-  std::vector<std::uint64_t> stalls_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -384,27 +386,35 @@ public:
   std::size_t capacity() const { return capacity_; }
   PortBase* writerPort() const { return from_; }
   PortBase* readerPort() const { return to_; }
-  std::uint64_t words() const { return words_; }          // words pushed
-  std::uint64_t transfers() const { return transfers_; }  // cycles with at least one push
+  std::uint64_t words() const { return tail_ - preloaded_; }  // words pushed
+  std::uint64_t transfers() const { return transfers_; }      // cycles with at least one push
   std::size_t maxOccupancy() const { return maxOcc_; }
-  std::size_t occupancy() const { return count_; }      // words inside (in flight + waiting)
+  std::size_t occupancy() const { return std::size_t(tail_ - head_); }  // in flight + waiting
 
 protected:
   void bind(PortBase& from, PortBase& to);
   [[noreturn]] void failPush() const;
   [[noreturn]] void failPop() const;
 
-  // Hot state first (one or two cache lines), names and wiring last.
+  // Words are numbered by two monotonic counters: tail_ (words ever put in, preloads included)
+  // and head_ (words ever popped); the ring index of word i is i & mask_. Per-cycle push/pop
+  // counts are lazily reset: pushBase_ / popBase_ are the (low 32 bits of) tail_ / head_ at the
+  // first push / pop of cycle pushStamp_ / popStamp_. The writer sees the occupancy as of the
+  // start of the cycle plus its own pushes: tail_ - (popStamp_ == now ? popBase_ : head_).
+  // Everything push/pop/canPush/canPop touch is in the first two cache lines.
   Simulator* sim_;
-  Cycle pushStamp_ = kNever, popStamp_ = kNever;  // lazily reset per-cycle counts
-  unsigned pushes_ = 0, pops_ = 0;
+  void* ring_ = nullptr;  // Slot<T>[mask_ + 1], set by Channel<T>
+  Cycle pushStamp_ = kNever, popStamp_ = kNever;
+  std::uint64_t tail_ = 0, head_ = 0;
+  std::uint32_t pushBase_ = 0, popBase_ = 0;
+  std::uint32_t mask_ = 0, cap_;
   unsigned width_, latency_;
-  std::uint32_t count_ = 0, head_ = 0, mask_ = 0;
-  std::uint32_t cap_;
+  std::uint32_t maxOcc_ = 0;
   Module* writer_ = nullptr;
   Module* reader_ = nullptr;
-  std::uint64_t words_ = 0, transfers_ = 0;
-  std::size_t maxOcc_ = 0;
+  std::uint64_t transfers_ = 0;
+  // Cold: names and wiring.
+  std::uint64_t preloaded_ = 0;
   std::size_t capacity_;
   PortBase* from_ = nullptr;
   PortBase* to_ = nullptr;
@@ -432,6 +442,8 @@ public:
     if (n > kInline) {
       heap_ = std::make_unique<Slot[]>(n);
       ring_ = heap_.get();
+    } else {
+      ring_ = inline_;
     }
     mask_ = std::uint32_t(n - 1);
   }
@@ -444,11 +456,12 @@ public:
   // Put a word in before the run (or between runs); it is visible to the reader immediately.
   void preload(const T& v) {
     if (sim_->current_) throw ModelError("channel '" + path_ + "': preload() during evaluate");
-    if (count_ + 1 > cap_) throw ModelError("channel '" + path_ + "': preload beyond capacity");
-    Slot& s = ring_[(head_ + count_) & mask_];
+    if (tail_ - head_ + 1 > cap_) throw ModelError("channel '" + path_ + "': preload beyond capacity");
+    Slot& s = slot(tail_);
     s.arrival = sim_->now_;
     s.value = v;
-    ++count_;
+    ++tail_;
+    ++preloaded_;
   }
 
 private:
@@ -458,68 +471,72 @@ private:
     Cycle arrival;
     T value;
   };
+  Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[i & mask_]; }
+  // Words in the channel as the writer sees them in cycle `now` (this cycle's pops not freed).
+  std::uint32_t writerOccupancy(Cycle now) const {
+    return std::uint32_t(tail_) - (popStamp_ == now ? popBase_ : std::uint32_t(head_));
+  }
 
   // Writer side.
   bool canPush() const {
     const Cycle now = sim_->now_;
-    std::uint32_t occ = count_ + (popStamp_ == now ? pops_ : 0);
-    if (pushStamp_ == now && pushes_ >= width_) return false;
-    return occ < cap_;
+    if (writerOccupancy(now) >= cap_) return false;
+    return pushStamp_ != now || std::uint32_t(tail_) - pushBase_ < width_;
   }
   void push(const T& v) {
-    if (!canPush()) failPush();
     const Cycle now = sim_->now_;
+    const std::uint32_t occ = writerOccupancy(now);
+    if (occ >= cap_) failPush();
     if (pushStamp_ != now) {
       pushStamp_ = now;
-      pushes_ = 0;
+      pushBase_ = std::uint32_t(tail_);
       ++transfers_;
+    } else if (std::uint32_t(tail_) - pushBase_ >= width_) {
+      failPush();
     }
-    ++pushes_;
-    ++words_;
-    Slot& s = ring_[(head_ + count_) & mask_];
+    Slot& s = slot(tail_);
     s.arrival = now + latency_;
     s.value = v;
-    ++count_;
+    ++tail_;
     // Occupancy as the writer sees it (pops of this cycle still count): order-independent.
-    std::size_t occ = count_ + (popStamp_ == now ? pops_ : 0);
-    if (occ > maxOcc_) maxOcc_ = occ;
-    if (reader_->asleep_) sim_->schedule(reader_, now + latency_);
+    if (occ + 1 > maxOcc_) maxOcc_ = occ + 1;
+    Module* r = reader_;
+    if (r->asleep_) sim_->schedule(r, now + latency_);
   }
   // Reader side.
   bool canPop() const {
     const Cycle now = sim_->now_;
-    if (count_ == 0 || ring_[head_].arrival > now) return false;
-    return popStamp_ != now || pops_ < width_;
+    if (head_ == tail_ || slot(head_).arrival > now) return false;
+    return popStamp_ != now || std::uint32_t(head_) - popBase_ < width_;
   }
   const T& peek() const {
     if (!canPop()) failPop();
-    return ring_[head_].value;
+    return slot(head_).value;
   }
   T pop() {
     if (!canPop()) failPop();
     const Cycle now = sim_->now_;
     if (popStamp_ != now) {
       popStamp_ = now;
-      pops_ = 0;
+      popBase_ = std::uint32_t(head_);
     }
     // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
-    if (writer_->asleep_ && count_ + pops_ == cap_) sim_->schedule(writer_, now + 1);
-    ++pops_;
-    T v = std::move(ring_[head_].value);
-    head_ = (head_ + 1) & mask_;
-    --count_;
+    // (Cheap test first: the channel is rarely full.)
+    if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) sim_->schedule(writer_, now + 1);
+    T v = std::move(slot(head_).value);
+    ++head_;
     return v;
   }
   // Words the reader can see now (ignoring the per-cycle width limit).
   std::size_t visible() const {
     const Cycle now = sim_->now_;
-    std::size_t n = 0;
-    while (n < count_ && ring_[(head_ + n) & mask_].arrival <= now) ++n;
-    return n;
+    std::uint64_t i = head_;
+    while (i != tail_ && slot(i).arrival <= now) ++i;
+    return std::size_t(i - head_);
   }
   Cycle nextArrivalAfter(Cycle now) const {
-    for (std::size_t i = 0; i < count_; ++i) {
-      Cycle a = ring_[(head_ + i) & mask_].arrival;
+    for (std::uint64_t i = head_; i != tail_; ++i) {
+      Cycle a = slot(i).arrival;
       if (a > now) return a;
     }
     return kNever;
@@ -527,11 +544,13 @@ private:
   // For a writer going to sleep at the end of cycle `now`: canPush() turns from false to true
   // in now+1 if the channel is full (counting this cycle's pops) and something was popped.
   Cycle nextSpaceAfter(Cycle now) const {
-    return (popStamp_ == now && pops_ > 0 && count_ + pops_ >= cap_) ? now + 1 : kNever;
+    return (popStamp_ == now && std::uint32_t(head_) != popBase_ &&
+            std::uint32_t(tail_) - popBase_ >= cap_)
+               ? now + 1
+               : kNever;
   }
 
   static constexpr std::size_t kInline = sizeof(Slot) <= 32 ? 4 : 1;
-  Slot* ring_ = inline_;
   Slot inline_[kInline];  // small rings live inside the channel
   std::unique_ptr<Slot[]> heap_;
 };
