@@ -468,7 +468,7 @@ private:
   friend class In<T>;
   friend class Out<T>;
   struct Slot {
-    Cycle arrival;
+    Cycle arrival = kNever;  // kNever while the slot is free: canPop() needs no emptiness test
     T value;
   };
   Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[i & mask_]; }
@@ -506,7 +506,7 @@ private:
   // Reader side.
   bool canPop() const {
     const Cycle now = sim_->now_;
-    if (head_ == tail_ || slot(head_).arrival > now) return false;
+    if (slot(head_).arrival > now) return false;  // also when empty (free slot: kNever)
     return popStamp_ != now || std::uint32_t(head_) - popBase_ < width_;
   }
   const T& peek() const {
@@ -523,7 +523,9 @@ private:
     // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
     // (Cheap test first: the channel is rarely full.)
     if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) sim_->schedule(writer_, now + 1);
-    T v = std::move(slot(head_).value);
+    Slot& s = slot(head_);
+    s.arrival = kNever;
+    T v = std::move(s.value);
     ++head_;
     return v;
   }
