@@ -27,4 +27,15 @@ struct InfoArgs {
 };
 int runInfo(const InfoArgs& args);
 
+struct SimArgs {
+  SceneArgs scene;
+  std::optional<int> pes;             // --pes (overrides arch.pes)
+  std::filesystem::path vcd;          // --vcd FILE
+  std::string trace;                  // --trace SIGNALS (comma-separated name fragments)
+  std::string window;                 // --window A:B
+  std::string fault;                  // --inject-fault SPEC
+  std::filesystem::path out = "out/sim";
+};
+int runSim(const SimArgs& args);
+
 }  // namespace ercube

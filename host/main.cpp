@@ -33,6 +33,16 @@ int main(int argc, char** argv) {
   addSceneOptions(infoCmd, info.scene);
   infoCmd->add_flag("--json", info.json, "one JSON object on standard output");
 
+  ercube::SimArgs simArgs;
+  auto* simCmd = app.add_subcommand("sim", "run the cycle-accurate PE array and check it bit for bit against the golden model");
+  addSceneOptions(simCmd, simArgs.scene);
+  simCmd->add_option("--pes", simArgs.pes, "number of PEs (overrides arch.pes)")->check(CLI::Range(1, 1024));
+  simCmd->add_option("--vcd", simArgs.vcd, "write a VCD waveform (stage valid/stall signals, first 10000 cycles)");
+  simCmd->add_option("--trace", simArgs.trace, "comma-separated fragments of the signal names to trace");
+  simCmd->add_option("--window", simArgs.window, "cycle window A:B of the waveform");
+  simCmd->add_option("--inject-fault", simArgs.fault, "flip one bit: link|buffer[@CYCLE][:PE]");
+  simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -42,6 +52,7 @@ int main(int argc, char** argv) {
   try {
     if (*renderCmd) return ercube::runRender(render);
     if (*infoCmd) return ercube::runInfo(info);
+    if (*simCmd) return ercube::runSim(simArgs);
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::kExitFailure;

@@ -1,0 +1,138 @@
+#include "rtl_model/array.h"
+
+#include <algorithm>
+#include <chrono>
+#include <sstream>
+#include <stdexcept>
+
+#include "rtl_model/skew.h"
+
+namespace ercube::rtl {
+
+std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxels, int sx, int sy, int sz, int pes) {
+  std::vector<std::vector<uint16_t>> mem(pes, std::vector<uint16_t>(size_t(skewedModuleWords(sx, sy, sz, pes)), 0));
+  size_t i = 0;
+  for (int z = 0; z < sz; ++z)
+    for (int y = 0; y < sy; ++y)
+      for (int x = 0; x < sx; ++x, ++i) mem[skewedModule(x, y, z, pes)][size_t(skewedAddress(x, y, z, sx, sy, pes))] = voxels[i];
+  return mem;
+}
+
+Array::Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory)
+    : program_(program), arch_(arch), control_(program, arch.pes) {
+  if (arch.pes < 1 || arch.pes > 1024) throw std::invalid_argument("arch.pes: expected 1 .. 1024");
+  top_ = std::make_unique<sim::Module>(sim_, "array");
+  for (int k = 0; k < arch.pes; ++k) {
+    pes_.push_back(std::make_unique<ProcessingElement>(*top_, k, control_, arch_));
+    pes_.back()->memory.words = std::move(memory[size_t(k)]);
+  }
+  // The ring: pe[k].right_out -> pe[k+1].left_in and pe[k+1].left_out -> pe[k].right_in.
+  for (int k = 0; k < arch.pes; ++k) {
+    ProcessingElement& a = *pes_[size_t(k)];
+    ProcessingElement& b = *pes_[size_t(control_.right(k))];
+    auto r = std::make_unique<sim::Channel<Message>>(sim_, a.path() + ".link_right", arch.link_latency, arch.link_width);
+    r->connect(a.link.right_out, b.link.left_in);
+    auto l = std::make_unique<sim::Channel<Message>>(sim_, b.path() + ".link_left", arch.link_latency, arch.link_width);
+    l->connect(b.link.left_out, a.link.right_in);
+    ring_.push_back(std::move(r));
+    ring_.push_back(std::move(l));
+  }
+}
+
+Array::~Array() = default;
+
+ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
+                       std::function<void(sim::Cycle)> progress) {
+  ArrayResult result;
+  // Fault injection: one bit of one word, on a link or in the baseplane buffer.
+  bool injected = false;
+  const int topBit = program_.datapath.buffer_bits - 1;
+  const int targetLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
+  if (fault) {
+    for (auto& pe : pes_) {
+      if (fault->pe >= 0 && fault->pe != pe->index) continue;
+      if (fault->where == FaultSpec::Where::Link) {
+        pe->link.on_send = [&, f = *fault](Message& m, int pe, sim::Cycle now) {
+          if (injected || now < f.cycle || m.kind != MsgKind::RayState || m.level != targetLevel) return;
+          m.value[0] ^= int64_t{1} << topBit;
+          injected = true;
+          std::ostringstream os;
+          os << "link: bit " << topBit << " of the red channel of ray (" << m.a << ", " << m.b << ") of level "
+             << m.level << " sent by pe[" << pe << "] to pe[" << m.dst << "] at cycle " << now;
+          result.fault = os.str();
+        };
+      } else {
+        pe->readout.on_write = [&, f = *fault, idx = pe->index](FinalWord& w, sim::Cycle now) {
+          if (injected || now < f.cycle) return;
+          w.value[0] ^= int64_t{1} << topBit;
+          injected = true;
+          std::ostringstream os;
+          os << "buffer: bit " << topBit << " of the red channel of baseplane ray (" << w.m << ", " << w.n
+             << ") in pe[" << idx << "] at cycle " << now;
+          result.fault = os.str();
+        };
+      }
+    }
+  }
+  if (!wave.file.empty()) {
+    sim_.traceVcd(wave.file, wave.begin, wave.end);
+    for (auto& pe : pes_)
+      for (sim::Module* m : pe->stages()) {
+        auto wanted = [&](const std::string& name) {
+          if (wave.signals.empty()) return true;
+          return std::any_of(wave.signals.begin(), wave.signals.end(), [&](const std::string& s) { return name.find(s) != std::string::npos; });
+        };
+        // valid: the stage did work this cycle; stall: it was stalled (any cause).
+        auto lastBusy = std::make_shared<uint64_t>(0);
+        auto lastStall = std::make_shared<uint64_t>(0);
+        if (wanted(m->path() + ".valid"))
+          sim_.trace(m->path() + ".valid", 1, [m, lastBusy] {
+            const uint64_t b = m->busyCycles(), v = b != *lastBusy;
+            *lastBusy = b;
+            return v;
+          });
+        if (wanted(m->path() + ".stall"))
+          sim_.trace(m->path() + ".stall", 1, [m, lastStall] {
+            const uint64_t s = m->stallCycles(), v = s != *lastStall;
+            *lastStall = s;
+            return v;
+          });
+      }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  size_t firstUnfinished = 0;
+  result.cycles = sim_.runUntil([&] {
+    if (progress && (sim_.now() & 0xFFFF) == 0) progress(sim_.now());
+    while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
+    return firstUnfinished == pes_.size();
+  }, maxCycles);
+  result.sim_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sim_.closeVcd();
+  if (firstUnfinished != pes_.size()) {
+    std::ostringstream os;
+    os << "array did not finish within " << result.cycles << " cycles (pe[" << firstUnfinished << "] still busy)";
+    throw std::runtime_error(os.str());
+  }
+  // Host interface: read the baseplane out of every PE.
+  const LevelRegs& front = program_.levels.front();
+  result.width = std::max(0, front.m_hi - front.m_lo + 1);
+  result.height = std::max(0, front.n_hi - front.n_lo + 1);
+  result.baseplane.assign(size_t(result.width) * result.height, RayValue{0, 0, 0, 0});
+  result.baseplane_pe.assign(result.baseplane.size(), -1);
+  for (auto& pe : pes_)
+    pe->readout.buffer().forEach([&](uint64_t key, const RayValue& v) {
+      const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
+      if (m < front.m_lo || m > front.m_hi || n < front.n_lo || n > front.n_hi) return;
+      const size_t i = size_t(n - front.n_lo) * result.width + (m - front.m_lo);
+      result.baseplane[i] = v;
+      result.baseplane_pe[i] = int16_t(pe->index);
+    });
+  result.level_end.assign(size_t(program_.levelCount()), 0);
+  for (auto& pe : pes_)
+    for (size_t i = 0; i < result.level_end.size(); ++i)
+      result.level_end[i] = std::max(result.level_end[i], pe->composite.levelEndCycles()[i]);
+  result.stats = sim_.stats();
+  return result;
+}
+
+}  // namespace ercube::rtl

@@ -1,0 +1,71 @@
+#pragma once
+// The PE array and its host interface. The host loads each PE's voxel memory (the skewed volume),
+// the LUTs and the register file (Program), runs the clock until every PE reports its part of
+// the baseplane finished, and reads the baseplane out. PEs are connected in a ring by channels
+// to their left and right neighbours only.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rtl_model/control.h"
+#include "rtl_model/params.h"
+#include "rtl_model/pe.h"
+#include "rtl_model/program.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+// A deliberate single-bit error, to show that the bit-exact check can fail.
+struct FaultSpec {
+  enum class Where { Link, Buffer } where = Where::Link;
+  sim::Cycle cycle = 0;  // first cycle at which it may strike
+  int pe = -1;           // -1: any PE
+};
+
+struct Waveform {
+  std::string file;                   // empty: no VCD
+  std::vector<std::string> signals;   // substrings of signal names; empty: every stage's valid/stall
+  sim::Cycle begin = 0, end = 10000;
+};
+
+struct ArrayResult {
+  int width = 0, height = 0;          // baseplane rays (front level range)
+  std::vector<RayValue> baseplane;    // row-major from ray (m_lo, n_lo)
+  std::vector<int16_t> baseplane_pe;  // the PE each ray was read from (-1: none, an empty ray)
+  sim::Cycle cycles = 0;
+  double sim_seconds = 0;
+  std::string fault;                  // what was flipped, if anything
+  sim::Stats stats;                   // every counter of the run
+  std::vector<sim::Cycle> level_end;  // per level: cycle at which the last PE finished it
+};
+
+class Array {
+ public:
+  // memory[k] is PE k's memory image (skew.h).
+  Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory);
+  ~Array();
+
+  // `progress` (optional) is called now and then with the current cycle.
+  ArrayResult run(const Waveform& waveform = {}, std::optional<FaultSpec> fault = std::nullopt,
+                  sim::Cycle maxCycles = sim::kNever, std::function<void(sim::Cycle)> progress = {});
+
+  int pes() const { return int(pes_.size()); }
+  sim::Simulator& simulator() { return sim_; }
+
+ private:
+  const Program& program_;
+  ArchParams arch_;
+  Control control_;
+  sim::Simulator sim_;
+  std::unique_ptr<sim::Module> top_;
+  std::vector<std::unique_ptr<ProcessingElement>> pes_;
+  std::vector<std::unique_ptr<sim::Channel<Message>>> ring_;
+};
+
+// Host-side helper: the skewed memory images of a volume stored x fastest, then y, then z.
+std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxels, int sx, int sy, int sz, int pes);
+
+}  // namespace ercube::rtl

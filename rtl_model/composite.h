@@ -1,0 +1,60 @@
+#pragma once
+// Compositing: each sample is composited into its ray's entry of the PE's compositing buffer,
+// back to front (over) or front to back (under, with early ray termination). The entry then
+// moves to the PE of the ray's next sample (through the loopback when that is this PE, over the
+// links otherwise); after a ray's last sample in a level it is retired into the next phase's
+// accumulators (§2.3) or, on the front level, into the baseplane readout. A sample whose ray has
+// not arrived yet stalls (the read-modify-write hazard). At the end of a level the rays the
+// level never sampled are retired too, and this PE's barrier token follows them.
+#include <deque>
+
+#include "rtl_model/control.h"
+#include "rtl_model/messages.h"
+#include "rtl_model/store.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+class Composite : public sim::Module {
+ public:
+  struct Params {
+    unsigned throughput = 1;
+  };
+  Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
+
+  sim::In<SampleToken> samples{*this, "samples"};
+  sim::In<Message> rays{*this, "rays"};          // ray states from other PEs
+  sim::In<Deposit> deposits{*this, "deposits"};  // merged or split rays
+  sim::In<Message> loop_in{*this, "loop_in"};    // own ray states, after the stage latency
+  sim::Out<Message> loop_out{*this, "loop_out"};
+  sim::Out<Message> to_link{*this, "to_link"};
+  sim::Out<Message> to_merge{*this, "to_merge"};
+  sim::Out<FinalWord> to_readout{*this, "to_readout"};
+
+  KeyedStore<RayValue>& buffer() { return buffer_; }
+  const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
+  void evaluate(sim::Cycle now) override;
+
+ private:
+  void retire(int level, int m, int n, const RayValue& value);
+  void sendContribution(int phase, int level, int m, int n, const RayValue& value);
+  bool flushOutputs();
+  void endLevel(int level);
+
+  const Control& control_;
+  int pe_;
+  Params params_;
+  KeyedStore<RayValue> buffer_;
+  std::deque<Message> toLink_, toMerge_, loop_;
+  std::deque<FinalWord> toReadout_;
+  int readyLevel_ = -1;    // the last level whose deposits are complete
+  int firstLevel_;         // processed first: starts without deposits
+  int currentLevel_;
+  bool finished_ = false;
+  std::vector<sim::Cycle> levelEnd_;
+  int hazardStall_, barrierStall_, outStall_;
+  sim::Counter& composited_;
+  sim::Counter& hops_;
+};
+
+}  // namespace ercube::rtl

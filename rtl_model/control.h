@@ -1,0 +1,68 @@
+#pragma once
+// The PEs' control logic: which PE owns a voxel or a sample, where a ray goes next, and which
+// merge (or split) phase follows a level. These are pure functions of the register file and P,
+// the same in every PE, like address generators in hardware.
+#include <cstdint>
+
+#include "rtl_model/numerics.h"
+#include "rtl_model/program.h"
+#include "rtl_model/skew.h"
+
+namespace ercube::rtl {
+
+class Control {
+ public:
+  Control(const Program& program, int pes) : p_(program), pes_(pes) {}
+
+  const Program& program() const { return p_; }
+  int pes() const { return pes_; }
+
+  // Processing position t of slice s, and back.
+  int sliceOrder(int s) const { return p_.backToFront() ? p_.ns - 1 - s : s; }
+  int sliceAt(int t) const { return p_.backToFront() ? p_.ns - 1 - t : t; }
+
+  // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v.
+  int owner(int u, int v, int s) const {
+    return floorMod(int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s), pes_);
+  }
+
+  // A sample at column c, row r (the voxel at or below-left of its position) is computed by the
+  // owner of voxel (c + 1, r): its four corners then sit on that PE and its two neighbours.
+  static int column(const SliceRegs& sr, int m) { return int((sr.origin_u + m * sr.step) >> num::kPositionFracBits); }
+  static int row(const SliceRegs& sr, int n) { return int((sr.origin_v + n * sr.step) >> num::kPositionFracBits); }
+  int samplePe(const SliceRegs& sr, int m, int n) const { return owner(column(sr, m) + 1, row(sr, n), sr.slice); }
+
+  // Position in the level's processing order of the next slice after `index` that samples ray
+  // (m, n), or -1.
+  int nextSample(int level, int index, int m, int n) const;
+  // True when no slice before `index` in the level samples ray (m, n).
+  bool firstSample(int level, int index, int m, int n) const;
+
+  // The PE where ray (m, n) of a level starts: that of its first sample, or, for a ray the level
+  // never samples, a holding PE near its position (it only passes through to the next phase).
+  int anchorPe(int level, int m, int n) const;
+  int holdingPe(int level, int m, int n) const;
+
+  // Routing on the ring: a message from src to dst goes right when that is not longer.
+  bool goesRight(int src, int dst) const { return floorMod(int64_t(dst) - src, pes_) <= pes_ / 2; }
+  int right(int pe) const { return floorMod(pe + 1, pes_); }
+  int left(int pe) const { return floorMod(pe - 1, pes_); }
+
+  // Phases: the barriers between levels. Back to front: phase p merges level L-1-p into L-2-p.
+  // Front to back: phases 0 .. L-2 split level p into p+1; then L-1 more merge level L-1-q into
+  // L-2-q (q = p - (L-1)) down to the baseplane.
+  struct Phase {
+    int from = 0, to = 0;
+    bool split = false;
+  };
+  int phaseCount() const;
+  Phase phase(int p) const;
+  // The phase that ends a level after its samples, or -1 when the level is the last processed.
+  int phaseAfterLevel(int level) const;
+
+ private:
+  const Program& p_;
+  int pes_;
+};
+
+}  // namespace ercube::rtl

@@ -1,0 +1,60 @@
+#include "rtl_model/fetch.h"
+
+#include "rtl_model/skew.h"
+
+namespace ercube::rtl {
+
+Fetch::Fetch(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), stallLead_(stallCause("slice_buffer_full")) {
+  advanceToNeeded();
+  startRow();
+}
+
+bool Fetch::needed(int t) const {
+  const auto& has = control_.program().slice_has_samples;
+  const int s = control_.sliceAt(t);
+  return has[s] || (s > 0 && has[s - 1]) || (s + 1 < int(has.size()) && has[s + 1]);
+}
+
+void Fetch::advanceToNeeded() {
+  while (t_ < control_.program().ns && !needed(t_)) ++t_;
+}
+
+// The first column of row v_ this PE owns: u = (pe - v - s') mod P (skew.h).
+void Fetch::startRow() {
+  if (done()) return;
+  const int s = control_.sliceAt(t_);
+  u_ = floorMod(int64_t(pe_) - control_.owner(0, v_, s), control_.pes());
+}
+
+void Fetch::evaluate(sim::Cycle) {
+  const Program& p = control_.program();
+  unsigned issued = 0;
+  while (issued < params_.bandwidth && !done()) {
+    if (t_ > gradient_slice->read() + int(params_.slice_lead)) return issued ? busy() : sleepStalled(stallLead_);
+    if (u_ >= p.nu) {  // row finished
+      if (++v_ >= p.nv) {
+        v_ = 0;
+        ++t_;
+        advanceToNeeded();
+      }
+      startRow();
+      continue;
+    }
+    if (!request.canPush()) return issued ? busy() : sleep("out_full");
+    const int s = control_.sliceAt(t_);
+    int xyz[3];
+    xyz[p.axis[0]] = u_;
+    xyz[p.axis[1]] = v_;
+    xyz[p.axis[2]] = p.flip_s ? p.ns - 1 - s : s;
+    MemoryRequest r;
+    r.voxel = {t_, u_, v_, 0};
+    r.address = skewedAddress(xyz[0], xyz[1], xyz[2], p.volume_size[0], p.volume_size[1], control_.pes());
+    request.push(r);
+    u_ += control_.pes();
+    ++issued;
+  }
+  if (issued) busy(); else if (done()) sleep();
+}
+
+}  // namespace ercube::rtl

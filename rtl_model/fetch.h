@@ -1,0 +1,37 @@
+#pragma once
+// Fetch: the address generator of a PE's voxel memory. It walks the slices in processing order,
+// rows in order and, in each row, the columns this PE owns under the skew, and requests each
+// voxel. It runs at most `slice_lead` slices ahead of the gradient stage (the slice buffers).
+#include "rtl_model/control.h"
+#include "rtl_model/memory.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+class Fetch : public sim::Module {
+ public:
+  struct Params {
+    unsigned bandwidth = 1;   // requests per cycle
+    unsigned slice_lead = 2;  // slices ahead of the gradient stage
+  };
+  Fetch(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
+
+  sim::Out<MemoryRequest> request{*this, "request"};
+  const sim::Register<int>* gradient_slice = nullptr;  // the gradient stage's current slice t
+
+  bool done() const { return t_ >= control_.program().ns; }
+  void evaluate(sim::Cycle) override;
+
+ private:
+  bool needed(int t) const;  // the slice, or a neighbour, is sampled
+  void advanceToNeeded();
+  void startRow();
+
+  const Control& control_;
+  int pe_;
+  Params params_;
+  int t_ = 0, v_ = 0, u_ = 0;  // next voxel to request
+  int stallLead_;
+};
+
+}  // namespace ercube::rtl

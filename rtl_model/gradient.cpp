@@ -1,0 +1,77 @@
+#include "rtl_model/gradient.h"
+
+namespace ercube::rtl {
+
+Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& control, Params params)
+    : sim::Module(parent, name), control_(control), params_(params),
+      neighbourBuffer_(*this, "neighbour_buffer", 2), operandStall_(stallCause("operand")),
+      leadStall_(stallCause("record_buffer_full")), records_(counter("records")) {}
+
+int32_t Gradient::density(int t, int u, int v) {
+  const Program& p = control_.program();
+  if (t < 0 || t >= p.ns || u < 0 || v < 0 || u >= p.nu || v >= p.nv) return 0;
+  const int32_t* d = neighbourBuffer_.find(voxelKey(t, u, v));
+  return d ? *d : -1;
+}
+
+// Slices before t-1 are no longer needed by any gradient of slice t or later.
+void Gradient::advanceSlice(int t) {
+  if (t == current_) return;
+  current_ = t;
+  slice.write(t);
+  neighbourBuffer_.eraseIf([&](uint64_t key, const int32_t&) { return int(key >> 40) < t - 1; });
+}
+
+void Gradient::evaluate(sim::Cycle) {
+  bool worked = false;
+  // The slice buffers accept every arriving word.
+  while (neighbours.canPop()) {
+    const VoxelWord w = neighbours.pop();
+    neighbourBuffer_.put(voxelKey(w.t, w.u, w.v), w.density);
+    worked = true;
+  }
+  while (own.canPop()) {
+    sliceBuffer_.push_back(own.pop());
+    worked = true;
+  }
+  const Program& p = control_.program();
+  int blocked = -1;
+  for (unsigned done = 0; done < params_.throughput && !sliceBuffer_.empty();) {
+    const VoxelWord w = sliceBuffer_.front();
+    const int s = control_.sliceAt(w.t);
+    if (!p.slice_has_samples[s]) {  // read only for the neighbours' gradients
+      sliceBuffer_.pop_front();
+      continue;
+    }
+    if (w.t > interp_slice->read() + int(params_.slice_lead)) {
+      blocked = leadStall_;
+      break;
+    }
+    advanceSlice(w.t);
+    // g_s = d(s+1) - d(s-1); in processing order s+1 is t-1 back to front, t+1 front to back.
+    const int ahead = p.backToFront() ? -1 : 1;
+    const int32_t du0 = density(w.t, w.u - 1, w.v), du1 = density(w.t, w.u + 1, w.v);
+    const int32_t dv0 = density(w.t, w.u, w.v - 1), dv1 = density(w.t, w.u, w.v + 1);
+    const int32_t ds0 = density(w.t - ahead, w.u, w.v), ds1 = density(w.t + ahead, w.u, w.v);
+    if (du0 < 0 || du1 < 0 || dv0 < 0 || dv1 < 0 || ds0 < 0 || ds1 < 0) {
+      blocked = operandStall_;
+      break;
+    }
+    if (!to_interp.canPush() || !to_link.canPush()) {
+      blocked = stallCause("out_full");
+      break;
+    }
+    const VoxelRecord r{w.t, w.u, w.v, w.density, {du1 - du0, dv1 - dv0, ds1 - ds0}};
+    to_interp.push(r);
+    to_link.push(r);
+    records_.add();
+    sliceBuffer_.pop_front();
+    worked = true;
+    ++done;
+  }
+  if (worked) busy();
+  if (blocked >= 0) sleepStalled(blocked);
+  else if (sliceBuffer_.empty()) sleep();
+}
+
+}  // namespace ercube::rtl

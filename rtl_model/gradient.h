@@ -1,0 +1,46 @@
+#pragma once
+// Gradient estimation: central differences on the voxel grid (golden model: host/golden.cpp).
+// A PE owns voxel (u, v, s); under the skew its six neighbours belong to the PEs on its left and
+// right, which send every voxel they read over the links. Own voxels wait in the slice buffer
+// until the neighbours of the next processed slice have arrived. Records (density and gradient)
+// go to the PE's own interpolation stage and to both neighbours.
+#include <deque>
+
+#include "rtl_model/control.h"
+#include "rtl_model/messages.h"
+#include "rtl_model/store.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+class Gradient : public sim::Module {
+ public:
+  struct Params {
+    unsigned throughput = 1;
+    unsigned slice_lead = 2;  // slices ahead of the interpolation stage (record buffers)
+  };
+  Gradient(sim::Module& parent, const std::string& name, const Control& control, Params params);
+
+  sim::In<VoxelWord> own{*this, "own"};              // from this PE's memory
+  sim::In<VoxelWord> neighbours{*this, "neighbours"};  // from the link
+  sim::Out<VoxelRecord> to_interp{*this, "to_interp"};
+  sim::Out<VoxelRecord> to_link{*this, "to_link"};
+  sim::Register<int> slice{*this, "slice", 0};     // slice t being worked on (for fetch)
+  const sim::Register<int>* interp_slice = nullptr;
+
+  void evaluate(sim::Cycle) override;
+
+ private:
+  int32_t density(int t, int u, int v);  // a neighbour's voxel, or 0 outside; -1 if not arrived
+  void advanceSlice(int t);
+
+  const Control& control_;
+  Params params_;
+  std::deque<VoxelWord> sliceBuffer_;  // own voxels, in order
+  KeyedStore<int32_t> neighbourBuffer_;
+  int current_ = 0;
+  int operandStall_, leadStall_;
+  sim::Counter& records_;
+};
+
+}  // namespace ercube::rtl

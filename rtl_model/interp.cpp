@@ -1,0 +1,125 @@
+#include "rtl_model/interp.h"
+
+#include "rtl_model/numerics.h"
+
+namespace ercube::rtl {
+
+Interp::Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", 8),
+      operandStall_(stallCause("operand")), outStall_(stallCause("out_full")), sampleCount_(counter("samples")) {
+  const int L = control.program().levelCount();
+  for (int i = 0; i < L; ++i) levelOrder_.push_back(control.program().backToFront() ? L - 1 - i : i);
+}
+
+// Moves to the next slice (or emits the end-of-level marker) and lists this PE's samples in it.
+void Interp::enterSlice() {
+  samples_.clear();
+  next_ = 0;
+  while (!done()) {
+    const LevelRegs& level = control_.program().levels[levelOrder_[levelPos_]];
+    if (++index_ < int(level.slices.size())) break;
+    markerPending_ = true;
+    return;
+  }
+  if (done()) return;
+  const LevelRegs& level = control_.program().levels[levelOrder_[levelPos_]];
+  const SliceRegs& sr = level.slices[index_];
+  const int t = control_.sliceOrder(sr.slice);
+  slice.write(t);
+  records_.eraseIf([&](uint64_t key, const VoxelRecord&) { return int(key >> 40) < t; });
+  if (sr.empty()) return;
+  const int P = control_.pes();
+  const int cLo = Control::column(sr, sr.m_lo), cHi = Control::column(sr, sr.m_hi);
+  for (int n = sr.n_lo; n <= sr.n_hi; ++n) {
+    const int r = Control::row(sr, n);
+    for (int c = cLo + floorMod(int64_t(pe_) - control_.owner(cLo + 1, r, sr.slice), P); c <= cHi; c += P) {
+      const int64_t lo = num::ceilDiv(int64_t(c) * num::kPositionOne - sr.origin_u, sr.step);
+      const int64_t hi = num::ceilDiv(int64_t(c + 1) * num::kPositionOne - sr.origin_u, sr.step) - 1;
+      for (int64_t m = std::max<int64_t>(lo, sr.m_lo); m <= std::min<int64_t>(hi, sr.m_hi); ++m)
+        samples_.emplace_back(int(m), n);
+    }
+  }
+}
+
+const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing) {
+  const Program& p = control_.program();
+  if (u >= p.nu || v >= p.nv) return &zero_;  // outside the volume: empty
+  const VoxelRecord* r = records_.find(voxelKey(t, u, v));
+  if (!r) missing = true;
+  return r;
+}
+
+void Interp::evaluate(sim::Cycle) {
+  bool worked = false;
+  while (own.canPop()) {
+    const VoxelRecord r = own.pop();
+    records_.put(voxelKey(r.t, r.u, r.v), r);
+    worked = true;
+  }
+  while (neighbours.canPop()) {
+    const VoxelRecord r = neighbours.pop();
+    records_.put(voxelKey(r.t, r.u, r.v), r);
+    worked = true;
+  }
+  if (!started_) {
+    started_ = true;
+    enterSlice();
+  }
+  int blocked = -1;
+  const num::Datapath& dp = control_.program().datapath;
+  const int wshift = num::kPositionFracBits - dp.weight_bits;
+  for (unsigned issued = 0; issued < params_.throughput && !done();) {
+    if (markerPending_) {
+      if (!out.canPush()) { blocked = outStall_; break; }
+      SampleToken marker;
+      marker.marker = true;
+      marker.level = levelOrder_[levelPos_];
+      out.push(marker);
+      markerPending_ = false;
+      ++levelPos_;
+      index_ = -1;
+      enterSlice();
+      worked = true;
+      ++issued;
+      continue;
+    }
+    if (next_ >= samples_.size()) {
+      enterSlice();
+      continue;
+    }
+    const int level = levelOrder_[levelPos_];
+    const SliceRegs& sr = control_.program().levels[level].slices[index_];
+    const auto [m, n] = samples_[next_];
+    const int64_t u = sr.origin_u + m * sr.step, v = sr.origin_v + n * sr.step;
+    const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
+    const int t = control_.sliceOrder(sr.slice);
+    bool missing = false;
+    const VoxelRecord* q[4] = {corner(t, c, r, missing), corner(t, c + 1, r, missing),
+                               corner(t, c, r + 1, missing), corner(t, c + 1, r + 1, missing)};
+    if (missing) { blocked = operandStall_; break; }
+    if (!out.canPush()) { blocked = outStall_; break; }
+    const int64_t fu = (u & (num::kPositionOne - 1)) >> wshift, fv = (v & (num::kPositionOne - 1)) >> wshift;
+    auto bilinear = [&](auto field) {
+      const int64_t r0 = num::lerpRound(field(*q[0]), field(*q[1]), fu, dp.weight_bits);
+      const int64_t r1 = num::lerpRound(field(*q[2]), field(*q[3]), fu, dp.weight_bits);
+      return num::lerpRound(r0, r1, fv, dp.weight_bits);
+    };
+    SampleToken s;
+    s.level = level;
+    s.index = index_;
+    s.m = m;
+    s.n = n;
+    s.density = bilinear([](const VoxelRecord& x) { return int64_t(x.density); });
+    for (int k = 0; k < 3; ++k) s.gradient[k] = bilinear([k](const VoxelRecord& x) { return int64_t(x.gradient[k]); });
+    out.push(s);
+    sampleCount_.add();
+    ++next_;
+    worked = true;
+    ++issued;
+  }
+  if (worked) busy();
+  if (blocked >= 0) sleepStalled(blocked);
+  else if (done()) sleep();
+}
+
+}  // namespace ercube::rtl

@@ -1,0 +1,51 @@
+#pragma once
+// Bilinear interpolation in the slice (§2.4). Walks this PE's samples level by level, slice by
+// slice, row by row: sample (m, n) with its position in column c, row r is taken by the owner of
+// voxel (c+1, r), whose left and right neighbours hold the other corners (c, r) and (c+1, r+1)
+// and send their records over the links. Density and gradient are interpolated with the same
+// weights, along u first and then along v (docs/numerics.md). Emits a marker after each level.
+#include <utility>
+#include <vector>
+
+#include "rtl_model/control.h"
+#include "rtl_model/messages.h"
+#include "rtl_model/store.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+class Interp : public sim::Module {
+ public:
+  struct Params {
+    unsigned throughput = 1;
+  };
+  Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
+
+  sim::In<VoxelRecord> own{*this, "own"};
+  sim::In<VoxelRecord> neighbours{*this, "neighbours"};
+  sim::Out<SampleToken> out{*this, "out"};
+  sim::Register<int> slice{*this, "slice", 0};  // slice t being sampled (for the gradient stage)
+
+  bool done() const { return levelPos_ >= int(levelOrder_.size()); }
+  void evaluate(sim::Cycle) override;
+
+ private:
+  void enterSlice();
+  const VoxelRecord* corner(int t, int u, int v, bool& missing);
+
+  const Control& control_;
+  int pe_;
+  Params params_;
+  KeyedStore<VoxelRecord> records_;
+  std::vector<int> levelOrder_;
+  int levelPos_ = 0, index_ = -1;  // level (position in levelOrder_) and slice position in it
+  bool markerPending_ = false;
+  bool started_ = false;
+  std::vector<std::pair<int, int>> samples_;  // this PE's samples of the current slice
+  size_t next_ = 0;
+  int operandStall_, outStall_;
+  sim::Counter& sampleCount_;
+  VoxelRecord zero_{};
+};
+
+}  // namespace ercube::rtl

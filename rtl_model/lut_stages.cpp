@@ -1,0 +1,39 @@
+#include "rtl_model/lut_stages.h"
+
+#include "rtl_model/numerics.h"
+
+namespace ercube::rtl {
+
+void PipelineStage::evaluate(sim::Cycle) {
+  unsigned moved = 0;
+  while (moved < throughput_ && in.canPop()) {
+    if (!out.canPush()) {
+      if (moved) busy();
+      return sleep("out_full");
+    }
+    SampleToken s = in.pop();
+    if (!s.marker) apply(s);
+    out.push(s);
+    ++moved;
+  }
+  if (moved) busy(); else sleep();
+}
+
+void Classify::apply(SampleToken& s) const {
+  const auto& e = program_.classification[size_t(s.density)];
+  for (int k = 0; k < 4; ++k) s.rgba[k] = e[k];
+}
+
+void Shade::apply(SampleToken& s) const {
+  const num::Datapath& dp = program_.datapath;
+  const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits), ma = num::unormMax(dp.alpha_bits);
+  const auto& lut = program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
+  const int64_t a = s.rgba[3];
+  for (int k = 0; k < 3; ++k) {
+    const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], mc) + lut[1], 0, mc);
+    s.colour[k] = num::scaleRound(lit, a * mb, mc * ma);
+  }
+  s.colour[3] = num::scaleRound(a, mb, ma);
+}
+
+}  // namespace ercube::rtl

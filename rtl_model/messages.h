@@ -1,0 +1,78 @@
+#pragma once
+// The words that move between stages and over the links. A link message is one flit: its kind,
+// route (source and destination PE) and payload. `words()` is its size in datapath words, which
+// the link statistics count.
+#include <array>
+#include <cstdint>
+
+namespace ercube::rtl {
+
+// A voxel read from memory: its slice-coordinate position and density.
+struct VoxelWord {
+  int t = 0;       // slice in processing order (0 = first processed)
+  int u = 0, v = 0;
+  int32_t density = 0;
+};
+
+// A voxel's density and central-difference gradient (§3: shading needs the gradient).
+struct VoxelRecord {
+  int t = 0;
+  int u = 0, v = 0;
+  int32_t density = 0;
+  std::array<int32_t, 3> gradient{0, 0, 0};
+};
+
+// A sample flowing down the pipeline. A marker (end of a level) carries no sample.
+struct SampleToken {
+  bool marker = false;
+  int level = 0, index = 0;  // level and the slice's position in the level's processing order
+  int m = 0, n = 0;
+  int64_t density = 0;
+  std::array<int64_t, 3> gradient{0, 0, 0};
+  std::array<int64_t, 4> rgba{0, 0, 0, 0};    // after classification
+  std::array<int64_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
+};
+
+// A ray's compositing state: premultiplied RGBA at buffer precision.
+using RayValue = std::array<int64_t, 4>;
+
+// From the merge stage to the compositing buffer: a finished merged (or split) ray, or, as a
+// marker, "every ray of this level has been delivered".
+struct Deposit {
+  bool marker = false;
+  int level = 0, m = 0, n = 0;
+  RayValue value{0, 0, 0, 0};
+};
+
+// To the baseplane readout buffer: a finished front-level ray, or, as a marker, "no more".
+struct FinalWord {
+  bool done = false;
+  int m = 0, n = 0;
+  RayValue value{0, 0, 0, 0};
+};
+
+enum class MsgKind : uint8_t {
+  Density,       // VoxelWord for a neighbour's gradient
+  Record,        // VoxelRecord for a neighbour's interpolation
+  RayState,      // a ray travelling to the PE of its next sample
+  Contribution,  // a weighted child (merge) or parent (split) value for an accumulator
+  Token,         // end of a phase at the source PE (barrier)
+};
+
+struct Message {
+  MsgKind kind = MsgKind::Density;
+  int16_t src = 0, dst = 0;  // PEs; Density and Record go to one neighbour, Token to everyone
+  int level = 0;             // RayState: level; Contribution, Token: phase
+  int a = 0, b = 0;          // u, v (voxels) or m, n (rays)
+  int t = 0;                 // Density, Record: processing slice
+  std::array<int64_t, 4> value{0, 0, 0, 0};  // density / record (d, g0, g1, g2) / RGBA
+  int words() const {
+    switch (kind) {
+      case MsgKind::Density: return 1;
+      case MsgKind::Token: return 1;
+      default: return 4;
+    }
+  }
+};
+
+}  // namespace ercube::rtl

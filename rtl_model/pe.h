@@ -1,0 +1,47 @@
+#pragma once
+// One processing element: its stages, its voxel memory, its buffers and the channels between
+// them. A PE reaches nothing outside itself except through `link` (its left and right ports)
+// and the host interface (memory load, readout); see docs/architecture.md for the block diagram.
+#include <memory>
+
+#include "rtl_model/composite.h"
+#include "rtl_model/control.h"
+#include "rtl_model/fetch.h"
+#include "rtl_model/gradient.h"
+#include "rtl_model/interp.h"
+#include "rtl_model/link.h"
+#include "rtl_model/lut_stages.h"
+#include "rtl_model/memory.h"
+#include "rtl_model/merge.h"
+#include "rtl_model/params.h"
+#include "rtl_model/readout.h"
+
+namespace ercube::rtl {
+
+class ProcessingElement : public sim::Module {
+ public:
+  ProcessingElement(sim::Module& array, int index, const Control& control, const ArchParams& arch);
+
+  const int index;
+  VoxelMemory memory;
+  Fetch fetch;
+  Gradient gradient;
+  Interp interp;
+  Classify classify;
+  Shade shade;
+  Composite composite;
+  Merge merge;
+  Link link;
+  Readout readout;
+
+  // The stage modules, for statistics and waveforms.
+  std::vector<sim::Module*> stages();
+
+ private:
+  template <class T>
+  sim::Channel<T>& channel(const std::string& name, sim::Out<T>& from, sim::In<T>& to, unsigned latency,
+                           unsigned width, size_t capacity = 0);
+  std::vector<std::unique_ptr<sim::detail::ChannelBase>> channels_;
+};
+
+}  // namespace ercube::rtl

@@ -1,0 +1,55 @@
+#pragma once
+// What the host loads into the array before a frame: the register file (geometry of every level
+// and slice, as computed by the host), the classification and shading LUTs, and the datapath
+// widths. Every PE holds the same register contents; the model keeps one read-only copy of them.
+// Nothing here is computed by the array: it is configuration, like a real chip's register file.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "rtl_model/numerics.h"
+
+namespace ercube::rtl {
+
+// One slice of one level: the lattice origin and step (Q47.16) and the window of ray indices
+// whose sample lies in the slice.
+struct SliceRegs {
+  int slice = 0;
+  int64_t origin_u = 0, origin_v = 0, step = 0;
+  int m_lo = 0, m_hi = -1, n_lo = 0, n_hi = -1;
+  bool contains(int m, int n) const { return m >= m_lo && m <= m_hi && n >= n_lo && n <= n_hi; }
+  bool empty() const { return m_hi < m_lo || n_hi < n_lo; }
+};
+
+// A level: the rays of one exponential region (or the single level of under/oversampling).
+struct LevelRegs {
+  int m_lo = 0, m_hi = -1, n_lo = 0, n_hi = -1;  // rays held in compositing buffers
+  std::vector<SliceRegs> slices;                 // in processing order
+  bool holds(int m, int n) const { return m >= m_lo && m <= m_hi && n >= n_lo && n <= n_hi; }
+};
+
+enum class Order { BackToFront, FrontToBack };
+
+struct Program {
+  // Volume and slice frame: u, v, s extents; the volume axis carrying s is flipped or not. The
+  // permutation itself only matters to the host, which lays out the memories (see skew.h).
+  int nu = 0, nv = 0, ns = 0;
+  bool flip_s = false;
+  std::array<int, 3> axis{0, 1, 2};     // volume axis carrying u, v, s (for memory addresses)
+  std::array<int, 3> volume_size{0, 0, 0};
+  std::vector<bool> slice_has_samples;  // [ns]: some level samples this slice
+  Order order = Order::BackToFront;
+  // levels[0] is the front level (the baseplane). Back to front processes levels from the last
+  // to 0 and merges between them; front to back processes 0 to the last, splitting, and then
+  // merges all the way down to level 0 (no samples) to produce the baseplane.
+  std::vector<LevelRegs> levels;
+  num::Datapath datapath;
+  std::vector<std::array<uint16_t, 4>> classification;  // [2^voxel_bits]
+  std::vector<std::array<uint16_t, 2>> shading;         // [shadingLutSize(normal_bits)]
+  int64_t opaque_code = 0;                              // front to back: early ray termination
+
+  int levelCount() const { return static_cast<int>(levels.size()); }
+  bool backToFront() const { return order == Order::BackToFront; }
+};
+
+}  // namespace ercube::rtl
