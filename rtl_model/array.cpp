@@ -110,7 +110,10 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   sim_.closeVcd();
   if (firstUnfinished != pes_.size()) {
     std::ostringstream os;
-    os << "array did not finish within " << result.cycles << " cycles (pe[" << firstUnfinished << "] still busy)";
+    const auto& pe = *pes_[firstUnfinished];
+    os << "array stopped at cycle " << sim_.now() << " before pe[" << firstUnfinished << "] finished (deadlock: "
+       << pe.fetch.state() << "; " << pe.gradient.state() << "; " << pe.interp.state() << "; " << pe.composite.state()
+       << "; " << pe.merge.state() << ")";
     throw std::runtime_error(os.str());
   }
   // Host interface: read the baseplane out of every PE.

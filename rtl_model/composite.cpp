@@ -119,7 +119,8 @@ void Composite::evaluate(sim::Cycle) {
     else buffer_.put(rayKey(d.level, d.m, d.n), d.value);
     worked = true;
   }
-  worked |= flushOutputs();
+  bool flushed = flushOutputs();
+  worked |= flushed;
   const Program& p = control_.program();
   const num::Datapath& dp = p.datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
@@ -128,6 +129,9 @@ void Composite::evaluate(sim::Cycle) {
     const size_t waiting = toLink_.size() + toMerge_.size() + loop_.size() + toReadout_.size();
     if (waiting >= kOutboxLimit) { blocked = outStall_; break; }
     const SampleToken& s = samples.peek();
+    // A level starts once its merged or split rays are all in (the first level has none); the
+    // end-of-level marker waits too, since it retires the rays the level never sampled.
+    if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
     if (s.marker) {
       endLevel(s.level);
       samples.pop();
@@ -135,7 +139,6 @@ void Composite::evaluate(sim::Cycle) {
       ++done;
       continue;
     }
-    if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
     const uint64_t key = rayKey(s.level, s.m, s.n);
     RayValue ray{0, 0, 0, 0};
     if (!buffer_.take(key, ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
@@ -169,11 +172,14 @@ void Composite::evaluate(sim::Cycle) {
     worked = true;
     ++done;
   }
-  worked |= flushOutputs();
+  flushed |= flushOutputs();
+  worked |= flushed;
   if (worked) busy();
+  // Sleep only when nothing can change before an input arrives or a full output drains: with
+  // words still waiting for an output that merely reached its per-cycle width, stay awake.
   const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
   if (blocked >= 0) {
-    if (blocked == outStall_ || outputsEmpty) sleepStalled(blocked);
+    if (outputsEmpty || !flushed) sleepStalled(blocked);
     else stall(blocked);
   } else if (!worked) {
     if (outputsEmpty) sleep(); else sleep("out_full");

@@ -1,4 +1,5 @@
 #pragma once
+#include <string>
 // Compositing: each sample is composited into its ray's entry of the PE's compositing buffer,
 // back to front (over) or front to back (under, with early ray termination). The entry then
 // moves to the PE of the ray's next sample (through the loopback when that is this PE, over the
@@ -34,6 +35,9 @@ class Composite : public sim::Module {
   KeyedStore<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   void evaluate(sim::Cycle now) override;
+  std::string state() const {
+    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + (finished_ ? " finished" : "");
+  }
 
  private:
   void retire(int level, int m, int n, const RayValue& value);

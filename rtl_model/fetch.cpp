@@ -33,10 +33,19 @@ void Fetch::evaluate(sim::Cycle) {
   while (issued < params_.bandwidth && !done()) {
     if (t_ > gradient_slice->read() + int(params_.slice_lead)) return issued ? busy() : sleepStalled(stallLead_);
     if (u_ >= p.nu) {  // row finished
-      if (++v_ >= p.nv) {
+      if (v_ + 1 >= p.nv) {
+        // Slice finished: tell the gradient stage, which may own no voxel of the next slices.
+        if (!request.canPush()) return issued ? busy() : sleep("out_full");
+        MemoryRequest end;
+        end.voxel = {t_, -1, -1, 0};
+        end.address = -1;
+        request.push(end);
+        ++issued;
         v_ = 0;
         ++t_;
         advanceToNeeded();
+      } else {
+        ++v_;
       }
       startRow();
       continue;

@@ -1,4 +1,5 @@
 #pragma once
+#include <string>
 // Fetch: the address generator of a PE's voxel memory. It walks the slices in processing order,
 // rows in order and, in each row, the columns this PE owns under the skew, and requests each
 // voxel. It runs at most `slice_lead` slices ahead of the gradient stage (the slice buffers).
@@ -21,6 +22,7 @@ class Fetch : public sim::Module {
 
   bool done() const { return t_ >= control_.program().ns; }
   void evaluate(sim::Cycle) override;
+  std::string state() const { return "fetch t=" + std::to_string(t_) + " v=" + std::to_string(v_) + " u=" + std::to_string(u_); }
 
  private:
   bool needed(int t) const;  // the slice, or a neighbour, is sampled

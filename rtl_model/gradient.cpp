@@ -38,6 +38,12 @@ void Gradient::evaluate(sim::Cycle) {
   int blocked = -1;
   for (unsigned done = 0; done < params_.throughput && !sliceBuffer_.empty();) {
     const VoxelWord w = sliceBuffer_.front();
+    if (w.u < 0) {  // end of slice w.t: this PE may own nothing of the next one
+      advanceSlice(w.t + 1);
+      sliceBuffer_.pop_front();
+      worked = true;
+      continue;
+    }
     const int s = control_.sliceAt(w.t);
     if (!p.slice_has_samples[s]) {  // read only for the neighbours' gradients
       sliceBuffer_.pop_front();

@@ -1,4 +1,5 @@
 #pragma once
+#include <string>
 // Gradient estimation: central differences on the voxel grid (golden model: host/golden.cpp).
 // A PE owns voxel (u, v, s); under the skew its six neighbours belong to the PEs on its left and
 // right, which send every voxel they read over the links. Own voxels wait in the slice buffer
@@ -29,6 +30,10 @@ class Gradient : public sim::Module {
   const sim::Register<int>* interp_slice = nullptr;
 
   void evaluate(sim::Cycle) override;
+  std::string state() const {
+    return "gradient slice=" + std::to_string(current_) + " buffered=" + std::to_string(sliceBuffer_.size()) +
+           (sliceBuffer_.empty() ? "" : " next=(" + std::to_string(sliceBuffer_.front().t) + "," + std::to_string(sliceBuffer_.front().u) + "," + std::to_string(sliceBuffer_.front().v) + ")");
+  }
 
  private:
   int32_t density(int t, int u, int v);  // a neighbour's voxel, or 0 outside; -1 if not arrived

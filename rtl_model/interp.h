@@ -1,4 +1,5 @@
 #pragma once
+#include <string>
 // Bilinear interpolation in the slice (§2.4). Walks this PE's samples level by level, slice by
 // slice, row by row: sample (m, n) with its position in column c, row r is taken by the owner of
 // voxel (c+1, r), whose left and right neighbours hold the other corners (c, r) and (c+1, r+1)
@@ -28,6 +29,9 @@ class Interp : public sim::Module {
 
   bool done() const { return levelPos_ >= int(levelOrder_.size()); }
   void evaluate(sim::Cycle) override;
+  std::string state() const {
+    return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) + " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size());
+  }
 
  private:
   void enterSlice();

@@ -10,6 +10,11 @@ void VoxelMemory::evaluate(sim::Cycle) {
   while (served < params_.bandwidth && request.canPop()) {
     if (!to_gradient.canPush() || !to_link.canPush()) return stall("out_full");
     MemoryRequest r = request.pop();
+    if (r.address < 0) {  // end-of-slice marker: only the gradient stage needs it
+      to_gradient.push(r.voxel);
+      ++served;
+      continue;
+    }
     r.voxel.density = words[size_t(r.address)];
     reads_.add();
     to_gradient.push(r.voxel);

@@ -11,7 +11,7 @@ namespace ercube::rtl {
 
 struct MemoryRequest {
   VoxelWord voxel;      // where the word goes (density filled in by the memory)
-  int64_t address = 0;  // word address inside this module
+  int64_t address = 0;  // word address inside this module; -1: end of slice voxel.t (no read)
 };
 
 class VoxelMemory : public sim::Module {

@@ -17,6 +17,9 @@ void Merge::accept(const Message& msg) {
     ++tokens_[msg.level];
     return;
   }
+  if (msg.level < nextPhase_ || msg.level == finishing_)  // the barrier guarantees this never happens
+    throw sim::ModelError(path() + ": contribution for phase " + std::to_string(msg.level) + " from pe[" +
+                          std::to_string(msg.src) + "] arrived after the phase's barrier");
   const uint64_t key = rayKey(msg.level, msg.a, msg.b);
   RayValue* acc = accumulators_.findMutable(key);
   if (!acc) {

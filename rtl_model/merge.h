@@ -1,4 +1,5 @@
 #pragma once
+#include <string>
 // Ray-density resampling between levels (§2.3). Accumulators sum the weighted contributions of
 // the rays retiring from a level; when every PE's barrier token for the phase has arrived (each
 // PE sends its token after its last contribution, and links keep order, so nothing is still on
@@ -31,6 +32,11 @@ class Merge : public sim::Module {
 
   const std::vector<sim::Cycle>& phaseEndCycles() const { return phaseEnd_; }
   void evaluate(sim::Cycle now) override;
+  std::string state() const {
+    std::string t;
+    for (int x : tokens_) t += std::to_string(x) + ",";
+    return "merge next_phase=" + std::to_string(nextPhase_) + " tokens=" + t + " accumulators=" + std::to_string(accumulators_.size());
+  }
 
  private:
   void accept(const Message& msg);
