@@ -34,6 +34,7 @@ struct SimArgs {
   std::string trace;                  // --trace SIGNALS (comma-separated name fragments)
   std::string window;                 // --window A:B
   std::string fault;                  // --inject-fault SPEC
+  bool reference = false;             // --reference
   std::filesystem::path out = "out/sim";
 };
 int runSim(const SimArgs& args);

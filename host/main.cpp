@@ -10,7 +10,8 @@
 namespace {
 
 void addSceneOptions(CLI::App* cmd, ercube::SceneArgs& a) {
-  cmd->add_option("scene", a.scene, "scene file (TOML); the embedded default scene when omitted")->check(CLI::ExistingFile);
+  // The scene loader reports a missing file itself, in the one-line "ercube: FILE: ..." form.
+  cmd->add_option("scene", a.scene, "scene file (TOML); the embedded default scene when omitted");
   cmd->add_option("-p,--param", a.overrides, "override a scene key, e.g. -p camera.eye=[128,128,-64]");
   cmd->add_option("--method", a.method, "under | over | er | er-f2b (same as -p render.method=...)");
 }
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
   simCmd->add_option("--trace", simArgs.trace, "comma-separated fragments of the signal names to trace");
   simCmd->add_option("--window", simArgs.window, "cycle window A:B of the waveform");
   simCmd->add_option("--inject-fault", simArgs.fault, "flip one bit: link|buffer[@CYCLE][:PE]");
+  simCmd->add_flag("--reference", simArgs.reference, "also render the high-quality reference and report the error");
   simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
 
   try {

@@ -194,11 +194,8 @@ TEST_F(Cli, BadInputFailsWithoutOutput) {
   expectOneLineMessage("info -p volume.size=[1,2]", "volume.size");
 }
 
-// DISABLED: a missing scene file is rejected by CLI11's ExistingFile check in host/main.cpp
-// before ercube's own handler runs, so stderr is CLI11's two lines ("scene: File does not
-// exist: ...\nRun with --help for more information.") with exit code 64 instead of one line
-// starting "ercube:". (loadScene itself would say "<file>: cannot open scene file".)
-TEST_F(Cli, DISABLED_MissingSceneFileIsAOneLineMessage) {
+// A missing scene file is reported by the scene loader, not by the command-line parser.
+TEST_F(Cli, MissingSceneFileIsAOneLineMessage) {
   expectOneLineMessage("render '" + (dir / "missing.toml").string() + "' --out '" + (dir / "never").string() + "'",
                        "missing.toml");
   EXPECT_FALSE(fs::exists(dir / "never"));

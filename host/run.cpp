@@ -1,0 +1,249 @@
+#include "host/run.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <map>
+#include <regex>
+
+#include <fmt/format.h>
+
+#include "host/error.h"
+#include "host/image.h"
+#include "host/report.h"
+#include "host/sim_setup.h"
+
+namespace ercube {
+namespace {
+
+// Pixels whose reference contribution lies mostly in the front (or rear) half of the volume.
+std::vector<bool> halfMask(const ReferenceImage& ref, int slices, bool front) {
+  std::vector<bool> mask(ref.mean_depth.size());
+  for (size_t i = 0; i < mask.size(); ++i) {
+    const double d = ref.mean_depth[i];
+    mask[i] = d >= 0 && (front ? d < slices / 2.0 : d >= slices / 2.0);
+  }
+  return mask;
+}
+
+// Sums a per-PE counter "array.pe[k].<name>" over all PEs, by <name>; peak buffer bytes by PE.
+std::map<std::string, uint64_t> sumOverPes(const sim::Stats& stats, std::map<int, uint64_t>& peakBytes) {
+  static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*))");
+  std::map<std::string, uint64_t> sums;
+  for (const auto& [name, c] : stats.counters()) {
+    std::smatch m;
+    if (!std::regex_match(name, m, re)) continue;
+    const std::string rest = m[2];
+    sums[rest] += c.value();
+    if (rest.size() > 11 && rest.compare(rest.size() - 11, 11, ".peak_bytes") == 0) peakBytes[std::stoi(m[1])] += c.value();
+  }
+  return sums;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+std::string csvOf(const nlohmann::json& j, const std::string& prefix = "") {
+  std::string out;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (it->is_object()) out += csvOf(*it, key);
+    else if (it->is_number() || it->is_boolean()) out += key + "," + it->dump() + "\n";
+    else if (it->is_string()) out += key + ",\"" + it->get<std::string>() + "\"\n";
+  }
+  return out;
+}
+
+OIIO::ImageBuf arrayBaseplaneImage(const rtl::ArrayResult& run, int bits) {
+  FixedBaseplane plane;
+  plane.width = run.width;
+  plane.height = run.height;
+  plane.rays.reserve(run.baseplane.size());
+  for (const auto& r : run.baseplane) plane.rays.push_back({uint32_t(r[0]), uint32_t(r[1]), uint32_t(r[2]), uint32_t(r[3])});
+  return baseplaneImage(plane, bits);
+}
+
+}  // namespace
+
+nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImage& ref, int slices) {
+  return errorReport(compareImages(image, ref.image), compareImages(image, ref.image, halfMask(ref, slices, true)),
+                     compareImages(image, ref.image, halfMask(ref, slices, false)));
+}
+
+std::string baseplaneChecksum(const std::vector<rtl::RayValue>& rays) {
+  uint64_t h = 1469598103934665603ull;
+  for (const auto& r : rays)
+    for (int64_t v : r)
+      for (int b = 0; b < 4; ++b) {
+        h ^= uint64_t(v >> (8 * b)) & 0xFF;
+        h *= 1099511628211ull;
+      }
+  return fmt::format("{:016x}", h);
+}
+
+std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
+  auto r = std::make_unique<RenderOutcome>();
+  r->scene = scene;
+  r->volume = loadVolume(scene.volume, scene.datapath.voxel_bits);
+  const Method method = scene.render.method;
+  r->frame = prepareFrame(scene, r->volume, method);
+  r->golden = renderGolden(r->frame, scene.render.threads);
+  r->baseplane = baseplaneImage(r->golden.baseplane, r->golden.bits);
+  r->image = finalImage(r->baseplane, r->frame.geometry, scene.camera, r->frame.plan);
+
+  nlohmann::json& report = r->report;
+  report = geometryReport(r->frame.geometry, method, scene.render.base_rate);
+  report["scene"] = scene.source;
+  report["samples_total"] = r->golden.counts.samples;
+  report["samples_per_slice"] = r->golden.counts.samples_per_slice;
+  report["planned_samples_total"] = r->frame.plan.samples();
+  report["seconds"] = r->golden.counts.seconds;
+  report["samples_per_second"] = r->golden.counts.seconds > 0 ? r->golden.counts.samples / r->golden.counts.seconds : 0.0;
+  report["baseplane_size"] = {r->golden.baseplane.width, r->golden.baseplane.height};
+  report["image_size"] = {scene.camera.image.x, scene.camera.image.y};
+  if (reference) {
+    r->reference = renderReference(r->frame, scene.camera, scene.reference, scene.render.threads);
+    report["error"] = imageErrorReport(r->image, *r->reference, r->frame.geometry.slices());
+    report["reference"] = {{"seconds", r->reference->seconds}, {"samples", r->reference->samples},
+                           {"supersample", scene.reference.supersample}, {"step", scene.reference.step}};
+  }
+  return r;
+}
+
+void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out) {
+  std::filesystem::create_directories(out);
+  writeImage(r.image, out / "image.png");
+  writeImage(r.baseplane, out / "baseplane.png");
+  writeTextFile(toToml(r.scene), out / "scene.toml");
+  nlohmann::json report = r.report;
+  if (r.reference) {
+    writeImage(r.reference->image, out / "reference.png");
+    report["error"]["difference_range"] = writeDifferenceImage(r.image, r.reference->image, out / "difference.png");
+  }
+  writeTextFile(report.dump(2) + "\n", out / "report.json");
+}
+
+std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
+  const rtl::ArchParams arch = archParams(scene);
+  if (options.fault && options.fault->pe >= arch.pes)
+    throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes));
+  auto s = std::make_unique<SimOutcome>();
+  s->render = renderScene(scene, options.reference);
+  const RenderOutcome& g = *s->render;
+  const FrameSetup& frame = g.frame;
+
+  const rtl::Program program = arrayProgram(frame);
+  rtl::Array array(program, arch, rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes));
+  const bool tty = options.progress && isatty(fileno(stderr));
+  s->run = array.run(options.waveform, options.fault, sim::kNever, [&](sim::Cycle c) {
+    if (tty) std::fprintf(stderr, "\r  simulating: cycle %llu", static_cast<unsigned long long>(c));
+  });
+  if (tty) std::fprintf(stderr, "\r%40s\r", "");
+  const rtl::ArrayResult& run = s->run;
+
+  // Bit-exact comparison of the baseplanes.
+  const auto& golden = g.golden.baseplane;
+  if (run.width != golden.width || run.height != golden.height) {
+    s->first_difference = fmt::format("baseplane sizes differ: array {}x{}, golden {}x{}", run.width, run.height, golden.width, golden.height);
+    s->differing_rays = int64_t(golden.width) * golden.height;
+  } else {
+    const Level& front = frame.plan.levels.front();
+    for (int y = 0; y < run.height; ++y)
+      for (int x = 0; x < run.width; ++x) {
+        const size_t i = size_t(y) * run.width + x;
+        const auto& a = run.baseplane[i];
+        const auto& b = golden.at(x, y);
+        if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3]) continue;
+        if (s->differing_rays++ == 0)
+          s->first_difference = fmt::format(
+              "first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
+              "golden ({}, {}, {}, {}); read from pe[{}]",
+              x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]);
+      }
+  }
+  s->bit_exact = s->differing_rays == 0;
+  s->baseplane = arrayBaseplaneImage(run, g.golden.bits);
+  s->image = finalImage(s->baseplane, frame.geometry, scene.camera, frame.plan);
+
+  // Report: the render report plus the array's figures.
+  std::map<int, uint64_t> peakBytes;
+  const auto sums = sumOverPes(run.stats, peakBytes);
+  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
+  nlohmann::json& report = s->report;
+  report = g.report;
+  if (g.reference) report["error"] = imageErrorReport(s->image, *g.reference, frame.geometry.slices());
+  report["bit_exact"] = s->bit_exact;
+  report["differing_rays"] = s->differing_rays;
+  if (!s->first_difference.empty()) report["first_difference"] = s->first_difference;
+  if (!run.fault.empty()) report["fault_injected"] = run.fault;
+  report["pes"] = arch.pes;
+  report["cycles"] = run.cycles;
+  const uint64_t samples = sum("interp.samples");
+  report["samples"] = samples;
+  report["samples_per_pe_cycle"] = run.cycles ? double(samples) / (double(arch.pes) * run.cycles) : 0.0;
+  report["cycles_over_samples_per_pe"] = samples ? double(run.cycles) * arch.pes / double(samples) : 0.0;
+  {
+    // Cycles spent in each region (front to back), from when the last PE finished each level.
+    nlohmann::json perRegion = nlohmann::json::array();
+    const int L = int(run.level_end.size());
+    for (int i = 0; i < L; ++i) {
+      const int prev = program.backToFront() ? i + 1 : i - 1;
+      const sim::Cycle start = (prev >= 0 && prev < L) ? run.level_end[size_t(prev)] : 0;
+      perRegion.push_back(run.level_end[size_t(i)] >= start ? run.level_end[size_t(i)] - start : 0);
+    }
+    report["cycles_per_region"] = perRegion;
+  }
+  nlohmann::json util = nlohmann::json::object(), stalls = nlohmann::json::object();
+  for (const std::string st : {"memory", "fetch", "gradient", "interp", "classify", "shade", "composite", "merge", "link", "readout"}) {
+    util[st] = run.cycles ? double(sum(st + ".busy")) / (double(arch.pes) * run.cycles) : 0.0;
+    const std::string prefix = st + ".stall.";
+    for (const auto& [name, v] : sums)
+      if (name.rfind(prefix, 0) == 0 && v > 0) stalls[st + "." + name.substr(prefix.size())] = v;
+  }
+  report["utilization"] = util;
+  report["stall_cycles"] = stalls;
+  report["voxel_reads"] = sum("memory.reads");
+  report["link_words"] = {{"right", sum("link.words_right")}, {"left", sum("link.words_left")}};
+  report["link_relays"] = sum("link.relayed");
+  report["ray_hops"] = sum("composite.ray_hops");
+  uint64_t reads = 0, writes = 0;
+  for (const auto& [name, v] : sums) {
+    if (name == "memory.reads") continue;
+    if (endsWith(name, ".reads")) reads += v;
+    if (endsWith(name, ".writes")) writes += v;
+  }
+  report["buffer_reads"] = reads;
+  report["buffer_writes"] = writes;
+  const uint64_t memWords = uint64_t(arch.pes) * rtl::skewedModuleWords(g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
+  uint64_t regWords = 0;
+  for (const auto& l : program.levels) regWords += 4 + 7 * l.slices.size();
+  const uint64_t lutWords = 4 * program.classification.size() + 2 * program.shading.size();
+  report["host_io_words"] = memWords + uint64_t(arch.pes) * (lutWords + regWords) + 4 * uint64_t(run.width) * run.height;
+  uint64_t peak = 0;
+  for (const auto& [pe, b] : peakBytes) peak = std::max(peak, b);
+  report["peak_buffer_bytes_per_pe"] = peak + 2 * lutWords;  // the buffers plus the two LUTs
+  report["sim_seconds"] = run.sim_seconds;
+  report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles) / run.sim_seconds : 0.0;
+  report["golden_seconds"] = g.golden.counts.seconds;
+  report["baseplane_checksum"] = baseplaneChecksum(run.baseplane);
+  return s;
+}
+
+void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out) {
+  std::filesystem::create_directories(out);
+  const RenderOutcome& g = *s.render;
+  writeImage(s.image, out / "image.png");
+  writeImage(s.baseplane, out / "baseplane.png");
+  writeTextFile(toToml(g.scene), out / "scene.toml");
+  nlohmann::json report = s.report;
+  if (g.reference) {
+    writeImage(g.reference->image, out / "reference.png");
+    report["error"]["difference_range"] = writeDifferenceImage(s.image, g.reference->image, out / "difference.png");
+  }
+  writeTextFile(report.dump(2) + "\n", out / "report.json");
+  writeTextFile("key,value\n" + csvOf(report), out / "report.csv");
+  writeTextFile(s.run.stats.toJson().dump(1) + "\n", out / "stats.json");
+}
+
+}  // namespace ercube

@@ -1,0 +1,63 @@
+#pragma once
+// One run of a scene, as a library call: `ercube render`, `ercube sim`, sweeps and the tests all
+// go through these. Nothing here writes files until write*Outputs is called.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <OpenImageIO/imagebuf.h>
+
+#include "host/frame.h"
+#include "host/golden.h"
+#include "host/reference.h"
+#include "host/scene.h"
+#include "host/volume.h"
+#include "rtl_model/array.h"
+
+namespace ercube {
+
+struct RenderOutcome {
+  Scene scene;
+  Volume volume;
+  FrameSetup frame;
+  GoldenResult golden;
+  OIIO::ImageBuf baseplane, image;       // the golden model's
+  std::optional<ReferenceImage> reference;
+  nlohmann::json report;
+};
+
+// Loads the volume, renders with the golden model and, when asked, the reference (adding the
+// `error` object to the report).
+std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference);
+void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out);
+
+struct SimOptions {
+  rtl::Waveform waveform;
+  std::optional<rtl::FaultSpec> fault;
+  bool reference = false;  // also measure the error of the array's image against the reference
+  bool progress = false;   // a cycle counter on stderr
+};
+
+struct SimOutcome {
+  std::unique_ptr<RenderOutcome> render;  // golden model (and reference)
+  rtl::ArrayResult run;
+  bool bit_exact = false;
+  int64_t differing_rays = 0;
+  std::string first_difference;
+  OIIO::ImageBuf baseplane, image;        // the array's
+  nlohmann::json report;
+};
+
+// Programs the array from the scene, runs it and the golden model, and compares them.
+std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options);
+void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out);
+
+// The error object of a report: image against reference, whole and per half of the volume.
+nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImage& ref, int slices);
+
+// FNV-1a over the baseplane's codes: the regression records' checksum.
+std::string baseplaneChecksum(const std::vector<rtl::RayValue>& rays);
+
+}  // namespace ercube
