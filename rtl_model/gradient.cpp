@@ -2,15 +2,15 @@
 
 namespace ercube::rtl {
 
-Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& control, Params params)
+Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), params_(params),
-      neighbourBuffer_(*this, "neighbour_buffer", 2), operandStall_(stallCause("operand")),
+      neighbourBuffer_(*this, "neighbour_buffer", control, pe, 2 * int(params.slice_lead) + 3, 2), operandStall_(stallCause("operand")),
       leadStall_(stallCause("record_buffer_full")), records_(counter("records")) {}
 
 int32_t Gradient::density(int t, int u, int v) {
   const Program& p = control_.program();
   if (t < 0 || t >= p.ns || u < 0 || v < 0 || u >= p.nu || v >= p.nv) return 0;
-  const int32_t* d = neighbourBuffer_.find(voxelKey(t, u, v));
+  const int32_t* d = neighbourBuffer_.find(t, u, v);
   return d ? *d : -1;
 }
 
@@ -19,7 +19,7 @@ void Gradient::advanceSlice(int t) {
   if (t == current_) return;
   current_ = t;
   slice.write(t);
-  neighbourBuffer_.eraseIf([&](uint64_t key, const int32_t&) { return int(key >> 40) < t - 1; });
+  neighbourBuffer_.expireBelow(t - 1);
 }
 
 void Gradient::evaluate(sim::Cycle) {
@@ -27,7 +27,7 @@ void Gradient::evaluate(sim::Cycle) {
   // The slice buffers accept every arriving word.
   while (neighbours.canPop()) {
     const VoxelWord w = neighbours.pop();
-    neighbourBuffer_.put(voxelKey(w.t, w.u, w.v), w.density);
+    neighbourBuffer_.put(w.t, w.u, w.v, w.density);
     worked = true;
   }
   while (own.canPop()) {

@@ -9,7 +9,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
-#include "rtl_model/store.h"
+#include "rtl_model/slice_buffer.h"
 #include "sim/kernel.h"
 
 namespace ercube::rtl {
@@ -20,7 +20,7 @@ class Gradient : public sim::Module {
     unsigned throughput = 1;
     unsigned slice_lead = 2;  // slices ahead of the interpolation stage (record buffers)
   };
-  Gradient(sim::Module& parent, const std::string& name, const Control& control, Params params);
+  Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
   sim::In<VoxelWord> own{*this, "own"};              // from this PE's memory
   sim::In<VoxelWord> neighbours{*this, "neighbours"};  // from the link
@@ -42,7 +42,7 @@ class Gradient : public sim::Module {
   const Control& control_;
   Params params_;
   std::deque<VoxelWord> sliceBuffer_;  // own voxels, in order
-  KeyedStore<int32_t> neighbourBuffer_;
+  SliceBuffer<int32_t> neighbourBuffer_;
   int current_ = 0;
   int operandStall_, leadStall_;
   sim::Counter& records_;

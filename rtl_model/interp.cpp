@@ -5,7 +5,7 @@
 namespace ercube::rtl {
 
 Interp::Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", 8),
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", control, pe, 2 * int(params.slice_lead) + 2, 8),
       operandStall_(stallCause("operand")), outStall_(stallCause("out_full")), sampleCount_(counter("samples")) {
   const int L = control.program().levelCount();
   for (int i = 0; i < L; ++i) levelOrder_.push_back(control.program().backToFront() ? L - 1 - i : i);
@@ -26,7 +26,7 @@ void Interp::enterSlice() {
   const SliceRegs& sr = level.slices[index_];
   const int t = control_.sliceOrder(sr.slice);
   slice.write(t);
-  records_.eraseIf([&](uint64_t key, const VoxelRecord&) { return int(key >> 40) < t; });
+  records_.expireBelow(t);
   if (sr.empty()) return;
   const int P = control_.pes();
   const int cLo = Control::column(sr, sr.m_lo), cHi = Control::column(sr, sr.m_hi);
@@ -44,7 +44,7 @@ void Interp::enterSlice() {
 const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing) {
   const Program& p = control_.program();
   if (u >= p.nu || v >= p.nv) return &zero_;  // outside the volume: empty
-  const VoxelRecord* r = records_.find(voxelKey(t, u, v));
+  const VoxelRecord* r = records_.find(t, u, v);
   if (!r) missing = true;
   return r;
 }
@@ -53,12 +53,12 @@ void Interp::evaluate(sim::Cycle) {
   bool worked = false;
   while (own.canPop()) {
     const VoxelRecord r = own.pop();
-    records_.put(voxelKey(r.t, r.u, r.v), r);
+    records_.put(r.t, r.u, r.v, r);
     worked = true;
   }
   while (neighbours.canPop()) {
     const VoxelRecord r = neighbours.pop();
-    records_.put(voxelKey(r.t, r.u, r.v), r);
+    records_.put(r.t, r.u, r.v, r);
     worked = true;
   }
   if (!started_) {

@@ -10,7 +10,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
-#include "rtl_model/store.h"
+#include "rtl_model/slice_buffer.h"
 #include "sim/kernel.h"
 
 namespace ercube::rtl {
@@ -19,6 +19,7 @@ class Interp : public sim::Module {
  public:
   struct Params {
     unsigned throughput = 1;
+    unsigned slice_lead = 2;  // how far the gradient stage runs ahead (record buffer slots)
   };
   Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -40,7 +41,7 @@ class Interp : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
-  KeyedStore<VoxelRecord> records_;
+  SliceBuffer<VoxelRecord> records_;
   std::vector<int> levelOrder_;
   int levelPos_ = 0, index_ = -1;  // level (position in levelOrder_) and slice position in it
   bool markerPending_ = false;

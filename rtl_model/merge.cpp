@@ -38,7 +38,7 @@ void Merge::startPhase(int phase) {
     if (int(key >> 48) == phase) pending_.emplace_back(key, v);
   });
   std::sort(pending_.begin(), pending_.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  accumulators_.eraseIf([&](uint64_t key, const RayValue&) { return int(key >> 48) == phase; });
+  for (const auto& [key, v] : pending_) accumulators_.erase(key);
 }
 
 // One accumulator, rounded once: the Bartlett sum by 16, a split child by its parent count.

@@ -3,7 +3,7 @@
 // read by key, with read/write counts and the peak number of live entries, from which the report
 // derives bytes per PE. The key packs the entry's address fields.
 #include <cstdint>
-#include <unordered_map>
+#include <vector>
 
 #include "sim/kernel.h"
 
@@ -17,6 +17,76 @@ constexpr uint64_t rayKey(int level, int m, int n) {
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
 }
 
+// An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
+// insert and erase an entry per sample, which node-based maps make slow.
+template <class V>
+class FlatMap {
+ public:
+  FlatMap() { rehash(16); }
+  size_t size() const { return size_; }
+  V* find(uint64_t key) {
+    for (size_t i = slot(key);; i = (i + 1) & mask_) {
+      if (!used_[i]) return nullptr;
+      if (keys_[i] == key) return &values_[i];
+    }
+  }
+  // Inserts or overwrites.
+  void put(uint64_t key, const V& value) {
+    const V v = value;  // `value` may live in this table, which a rehash moves
+    if ((size_ + 1) * 4 > keys_.size() * 3) rehash(keys_.size() * 2);
+    size_t i = slot(key);
+    for (; used_[i]; i = (i + 1) & mask_)
+      if (keys_[i] == key) { values_[i] = v; return; }
+    used_[i] = 1;
+    keys_[i] = key;
+    values_[i] = v;
+    ++size_;
+  }
+  bool erase(uint64_t key) {
+    size_t i = slot(key);
+    for (;; i = (i + 1) & mask_) {
+      if (!used_[i]) return false;
+      if (keys_[i] == key) break;
+    }
+    // Backward-shift the entries that follow so that no probe sequence is broken.
+    for (size_t j = (i + 1) & mask_; used_[j]; j = (j + 1) & mask_) {
+      const size_t home = slot(keys_[j]);
+      if (((j - home) & mask_) >= ((j - i) & mask_)) {
+        keys_[i] = keys_[j];
+        values_[i] = values_[j];
+        i = j;
+      }
+    }
+    used_[i] = 0;
+    --size_;
+    return true;
+  }
+  template <class Fn>
+  void forEach(Fn fn) const {
+    for (size_t i = 0; i < keys_.size(); ++i)
+      if (used_[i]) fn(keys_[i], values_[i]);
+  }
+
+ private:
+  size_t slot(uint64_t key) const { return size_t((key * 0x9E3779B97F4A7C15ull) >> 20) & mask_; }
+  void rehash(size_t capacity) {
+    std::vector<uint64_t> keys(capacity);
+    std::vector<V> values(capacity);
+    std::vector<uint8_t> used(capacity, 0);
+    keys.swap(keys_);
+    values.swap(values_);
+    used.swap(used_);
+    mask_ = capacity - 1;
+    size_ = 0;
+    for (size_t i = 0; i < keys.size(); ++i)
+      if (used[i]) put(keys[i], values[i]);
+  }
+  std::vector<uint64_t> keys_;
+  std::vector<V> values_;
+  std::vector<uint8_t> used_;
+  size_t mask_ = 0, size_ = 0;
+};
+
 template <class V>
 class KeyedStore {
  public:
@@ -26,7 +96,7 @@ class KeyedStore {
         entryBytes_(entryBytes) {}
 
   void put(uint64_t key, const V& v) {
-    map_.insert_or_assign(key, v);
+    map_.put(key, v);
     writes_.add();
     if (map_.size() > peak_.value()) {
       peak_.set(map_.size());
@@ -35,42 +105,32 @@ class KeyedStore {
   }
   // Reads an entry; nullptr when absent (a miss costs no read).
   const V* find(uint64_t key) {
-    auto it = map_.find(key);
-    if (it == map_.end()) return nullptr;
-    reads_.add();
-    return &it->second;
+    const V* v = map_.find(key);
+    if (v) reads_.add();
+    return v;
   }
   V* findMutable(uint64_t key) {
-    auto it = map_.find(key);
-    if (it == map_.end()) return nullptr;
-    reads_.add();
-    return &it->second;
+    V* v = map_.find(key);
+    if (v) reads_.add();
+    return v;
   }
-  bool contains(uint64_t key) const { return map_.count(key) != 0; }
   // Reads and frees an entry.
   bool take(uint64_t key, V& out) {
-    auto it = map_.find(key);
-    if (it == map_.end()) return false;
+    V* v = map_.find(key);
+    if (!v) return false;
     reads_.add();
-    out = it->second;
-    map_.erase(it);
+    out = *v;
+    map_.erase(key);
     return true;
   }
-  template <class Pred>
-  void eraseIf(Pred pred) {
-    for (auto it = map_.begin(); it != map_.end();) it = pred(it->first, it->second) ? map_.erase(it) : std::next(it);
-  }
+  void erase(uint64_t key) { map_.erase(key); }
   template <class Fn>
-  void forEach(Fn fn) const { for (const auto& [k, v] : map_) fn(k, v); }
+  void forEach(Fn fn) const { map_.forEach(fn); }
   size_t size() const { return map_.size(); }
-  uint64_t peakBytes() const { return peak_.value() * entryBytes_; }
-  V* rawFind(uint64_t key) {  // fault injection and host readout: no access counted
-    auto it = map_.find(key);
-    return it == map_.end() ? nullptr : &it->second;
-  }
+  V* rawFind(uint64_t key) { return map_.find(key); }  // fault injection, host readout: not counted
 
  private:
-  std::unordered_map<uint64_t, V> map_;
+  FlatMap<V> map_;
   sim::Counter& reads_;
   sim::Counter& writes_;
   sim::Counter& peak_;

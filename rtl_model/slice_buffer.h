@@ -1,0 +1,85 @@
+#pragma once
+// Row and slice buffers: storage for the voxels (or voxel records) of a few consecutive slices,
+// for the voxels this PE and its two neighbours own. Under the skew those are three residues of
+// each row, so the buffer is a dense array indexed by (slice slot, row, column / P, residue):
+// one SRAM word per entry, with a tag for the slice it holds. The consumer says which slices it
+// no longer needs (expireBelow); writing over an entry of a slice still needed is a model error,
+// so a too-small buffer cannot silently corrupt a frame.
+#include <algorithm>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rtl_model/control.h"
+#include "sim/kernel.h"
+
+namespace ercube::rtl {
+
+template <class V>
+class SliceBuffer {
+ public:
+  SliceBuffer(sim::Module& owner, const std::string& name, const Control& control, int pe, int slots, unsigned entryBytes)
+      : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
+        perRow_((control.program().nu + control.pes() - 1) / control.pes()),
+        data_(size_t(slots) * control.program().nv * perRow_ * 3),
+        live_(size_t(slots), 0),
+        reads_(owner.counter(name + ".reads")), writes_(owner.counter(name + ".writes")),
+        peak_(owner.counter(name + ".peak_entries")), peakBytes_(owner.counter(name + ".peak_bytes")),
+        entryBytes_(entryBytes) {}
+
+  void put(int t, int u, int v, const V& value) {
+    Entry& e = data_[index(t, u, v)];
+    const size_t slot = size_t(t % slots_);
+    if (e.t != t) {
+      if (e.t >= expired_)
+        throw sim::ModelError(owner_.path() + "." + name_ + ": slice " + std::to_string(t) +
+                              " overwrites live slice " + std::to_string(e.t) + " (too few slots)");
+      if (slotTag_.size() != live_.size()) slotTag_.assign(live_.size(), -1);
+      if (slotTag_[slot] != t) { slotTag_[slot] = t; live_[slot] = 0; }
+      ++live_[slot];
+      uint64_t total = 0;
+      for (uint64_t l : live_) total += l;
+      if (total > peak_.value()) { peak_.set(total); peakBytes_.set(total * entryBytes_); }
+    }
+    e.t = t;
+    e.value = value;
+    writes_.add();
+  }
+  // Slices below t will not be read again.
+  void expireBelow(int t) { expired_ = std::max(expired_, t); }
+  const V* find(int t, int u, int v) {
+    const Entry& e = data_[index(t, u, v)];
+    if (e.t != t) return nullptr;
+    reads_.add();
+    return &e.value;
+  }
+
+ private:
+  struct Entry {
+    int t = -1;
+    V value{};
+  };
+  size_t index(int t, int u, int v) const {
+    const int P = control_.pes();
+    const int s = control_.sliceAt(t);
+    const int residue = floorMod(int64_t(control_.owner(u, v, s)) - pe_ + 1, P);  // 0, 1, 2 for pe-1, pe, pe+1
+    if (residue > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
+    return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + residue;
+  }
+
+  sim::Module& owner_;
+  std::string name_;
+  const Control& control_;
+  int pe_, slots_, perRow_;
+  int expired_ = 0;
+  std::vector<Entry> data_;
+  std::vector<uint64_t> live_;
+  std::vector<int> slotTag_;
+  sim::Counter& reads_;
+  sim::Counter& writes_;
+  sim::Counter& peak_;
+  sim::Counter& peakBytes_;
+  unsigned entryBytes_;
+};
+
+}  // namespace ercube::rtl
