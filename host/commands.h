@@ -39,4 +39,18 @@ struct SimArgs {
 };
 int runSim(const SimArgs& args);
 
+struct SweepArgs {
+  std::filesystem::path sweep;        // the sweep file
+  int jobs = 0;                       // --jobs (0: all cores)
+  std::string shard;                  // --shard I/N
+  std::filesystem::path out;          // --out (default out/sweep/<sweep file stem>)
+};
+int runSweepCommand(const SweepArgs& args);
+
+struct SweepMergeArgs {
+  std::vector<std::filesystem::path> dirs;
+  std::filesystem::path out;
+};
+int runSweepMerge(const SweepMergeArgs& args);
+
 }  // namespace ercube

@@ -45,6 +45,18 @@ int main(int argc, char** argv) {
   simCmd->add_flag("--reference", simArgs.reference, "also render the high-quality reference and report the error");
   simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
 
+  ercube::SweepArgs sweep;
+  auto* sweepCmd = app.add_subcommand("sweep", "run an architecture-exploration sweep (docs/exploration.md); resumes where it stopped");
+  sweepCmd->add_option("sweep", sweep.sweep, "sweep file (TOML)")->required();
+  sweepCmd->add_option("--jobs,-j", sweep.jobs, "points run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
+  sweepCmd->add_option("--shard", sweep.shard, "run only slice I of N (points with index mod N == I), e.g. 3/8");
+  sweepCmd->add_option("--out", sweep.out, "output folder (default out/sweep/<sweep file name>)");
+
+  ercube::SweepMergeArgs sweepMerge;
+  auto* mergeCmd = app.add_subcommand("sweep-merge", "merge the output folders of sharded sweep runs into one results.csv/json");
+  mergeCmd->add_option("dirs", sweepMerge.dirs, "sweep output folders")->required();
+  mergeCmd->add_option("--out", sweepMerge.out, "merged output folder")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -55,6 +67,8 @@ int main(int argc, char** argv) {
     if (*renderCmd) return ercube::runRender(render);
     if (*infoCmd) return ercube::runInfo(info);
     if (*simCmd) return ercube::runSim(simArgs);
+    if (*sweepCmd) return ercube::runSweepCommand(sweep);
+    if (*mergeCmd) return ercube::runSweepMerge(sweepMerge);
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::kExitFailure;
