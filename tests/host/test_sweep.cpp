@@ -1,0 +1,180 @@
+// ercube sweep: grid expansion, stable point ids, resume, shards and merge, sweep-file errors.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "host/error.h"
+#include "host/sweep.h"
+
+namespace fs = std::filesystem;
+using namespace ercube;
+
+namespace {
+
+fs::path tempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("ercube_test_sweep_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+fs::path writeSweep(const fs::path& dir, const std::string& body) {
+  const fs::path f = dir / "sweep.toml";
+  std::ofstream(f) << body;
+  return f;
+}
+
+const char* kTiny = R"(
+reference = false
+[set]
+volume.size = [16, 16, 16]
+camera.eye = [8.0, 8.0, -8.0]
+camera.look_at = [8.0, 8.0, 8.0]
+camera.image = [16, 16]
+[grid]
+render.method = ["under", "er"]
+arch.pes = [2, 4]
+)";
+
+std::string readText(const fs::path& f) {
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool q = false;
+  for (char c : line) {
+    if (c == '"') q = !q;
+    else if (c == ',' && !q) { out.push_back(cur); cur.clear(); }
+    else cur += c;
+  }
+  out.push_back(cur);
+  return out;
+}
+
+// results.csv without the timing columns.
+std::string deterministicCsv(const fs::path& f) {
+  std::stringstream in(readText(f));
+  std::string line, out;
+  std::vector<bool> keep;
+  while (std::getline(in, line)) {
+    const auto cells = splitCsv(line);
+    if (keep.empty())
+      for (const auto& c : cells) {
+        bool timing = false;
+        for (const auto& t : timingColumns()) timing |= c == t;
+        keep.push_back(!timing);
+      }
+    for (size_t i = 0; i < cells.size(); ++i)
+      if (i < keep.size() && keep[i]) out += cells[i] + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+SweepRunOptions quiet(const fs::path& out, int shard = 0, int shards = 1) {
+  SweepRunOptions o;
+  o.out = out;
+  o.jobs = 2;
+  o.quiet = true;
+  o.shard = shard;
+  o.shards = shards;
+  return o;
+}
+
+}  // namespace
+
+TEST(Sweep, GridExpandsToTheCartesianProductWithStableIds) {
+  const fs::path d = tempDir("grid");
+  const SweepSpec a = loadSweep(writeSweep(d, kTiny));
+  ASSERT_EQ(a.points.size(), 4u);
+  EXPECT_EQ(a.keys, (std::vector<std::string>{"arch.pes", "render.method"}));
+  EXPECT_EQ(a.points[1].values[1].second, "\"er\"");  // strings go into overrides quoted
+  EXPECT_EQ(a.points[2].values[0].second, "4");
+  const auto& o = a.points[3].overrides;
+  EXPECT_NE(std::find(o.begin(), o.end(), "render.threads=1"), o.end());
+  EXPECT_NE(std::find(o.begin(), o.end(), "volume.size=[ 16, 16, 16 ]"), o.end());
+  const SweepSpec b = loadSweep(writeSweep(d, kTiny));
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(a.points[i].id, b.points[i].id);
+  EXPECT_NE(a.points[0].id, a.points[1].id);
+  fs::remove_all(d);
+}
+
+TEST(Sweep, ResumeRunsOnlyTheMissingPoint) {
+  const fs::path d = tempDir("resume");
+  const SweepSpec s = loadSweep(writeSweep(d, kTiny));
+  auto r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.ran, 4);
+  EXPECT_EQ(r.failed, 0);
+  const std::string before = deterministicCsv(d / "out" / "results.csv");
+  fs::remove(d / "out" / "points" / (s.points[2].id + ".json"));
+  r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.ran, 1);
+  EXPECT_EQ(r.skipped, 3);
+  EXPECT_EQ(deterministicCsv(d / "out" / "results.csv"), before);
+  EXPECT_TRUE(fs::exists(d / "out" / "points" / (s.points[0].id + ".scene.toml")));
+  fs::remove_all(d);
+}
+
+TEST(Sweep, ShardsMergeIntoTheUnshardedResults) {
+  const fs::path d = tempDir("shard");
+  const SweepSpec s = loadSweep(writeSweep(d, kTiny));
+  runSweep(s, quiet(d / "all"));
+  auto r0 = runSweep(s, quiet(d / "s0", 0, 2));
+  auto r1 = runSweep(s, quiet(d / "s1", 1, 2));
+  EXPECT_EQ(r0.total, 2);
+  EXPECT_EQ(r1.total, 2);
+  EXPECT_EQ(mergeSweeps({d / "s0", d / "s1"}, d / "merged"), 0);
+  const std::string all = deterministicCsv(d / "all" / "results.csv");
+  EXPECT_EQ(deterministicCsv(d / "merged" / "results.csv"), all);
+  EXPECT_EQ(std::count(all.begin(), all.end(), '\n'), 5);
+  EXPECT_NE(all.find("cycles"), std::string::npos);
+  EXPECT_THROW(parseShard("2/2"), Error);
+  EXPECT_THROW(parseShard("a/b"), Error);
+  EXPECT_EQ(parseShard("1/8"), (std::pair<int, int>{1, 8}));
+  fs::remove_all(d);
+}
+
+TEST(Sweep, FailedPointsAreRecordedAndTheRestRuns) {
+  const fs::path d = tempDir("fail");
+  // A volume file that does not exist fails at load time (ercube::Error), inside the run.
+  const SweepSpec s = loadSweep(writeSweep(d, std::string(kTiny) + "volume.file = [\"\", \"/nonexistent/ercube.raw\"]\n"));
+  ASSERT_EQ(s.points.size(), 8u);
+  const auto r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.ran, 8);
+  EXPECT_EQ(r.failed, 4);
+  EXPECT_NE(readText(d / "out" / "results.csv").find("nonexistent"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Sweep, BadSweepFilesNameTheFileAndKey) {
+  const fs::path d = tempDir("bad");
+  auto message = [&](const std::string& body) {
+    try {
+      loadSweep(writeSweep(d, body));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string f = (d / "sweep.toml").string();
+  EXPECT_NE(message("[grid]\ncamera.fov = [90.0]\n").find(f + ": grid.camera.fov"), std::string::npos);
+  EXPECT_NE(message("[grid]\narch.pes = 4\n").find(f + ": grid.arch.pes: expected a non-empty array"), std::string::npos);
+  EXPECT_NE(message("[grid]\narch.bogus = [1]\n").find(f + ": grid.arch.bogus"), std::string::npos);
+  EXPECT_NE(message("[[points]]\narch.pes = 2000\n").find(f + ": points[0].arch.pes"), std::string::npos);
+  EXPECT_NE(message("gird = 1\n").find(f + ": gird: unknown key"), std::string::npos);
+  EXPECT_NE(message("base = \"missing.toml\"\n").find(f + ": base: no such scene file"), std::string::npos);
+  EXPECT_NE(message("clock_mhz = -1\n").find(f + ": clock_mhz"), std::string::npos);
+  EXPECT_NE(message("energy = \"nope.toml\"\n").find("nope.toml: no such energy table"), std::string::npos);
+  EXPECT_NE(loadSweep(writeSweep(d, "energy = \"" ERCUBE_SOURCE_DIR "/traces/energy/horowitz45nm.toml\"\n")).energy.source.find("Horowitz"),
+            std::string::npos);
+  fs::remove_all(d);
+}
