@@ -220,6 +220,8 @@ public:
   std::uint64_t evaluations() const { return evaluations_; }
   std::uint64_t skippedCycles() const { return skipped_; }
   const std::vector<Module*>& modules() const { return modules_; }
+  // Every channel, in construction order (read-only: for structural checks of a model).
+  const std::vector<detail::ChannelBase*>& channels() const { return channels_; }
   Module* find(std::string_view path) const;
 
   // The module whose evaluate() is running (nullptr outside the evaluate phase).

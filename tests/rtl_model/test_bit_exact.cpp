@@ -1,0 +1,111 @@
+// The array against the golden model, bit for bit, through the library entry point
+// simulateScene(): downscaled Fig 6 and Fig 7 scenes, the six views (eyes on +-x, +-y, +-z), P in
+// {1, 2, 3, 7, 16, 64} and every method (under, over, er, er-f2b, er-f2b with early ray
+// termination at 0.9).
+//
+// The default suite takes a subset: every P x method on one view of each scene family, and every
+// view x method at P = 3 and 16. The exhaustive matrix (4 scenes x 6 views x 6 P x 5 methods) is
+// the Long* tests, run by `ctest -L long` (test rtl_long.exhaustive) or with ERCUBE_LONG=1.
+#include <cstdlib>
+#include <tuple>
+
+#include <gtest/gtest.h>
+
+#include "tests/rtl_model/rtl_test_util.h"
+
+namespace ercube {
+namespace {
+
+using rtltest::SceneSpec;
+
+const int kAllPes[] = {1, 2, 3, 7, 16, 64};
+
+void expectBitExact(const SceneSpec& spec, int view, const std::string& method, int pes) {
+  SCOPED_TRACE(fmt::format("scene {} view {} method {} P={}", spec.name, rtltest::viewName(view), method, pes));
+  const Scene scene = rtltest::makeScene(spec, view, method, pes);
+  const auto s = simulateScene(scene, SimOptions{});
+  EXPECT_TRUE(s->bit_exact) << s->first_difference;
+  EXPECT_EQ(s->differing_rays, 0);
+  EXPECT_TRUE(s->run.fault.empty());
+  EXPECT_GT(s->run.cycles, 0u);
+  const auto& r = s->report;
+  // The array interpolates every planned sample; the golden model counts the same ones unless
+  // early termination lets it skip samples of opaque rays.
+  EXPECT_EQ(r["samples"].get<int64_t>(), r["planned_samples_total"].get<int64_t>());
+  if (scene.render.early_termination == 0) {
+    EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
+  } else {
+    EXPECT_LE(r["samples_total"].get<int64_t>(), r["samples"].get<int64_t>());
+  }
+  EXPECT_EQ(r["pes"].get<int>(), pes);
+}
+
+std::string methodId(const std::string& m) {
+  std::string id = m;
+  for (char& c : id)
+    if (c == '-') c = '_';
+  return id;
+}
+
+// --- every P x method, eye on -z, each scene family --------------------------------------------
+
+class AllPes : public ::testing::TestWithParam<std::tuple<int, std::string, int>> {};
+
+TEST_P(AllPes, BitExact) {
+  const auto [sceneIndex, method, pes] = GetParam();
+  expectBitExact(rtltest::scenes()[size_t(sceneIndex)], 4, method, pes);
+}
+
+INSTANTIATE_TEST_SUITE_P(Fig6Near, AllPes,
+                         ::testing::Combine(::testing::Values(0), ::testing::ValuesIn(rtltest::methods()),
+                                            ::testing::ValuesIn(kAllPes)),
+                         [](const auto& info) {
+                           return fmt::format("{}_P{}", methodId(std::get<1>(info.param)), std::get<2>(info.param));
+                         });
+// The other families on a shorter P list (1 and 64 are covered above).
+INSTANTIATE_TEST_SUITE_P(OtherScenes, AllPes,
+                         ::testing::Combine(::testing::Values(1, 2, 3), ::testing::ValuesIn(rtltest::methods()),
+                                            ::testing::Values(2, 7)),
+                         [](const auto& info) {
+                           return fmt::format("{}_{}_P{}", rtltest::scenes()[size_t(std::get<0>(info.param))].name,
+                                              methodId(std::get<1>(info.param)), std::get<2>(info.param));
+                         });
+
+// --- every view x method at two P, the scene family rotating with the view ---------------------
+
+class AllViews : public ::testing::TestWithParam<std::tuple<int, std::string, int>> {};
+
+TEST_P(AllViews, BitExact) {
+  const auto [view, method, pes] = GetParam();
+  // -x, +x: Fig 6 near; -y, +y: Fig 6 far; -z: Fig 7 checker; +z: Fig 7 neuron.
+  const int family = view < 4 ? view / 2 : view - 2;
+  expectBitExact(rtltest::scenes()[size_t(family)], view, method, pes);
+}
+
+INSTANTIATE_TEST_SUITE_P(Views, AllViews,
+                         ::testing::Combine(::testing::Range(0, 6), ::testing::ValuesIn(rtltest::methods()),
+                                            ::testing::Values(3, 16)),
+                         [](const auto& info) {
+                           return fmt::format("{}_{}_P{}", rtltest::viewName(std::get<0>(info.param)),
+                                              methodId(std::get<1>(info.param)), std::get<2>(info.param));
+                         });
+
+// --- exhaustive (label long) ---------------------------------------------------------------------
+
+class LongMatrix : public ::testing::TestWithParam<std::tuple<int, int>> {};
+
+TEST_P(LongMatrix, BitExact) {
+  if (!std::getenv("ERCUBE_LONG")) GTEST_SKIP() << "set ERCUBE_LONG=1 (ctest -L long)";
+  const auto [family, view] = GetParam();
+  for (const auto& method : rtltest::methods())
+    for (int pes : kAllPes) expectBitExact(rtltest::scenes(32)[size_t(family)], view, method, pes);
+}
+
+INSTANTIATE_TEST_SUITE_P(Exhaustive, LongMatrix, ::testing::Combine(::testing::Range(0, 4), ::testing::Range(0, 6)),
+                         [](const auto& info) {
+                           return fmt::format("{}_{}", rtltest::scenes()[size_t(std::get<0>(info.param))].name,
+                                              rtltest::viewName(std::get<1>(info.param)));
+                         });
+
+}  // namespace
+}  // namespace ercube
