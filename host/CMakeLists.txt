@@ -7,6 +7,8 @@ target_include_directories(ercube_host PUBLIC ${ERCUBE_ROOT})
 target_link_libraries(ercube_host PUBLIC ercube_rtl glm::glm ercube_oiio CLI11::CLI11
                       tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json ercube_nifti
                       Threads::Threads)
+# ercube regress finds traces/ in the source tree when not run from the repository root.
+target_compile_definitions(ercube_host PRIVATE ERCUBE_SOURCE_DIR="${ERCUBE_ROOT}")
 
 add_executable(ercube main.cpp)
 target_link_libraries(ercube PRIVATE ercube_host)

@@ -53,4 +53,11 @@ struct SweepMergeArgs {
 };
 int runSweepMerge(const SweepMergeArgs& args);
 
+struct RegressArgs {
+  bool update = false;                // --update: rewrite the records from this run
+  std::filesystem::path records;      // --records FILE (default <root>/traces/golden/records.json)
+  std::filesystem::path scenes;       // --scenes DIR (default <root>/traces/scenes/regress)
+};
+int runRegress(const RegressArgs& args);  // host/cmd_regress.cpp
+
 }  // namespace ercube

@@ -57,6 +57,15 @@ int main(int argc, char** argv) {
   mergeCmd->add_option("dirs", sweepMerge.dirs, "sweep output folders")->required();
   mergeCmd->add_option("--out", sweepMerge.out, "merged output folder")->required();
 
+  ercube::RegressArgs regress;
+  auto* regressCmd = app.add_subcommand(
+      "regress", "run the regression scenes and compare cycles, counts and baseplane checksums with the records");
+  regressCmd->add_flag("--update", regress.update, "rewrite the records from this run (on purpose)");
+  regressCmd->add_option("--records", regress.records,
+                         "records file (default traces/golden/records.json under the current directory if it "
+                         "holds traces/scenes/regress, else under the source tree)");
+  regressCmd->add_option("--scenes", regress.scenes, "scene folder (default traces/scenes/regress, found likewise)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -69,6 +78,7 @@ int main(int argc, char** argv) {
     if (*simCmd) return ercube::runSim(simArgs);
     if (*sweepCmd) return ercube::runSweepCommand(sweep);
     if (*mergeCmd) return ercube::runSweepMerge(sweepMerge);
+    if (*regressCmd) return ercube::runRegress(regress);
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::kExitFailure;

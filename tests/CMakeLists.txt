@@ -3,3 +3,4 @@
 add_subdirectory(sim)
 add_subdirectory(host)
 add_subdirectory(rtl_model)
+add_subdirectory(regress)
