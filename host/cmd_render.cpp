@@ -1,5 +1,6 @@
 // ercube render and ercube info.
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -26,14 +27,20 @@ int runRender(const RenderArgs& args) {
   auto r = renderScene(scene, args.reference);
   r->report["command"] = "render";
   writeRenderOutputs(*r, args.out);
-  const auto& rep = r->report;
+  auto rep = r->report;
+  if (r->reference) {
+    // The difference image is scaled for display; its true range is in the written report.
+    std::ifstream written(args.out / "report.json");
+    rep = nlohmann::json::parse(written);
+  }
   std::printf("%s: %lld samples in %.3f s (%.1f M samples/s)", methodName(scene.render.method).c_str(),
               static_cast<long long>(r->golden.counts.samples), r->golden.counts.seconds,
               rep["samples_per_second"].get<double>() / 1e6);
   if (r->reference)
-    std::printf(", rmse %.2f, psnr %.1f dB, max %.0f against the reference", rep["error"]["rmse"].get<double>(),
-                rep["error"]["psnr_db"].get<double>(), rep["error"]["max_abs"].get<double>());
-  std::printf("\nwrote %s/{image.png, baseplane.png, scene.toml, report.json%s}\n", args.out.string().c_str(),
+    std::printf(", rmse %.2f, psnr %.1f dB, max %.0f against the reference (difference.png spans 0..%.1f of 255)",
+                rep["error"]["rmse"].get<double>(), rep["error"]["psnr_db"].get<double>(),
+                rep["error"]["max_abs"].get<double>(), rep["error"]["difference_range"].get<double>());
+  std::printf("\nwrote %s/{image.png, image.exr, baseplane.png, scene.toml, report.json%s}\n", args.out.string().c_str(),
               r->reference ? ", reference.png, difference.png" : "");
   return 0;
 }

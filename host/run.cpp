@@ -10,6 +10,7 @@
 
 #include "host/error.h"
 #include "host/image.h"
+#include "host/novins.h"
 #include "host/report.h"
 #include "host/sim_setup.h"
 
@@ -88,16 +89,29 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   r->volume = loadVolume(scene.volume, scene.datapath.voxel_bits);
   const Method method = scene.render.method;
   r->frame = prepareFrame(scene, r->volume, method);
-  r->golden = renderGolden(r->frame, scene.render.threads);
-  r->baseplane = baseplaneImage(r->golden.baseplane, r->golden.bits);
-  r->image = finalImage(r->baseplane, r->frame.geometry, scene.camera, r->frame.plan);
+  std::optional<NovinsResult> novins;
+  if (method == Method::Novins) {
+    // Image order: the renderer writes the final image itself; it stands in for the baseplane.
+    novins = renderNovins(r->frame, scene.camera, scene.render.threads);
+    r->golden.counts = novins->counts;
+    r->golden.bits = scene.datapath.buffer_bits;
+    r->golden.baseplane.width = scene.camera.image.x;
+    r->golden.baseplane.height = scene.camera.image.y;
+    r->image = novins->image;
+    r->baseplane = novins->image;
+  } else {
+    r->golden = renderGolden(r->frame, scene.render.threads);
+    r->baseplane = baseplaneImage(r->golden.baseplane, r->golden.bits);
+    r->image = finalImage(r->baseplane, r->frame.geometry, scene.camera, r->frame.plan);
+  }
 
   nlohmann::json& report = r->report;
   report = geometryReport(r->frame.geometry, method, scene.render.base_rate);
   report["scene"] = scene.source;
   report["samples_total"] = r->golden.counts.samples;
   report["samples_per_slice"] = r->golden.counts.samples_per_slice;
-  report["planned_samples_total"] = r->frame.plan.samples();
+  report["planned_samples_total"] = method == Method::Novins ? r->golden.counts.samples : r->frame.plan.samples();
+  if (novins) report["novins"] = {{"rays", novins->rays}, {"max_split_depth", novins->max_split_depth}};
   report["seconds"] = r->golden.counts.seconds;
   report["samples_per_second"] = r->golden.counts.seconds > 0 ? r->golden.counts.samples / r->golden.counts.seconds : 0.0;
   report["baseplane_size"] = {r->golden.baseplane.width, r->golden.baseplane.height};
@@ -114,6 +128,7 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
 void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out) {
   std::filesystem::create_directories(out);
   writeImage(r.image, out / "image.png");
+  writeImage(r.image, out / "image.exr");  // the float image, unclamped and unquantised
   writeImage(r.baseplane, out / "baseplane.png");
   writeTextFile(toToml(r.scene), out / "scene.toml");
   nlohmann::json report = r.report;
@@ -125,6 +140,9 @@ void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out
 }
 
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
+  if (scene.render.method == Method::Novins || scene.render.method == Method::ErBox)
+    throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er and "
+                            "er-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
   const rtl::ArchParams arch = archParams(scene);
   if (options.fault && options.fault->pe >= arch.pes)
     throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes));
