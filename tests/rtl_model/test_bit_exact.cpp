@@ -7,6 +7,7 @@
 // view x method at P = 3 and 16. The exhaustive matrix (4 scenes x 6 views x 6 P x 5 methods) is
 // the Long* tests, run by `ctest -L long` (test rtl_long.exhaustive) or with ERCUBE_LONG=1.
 #include <cstdlib>
+#include <iterator>
 #include <tuple>
 
 #include <gtest/gtest.h>
@@ -47,47 +48,44 @@ std::string methodId(const std::string& m) {
   return id;
 }
 
+// One test per (scene, method) or (view, method), looping over P: fewer, longer ctest entries
+// (each process start costs about 0.3 s).
+
 // --- every P x method, eye on -z, each scene family --------------------------------------------
 
-class AllPes : public ::testing::TestWithParam<std::tuple<int, std::string, int>> {};
+class AllPes : public ::testing::TestWithParam<std::tuple<int, std::string>> {};
 
 TEST_P(AllPes, BitExact) {
-  const auto [sceneIndex, method, pes] = GetParam();
-  expectBitExact(rtltest::scenes()[size_t(sceneIndex)], 4, method, pes);
+  const auto [sceneIndex, method] = GetParam();
+  // Fig 6 near takes the full P list; the other families 2 and 7 (1 and 64 are covered by it).
+  const std::vector<int> pes = sceneIndex == 0 ? std::vector<int>(std::begin(kAllPes), std::end(kAllPes))
+                                               : std::vector<int>{2, 7};
+  for (int p : pes) expectBitExact(rtltest::scenes()[size_t(sceneIndex)], 4, method, p);
 }
 
-INSTANTIATE_TEST_SUITE_P(Fig6Near, AllPes,
-                         ::testing::Combine(::testing::Values(0), ::testing::ValuesIn(rtltest::methods()),
-                                            ::testing::ValuesIn(kAllPes)),
+INSTANTIATE_TEST_SUITE_P(Scenes, AllPes,
+                         ::testing::Combine(::testing::Range(0, 4), ::testing::ValuesIn(rtltest::methods())),
                          [](const auto& info) {
-                           return fmt::format("{}_P{}", methodId(std::get<1>(info.param)), std::get<2>(info.param));
-                         });
-// The other families on a shorter P list (1 and 64 are covered above).
-INSTANTIATE_TEST_SUITE_P(OtherScenes, AllPes,
-                         ::testing::Combine(::testing::Values(1, 2, 3), ::testing::ValuesIn(rtltest::methods()),
-                                            ::testing::Values(2, 7)),
-                         [](const auto& info) {
-                           return fmt::format("{}_{}_P{}", rtltest::scenes()[size_t(std::get<0>(info.param))].name,
-                                              methodId(std::get<1>(info.param)), std::get<2>(info.param));
+                           return fmt::format("{}_{}", rtltest::scenes()[size_t(std::get<0>(info.param))].name,
+                                              methodId(std::get<1>(info.param)));
                          });
 
-// --- every view x method at two P, the scene family rotating with the view ---------------------
+// --- every view x method at P = 3 and 16, the scene family rotating with the view --------------
 
-class AllViews : public ::testing::TestWithParam<std::tuple<int, std::string, int>> {};
+class AllViews : public ::testing::TestWithParam<std::tuple<int, std::string>> {};
 
 TEST_P(AllViews, BitExact) {
-  const auto [view, method, pes] = GetParam();
+  const auto [view, method] = GetParam();
   // -x, +x: Fig 6 near; -y, +y: Fig 6 far; -z: Fig 7 checker; +z: Fig 7 neuron.
   const int family = view < 4 ? view / 2 : view - 2;
-  expectBitExact(rtltest::scenes()[size_t(family)], view, method, pes);
+  for (int p : {3, 16}) expectBitExact(rtltest::scenes()[size_t(family)], view, method, p);
 }
 
 INSTANTIATE_TEST_SUITE_P(Views, AllViews,
-                         ::testing::Combine(::testing::Range(0, 6), ::testing::ValuesIn(rtltest::methods()),
-                                            ::testing::Values(3, 16)),
+                         ::testing::Combine(::testing::Range(0, 6), ::testing::ValuesIn(rtltest::methods())),
                          [](const auto& info) {
-                           return fmt::format("{}_{}_P{}", rtltest::viewName(std::get<0>(info.param)),
-                                              methodId(std::get<1>(info.param)), std::get<2>(info.param));
+                           return fmt::format("{}_{}", rtltest::viewName(std::get<0>(info.param)),
+                                              methodId(std::get<1>(info.param)));
                          });
 
 // --- exhaustive (label long) ---------------------------------------------------------------------
