@@ -160,9 +160,12 @@ RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double 
   struct Span { double depth; int first, last; };
   std::vector<Span> spans;
   switch (method) {
-    case Method::Under: spans.push_back({g.e_z, 0, n - 1}); break;
+    case Method::Under:
+    case Method::Novins:  // image order (host/novins.cpp): the plan only frames the baseplane
+      spans.push_back({g.e_z, 0, n - 1}); break;
     case Method::Over: spans.push_back({g.e_z + n - 1, 0, n - 1}); break;
     case Method::Er:
+    case Method::ErBox:  // the same regions and lattice as ER; only the merge filter differs
     case Method::ErFrontToBack:
       for (const Region& r : g.regions) spans.push_back({r.rear_depth, r.first_slice, r.last_slice});
       break;
@@ -183,7 +186,7 @@ RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double 
     }
     plan.levels.push_back(std::move(l));
   }
-  if (method == Method::Er) {
+  if (method == Method::Er || method == Method::ErBox) {
     // A merged ray collects children 2m-1 .. 2m+1: keep every parent of a ray that holds samples.
     for (int i = levels - 1; i > 0; --i) {
       const Level& c = plan.levels[i];
@@ -227,7 +230,9 @@ std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, d
     switch (method) {
       case Method::Over: k = (n + e_z) / (e_z + s); break;   // Eq. 9
       case Method::Under: k = e_z / (e_z + s); break;         // Eq. 11
+      case Method::Novins: k = 0; break;  // no closed form: counted only
       case Method::Er:
+      case Method::ErBox:
       case Method::ErFrontToBack:
         for (const Region& r : regions)
           if (s >= r.first_slice && s <= r.last_slice) k = r.rear_depth / (e_z + s);  // Eq. 12

@@ -94,6 +94,23 @@ RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& par
   return out;
 }
 
+// The er-box ablation: parent ray (m, n) is the plain average of children (2m + a, 2n + b), a, b in
+// {0, 1}. The weights are 4 of 16 each, so finishMerge's single rounding shift applies unchanged
+// (roundShift(4 x, 4) == roundShift(x, 2)). The parents keep the ER lattice (no re-centring): the
+// merged value belongs half a child spacing off its parent's line (docs/paper-reproduction.md).
+template <class Ray, class Arith>
+RayBuffer<Ray> boxMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+  RayBuffer<Ray> out(parent, child.zero);
+  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
+    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
+      Ray sum = child.zero;
+      for (int b = 0; b <= 1; ++b)
+        for (int a = 0; a <= 1; ++a) A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), 4);
+      out.at(m, n) = A.finishMerge(sum);
+    }
+  return out;
+}
+
 // §2.3, front to back: child rays between parents are their bilinear interpolation.
 template <class Ray, class Arith>
 RayBuffer<Ray> bilinearSplit(const RayBuffer<Ray>& parent, const Level& child, const Arith& A) {
@@ -265,7 +282,8 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   if (f.plan.method != Method::ErFrontToBack) {
     for (int i = L - 1; i >= 0; --i) {
       for (const SliceSetup& ss : levels[i].slices) compositeSlice(levels[i], ss, buf, false);
-      if (i > 0) buf = bartlettMergeBuffer(buf, levels[i - 1], A);
+      if (i > 0)
+        buf = f.plan.method == Method::ErBox ? boxMergeBuffer(buf, levels[i - 1], A) : bartlettMergeBuffer(buf, levels[i - 1], A);
     }
   } else {
     for (int i = 0; i < L; ++i) {
@@ -308,6 +326,16 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+  return scalarMerge(false, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+}
+
+std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                              int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+  return scalarMerge(true, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+}
+
+std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                                 int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
   struct Scalar {
     using Ray = std::array<int64_t, 1>;
     void addWeighted(Ray& acc, const Ray& x, int w) const { acc[0] += w * x[0]; }
@@ -320,7 +348,7 @@ std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, 
   parentLevel.n_lo = pn_lo; parentLevel.n_hi = pn_hi;
   RayBuffer<Scalar::Ray> c(childLevel, {0});
   for (size_t i = 0; i < child.size(); ++i) c.rays[i] = {child[i]};
-  const auto p = bartlettMergeBuffer(c, parentLevel, Scalar{});
+  const auto p = box ? boxMergeBuffer(c, parentLevel, Scalar{}) : bartlettMergeBuffer(c, parentLevel, Scalar{});
   std::vector<int64_t> out;
   for (const auto& r : p.rays) out.push_back(r[0]);
   return out;

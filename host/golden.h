@@ -48,5 +48,10 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads);
 // (m_lo, n_lo); the result covers parents [pm_lo, pm_hi] x [pn_lo, pn_hi].
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
                                    int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+// The er-box ablation's 2x2 box merge (parent m averages children 2m, 2m+1), same conventions.
+std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                              int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
+                                 int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 
 }  // namespace ercube

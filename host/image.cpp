@@ -64,9 +64,26 @@ OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, co
       }
     source = OIIO::ImageBufAlgo::convolve(baseplane, kernel, false);
   }
+  glm::dmat3 H = imageToBaseplane(g, camera, plan);
+  if (plan.method == Method::ErBox) {
+    // er-box: the last merge is a 2x2 box too. Output pixel x averages baseplane rays x and x + 1,
+    // so it sits half a ray further on: the warp reads it there (a constant shift, exact for the
+    // front region; deeper regions keep the merges' own offsets, docs/paper-reproduction.md).
+    OIIO::ImageSpec ks(2, 2, 1, OIIO::TypeDesc::FLOAT);
+    ks.x = ks.y = ks.full_x = ks.full_y = 0;
+    ks.full_width = ks.full_height = 2;
+    OIIO::ImageBuf kernel(ks);
+    const float w = 0.25f;
+    for (int y = 0; y <= 1; ++y)
+      for (int x = 0; x <= 1; ++x) kernel.setpixel(x, y, &w, 1);
+    source = OIIO::ImageBufAlgo::convolve(baseplane, kernel, false);
+    glm::dmat3 T(1.0);
+    T[2][0] = T[2][1] = -0.5;
+    H = T * H;
+  }
   // OIIO maps source points (row vectors) through M into the image: M is the inverse of the
   // image-to-baseplane homography, transposed into Imath's convention.
-  const glm::dmat3 K = glm::inverse(imageToBaseplane(g, camera, plan));
+  const glm::dmat3 K = glm::inverse(H);
   Imath::M33f M;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) M[i][j] = float(K[i][j]);

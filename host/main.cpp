@@ -13,7 +13,7 @@ void addSceneOptions(CLI::App* cmd, ercube::SceneArgs& a) {
   // The scene loader reports a missing file itself, in the one-line "ercube: FILE: ..." form.
   cmd->add_option("scene", a.scene, "scene file (TOML); the embedded default scene when omitted");
   cmd->add_option("-p,--param", a.overrides, "override a scene key, e.g. -p camera.eye=[128,128,-64]");
-  cmd->add_option("--method", a.method, "under | over | er | er-f2b (same as -p render.method=...)");
+  cmd->add_option("--method", a.method, "under | over | er | er-f2b | novins | er-box (same as -p render.method=...)");
 }
 
 }  // namespace

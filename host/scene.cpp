@@ -31,7 +31,7 @@ fov_deg = 127.0           # full vertical field of view
 image = [256, 256]
 
 [render]
-method = "er"             # under | over | er | er-f2b
+method = "er"             # under | over | er | er-f2b | novins | er-box
 base_rate = 1.0           # rays per voxel at region rears
 early_termination = 0.0   # er-f2b: stop rays at this opacity (0 = off)
 threads = 0               # 0 = all cores
@@ -271,14 +271,16 @@ std::string methodName(Method m) {
     case Method::Over: return "over";
     case Method::Er: return "er";
     case Method::ErFrontToBack: return "er-f2b";
+    case Method::Novins: return "novins";
+    case Method::ErBox: return "er-box";
   }
   return "?";
 }
 
 Method parseMethod(const std::string& name, const std::string& where) {
-  for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack})
+  for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox})
     if (methodName(m) == name) return m;
-  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, got \"{}\"", where, name));
+  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, got \"{}\"", where, name));
 }
 
 const char* defaultSceneToml() { return kDefaultScene; }

@@ -16,7 +16,9 @@
 
 namespace ercube {
 
-enum class Method { Under, Over, Er, ErFrontToBack };
+// Novins and ErBox are baselines of the golden model only (docs/paper-reproduction.md): novins is
+// image-order adaptive splitting (host/novins.h), er-box ER with a 2x2 box merge; the array refuses both.
+enum class Method { Under, Over, Er, ErFrontToBack, Novins, ErBox };
 std::string methodName(Method m);
 Method parseMethod(const std::string& name, const std::string& where);  // throws Error
 
