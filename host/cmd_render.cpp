@@ -22,8 +22,6 @@ Scene sceneFrom(const SceneArgs& a, std::vector<std::string> extra) {
 
 int runRender(const RenderArgs& args) {
   const Scene scene = sceneFrom(args.scene, {});
-  std::fprintf(stderr, "ercube render: %s%s...\n", methodName(scene.render.method).c_str(),
-               args.reference ? " and the high-quality reference" : "");
   auto r = renderScene(scene, args.reference);
   r->report["command"] = "render";
   writeRenderOutputs(*r, args.out);

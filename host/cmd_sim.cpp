@@ -59,7 +59,7 @@ int runSim(const SimArgs& args) {
   options.waveform = parseWaveform(args);
   options.reference = args.reference;
   options.progress = true;
-  std::fprintf(stderr, "ercube sim: %s on the array and the golden model...\n", methodName(scene.render.method).c_str());
+  // Bad input fails before anything is printed: the only stderr line is then the error.
   auto s = simulateScene(scene, options);
   s->report["command"] = "sim";
   writeSimOutputs(*s, args.out);
