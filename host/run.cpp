@@ -130,10 +130,19 @@ void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out
   writeImage(r.image, out / "image.png");
   writeImage(r.image, out / "image.exr");  // the float image, unclamped and unquantised
   writeImage(r.baseplane, out / "baseplane.png");
+  writeImage(r.baseplane, out / "baseplane.exr");  // float rays (host/scripts/reproduce_paper.py reads them)
   writeTextFile(toToml(r.scene), out / "scene.toml");
   nlohmann::json report = r.report;
   if (r.reference) {
     writeImage(r.reference->image, out / "reference.png");
+    // The reference's opacity-weighted mean slice index per pixel (-1: empty), for depth masks.
+    OIIO::ImageBuf depth(OIIO::ImageSpec(r.scene.camera.image.x, r.scene.camera.image.y, 1, OIIO::TypeDesc::FLOAT));
+    for (int y = 0; y < r.scene.camera.image.y; ++y)
+      for (int x = 0; x < r.scene.camera.image.x; ++x) {
+        const float d = float(r.reference->mean_depth[size_t(y) * r.scene.camera.image.x + x]);
+        depth.setpixel(x, y, &d, 1);
+      }
+    writeImage(depth, out / "reference_depth.exr");
     report["error"]["difference_range"] = writeDifferenceImage(r.image, r.reference->image, out / "difference.png");
   }
   writeTextFile(report.dump(2) + "\n", out / "report.json");
