@@ -10,7 +10,7 @@ Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& 
 int32_t Gradient::density(int t, int u, int v) {
   const Program& p = control_.program();
   if (t < 0 || t >= p.ns || u < 0 || v < 0 || u >= p.nu || v >= p.nv) return 0;
-  const int32_t* d = neighbourBuffer_.find(t, u, v);
+  const int32_t* d = neighbourBuffer_.peek(t, u, v);
   return d ? *d : -1;
 }
 
@@ -67,6 +67,11 @@ void Gradient::evaluate(sim::Cycle) {
       blocked = stallCause("out_full");
       break;
     }
+    // The six operands are in: count their reads (those inside the volume) now, once.
+    const Program& pr = control_.program();
+    auto inside = [&](int t, int u, int v) { return t >= 0 && t < pr.ns && u >= 0 && v >= 0 && u < pr.nu && v < pr.nv; };
+    neighbourBuffer_.countReads(uint64_t(inside(w.t, w.u - 1, w.v)) + inside(w.t, w.u + 1, w.v) + inside(w.t, w.u, w.v - 1) +
+                                inside(w.t, w.u, w.v + 1) + inside(w.t - ahead, w.u, w.v) + inside(w.t + ahead, w.u, w.v));
     const VoxelRecord r{w.t, w.u, w.v, w.density, {du1 - du0, dv1 - dv0, ds1 - ds0}};
     to_interp.push(r);
     to_link.push(r);

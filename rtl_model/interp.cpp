@@ -41,11 +41,12 @@ void Interp::enterSlice() {
   }
 }
 
-const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing) {
+const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing, int& reads) {
   const Program& p = control_.program();
-  if (u >= p.nu || v >= p.nv) return &zero_;  // outside the volume: empty
-  const VoxelRecord* r = records_.find(t, u, v);
+  if (u >= p.nu || v >= p.nv) return &zero_;  // outside the volume: empty, no read
+  const VoxelRecord* r = records_.peek(t, u, v);
   if (!r) missing = true;
+  ++reads;
   return r;
 }
 
@@ -94,10 +95,12 @@ void Interp::evaluate(sim::Cycle) {
     const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
     const int t = control_.sliceOrder(sr.slice);
     bool missing = false;
-    const VoxelRecord* q[4] = {corner(t, c, r, missing), corner(t, c + 1, r, missing),
-                               corner(t, c, r + 1, missing), corner(t, c + 1, r + 1, missing)};
+    int reads = 0;
+    const VoxelRecord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
+                               corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
     if (missing) { blocked = operandStall_; break; }
     if (!out.canPush()) { blocked = outStall_; break; }
+    records_.countReads(uint64_t(reads));
     const int64_t fu = (u & (num::kPositionOne - 1)) >> wshift, fv = (v & (num::kPositionOne - 1)) >> wshift;
     auto bilinear = [&](auto field) {
       const int64_t r0 = num::lerpRound(field(*q[0]), field(*q[1]), fu, dp.weight_bits);

@@ -36,7 +36,7 @@ class Interp : public sim::Module {
 
  private:
   void enterSlice();
-  const VoxelRecord* corner(int t, int u, int v, bool& missing);
+  const VoxelRecord* corner(int t, int u, int v, bool& missing, int& reads);
 
   const Control& control_;
   int pe_;

@@ -47,12 +47,13 @@ class SliceBuffer {
   }
   // Slices below t will not be read again.
   void expireBelow(int t) { expired_ = std::max(expired_, t); }
-  const V* find(int t, int u, int v) {
+  // Looks an entry up without counting a read: a stage checks that all its operands are in
+  // before it reads them, and counts the reads with countReads() when it issues.
+  const V* peek(int t, int u, int v) const {
     const Entry& e = data_[index(t, u, v)];
-    if (e.t != t) return nullptr;
-    reads_.add();
-    return &e.value;
+    return e.t == t ? &e.value : nullptr;
   }
+  void countReads(uint64_t n) { reads_.add(n); }
 
  private:
   struct Entry {

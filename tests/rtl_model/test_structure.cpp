@@ -194,14 +194,6 @@ struct Outcome {
   std::map<std::string, uint64_t> counters;  // all but the kernel's own bookkeeping
 };
 
-// Known model bug: a stalled Interp re-reads the corners it already has every time it is evaluated
-// (Interp::corner counts a record_buffer read per present corner before it knows whether all four
-// are in), so interp.record_buffer.reads depends on how often the kernel evaluates a waiting
-// stage: with setSkipping(false) it is a few percent higher (e.g. er, P = 5: 24918 vs 24614 on
-// pe[0]). Cycles, baseplane and every other counter agree. Excluded from the skipping-off
-// comparison until the read is counted once per issued sample; the DISABLED_ test below checks
-// it strictly (run with --gtest_also_run_disabled_tests).
-bool pollingDependent(const std::string& name) { return name.ends_with(".interp.record_buffer.reads"); }
 
 Outcome runWith(const Programmed& p, std::optional<uint64_t> seed, bool skipping) {
   auto array = makeArray(p);
@@ -216,13 +208,14 @@ Outcome runWith(const Programmed& p, std::optional<uint64_t> seed, bool skipping
 
 class OrderIndependence : public ::testing::TestWithParam<std::tuple<std::string, int>> {
  protected:
-  void check(bool strict);
+  void check();
 };
 
-TEST_P(OrderIndependence, SeedsAndSkippingGiveIdenticalRuns) { check(false); }
-TEST_P(OrderIndependence, DISABLED_SkippingOffStrict) { check(true); }
+// Every counter, buffer reads included (a stage counts an operand's read once, when it issues,
+// not each time it looks for a missing one), must agree with skipping on and off.
+TEST_P(OrderIndependence, SeedsAndSkippingGiveIdenticalRuns) { check(); }
 
-void OrderIndependence::check(bool strict) {
+void OrderIndependence::check() {
   const auto [method, pes] = GetParam();
   const Programmed p = programmed(smallScene("fig7checker", 1, method, pes));
   const Outcome ref = runWith(p, std::nullopt, true);
@@ -243,7 +236,6 @@ void OrderIndependence::check(bool strict) {
     for (const auto& [name, value] : ref.counters) {
       const auto it = o.counters.find(name);
       ASSERT_NE(it, o.counters.end()) << name;
-      if (!strict && !v.skipping && pollingDependent(name)) continue;
       if (it->second != value && shown++ < 40) ADD_FAILURE() << name << ": " << it->second << " != " << value;
     }
   }
