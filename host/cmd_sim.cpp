@@ -70,7 +70,8 @@ int runSim(const SimArgs& args) {
               s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
               rep["simulated_cycles_per_s"].get<double>());
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
-  std::printf("wrote %s/{image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json}\n", args.out.string().c_str());
+  std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",
+              args.out.string().c_str(), args.reference ? ", reference.png, difference.png" : "");
   if (!s->bit_exact) {
     std::fprintf(stderr, "ercube sim: %s (%lld rays differ)\n", s->first_difference.c_str(), static_cast<long long>(s->differing_rays));
     return kExitMismatch;

@@ -125,26 +125,39 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   return r;
 }
 
-void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out) {
+namespace {
+
+// What every run writes: the final and baseplane images (PNG, and EXR for the floats), the
+// resolved scene and, with a reference, its image, its depth per pixel and the difference image
+// (whose true range goes into the report). Returns the report to write.
+nlohmann::json writeFrame(const OIIO::ImageBuf& image, const OIIO::ImageBuf& baseplane, const RenderOutcome& r,
+                          nlohmann::json report, const std::filesystem::path& out) {
   std::filesystem::create_directories(out);
-  writeImage(r.image, out / "image.png");
-  writeImage(r.image, out / "image.exr");  // the float image, unclamped and unquantised
-  writeImage(r.baseplane, out / "baseplane.png");
-  writeImage(r.baseplane, out / "baseplane.exr");  // float rays (host/scripts/reproduce_paper.py reads them)
+  writeImage(image, out / "image.png");
+  writeImage(image, out / "image.exr");  // the float image, unclamped and unquantised
+  writeImage(baseplane, out / "baseplane.png");
+  writeImage(baseplane, out / "baseplane.exr");  // float rays (host/scripts/reproduce_paper.py reads them)
   writeTextFile(toToml(r.scene), out / "scene.toml");
-  nlohmann::json report = r.report;
   if (r.reference) {
     writeImage(r.reference->image, out / "reference.png");
     // The reference's opacity-weighted mean slice index per pixel (-1: empty), for depth masks.
-    OIIO::ImageBuf depth(OIIO::ImageSpec(r.scene.camera.image.x, r.scene.camera.image.y, 1, OIIO::TypeDesc::FLOAT));
-    for (int y = 0; y < r.scene.camera.image.y; ++y)
-      for (int x = 0; x < r.scene.camera.image.x; ++x) {
-        const float d = float(r.reference->mean_depth[size_t(y) * r.scene.camera.image.x + x]);
+    const glm::ivec2 size = r.scene.camera.image;
+    OIIO::ImageBuf depth(OIIO::ImageSpec(size.x, size.y, 1, OIIO::TypeDesc::FLOAT));
+    for (int y = 0; y < size.y; ++y)
+      for (int x = 0; x < size.x; ++x) {
+        const float d = float(r.reference->mean_depth[size_t(y) * size.x + x]);
         depth.setpixel(x, y, &d, 1);
       }
     writeImage(depth, out / "reference_depth.exr");
-    report["error"]["difference_range"] = writeDifferenceImage(r.image, r.reference->image, out / "difference.png");
+    report["error"]["difference_range"] = writeDifferenceImage(image, r.reference->image, out / "difference.png");
   }
+  return report;
+}
+
+}  // namespace
+
+void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out) {
+  const nlohmann::json report = writeFrame(r.image, r.baseplane, r, r.report, out);
   writeTextFile(report.dump(2) + "\n", out / "report.json");
 }
 
@@ -258,16 +271,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
 }
 
 void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out) {
-  std::filesystem::create_directories(out);
-  const RenderOutcome& g = *s.render;
-  writeImage(s.image, out / "image.png");
-  writeImage(s.baseplane, out / "baseplane.png");
-  writeTextFile(toToml(g.scene), out / "scene.toml");
-  nlohmann::json report = s.report;
-  if (g.reference) {
-    writeImage(g.reference->image, out / "reference.png");
-    report["error"]["difference_range"] = writeDifferenceImage(s.image, g.reference->image, out / "difference.png");
-  }
+  const nlohmann::json report = writeFrame(s.image, s.baseplane, *s.render, s.report, out);
   writeTextFile(report.dump(2) + "\n", out / "report.json");
   writeTextFile("key,value\n" + csvOf(report), out / "report.csv");
   writeTextFile(s.run.stats.toJson().dump(1) + "\n", out / "stats.json");
