@@ -118,7 +118,7 @@ W("* **novins** (`host/novins.cpp`): Novins, Sillion and Greenberg's adaptive sp
 W("* **er-box** (golden fixed point and double): ER's regions, lattice and samples, but the merge averages children "
   "(2m, 2m+1) x (2n, 2n+1) into parent m (one rounding), and the last merge onto the baseplane is the same 2x2 box. "
   "*Re-centring.* The average of children 2m and 2m+1 lies half a child spacing beyond parent m's line, so a "
-  "merged value continues on a ray that is not its own. I chose **not** to re-centre the parents: the lattice, and "
+  "merged value continues on a ray that is not its own. The parents are deliberately **not** re-centred: the lattice, and "
   "so every sample position and the count, stays exactly ER's, and the ablation changes the filter only. The "
   "constant half-ray shift of the last merge is compensated in the warp (exact for the front region); content from "
   "region j stays displaced by (1 - 2^-j)/2 of a baseplane ray (at most 1/4 voxel at the front face at base rate "
