@@ -12,12 +12,16 @@
 namespace ercube {
 namespace {
 
-// Runs fn(row, count) for rows lo..hi on `threads` threads, each with its own sample counter.
+// Runs fn(row, count) for rows lo..hi on up to `threads` threads, each with its own sample
+// counter. `work` (items in all rows) decides how many threads pay for their start-up: one per
+// kMinWorkPerThread items, so small slices stay on one thread.
+constexpr int64_t kMinWorkPerThread = 32768;
+
 template <class F>
-int64_t parallelRows(int lo, int hi, int threads, F&& fn) {
+int64_t parallelRows(int lo, int hi, int threads, int64_t work, F&& fn) {
   const int rows = hi - lo + 1;
   if (rows <= 0) return 0;
-  const int t = std::max(1, std::min(threads, rows / 4));
+  const int t = int(std::max<int64_t>(1, std::min<int64_t>({threads, rows / 4, work / kMinWorkPerThread})));
   if (t == 1) {
     int64_t count = 0;
     for (int n = lo; n <= hi; ++n) fn(n, count);
@@ -27,7 +31,12 @@ int64_t parallelRows(int lo, int hi, int threads, F&& fn) {
   std::vector<std::thread> pool;
   for (int k = 0; k < t; ++k)
     pool.emplace_back([&, k] {
-      for (int n = lo + k; n <= hi; n += t) fn(n, counts[k]);
+      // Each thread counts locally and a contiguous block of rows: per-sample writes to a shared
+      // cache line (neighbouring counters, interleaved rows) would cost more than the thread gains.
+      int64_t count = 0;
+      const int begin = lo + int(int64_t(rows) * k / t), end = lo + int(int64_t(rows) * (k + 1) / t);
+      for (int n = begin; n < end; ++n) fn(n, count);
+      counts[k] = count;
     });
   for (auto& th : pool) th.join();
   int64_t total = 0;
@@ -48,14 +57,16 @@ struct Slab {
   }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
 
-  void fill(const SliceView& vol, int s) {
-    for (int v = 0; v < vol.dims.y; ++v)
-      for (int u = 0; u < vol.dims.x; ++u) {
-        const int i = index(u, v);
-        density[i] = vol.at(u, v, s);
-        gradient[i] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
-      }
+  void fill(const SliceView& vol, int s, int threads) {
+    parallelRows(0, vol.dims.y - 1, threads, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
+  }
+  void fillRow(const SliceView& vol, int s, int v) {
+    for (int u = 0; u < vol.dims.x; ++u) {
+      const int i = index(u, v);
+      density[i] = vol.at(u, v, s);
+      gradient[i] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
+                     vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+    }
   }
 };
 
@@ -263,8 +274,8 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
-    slab.fill(view, ss.slice);
-    const int64_t taken = parallelRows(ss.n_lo, ss.n_hi, threads, [&](int n, int64_t& count) {
+    slab.fill(view, ss.slice, threads);
+    const int64_t taken = parallelRows(ss.n_lo, ss.n_hi, threads, ss.samples(), [&](int n, int64_t& count) {
       typename Arith::Sample s;
       for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
         Ray& ray = buf.at(m, n);
