@@ -81,6 +81,17 @@ bool Link::enqueueLocal(const Message& m) {
   return true;
 }
 
+Message Link::neighbourMessage(MsgKind kind, int t, int u, int v, std::array<int64_t, 4> value) const {
+  Message m;
+  m.kind = kind;
+  m.src = int16_t(pe_);
+  m.t = t;
+  m.a = u;
+  m.b = v;
+  m.value = value;
+  return m;
+}
+
 void Link::evaluate(sim::Cycle now) {
   bool worked = false;
   // Send.
@@ -107,32 +118,12 @@ void Link::evaluate(sim::Cycle now) {
     from_merge.pop();
     worked = true;
   }
-  for (unsigned k = 0; k < params_.width && from_gradient.canPop(); ++k) {
-    const VoxelRecord& r = from_gradient.peek();
-    Message m;
-    m.kind = MsgKind::Record;
-    m.src = int16_t(pe_);
-    m.t = r.t;
-    m.a = r.u;
-    m.b = r.v;
-    m.value = {r.density, r.gradient[0], r.gradient[1], r.gradient[2]};
-    if (!enqueueLocal(m)) break;
-    from_gradient.pop();
-    worked = true;
-  }
-  for (unsigned k = 0; k < params_.width && from_memory.canPop(); ++k) {
-    const VoxelWord& w = from_memory.peek();
-    Message m;
-    m.kind = MsgKind::Density;
-    m.src = int16_t(pe_);
-    m.t = w.t;
-    m.a = w.u;
-    m.b = w.v;
-    m.value[0] = w.density;
-    if (!enqueueLocal(m)) break;
-    from_memory.pop();
-    worked = true;
-  }
+  worked |= sendToNeighbours(from_gradient, [&](const VoxelRecord& r) {
+    return neighbourMessage(MsgKind::Record, r.t, r.u, r.v, {r.density, r.gradient[0], r.gradient[1], r.gradient[2]});
+  });
+  worked |= sendToNeighbours(from_memory, [&](const VoxelWord& w) {
+    return neighbourMessage(MsgKind::Density, w.t, w.u, w.v, {w.density, 0, 0, 0});
+  });
   if (worked) busy();
   else if (queue_[kRight].empty() && queue_[kLeft].empty()) sleep();
   else sleep("link_full");

@@ -47,6 +47,18 @@ class Link : public sim::Module {
   bool receive(sim::In<Message>& in, Dir travelling);
   bool enqueueLocal(const Message& m);
   bool room(Dir d, size_t n = 1) const { return queue_[d].size() + n <= params_.queue_depth; }
+  Message neighbourMessage(MsgKind kind, int t, int u, int v, std::array<int64_t, 4> value) const;
+  // Packs up to `width` words from a local stage into messages for both neighbours.
+  template <class T, class Pack>
+  bool sendToNeighbours(sim::In<T>& in, Pack pack) {
+    bool took = false;
+    for (unsigned k = 0; k < params_.width && in.canPop(); ++k) {
+      if (!enqueueLocal(pack(in.peek()))) break;
+      in.pop();
+      took = true;
+    }
+    return took;
+  }
 
   const Control& control_;
   int pe_;

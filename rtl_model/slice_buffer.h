@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "rtl_model/control.h"
+#include "rtl_model/store.h"
 #include "sim/kernel.h"
 
 namespace ercube::rtl {
@@ -22,10 +23,7 @@ class SliceBuffer {
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
         perRow_((control.program().nu + control.pes() - 1) / control.pes()),
         data_(size_t(slots) * control.program().nv * perRow_ * 3),
-        live_(size_t(slots), 0),
-        reads_(owner.counter(name + ".reads")), writes_(owner.counter(name + ".writes")),
-        peak_(owner.counter(name + ".peak_entries")), peakBytes_(owner.counter(name + ".peak_bytes")),
-        entryBytes_(entryBytes) {}
+        live_(size_t(slots), 0), stats_(owner, name, entryBytes) {}
 
   void put(int t, int u, int v, const V& value) {
     Entry& e = data_[index(t, u, v)];
@@ -39,11 +37,11 @@ class SliceBuffer {
       ++live_[slot];
       uint64_t total = 0;
       for (uint64_t l : live_) total += l;
-      if (total > peak_.value()) { peak_.set(total); peakBytes_.set(total * entryBytes_); }
+      stats_.occupancy(total);
     }
     e.t = t;
     e.value = value;
-    writes_.add();
+    stats_.write();
   }
   // Slices below t will not be read again.
   void expireBelow(int t) { expired_ = std::max(expired_, t); }
@@ -53,7 +51,7 @@ class SliceBuffer {
     const Entry& e = data_[index(t, u, v)];
     return e.t == t ? &e.value : nullptr;
   }
-  void countReads(uint64_t n) { reads_.add(n); }
+  void countReads(uint64_t n) { stats_.read(n); }
 
  private:
   struct Entry {
@@ -76,11 +74,7 @@ class SliceBuffer {
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
   std::vector<int> slotTag_;
-  sim::Counter& reads_;
-  sim::Counter& writes_;
-  sim::Counter& peak_;
-  sim::Counter& peakBytes_;
-  unsigned entryBytes_;
+  BufferStats stats_;
 };
 
 }  // namespace ercube::rtl

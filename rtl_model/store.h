@@ -17,6 +17,30 @@ constexpr uint64_t rayKey(int level, int m, int n) {
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
 }
 
+// The statistics every on-chip buffer reports under its name: reads, writes, and the peak number
+// of live entries (and bytes, from the entry size), for the storage figures of the report.
+class BufferStats {
+ public:
+  BufferStats(sim::Module& owner, const std::string& name, unsigned entryBytes)
+      : reads_(owner.counter(name + ".reads")), writes_(owner.counter(name + ".writes")),
+        peak_(owner.counter(name + ".peak_entries")), peakBytes_(owner.counter(name + ".peak_bytes")),
+        entryBytes_(entryBytes) {}
+  void read(uint64_t n = 1) { reads_.add(n); }
+  void write() { writes_.add(); }
+  void occupancy(uint64_t live) {
+    if (live <= peak_.value()) return;
+    peak_.set(live);
+    peakBytes_.set(live * entryBytes_);
+  }
+
+ private:
+  sim::Counter& reads_;
+  sim::Counter& writes_;
+  sim::Counter& peak_;
+  sim::Counter& peakBytes_;
+  unsigned entryBytes_;
+};
+
 // An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
 // insert and erase an entry per sample, which node-based maps make slow.
 template <class V>
@@ -90,35 +114,29 @@ class FlatMap {
 template <class V>
 class KeyedStore {
  public:
-  KeyedStore(sim::Module& owner, const std::string& name, unsigned entryBytes)
-      : reads_(owner.counter(name + ".reads")), writes_(owner.counter(name + ".writes")),
-        peak_(owner.counter(name + ".peak_entries")), peakBytes_(owner.counter(name + ".peak_bytes")),
-        entryBytes_(entryBytes) {}
+  KeyedStore(sim::Module& owner, const std::string& name, unsigned entryBytes) : stats_(owner, name, entryBytes) {}
 
   void put(uint64_t key, const V& v) {
     map_.put(key, v);
-    writes_.add();
-    if (map_.size() > peak_.value()) {
-      peak_.set(map_.size());
-      peakBytes_.set(map_.size() * entryBytes_);
-    }
+    stats_.write();
+    stats_.occupancy(map_.size());
   }
   // Reads an entry; nullptr when absent (a miss costs no read).
   const V* find(uint64_t key) {
     const V* v = map_.find(key);
-    if (v) reads_.add();
+    if (v) stats_.read();
     return v;
   }
   V* findMutable(uint64_t key) {
     V* v = map_.find(key);
-    if (v) reads_.add();
+    if (v) stats_.read();
     return v;
   }
   // Reads and frees an entry.
   bool take(uint64_t key, V& out) {
     V* v = map_.find(key);
     if (!v) return false;
-    reads_.add();
+    stats_.read();
     out = *v;
     map_.erase(key);
     return true;
@@ -131,11 +149,7 @@ class KeyedStore {
 
  private:
   FlatMap<V> map_;
-  sim::Counter& reads_;
-  sim::Counter& writes_;
-  sim::Counter& peak_;
-  sim::Counter& peakBytes_;
-  unsigned entryBytes_;
+  BufferStats stats_;
 };
 
 }  // namespace ercube::rtl
