@@ -111,7 +111,9 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   if (firstUnfinished != pes_.size()) {
     std::ostringstream os;
     const auto& pe = *pes_[firstUnfinished];
-    os << "array stopped at cycle " << sim_.now() << " before pe[" << firstUnfinished << "] finished (deadlock: "
+    if (maxCycles != sim::kNever && result.cycles >= maxCycles) os << "array ran " << result.cycles << " cycles";
+    else os << "array deadlocked (every module waits, nothing is in flight)";
+    os << " before pe[" << firstUnfinished << "] finished ("
        << pe.fetch.state() << "; " << pe.gradient.state() << "; " << pe.interp.state() << "; " << pe.composite.state()
        << "; " << pe.merge.state() << ")";
     throw std::runtime_error(os.str());
