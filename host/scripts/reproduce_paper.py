@@ -233,33 +233,35 @@ M3 = ["under", "er", "over"]
 W("## 5. Fig 9: time against eye distance, 125^3 neuron, full Phong shading\n")
 secs = {m: [rep(f"fig9-n125-f{f}-{m}")["seconds"] for f in fr] for m in M3}
 samp = {m: [rep(f"fig9-n125-f{f}-{m}")["samples_total"] for f in fr] for m in M3}
-cyc = {m: [rep(f"sim9-n48-f{f}-{m}")["cycles"] for f in fr] for m in M3}
-exact = all(rep(f"sim9-n48-f{f}-{m}")["bit_exact"] for f in fr for m in M3)
+cyc = {m: [rep(f"sim9-n125-f{f}-{m}")["cycles"] for f in fr] for m in M3}
+simsec = {m: [rep(f"sim9-n125-f{f}-{m}")["sim_seconds"] for f in fr] for m in M3}
+exact = all(rep(f"sim9-n125-f{f}-{m}")["bit_exact"] for f in fr for m in M3)
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
 for m in M3:
     ax[0].plot([f * 125 for f in fr], secs[m], "o-", label=m)
-    ax[1].plot([f * 48 for f in fr], cyc[m], "o-", label=m)
+    ax[1].plot([f * 125 for f in fr], cyc[m], "o-", label=m)
 ax[0].set(xscale="log", yscale="log", xlabel="e_z (voxels)", ylabel="golden-model seconds", title="125^3 neuron, golden model")
-ax[1].set(xscale="log", yscale="log", xlabel="e_z (voxels)", ylabel="array cycles", title="48^3 neuron, array, 16 PEs")
+ax[1].set(xscale="log", yscale="log", xlabel="e_z (voxels)", ylabel="array cycles", title="125^3 neuron, array, 16 PEs")
 for x in ax:
     x.legend(); x.grid(True, which="both", alpha=0.3)
 fig.tight_layout(); fig.savefig(os.path.join(img_dir, "fig9.png"), dpi=90); plt.close(fig)
 W("![fig9](img/repro/fig9.png)\n")
 t = ["| e_z / N | " + " | ".join(f"{m} s" for m in M3) + " | " + " | ".join(f"{m} samples" for m in M3) + " | "
-     + " | ".join(f"{m} cycles (48^3, 16 PEs)" for m in M3) + " |", "|---" + "|---:" * 9 + "|"]
+     + " | ".join(f"{m} cycles (16 PEs)" for m in M3) + " |", "|---" + "|---:" * 9 + "|"]
 for i, f in enumerate(fr):
     t.append(f"| {f} | " + " | ".join(f"{secs[m][i]:.3f}" for m in M3) + " | " + " | ".join(f"{samp[m][i]:,}" for m in M3)
              + " | " + " | ".join(f"{cyc[m][i]:,}" for m in M3) + " |")
 W("\n".join(t) + "\n")
 W(f"The image plane is the front face (fov = 2 atan(N / 2 e_z)). Array runs are bit-exact with the golden model: "
   f"{'all' if exact else 'NOT all'}.\n")
-W(cmd("fig9-n125-f0.0625") + "\n" + cmd("sim9-n48-f0.0625"))
+W(f"Cycles / (samples / 16): " + ", ".join(f"{m} {min(c / (s_ / 16) for c, s_ in zip(cyc[m], samp[m])):.2f}..{max(c / (s_ / 16) for c, s_ in zip(cyc[m], samp[m])):.2f}" for m in M3) + f"; the floor of every method is about N^3 / 16 = {125**3 // 16:,} cycles (each voxel is read once). Wall time of the 21 array simulations: {sum(map(sum, simsec.values())):.0f} s ({sum(map(sum, samp.values())) / sum(map(sum, simsec.values())) / 1e6:.2f} M samples per wall second); all seven eye distances are simulated, none dropped.\n")
+W(cmd("fig9-n125-f0.0625") + "\n" + cmd("sim9-n125-f0.0625"))
 err = max(secs["er"]) / min(secs["er"])
 W(claims([("Oversampling time grows rapidly as the eye approaches", f"over {secs['over'][0]:.3f} s at e_z = N/16 vs "
            f"{secs['over'][-1]:.3f} s at 4N ({secs['over'][0]/secs['over'][-1]:.1f}x); cycles "
            f"{cyc['over'][0]/cyc['over'][-1]:.1f}x", "reproduced" if secs["over"][0] > 3 * secs["over"][-1] else "not reproduced"),
           ("Undersampling time falls as the eye approaches", f"under {secs['under'][0]:.3f} s at N/16 vs {secs['under'][-1]:.3f} s "
-           f"at 4N; cycles {cyc['under'][0]:,} vs {cyc['under'][-1]:,}", "reproduced (golden seconds); array cycles flat" if secs["under"][0] < secs["under"][-1] else "not reproduced"),
+           f"at 4N; cycles {cyc['under'][0]:,} vs {cyc['under'][-1]:,}", ("reproduced (seconds and cycles)" if cyc["under"][0] < 0.9 * cyc["under"][-1] else "reproduced (golden seconds); array cycles flat at the N^3/P floor") if secs["under"][0] < secs["under"][-1] else "not reproduced"),
           ("ER's time is bounded, independent of the view", f"ER seconds vary {err:.2f}x (max/min) over e_z = N/16..4N; "
            f"cycles {max(cyc['er'])/min(cyc['er']):.2f}x", "reproduced" if max(cyc["er"]) / min(cyc["er"]) < 4 else "not reproduced")]) + "\n")
 
@@ -446,6 +448,6 @@ W("* Findings rather than omissions: (1) the array's cycles have a floor of abou
   "threading does not speed up on 2 cores.\n")
 W("* novins has no double-precision twin; the LGN confocal scan and the SGI 8-processor run are not available "
   "(synthetic neuron, 2 cores).\n"
-  "* The array-cycle half of Fig 9 runs a 48^3 neuron, not 125^3.\n")
+  )
 open(os.path.join(root, "docs/paper-reproduction.md"), "w").write("\n".join(doc) + "\n")
 print("wrote docs/paper-reproduction.md and", len(os.listdir(img_dir)), "images in docs/img/repro")

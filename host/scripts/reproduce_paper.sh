@@ -3,7 +3,7 @@
 # (golden model, with the high-quality reference), array simulations for the cycle figures,
 # `ercube info` for the sample-count formulas, then host/scripts/reproduce_paper.py for the
 # tables, plots, montages and the document itself (images into docs/img/repro/).
-# Usage: host/scripts/reproduce_paper.sh [ERCUBE] [OUT]     (about 10-15 minutes on 2 cores)
+# Usage: host/scripts/reproduce_paper.sh [ERCUBE] [OUT]     (about 6-8 minutes on 2 cores)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 ercube="$(realpath "${1:-$root/build/host/ercube}")"
@@ -50,24 +50,21 @@ for zk in 3:0 11:1 27:2 59:3; do
 done
 
 # Fig 9 and §3.3: eye distance e_z from N/16 to 4N, the image plane on the front face
-# (fov = 2 atan(N / (2 e_z))), full Phong shading (the scene's light). Golden model on the 125^3
-# neuron; the array (16 PEs) on a 48^3 neuron (the cycle-accurate model runs ~1 M samples/s).
+# (fov = 2 atan(N / (2 e_z))), full Phong shading (the scene's light), the 125^3 neuron: golden
+# model renders, `ercube info` counts, and the array (16 PEs) for the cycles. The array model runs
+# about 1 M samples per wall second, so the whole set (about 115 M samples) takes about 2 minutes.
 fovOf() { /usr/bin/python3 -c "import math,sys; print(round(2*math.degrees(math.atan($1/(2*$2))),4))"; }
+n=125
 for frac in 0.0625 0.125 0.25 0.5 1 2 4; do
-  for n in 125 48; do
-    ez=$(/usr/bin/python3 -c "print($n*$frac)")
-    c=$(/usr/bin/python3 -c "print(($n-1)/2)")
-    fov=$(fovOf $n $ez)
-    p=(-p "volume.size=[$n,$n,$n]" -p "camera.eye=[$c,$c,-$ez]" -p "camera.look_at=[$c,$c,$c]" -p "camera.fov_deg=$fov")
-    "$ercube" info "$sc/neuron.toml" "${p[@]}" --json >"$out/info-n$n-f$frac.json"
-    echo "ercube info neuron.toml ${p[*]} --json" >>"$log"
-    for m in under er over; do
-      if [ "$n" = 125 ]; then
-        run fig9-n$n-f$frac-$m render "$sc/neuron.toml" "${p[@]}" --method $m
-      else
-        run sim9-n$n-f$frac-$m sim "$sc/neuron.toml" "${p[@]}" --method $m --pes 16
-      fi
-    done
+  ez=$(/usr/bin/python3 -c "print($n*$frac)")
+  c=$(/usr/bin/python3 -c "print(($n-1)/2)")
+  fov=$(fovOf $n $ez)
+  p=(-p "volume.size=[$n,$n,$n]" -p "camera.eye=[$c,$c,-$ez]" -p "camera.look_at=[$c,$c,$c]" -p "camera.fov_deg=$fov")
+  "$ercube" info "$sc/neuron.toml" "${p[@]}" --json >"$out/info-n$n-f$frac.json"
+  echo "ercube info neuron.toml ${p[*]} --json" >>"$log"
+  for m in under er over; do
+    run fig9-n$n-f$frac-$m render "$sc/neuron.toml" "${p[@]}" --method $m
+    run sim9-n$n-f$frac-$m sim "$sc/neuron.toml" "${p[@]}" --method $m --pes 16
   done
 done
 echo "fig 9 done: $(( $(date +%s) - t0 )) s" >&2
