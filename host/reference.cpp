@@ -109,9 +109,69 @@ ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const 
     }
     samples += local;
   };
-  std::vector<std::thread> pool;
-  for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  // Gaussian: one grid of s rays per pixel along each axis over the image plus a one-pixel border
+  // (the footprint of an edge pixel), traced once; each pixel then gathers the rays within one
+  // pixel of its centre along x and y, weighted exp(-r^2 / (2 sigma^2)), sigma = 0.5 pixel.
+  struct Ray {
+    float r, g, b, depthSum, weightSum;
+  };
+  const int GW = (W + 2) * ss, GH = (H + 2) * ss;
+  std::vector<Ray> grid;
+  auto gridWorker = [&] {
+    int64_t local = 0;
+    for (int gy; (gy = nextRow++) < GH;) {
+      for (int gx = 0; gx < GW; ++gx) {
+        double depthSum = 0, weightSum = 0;
+        const glm::dvec3 dir = basis.direction((gx + 0.5) / ss - 1, (gy + 0.5) / ss - 1, camera.image);
+        const glm::dvec3 c = tracer.trace(f.geometry.eye_slice, f.geometry.frame.dirToSlice(dir), settings.step, depthSum, weightSum, local);
+        grid[size_t(gy) * GW + gx] = {float(c.r), float(c.g), float(c.b), float(depthSum), float(weightSum)};
+      }
+    }
+    samples += local;
+  };
+  // Grid column x s + j lies (j + 0.5) / s - 1.5 pixels from pixel x's centre (likewise rows): the
+  // footprint is the j with |offset| < 1, 2s of them for even s, 2s - 1 for odd s (symmetric).
+  std::vector<int> taps;
+  std::vector<double> w1;
+  const double sigma = 0.5;
+  for (int j = 0; j < 3 * ss; ++j) {
+    const double d = (j + 0.5) / ss - 1.5;
+    if (std::abs(d) >= 1) continue;
+    taps.push_back(j);
+    w1.push_back(std::exp(-d * d / (2 * sigma * sigma)));
+  }
+  auto gatherWorker = [&] {
+    for (int y; (y = nextRow++) < H;) {
+      for (int x = 0; x < W; ++x) {
+        glm::dvec3 sum(0);
+        double wsum = 0, depthSum = 0, weightSum = 0;
+        for (size_t ky = 0; ky < taps.size(); ++ky)
+          for (size_t kx = 0; kx < taps.size(); ++kx) {
+            const Ray& r = grid[size_t(y * ss + taps[ky]) * GW + size_t(x * ss + taps[kx])];
+            const double w = w1[kx] * w1[ky];
+            sum += w * glm::dvec3(r.r, r.g, r.b);
+            wsum += w;
+            depthSum += w * r.depthSum;
+            weightSum += w * r.weightSum;
+          }
+        pixels[size_t(y) * W + x] = sum / wsum;
+        if (weightSum > 1e-6 * wsum) ref.mean_depth[size_t(y) * W + x] = depthSum / weightSum;
+      }
+    }
+  };
+  auto runPool = [&](auto fn) {
+    nextRow = 0;
+    std::vector<std::thread> pool;
+    for (int k = 0; k < threads; ++k) pool.emplace_back(fn);
+    for (auto& t : pool) t.join();
+  };
+  if (settings.filter == ReferenceFilter::Box) {
+    runPool(worker);
+  } else {
+    grid.resize(size_t(GW) * GH);
+    runPool(gridWorker);
+    runPool(gatherWorker);
+  }
   ref.image = OIIO::ImageBuf(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {

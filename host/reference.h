@@ -1,6 +1,6 @@
 #pragma once
 // The high-quality reference for measuring error: image-order rays through every pixel of the
-// final image (supersampled on a regular grid), trilinear interpolation, exact transfer function
+// final image (supersampled on a regular grid, box or Gaussian pixel filter), trilinear interpolation, exact transfer function
 // and Phong shading, a fine step along the major axis with opacity corrected for the step, all in
 // double precision. It shares only the scene's definitions (camera, transfer, light) with the
 // slice-order renderers.

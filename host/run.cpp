@@ -120,7 +120,8 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
     r->reference = renderReference(r->frame, scene.camera, scene.reference, scene.render.threads);
     report["error"] = imageErrorReport(r->image, *r->reference, r->frame.geometry.slices());
     report["reference"] = {{"seconds", r->reference->seconds}, {"samples", r->reference->samples},
-                           {"supersample", scene.reference.supersample}, {"step", scene.reference.step}};
+                           {"supersample", scene.reference.supersample}, {"step", scene.reference.step},
+                           {"filter", scene.reference.filter == ReferenceFilter::Box ? "box" : "gaussian"}};
   }
   return r;
 }

@@ -65,6 +65,7 @@ normal_bits = 5
 [reference]
 supersample = 2
 step = 0.25
+filter = "box"   # box: the s x s rays inside the pixel, equal weights; gaussian: sigma 0.5 pixel over 2 x 2 pixels
 )toml";
 
 [[noreturn]] void fail(const std::string& source, const std::string& key, const std::string& what) {
@@ -259,6 +260,10 @@ void validate(Scene& s) {
   // [reference]
   s.reference.supersample = r.integer("reference.supersample", 1, 8);
   s.reference.step = r.number("reference.step", 0.01, 1);
+  const std::string filter = r.string("reference.filter");
+  if (filter == "box") s.reference.filter = ReferenceFilter::Box;
+  else if (filter == "gaussian") s.reference.filter = ReferenceFilter::Gaussian;
+  else fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
   // [arch] is checked by the array model.
   if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
 }

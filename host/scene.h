@@ -50,9 +50,15 @@ struct Light {
   double shininess = 24;
 };
 
+// The reference's pixel filter: Box averages the s x s rays inside the pixel; Gaussian weights rays
+// on the same s-per-pixel grid with exp(-r^2 / (2 sigma^2)), sigma = 0.5 pixel, over the 2 x 2-pixel
+// square centred on the pixel (so each ray also counts for its neighbours), normalised.
+enum class ReferenceFilter { Box, Gaussian };
+
 struct ReferenceSettings {
   int supersample = 2;   // rays per pixel along each image axis
   double step = 0.25;    // sample spacing along the major axis, voxels
+  ReferenceFilter filter = ReferenceFilter::Box;
 };
 
 struct Scene {
