@@ -300,8 +300,17 @@ W(claims([("ER's work per slice is between N^2 and 4N^2 (Eqs. 13, 14)", f"[{lo:.
 
 # ---------------------------------------------------------------- Fig 10
 W("## 6. Fig 10: ER (Bartlett) vs er-box vs Novins: aliasing in numbers\n")
+W("Each method's image is scored against two references: the scenes' own **box 4 x 4** (s x s rays inside the "
+  "pixel, equal weights; its rear wall shows moire) and a better-filtered **Gaussian 8 x 8** (`-p "
+  "reference.filter=\"gaussian\" -p reference.supersample=8`: 8 x 8 rays per pixel, weighted by a Gaussian of "
+  "sigma 0.5 pixel over the 2 x 2-pixel square centred on the pixel). The verdicts use the Gaussian reference; the "
+  "box numbers are kept to show what the old reference rewarded.\n")
+REFS = [("box4", "box 4x4"), ("gauss8", "Gaussian 8x8")]
 for s in ["fig6-left", "fig7-left"]:
-    W(scene_montage(s, ["er", "er-box", "novins"], f"fig10-{s}.png") + "\n")
+    tiles = [labelled(png(f"{out}/{s}-{m}/image.png"), m) for m in ["er", "er-box", "novins"]]
+    tiles += [labelled(png(f"{out}/{s}-er/reference.png"), "reference box 4x4"),
+              labelled(png(f"{out}/{s}-refg8/reference.png"), "reference Gaussian 8x8")]
+    W(montage(tiles, f"fig10-{s}.png") + "\n")
     d = exr(f"{out}/{s}-er/reference_depth.exr")
     Ns = rep(f"{s}-er")["slice_extent"][2]
     wall = d >= 0.9 * (Ns - 1)
@@ -312,48 +321,96 @@ for s in ["fig6-left", "fig7-left"]:
     while cy - r >= 0 and cx - r >= 0 and cy + r < 256 and cx + r < 256 and wall[cy - r:cy + r, cx - r:cx + r].all():
         r += 1
     r -= 1
-    ref = png(f"{out}/{s}-er/reference.png").mean(axis=2)[cy - r:cy + r, cx - r:cx + r]
-    Fr = np.abs(np.fft.fft2(ref - ref.mean())) ** 2
     fy = np.fft.fftfreq(2 * r)[:, None]; fx = np.fft.fftfreq(2 * r)[None, :]
     hf = np.maximum(np.abs(fx), np.abs(fy)) > 0.25
-    t = [f"Rear-wall square: {2*r} x {2*r} pixels at ({cx - r}, {cy - r}), pixels whose reference mean depth is "
+    refimg = {"box4": png(f"{out}/{s}-er/reference.png"), "gauss8": png(f"{out}/{s}-refg8/reference.png")}
+    Fr = {}
+    for k, im in refimg.items():
+        g = im.mean(axis=2)[cy - r:cy + r, cx - r:cx + r]
+        Fr[k] = np.abs(np.fft.fft2(g - g.mean())) ** 2
+    globals().setdefault("HF", {}).update({(s, "ref-" + k): Fr[k][hf].sum() / Fr[k].sum() for k in Fr})
+    t = [f"Rear-wall square: {2*r} x {2*r} pixels at ({cx - r}, {cy - r}), pixels whose (box) reference mean depth is "
          f"beyond 0.9 (N-1). *Spectral error* = sum over non-DC frequencies of (|F(image)| - |F(reference)|)^2 / "
          f"sum |F(reference)|^2 on the grey crop (magnitudes only: insensitive to sub-pixel shifts). *HF power* = "
          f"share of the non-DC power above 0.25 cycles/pixel; the rear wall's checker period is "
          f"{2 * (5 if s == 'fig6-left' else 3)} voxels, at about "
          f"{(rep(f'{s}-er')['e_z'] + Ns - 1)/rep(f'{s}-er')['e_z']:.1f} voxels per pixel there: at or past the image's "
-         f"Nyquist limit. The reference (4 x 4 box-filtered pixels) keeps much of it (its HF power), so an HF power "
-         f"below the reference's means blur, and a large spectral error at high HF power means alias.\n",
-         "| method | samples | seconds | rmse rear wall | max rear wall | spectral error | HF power | (reference HF power) |",
-         "|---|---:|---:|---:|---:|---:|---:|---:|"]
+         f"Nyquist limit. HF power of the references: box 4x4 {Fr['box4'][hf].sum()/Fr['box4'].sum():.3f}, "
+         f"Gaussian 8x8 {Fr['gauss8'][hf].sum()/Fr['gauss8'].sum():.3f} (reference seconds: box "
+         f"{rep(f'{s}-er')['reference']['seconds']:.1f}, Gaussian {rep(f'{s}-refg8')['reference']['seconds']:.1f}).\n",
+         "| method | samples | seconds | HF power | rmse rear wall, box 4x4 | spectral error, box 4x4 | rmse whole, box 4x4 "
+         "| rmse rear wall, Gaussian 8x8 | spectral error, Gaussian 8x8 | rmse whole, Gaussian 8x8 |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for m in ["under", "er", "er-box", "novins", "over"]:
         im = png(f"{out}/{s}-{m}/image.png")
         g = im.mean(axis=2)[cy - r:cy + r, cx - r:cx + r]
         Fi = np.abs(np.fft.fft2(g - g.mean())) ** 2
-        spec = ((np.sqrt(Fi) - np.sqrt(Fr)) ** 2).sum() / Fr.sum()
-        dd = (im - png(f"{out}/{s}-er/reference.png"))[wall]
-        t.append(f"| {m} | {S(f'{s}-{m}'):,} | {rep(f'{s}-{m}')['seconds']:.2f} | {np.sqrt((dd**2).mean()):.2f} | "
-                 f"{np.abs(dd).max():.0f} | {spec:.3f} | {Fi[hf].sum()/Fi.sum():.3f} | {Fr[hf].sum()/Fr.sum():.3f} |")
-        globals().setdefault("fig10", {})[(s, m)] = (np.sqrt((dd ** 2).mean()), spec)
+        row = f"| {m} | {S(f'{s}-{m}'):,} | {rep(f'{s}-{m}')['seconds']:.2f} | {Fi[hf].sum()/Fi.sum():.3f} |"
+        globals().setdefault("HF", {})[(s, m)] = Fi[hf].sum() / Fi.sum()
+        for k, _ in REFS:
+            spec = ((np.sqrt(Fi) - np.sqrt(Fr[k])) ** 2).sum() / Fr[k].sum()
+            dd = (im - refimg[k])[wall]
+            whole = np.sqrt(((im - refimg[k]) ** 2).mean())
+            row += f" {np.sqrt((dd**2).mean()):.2f} | {spec:.3f} | {whole:.2f} |"
+            globals().setdefault("fig10", {})[(s, m, k)] = (np.sqrt((dd ** 2).mean()), spec)
+        t.append(row)
     W("\n".join(t) + "\n")
-    W(err_table(s, ["er", "er-box", "novins"]) + "\n")
-W("**Caveat, seen in the montages:** the reference itself shows a moire on fig6-left's rear wall (4 x 4 "
-  "supersampling is not enough for a 2-pixel checker period), and novins resolves the checker at the pixel "
-  "Nyquist limit, while ER renders it as the smooth grey of a correctly low-passed wall. Errors against this "
-  "reference therefore reward keeping the alias-prone contrast; visually ER is the cleanest of the three. A "
-  "better-filtered reference (Gaussian pixel filter, 8 x 8) is the fix, not done.\n")
-W(cmd("fig6-left-er-box") + "\n" + cmd("fig6-left-novins"))
+    W(err_table(s, ["er", "er-box", "novins"]) + "\n\n(The table above is against the box 4x4 reference, as in the "
+      "other sections.)\n")
+W(cmd("fig6-left-er-box") + "\n" + cmd("fig6-left-novins") + "\n" + cmd("fig6-left-refg8"))
+
+
+def verdict(a, b):
+    """a: ER's (rear-wall rmse, spectral error), b: the other's; lower is better. Rear-wall rmse within 2 % is a tie
+    (it then neither supports nor contradicts), so ER wins a measure by being lower (spectral) or not 2 % higher (rmse)."""
+    rm = -1 if a[0] < 0.98 * b[0] else (1 if a[0] > 1.02 * b[0] else 0)
+    sp = -1 if a[1] < b[1] else 1
+    if rm <= 0 and sp < 0:
+        return "reproduced"
+    if rm >= 0 and sp > 0:
+        return "not reproduced"
+    return "partly"
+
+
 rows = []
 for s in ["fig6-left", "fig7-left"]:
-    e_, b_, n_ = fig10[(s, "er")], fig10[(s, "er-box")], fig10[(s, "novins")]
-    rows.append((f"{s}: the Bartlett merge gives better quality than a box merge (§2.3)",
-                 f"rear-wall rmse ER {e_[0]:.2f} vs er-box {b_[0]:.2f}; spectral error {e_[1]:.3f} vs {b_[1]:.3f}",
-                 "reproduced" if e_[0] < b_[0] and e_[1] < b_[1] else ("partly" if e_[0] < b_[0] or e_[1] < b_[1] else "not reproduced")))
-    rows.append((f"{s}: ER's quality equal to or better than Novins' (§2.1, §4)",
-                 f"rear-wall rmse ER {e_[0]:.2f} vs novins {n_[0]:.2f}; spectral error {e_[1]:.3f} vs {n_[1]:.3f}",
-                 "reproduced" if e_[0] <= n_[0] and e_[1] <= n_[1] else ("partly" if e_[0] <= n_[0] or e_[1] <= n_[1] else "not reproduced")))
+    for other, claim in [("er-box", "the Bartlett merge gives better quality than a box merge (§2.3)"),
+                         ("novins", "ER's quality equal to or better than Novins' (§2.1, §4)")]:
+        g, o = fig10[(s, "er", "gauss8")], fig10[(s, other, "gauss8")]
+        gb, ob = fig10[(s, "er", "box4")], fig10[(s, other, "box4")]
+        rows.append((f"{s}: {claim}",
+                     f"Gaussian 8x8: rear-wall rmse ER {g[0]:.2f} vs {other} {o[0]:.2f}, spectral error {g[1]:.3f} vs "
+                     f"{o[1]:.3f}. (box 4x4: {gb[0]:.2f} vs {ob[0]:.2f}, {gb[1]:.3f} vs {ob[1]:.3f}: "
+                     f"{verdict(gb, ob)})", verdict(g, o)))
 W(claims(rows) + "\n")
-
+changed = [(s, o) for s in ["fig6-left", "fig7-left"] for o in ["er-box", "novins"]
+           if verdict(fig10[(s, "er", "gauss8")], fig10[(s, o, "gauss8")]) != verdict(fig10[(s, "er", "box4")], fig10[(s, o, "box4")])]
+rel = {s: 100 * (fig10[(s, "er", "gauss8")][0] / fig10[(s, "er-box", "gauss8")][0] - 1) for s in ["fig6-left", "fig7-left"]}
+W("**Reading the numbers.** The verdict column compares ER with the baseline on both measures against the Gaussian "
+  "8x8 reference: 'reproduced' = ER's spectral error lower and its rear-wall rmse not more than 2 % higher, 'not "
+  "reproduced' = the reverse, 'partly' = the two measures disagree. ER against er-box: rear-wall rmse differs by "
+  + ", ".join(f"{rel[s]:+.1f} % ({s})" for s in rel) + ", "
+  + ("a tie within 2 % on both scenes, so the spectral error decides §2.3" if all(abs(v) < 2 for v in rel.values())
+     else "not a tie everywhere") + ". "
+  + (("The verdict changes with the reference for " + ", ".join(f"{s} vs {o}" for s, o in changed) + ": those "
+      "comparisons were decided by how much of the moire the box reference keeps. ") if changed else
+     "No verdict changes between the two references: the ranking is not an artefact of the box reference's moire. ")
+  + "HF power above the reference's means the image keeps more near-Nyquist contrast (alias) than the "
+  "well-filtered wall has; below it means blur. HF power, reference box 4x4 / Gaussian 8x8 / ER / er-box / novins: "
+  + "; ".join(f"{s} " + " / ".join(f"{HF[(s, k)]:.2f}" for k in ["ref-box4", "ref-gauss8", "er", "er-box", "novins"])
+              for s in ["fig6-left", "fig7-left"])
+  + ". The box reference keeps most of the wall's near-Nyquist power (moire), so it favoured novins, which "
+  "resolves the checker at the Nyquist limit and aliases (HF power above both references'); against the Gaussian "
+  "reference novins' spectral error is " + " and ".join(
+      f"{fig10[(s, 'novins', 'gauss8')][1] / fig10[(s, 'er', 'gauss8')][1]:.0f}x ER's ({s})" for s in ["fig6-left", "fig7-left"])
+  + ". ER low-passes the wall more than the Gaussian reference does (HF power below the reference's), er-box less. "
+  + "Whether er-box's extra contrast matches the reference's spectrum decides §2.3: "
+  + "; ".join(f"{s}: spectral error ER {fig10[(s, 'er', 'gauss8')][1]:.3f} vs er-box {fig10[(s, 'er-box', 'gauss8')][1]:.3f}"
+              for s in ["fig6-left", "fig7-left"])
+  + f", so the Bartlett-over-box claim holds on {sum(fig10[(s, 'er', 'gauss8')][1] < fig10[(s, 'er-box', 'gauss8')][1] for s in ['fig6-left', 'fig7-left'])} "
+  "of the two scenes here." + (" On both, ER's rear-wall HF power is below the Gaussian reference's: its cascade "
+  "(Bartlett merges, last merge, warp tent) blurs the wall more than a sigma = 0.5 pixel Gaussian, which is what its "
+  "remaining error against this reference measures." if all(HF[(s, "er")] < HF[(s, "ref-gauss8")] for s in ["fig6-left", "fig7-left"]) else "") + "\n")
 # ---------------------------------------------------------------- Eq 7
 W("## 7. §3.1, Eq. 7: the cascaded Bartlett filter\n")
 W("An impulse voxel in the last slice of region k (e_z = 4), j voxels right of ray 0, so that (nearly) level-k ray j "
@@ -442,9 +499,9 @@ W(claims([("On real data ER matches oversampling's quality at a fraction of its 
 W("## What is not done\n")
 W("* Findings rather than omissions: (1) the array's cycles have a floor of about N^3/P (every voxel is streamed "
   "once), so undersampling's array time does not fall as the eye approaches, only its golden-model time does; "
-  "(2) against a box-filtered supersampled reference, ER's cascaded Bartlett filter (plus the last merge and the "
-  "warp's triangle filter) blurs the rear wall below the reference's contrast, so er-box and novins score better "
-  "there, and ER vs oversampling differs by far more than 5 grey levels (Fig 8); (3) the golden model's per-slice "
+  "(2) ER's cascaded Bartlett filter (plus the last merge and the warp's triangle filter) low-passes the rear "
+  "wall; section 6 scores this against both a box 4x4 and a Gaussian 8x8 reference, and ER vs oversampling differs "
+  "by far more than 5 grey levels (Fig 8); (3) the golden model's per-slice "
   "threading does not speed up on 2 cores.\n")
 W("* novins has no double-precision twin; the LGN confocal scan and the SGI 8-processor run are not available "
   "(synthetic neuron, 2 cores).\n"

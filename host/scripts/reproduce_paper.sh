@@ -32,6 +32,11 @@ for m in er-box novins; do  # Fig 10 and the §4 comparison
   run fig7-left-$m render "$sc/fig7-left.toml" --method $m --reference
   run neuron-$m render "$sc/neuron.toml" --method $m --reference
 done
+# Fig 10 and §2.3 re-scored against a better-filtered reference: Gaussian pixel filter (sigma 0.5
+# pixel over 2 x 2 pixels), 8 x 8 rays per pixel (the 4 x 4 box reference above shows moire).
+for s in fig6-left fig7-left; do
+  run $s-refg8 render "$sc/$s.toml" --method er --reference -p 'reference.filter="gaussian"' -p reference.supersample=8
+done
 echo "renders done: $(( $(date +%s) - t0 )) s" >&2
 
 # §3.1 Eq. 7: an impulse at the rear of region k (e_z = 4: regions [0,3], [4,11], [12,27], [28,59]),
