@@ -13,46 +13,42 @@
 namespace ercube {
 namespace {
 
-using Ray = std::array<int64_t, 4>;
 constexpr double kMinFootprint = 1.0 / 256;  // at most 8 splits below a pixel
 
-struct Tracer {
-  const FrameSetup& f;
-  const Camera& camera;
-  CameraBasis basis;
+// The geometry shared by both arithmetics: the volume in slice coordinates, with the golden model's
+// gradient (central differences on the voxel grid, zero outside the volume).
+struct Voxels {
   SliceView view;
-  int wbits, wshift, nbits, slices;
-  int64_t mb, mc, ma;
-  double rate;
-
-  Tracer(const FrameSetup& frame, const Camera& cam)
-      : f(frame), camera(cam), basis(cameraBasis(cam, "")), view(*frame.volume, frame.geometry.frame),
-        wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits), nbits(frame.datapath.normal_bits),
-        slices(frame.geometry.slices()), mb(num::unormMax(frame.datapath.buffer_bits)),
-        mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
-        rate(frame.plan.rate) {}
-
-  // Lateral offset per unit depth of the ray through image point (x, y), in slice coordinates.
-  bool slope(double x, double y, glm::dvec2& a) const {
-    const glm::dvec3 d = f.geometry.frame.dirToSlice(basis.direction(x, y, camera.image));
-    if (d.z <= 1e-9) return false;
-    a = {d.x / d.z, d.y / d.z};
-    return true;
-  }
-
-  // The golden model's gradient: central differences on the voxel grid, zero outside the volume.
   std::array<int64_t, 4> voxel(int u, int v, int s) const {
     if (u < 0 || v < 0 || u >= view.dims.x || v >= view.dims.y) return {0, 0, 0, 0};
     return {view.at(u, v, s), view.at(u + 1, v, s) - view.at(u - 1, v, s), view.at(u, v + 1, s) - view.at(u, v - 1, s),
             view.at(u, v, s + 1) - view.at(u, v, s - 1)};
   }
+};
 
-  // One sample at slice-plane position (u, v) (Q47.16) composited under the ray (FixedArith).
-  void sample(Ray& r, int64_t u, int64_t v, int s) const {
+// The golden model's per-sample pipeline in fixed point (FixedArith of host/golden.cpp).
+struct NovinsFixed {
+  using Ray = std::array<int64_t, 4>;
+  const FrameSetup& f;
+  Voxels vox;
+  int wbits, wshift, nbits;
+  int64_t mb, mc, ma;
+
+  NovinsFixed(const FrameSetup& frame, const SliceView& view)
+      : f(frame), vox{view}, wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
+        nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
+        mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)) {}
+  Ray zero() const { return {0, 0, 0, 0}; }
+
+  // One sample at slice-plane position (pu, pv) (rounded to Q47.16) composited under the ray.
+  void sample(Ray& r, double pu, double pv, int s) const {
+    const int64_t u = std::llround(std::ldexp(pu, num::kPositionFracBits));
+    const int64_t v = std::llround(std::ldexp(pv, num::kPositionFracBits));
     const int64_t fracMask = num::kPositionOne - 1;
     const int iu = int(u >> num::kPositionFracBits), iv = int(v >> num::kPositionFracBits);
     const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
-    const auto c00 = voxel(iu, iv, s), c10 = voxel(iu + 1, iv, s), c01 = voxel(iu, iv + 1, s), c11 = voxel(iu + 1, iv + 1, s);
+    const auto c00 = vox.voxel(iu, iv, s), c10 = vox.voxel(iu + 1, iv, s), c01 = vox.voxel(iu, iv + 1, s),
+               c11 = vox.voxel(iu + 1, iv + 1, s);
     auto bil = [&](int k) {
       const int64_t r0 = num::lerpRound(c00[k], c10[k], fu, wbits);
       const int64_t r1 = num::lerpRound(c01[k], c11[k], fu, wbits);
@@ -70,6 +66,72 @@ struct Tracer {
     c[3] = num::scaleRound(a, mb, ma);
     const int64_t transparency = mb - r[3];
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(c[k], transparency, mb));
+  }
+  // The box filter of the four children: their average, one rounding.
+  Ray average4(const Ray (&c)[4]) const {
+    Ray sum{0, 0, 0, 0};
+    for (const Ray& x : c)
+      for (int k = 0; k < 4; ++k) sum[k] += x[k];
+    for (int k = 0; k < 4; ++k) sum[k] = num::roundShift(sum[k], 2);
+    return sum;
+  }
+  glm::dvec3 rgb(const Ray& r) const { return glm::dvec3(r[0], r[1], r[2]) / double(mb); }
+};
+
+// The same in double precision (DoubleArith of host/golden.cpp): exact sample positions, bilinear
+// weights, transfer function and Phong shading, exact compositing and averaging.
+struct NovinsDouble {
+  using Ray = glm::dvec4;
+  const FrameSetup& f;
+  Voxels vox;
+  double vmax;
+
+  NovinsDouble(const FrameSetup& frame, const SliceView& view)
+      : f(frame), vox{view}, vmax(double(num::unormMax(frame.volume->bits))) {}
+  Ray zero() const { return Ray(0.0); }
+
+  void sample(Ray& r, double pu, double pv, int s) const {
+    const int iu = int(std::floor(pu)), iv = int(std::floor(pv));
+    const double fu = pu - iu, fv = pv - iv;
+    const auto c00 = vox.voxel(iu, iv, s), c10 = vox.voxel(iu + 1, iv, s), c01 = vox.voxel(iu, iv + 1, s),
+               c11 = vox.voxel(iu + 1, iv + 1, s);
+    auto bil = [&](int k) {
+      const double r0 = c00[k] + (c10[k] - c00[k]) * fu, r1 = c01[k] + (c11[k] - c01[k]) * fu;
+      return r0 + (r1 - r0) * fv;
+    };
+    const glm::dvec4 rgba = evalTransfer(f.transfer, bil(0) / vmax);
+    if (rgba.a <= 0) return;
+    const glm::dvec3 g(bil(1), bil(2), bil(3));
+    const double len = glm::length(g);
+    const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
+    const glm::dvec3 lit = glm::min(glm::dvec3(rgba) * shade.x + shade.y, 1.0);
+    r += glm::dvec4(lit * rgba.a, rgba.a) * (1 - r.a);
+  }
+  Ray average4(const Ray (&c)[4]) const { return (c[0] + c[1] + c[2] + c[3]) * 0.25; }
+  glm::dvec3 rgb(const Ray& r) const { return glm::dvec3(r); }
+};
+
+template <class Arith>
+struct Tracer {
+  using Ray = typename Arith::Ray;
+  const FrameSetup& f;
+  const Camera& camera;
+  CameraBasis basis;
+  SliceView view;
+  Arith A;
+  int slices;
+  double rate;
+
+  Tracer(const FrameSetup& frame, const Camera& cam)
+      : f(frame), camera(cam), basis(cameraBasis(cam, "")), view(*frame.volume, frame.geometry.frame), A(frame, view),
+        slices(frame.geometry.slices()), rate(frame.plan.rate) {}
+
+  // Lateral offset per unit depth of the ray through image point (x, y), in slice coordinates.
+  bool slope(double x, double y, glm::dvec2& a) const {
+    const glm::dvec3 d = f.geometry.frame.dirToSlice(basis.direction(x, y, camera.image));
+    if (d.z <= 1e-9) return false;
+    a = {d.x / d.z, d.y / d.z};
+    return true;
   }
 
   // Traces the ray through image point (x, y) with footprint h pixels from slice s0 on, starting
@@ -111,36 +173,31 @@ struct Tracer {
     const int last = std::min(sOut, sSplit - 1);
     for (int s = sIn; s <= last; ++s) {
       const double d = ez + s;
-      const int64_t u = std::llround(std::ldexp(eye.x + a.x * d, num::kPositionFracBits));
-      const int64_t v = std::llround(std::ldexp(eye.y + a.y * d, num::kPositionFracBits));
-      sample(r, u, v, s);
+      A.sample(r, eye.x + a.x * d, eye.y + a.y * d, s);
       ++count;
       ++perSlice[s];
     }
     if (sSplit > sOut) return r;
     // Split: four children through the quarters' centres, each from the parent's composite.
     const int from = std::max(sIn, sSplit);
-    Ray sum{0, 0, 0, 0};
+    Ray c[4];
     const double q = h / 4;
-    for (int j = -1; j <= 1; j += 2)
-      for (int i = -1; i <= 1; i += 2) {
-        const Ray c = trace(x + i * q, y + j * q, h / 2, from, r, depth + 1, count, perSlice, rays, maxDepth);
-        for (int k = 0; k < 4; ++k) sum[k] += c[k];
-      }
-    for (int k = 0; k < 4; ++k) sum[k] = num::roundShift(sum[k], 2);
-    return sum;
+    for (int j = -1, n = 0; j <= 1; j += 2)
+      for (int i = -1; i <= 1; i += 2, ++n)
+        c[n] = trace(x + i * q, y + j * q, h / 2, from, r, depth + 1, count, perSlice, rays, maxDepth);
+    return A.average4(c);
   }
 };
 
-}  // namespace
-
-NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int threads) {
+template <class Arith>
+NovinsResult runNovins(const FrameSetup& frame, const Camera& camera, int threads) {
+  using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
-  const Tracer tr(frame, camera);
+  const Tracer<Arith> tr(frame, camera);
   const int W = camera.image.x, H = camera.image.y;
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   threads = std::max(1, std::min(threads, H));
-  std::vector<Ray> pixels(size_t(W) * H, Ray{0, 0, 0, 0});
+  std::vector<Ray> pixels(size_t(W) * H, tr.A.zero());
   struct Local {
     int64_t count = 0, rays = 0;
     int maxDepth = 0;
@@ -153,7 +210,7 @@ NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int thr
     L.perSlice.assign(tr.slices, 0);
     for (int y; (y = nextRow.fetch_add(1)) < H;)
       for (int x = 0; x < W; ++x)
-        pixels[size_t(y) * W + x] = tr.trace(x + 0.5, y + 0.5, 1.0, 0, Ray{0, 0, 0, 0}, 0, L.count, L.perSlice, L.rays, L.maxDepth);
+        pixels[size_t(y) * W + x] = tr.trace(x + 0.5, y + 0.5, 1.0, 0, tr.A.zero(), 0, L.count, L.perSlice, L.rays, L.maxDepth);
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
@@ -169,15 +226,24 @@ NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int thr
     for (int s = 0; s < tr.slices; ++s) res.counts.samples_per_slice[s] += L.perSlice[s];
   }
   res.image = OIIO::ImageBuf(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
-  const double scale = 1.0 / double(tr.mb);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      const Ray& r = pixels[size_t(y) * W + x];
-      const float px[3] = {float(r[0] * scale), float(r[1] * scale), float(r[2] * scale)};
+      const glm::dvec3 c = tr.A.rgb(pixels[size_t(y) * W + x]);
+      const float px[3] = {float(c.r), float(c.g), float(c.b)};
       res.image.setpixel(x, y, px, 3);
     }
   res.counts.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
+}
+
+}  // namespace
+
+NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int threads) {
+  return runNovins<NovinsFixed>(frame, camera, threads);
+}
+
+NovinsResult renderNovinsDouble(const FrameSetup& frame, const Camera& camera, int threads) {
+  return runNovins<NovinsDouble>(frame, camera, threads);
 }
 
 }  // namespace ercube

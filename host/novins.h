@@ -27,5 +27,8 @@ struct NovinsResult {
 };
 
 NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int threads);
+// Its double-precision twin: the same rays and splits, exact sample positions, transfer function,
+// Phong shading, compositing and averaging (to measure the fixed-point error, as renderDouble).
+NovinsResult renderNovinsDouble(const FrameSetup& frame, const Camera& camera, int threads);
 
 }  // namespace ercube

@@ -113,8 +113,10 @@ W("* **novins** (`host/novins.cpp`): Novins, Sillion and Greenberg's adaptive sp
   "gradient, classification LUT, shading LUT, front-to-back compositing). A ray splits into four children through "
   "its footprint's quarter centres at the first slice where the spacing to its neighbouring rays would exceed "
   "1/base_rate voxel; children start from the parent's composite and are averaged (box filter, one rounding) "
-  "going back up. Random (ray-by-ray) volume access: `ercube sim` refuses it. Its double-precision twin is not "
-  "written.\n")
+  "going back up. Random (ray-by-ray) volume access: `ercube sim` refuses it. Its double-precision twin "
+  "(`renderNovinsDouble`: the same rays and splits, exact positions, transfer function, Phong and averaging) is held "
+  "to the fixed-point one in test_baselines (NovinsFixedMatchesDouble: worst pixel 0.052, mean 0.0017 of 1 on a "
+  "checker).\n")
 W("* **er-box** (golden fixed point and double): ER's regions, lattice and samples, but the merge averages children "
   "(2m, 2m+1) x (2n, 2n+1) into parent m (one rounding), and the last merge onto the baseplane is the same 2x2 box. "
   "*Re-centring.* The average of children 2m and 2m+1 lies half a child spacing beyond parent m's line, so a "
@@ -503,7 +505,7 @@ W("* Findings rather than omissions: (1) the array's cycles have a floor of abou
   "wall; section 6 scores this against both a box 4x4 and a Gaussian 8x8 reference, and ER vs oversampling differs "
   "by far more than 5 grey levels (Fig 8); (3) the golden model's per-slice "
   "threading does not speed up on 2 cores.\n")
-W("* novins has no double-precision twin; the LGN confocal scan and the SGI 8-processor run are not available "
+W("* The LGN confocal scan and the SGI 8-processor run are not available "
   "(synthetic neuron, 2 cores).\n"
   )
 open(os.path.join(root, "docs/paper-reproduction.md"), "w").write("\n".join(doc) + "\n")

@@ -96,6 +96,42 @@ TEST(Baselines, ErBoxFixedMatchesDouble) {
   EXPECT_NE(e.baseplane.rays, g.baseplane.rays);
 }
 
+TEST(Baselines, NovinsFixedMatchesDouble) {
+  // The same rays and splits in fixed point and in double: the difference is the datapath's
+  // quantisation (LUT colour and normal, Q16 positions, 8-bit weights), not the method.
+  for (const auto& extra : {kChecker, std::vector<std::string>{"volume.generator=\"neuron\"", "volume.size=[48,48,48]",
+                                                              "camera.eye=[23.5,23.5,-16]", "camera.look_at=[23.5,23.5,23.5]",
+                                                              "camera.fov_deg=110", "camera.image=[64,64]"}}) {
+    const Scene sc = scene(extra);
+    ercube::Volume vol = ercube::loadVolume(sc.volume, sc.datapath.voxel_bits);
+    const auto f = ercube::prepareFrame(sc, vol, Method::Novins);
+    const auto g = ercube::renderNovins(f, sc.camera, 2);
+    const auto d = ercube::renderNovinsDouble(f, sc.camera, 2);
+    EXPECT_EQ(g.rays, d.rays);
+    EXPECT_EQ(g.counts.samples, d.counts.samples);
+    EXPECT_GT(g.max_split_depth, 0);
+    double worst = 0, sum = 0, nonzero = 0;
+    const int W = sc.camera.image.x, H = sc.camera.image.y;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        float a[3], b[3];
+        g.image.getpixel(x, y, a, 3);
+        d.image.getpixel(x, y, b, 3);
+        for (int k = 0; k < 3; ++k) {
+          worst = std::max(worst, double(std::abs(a[k] - b[k])));
+          sum += std::abs(a[k] - b[k]);
+          nonzero += b[k] > 0;
+        }
+      }
+    EXPECT_GT(nonzero, 0);
+    // Measured: checker worst 0.052 (a few pixels on the subcubes' sharp edges, where the 8-bit
+    // weights and the colour/normal LUTs move a sample along the steep transfer ramp), mean 0.0017;
+    // neuron worst 0.017, mean 0.0001 (0..1 scale).
+    EXPECT_LT(worst, 0.06);
+    EXPECT_LT(sum / (3 * W * H), 0.003);
+  }
+}
+
 TEST(Baselines, NovinsSphereCloseToReference) {
   const std::vector<std::string> o = {"volume.generator=\"sphere\"", "volume.size=[48,48,48]", "camera.eye=[24,24,-24]",
                                       "camera.look_at=[24,24,24]", "camera.fov_deg=70", "camera.image=[64,64]",
