@@ -88,21 +88,27 @@ struct RayBuffer {
   }
 };
 
+// Parent ray (m, n) as the weighted sum of children (2m + a, 2n + b), a, b in [lo, hi], rounded
+// once by finishMerge (weights total 16).
+template <class Ray, class Arith, class Weight>
+RayBuffer<Ray> weightedMerge(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int lo, int hi, Weight weight) {
+  RayBuffer<Ray> out(parent, child.zero);
+  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
+    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
+      Ray sum = child.zero;
+      for (int b = lo; b <= hi; ++b)
+        for (int a = lo; a <= hi; ++a) A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), weight(a, b));
+      out.at(m, n) = A.finishMerge(sum);
+    }
+  return out;
+}
+
 // §2.3: parent ray (m, n) is the 3x3 Bartlett-weighted sum of children (2m + a, 2n + b), a, b in
 // {-1, 0, 1}, with weights (1, 2, 1) x (1, 2, 1) / 16. The centre child is the parent's own
 // continuation, so every merge keeps the ray lattice exact.
 template <class Ray, class Arith>
 RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
-  RayBuffer<Ray> out(parent, child.zero);
-  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
-    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
-      Ray sum = child.zero;
-      for (int b = -1; b <= 1; ++b)
-        for (int a = -1; a <= 1; ++a)
-          A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]);
-      out.at(m, n) = A.finishMerge(sum);
-    }
-  return out;
+  return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
 }
 
 // The er-box ablation: parent ray (m, n) is the plain average of children (2m + a, 2n + b), a, b in
@@ -111,15 +117,7 @@ RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& par
 // merged value belongs half a child spacing off its parent's line (docs/paper-reproduction.md).
 template <class Ray, class Arith>
 RayBuffer<Ray> boxMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
-  RayBuffer<Ray> out(parent, child.zero);
-  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
-    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
-      Ray sum = child.zero;
-      for (int b = 0; b <= 1; ++b)
-        for (int a = 0; a <= 1; ++a) A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), 4);
-      out.at(m, n) = A.finishMerge(sum);
-    }
-  return out;
+  return weightedMerge(child, parent, A, 0, 1, [](int, int) { return 4; });
 }
 
 // §2.3, front to back: child rays between parents are their bilinear interpolation.
