@@ -53,7 +53,8 @@ nlohmann::json readRecords(const fs::path& file, bool mayBeMissing) {
   std::ifstream in(file);
   if (!in) {
     if (mayBeMissing) return nlohmann::json::object();
-    throw Error(fmt::format("{}: cannot open the records (run ercube regress --update to create them)", file.string()));
+    throw Error(fmt::format("{}: cannot open the records (run ercube regress --update to create them)", file.string()),
+                kExitNoInput);
   }
   try {
     nlohmann::json j = nlohmann::json::parse(in);
@@ -70,12 +71,12 @@ int runRegress(const RegressArgs& args) {
   const fs::path root = defaultRoot();
   const fs::path scenes = args.scenes.empty() ? root / "traces" / "scenes" / "regress" : args.scenes;
   const fs::path recordsFile = args.records.empty() ? root / "traces" / "golden" / "records.json" : args.records;
-  if (!fs::is_directory(scenes)) throw Error(fmt::format("{}: no such scene folder", scenes.string()));
+  if (!fs::is_directory(scenes)) throw Error(fmt::format("{}: no such scene folder", scenes.string()), kExitNoInput);
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(scenes))
     if (e.is_regular_file() && e.path().extension() == ".toml") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  if (files.empty()) throw Error(fmt::format("{}: no regression scenes (*.toml)", scenes.string()));
+  if (files.empty()) throw Error(fmt::format("{}: no regression scenes (*.toml)", scenes.string()), kExitNoInput);
 
   const nlohmann::json old = readRecords(recordsFile, args.update);
   nlohmann::json fresh = nlohmann::json::object();

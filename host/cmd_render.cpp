@@ -8,6 +8,7 @@
 
 #include "host/commands.h"
 #include "host/error.h"
+#include "host/image.h"
 #include "host/report.h"
 #include "host/run.h"
 
@@ -22,6 +23,7 @@ Scene sceneFrom(const SceneArgs& a, std::vector<std::string> extra) {
 
 int runRender(const RenderArgs& args) {
   const Scene scene = sceneFrom(args.scene, {});
+  checkOutputFolder(args.out);  // before the work, not after it
   auto r = renderScene(scene, args.reference);
   r->report["command"] = "render";
   writeRenderOutputs(*r, args.out);

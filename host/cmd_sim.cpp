@@ -8,6 +8,8 @@
 
 #include "host/commands.h"
 #include "host/error.h"
+#include "host/image.h"
+#include "host/interrupt.h"
 #include "host/report.h"
 #include "host/run.h"
 
@@ -21,7 +23,7 @@ rtl::FaultSpec parseFault(const std::string& spec) {
   static const std::regex re(R"((link|buffer)(?:@(\d+))?(?::(\d+))?)");
   std::smatch m;
   if (!std::regex_match(spec, m, re))
-    throw Error(fmt::format("--inject-fault {}: expected link|buffer[@CYCLE][:PE], e.g. link@2000:3", spec));
+    throw Error(fmt::format("--inject-fault {}: expected link|buffer[@CYCLE][:PE], e.g. link@2000:3", spec), kExitUsage);
   rtl::FaultSpec f;
   f.where = m[1] == "link" ? rtl::FaultSpec::Where::Link : rtl::FaultSpec::Where::Buffer;
   if (m[2].matched) f.cycle = std::stoull(m[2]);
@@ -33,7 +35,7 @@ rtl::Waveform parseWaveform(const SimArgs& a) {
   rtl::Waveform w;
   w.file = a.vcd.string();
   if ((!a.trace.empty() || !a.window.empty()) && w.file.empty())
-    throw Error("--trace and --window need --vcd FILE");
+    throw Error("--trace and --window need --vcd FILE", kExitUsage);
   std::stringstream ss(a.trace);
   for (std::string s; std::getline(ss, s, ',');)
     if (!s.empty()) w.signals.push_back(s);
@@ -41,7 +43,7 @@ rtl::Waveform parseWaveform(const SimArgs& a) {
     static const std::regex re(R"((\d+):(\d+))");
     std::smatch m;
     if (!std::regex_match(a.window, m, re) || std::stoull(m[1]) >= std::stoull(m[2]))
-      throw Error(fmt::format("--window {}: expected A:B with A < B, e.g. 0:10000", a.window));
+      throw Error(fmt::format("--window {}: expected A:B with A < B, e.g. 0:10000", a.window), kExitUsage);
     w.begin = std::stoull(m[1]);
     w.end = std::stoull(m[2]);
   }
@@ -59,6 +61,15 @@ int runSim(const SimArgs& args) {
   options.waveform = parseWaveform(args);
   options.reference = args.reference;
   options.progress = true;
+  checkOutputFolder(args.out);  // before the work, not after it
+  if (!args.vcd.empty()) {
+    // The waveform is written as the array runs: check it can be, and drop it on Ctrl-C.
+    checkOutputFolder(args.vcd.parent_path());
+    std::error_code ec;
+    if (std::filesystem::is_directory(args.vcd, ec))
+      throw Error(fmt::format("--vcd {}: is a folder, expected a file name", args.vcd.string()), kExitUsage);
+    removeOnInterrupt(args.vcd);
+  }
   // Bad input fails before anything is printed: the only stderr line is then the error.
   auto s = simulateScene(scene, options);
   s->report["command"] = "sim";

@@ -5,6 +5,7 @@
 
 #include "host/commands.h"
 #include "host/error.h"
+#include "host/image.h"
 #include "host/sweep.h"
 
 namespace ercube {
@@ -13,6 +14,7 @@ int runSweepCommand(const SweepArgs& args) {
   const SweepSpec spec = loadSweep(args.sweep);
   SweepRunOptions o;
   o.out = args.out.empty() ? std::filesystem::path("out/sweep") / args.sweep.stem() : args.out;
+  checkOutputFolder(o.out);
   o.jobs = args.jobs;
   if (!args.shard.empty()) std::tie(o.shard, o.shards) = parseShard(args.shard);
   const SweepRunResult r = runSweep(spec, o);
@@ -23,6 +25,7 @@ int runSweepCommand(const SweepArgs& args) {
 }
 
 int runSweepMerge(const SweepMergeArgs& args) {
+  checkOutputFolder(args.out);
   const int failed = mergeSweeps(args.dirs, args.out);
   std::printf("merged %zu folder(s) into %s/{results.csv, results.json, points/}%s\n", args.dirs.size(),
               args.out.string().c_str(), failed ? fmt::format(", {} failed point(s)", failed).c_str() : "");

@@ -1,5 +1,7 @@
 #include "host/image.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -10,6 +12,7 @@
 #include <glm/matrix.hpp>
 
 #include "host/error.h"
+#include "host/interrupt.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {
@@ -19,10 +22,80 @@ OIIO::ImageBuf rgbaBuffer(int w, int h) {
   return OIIO::ImageBuf(OIIO::ImageSpec(std::max(1, w), std::max(1, h), 4, OIIO::TypeDesc::FLOAT));
 }
 
-std::filesystem::path temporaryBeside(const std::filesystem::path& file) {
+namespace fs = std::filesystem;
+
+fs::path temporaryBeside(const fs::path& file) {
   auto tmp = file;
-  tmp += ".partial";
+  tmp += fmt::format(".partial.{}", getpid());
   return tmp;
+}
+
+// Writes `image` to `tmp` as PNG or EXR (by the extension of `file`, the name reported).
+void writeImageAs(const OIIO::ImageBuf& image, const fs::path& tmp, const fs::path& file) {
+  const bool exr = file.extension() == ".exr";
+  OIIO::ImageBuf out = image;
+  if (!exr) {
+    // Clamp to the displayable range and quantise to 8 bits.
+    out = OIIO::ImageBufAlgo::clamp(image, 0.0f, 1.0f);
+    out.set_write_format(OIIO::TypeDesc::UINT8);
+  }
+  if (!out.write(tmp.string(), OIIO::TypeUnknown, exr ? "openexr" : "png")) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw Error(fmt::format("{}: cannot write image: {}", file.string(), out.geterror()), kExitCantCreate);
+  }
+}
+
+void writeTextAs(const std::string& text, const fs::path& tmp, const fs::path& file) {
+  std::ofstream os(tmp, std::ios::binary);
+  os << text;
+  os.flush();
+  if (!os) {
+    os.close();
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw Error(fmt::format("{}: cannot write", file.string()), kExitCantCreate);
+  }
+}
+
+void renameInto(const fs::path& tmp, const fs::path& file) {
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(fmt::format("{}: cannot write ({})", file.string(), ec.message()), kExitCantCreate);
+  }
+}
+
+// Creates `folder` and its missing parents, recording each one made (outermost first).
+void makeFolder(const fs::path& folder, std::vector<fs::path>& created) {
+  fs::path f = folder.empty() ? fs::path(".") : folder;
+  if (f.filename().empty()) f = f.parent_path();  // "a/b/" -> "a/b"
+  std::vector<fs::path> missing;
+  for (fs::path p = f; !p.empty(); p = p.parent_path()) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) break;
+    if (fs::exists(fs::symlink_status(p, ec)))
+      throw Error(fmt::format("{}: cannot create the output folder: {} is not a folder", folder.string(), p.string()),
+                  kExitCantCreate);
+    missing.push_back(p);
+    if (p == p.parent_path()) break;
+  }
+  for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
+    std::error_code ec;
+    if (!fs::create_directory(*it, ec) && ec) {
+      for (auto c = created.rbegin(); c != created.rend(); ++c) fs::remove(*c, ec);
+      created.clear();
+      throw Error(fmt::format("{}: cannot create the output folder ({})", folder.string(), ec.message()), kExitCantCreate);
+    }
+    created.push_back(*it);
+  }
+}
+
+void removeFolders(std::vector<fs::path>& created) {
+  std::error_code ec;
+  for (auto c = created.rbegin(); c != created.rend(); ++c) fs::remove(*c, ec);  // only if empty
+  created.clear();
 }
 }  // namespace
 
@@ -118,7 +191,7 @@ ImageError compareImages(const OIIO::ImageBuf& image, const OIIO::ImageBuf& refe
   return e;
 }
 
-double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file) {
+OIIO::ImageBuf differenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, double& range) {
   const auto& s = a.spec();
   std::vector<float> grey(size_t(s.width) * s.height);
   float peak = 0;
@@ -138,34 +211,77 @@ double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, co
       const float v = peak > 0 ? grey[size_t(y) * s.width + x] / peak : 0.f;
       out.setpixel(x, y, &v, 1);
     }
-  writeImage(out, file);
-  return 255.0 * peak;
+  range = 255.0 * peak;
+  return out;
+}
+
+double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file) {
+  double range = 0;
+  writeImage(differenceImage(a, b, range), file);
+  return range;
 }
 
 void writeImage(const OIIO::ImageBuf& image, const std::filesystem::path& file) {
-  const bool exr = file.extension() == ".exr";
-  OIIO::ImageBuf out = image;
-  if (!exr) {
-    // Clamp to the displayable range and quantise to 8 bits.
-    out = OIIO::ImageBufAlgo::clamp(image, 0.0f, 1.0f);
-    out.set_write_format(OIIO::TypeDesc::UINT8);
-  }
   const auto tmp = temporaryBeside(file);
-  if (!out.write(tmp.string(), OIIO::TypeUnknown, exr ? "openexr" : "png")) {
-    std::filesystem::remove(tmp);
-    throw Error(fmt::format("{}: cannot write image: {}", file.string(), out.geterror()));
-  }
-  std::filesystem::rename(tmp, file);
+  writeImageAs(image, tmp, file);
+  renameInto(tmp, file);
 }
 
 void writeTextFile(const std::string& text, const std::filesystem::path& file) {
   const auto tmp = temporaryBeside(file);
-  {
-    std::ofstream os(tmp);
-    os << text;
-    if (!os) throw Error(fmt::format("{}: cannot write", file.string()));
-  }
-  std::filesystem::rename(tmp, file);
+  writeTextAs(text, tmp, file);
+  renameInto(tmp, file);
+}
+
+void checkOutputFolder(const std::filesystem::path& folder) {
+  WritingOutputs guard;
+  std::vector<fs::path> created;
+  makeFolder(folder, created);
+  const fs::path probe = (folder.empty() ? fs::path(".") : folder) / fmt::format(".ercube-probe.{}", getpid());
+  const bool ok = bool(std::ofstream(probe, std::ios::binary) << "");
+  std::error_code ec;
+  fs::remove(probe, ec);
+  removeFolders(created);
+  if (!ok) throw Error(fmt::format("{}: cannot write into the output folder", folder.string()), kExitCantCreate);
+}
+
+OutputFiles::OutputFiles(std::filesystem::path folder) : folder_(std::move(folder)) {
+  throwIfInterrupted();
+  makeFolder(folder_, created_);
+}
+
+OutputFiles::~OutputFiles() {
+  if (committed_) return;
+  std::error_code ec;
+  for (const auto& [tmp, file] : staged_) fs::remove(tmp, ec);
+  removeFolders(created_);
+}
+
+std::filesystem::path OutputFiles::stage(const std::string& name) {
+  throwIfInterrupted();
+  const fs::path file = folder_ / name;
+  std::error_code ec;
+  if (fs::is_directory(file, ec))
+    throw Error(fmt::format("{}: cannot write: a folder of that name is in the way", file.string()), kExitCantCreate);
+  staged_.emplace_back(temporaryBeside(file), file);
+  return staged_.back().first;
+}
+
+void OutputFiles::image(const OIIO::ImageBuf& image, const std::string& name) {
+  const fs::path tmp = stage(name);
+  writeImageAs(image, tmp, folder_ / name);
+}
+
+void OutputFiles::text(const std::string& text, const std::string& name) {
+  const fs::path tmp = stage(name);
+  writeTextAs(text, tmp, folder_ / name);
+}
+
+void OutputFiles::commit() {
+  throwIfInterrupted();
+  // Renaming a file over a file cannot fail half-way; every name was checked when it was staged.
+  for (const auto& [tmp, file] : staged_) renameInto(tmp, file);
+  committed_ = true;
 }
 
 }  // namespace ercube

@@ -5,12 +5,14 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 
 #include "host/geometry.h"
 #include "host/golden.h"
+#include "host/interrupt.h"
 
 namespace ercube {
 
@@ -32,12 +34,41 @@ ImageError compareImages(const OIIO::ImageBuf& image, const OIIO::ImageBuf& refe
                          const std::vector<bool>& mask = {});
 
 // |a - b| converted to grey (mean of R, G, B), scaled so the largest difference is white.
-// Returns the true largest difference on a 0..255 scale.
+// `range` receives the true largest difference on a 0..255 scale.
+OIIO::ImageBuf differenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, double& range);
 double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file);
 
 // Writes an image atomically (a temporary file renamed into place): 8-bit PNG for .png, float
-// EXR for .exr. Throws Error naming the file on failure.
+// EXR for .exr. Throws Error(kExitCantCreate) naming the file on failure.
 void writeImage(const OIIO::ImageBuf& image, const std::filesystem::path& file);
 void writeTextFile(const std::string& text, const std::filesystem::path& file);
+
+// Before a run: creates `folder` (and missing parents) and a file in it, then removes what it
+// made; throws Error(kExitCantCreate) naming the folder if that fails, so an unwritable --out
+// fails before any work and leaves nothing behind.
+void checkOutputFolder(const std::filesystem::path& folder);
+
+// The files of one run, written as a set: each goes to a temporary name beside its final one
+// ("NAME.partial.PID") and commit() renames them all into place. Until then a failure, or Ctrl-C
+// (host/interrupt.h), leaves neither half-written files nor temporaries: the destructor removes
+// them, and the folders it created. Errors are Error(kExitCantCreate) naming the file.
+class OutputFiles {
+ public:
+  explicit OutputFiles(std::filesystem::path folder);
+  ~OutputFiles();
+  OutputFiles(const OutputFiles&) = delete;
+  OutputFiles& operator=(const OutputFiles&) = delete;
+  void image(const OIIO::ImageBuf& image, const std::string& name);  // as writeImage
+  void text(const std::string& text, const std::string& name);
+  void commit();
+
+ private:
+  WritingOutputs guard_;                     // destroyed last: the temporaries go first
+  std::filesystem::path folder_;
+  std::vector<std::filesystem::path> created_;  // folders made here, outermost first
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> staged_;  // temporary, final
+  bool committed_ = false;
+  std::filesystem::path stage(const std::string& name);
+};
 
 }  // namespace ercube

@@ -6,6 +6,7 @@
 
 #include "host/commands.h"
 #include "host/error.h"
+#include "host/interrupt.h"
 
 namespace {
 
@@ -69,9 +70,13 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : ercube::kExitUsage;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // One line, like every other error (CLI11 would add a second one).
+    std::fprintf(stderr, "ercube: %s (see ercube --help)\n", e.what());
+    return ercube::kExitUsage;
   }
+  // Ctrl-C leaves no half-written output and exits with kExitInterrupted (host/interrupt.h).
+  ercube::installInterruptHandler();
   try {
     if (*renderCmd) return ercube::runRender(render);
     if (*infoCmd) return ercube::runInfo(info);
@@ -81,7 +86,7 @@ int main(int argc, char** argv) {
     if (*regressCmd) return ercube::runRegress(regress);
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
-    return ercube::kExitFailure;
+    return ercube::interrupted() ? ercube::kExitInterrupted : e.exitCode();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ercube: internal error: %s\n", e.what());
     return ercube::kExitFailure;

@@ -131,16 +131,15 @@ namespace {
 // What every run writes: the final and baseplane images (PNG, and EXR for the floats), the
 // resolved scene and, with a reference, its image, its depth per pixel and the difference image
 // (whose true range goes into the report). Returns the report to write.
-nlohmann::json writeFrame(const OIIO::ImageBuf& image, const OIIO::ImageBuf& baseplane, const RenderOutcome& r,
-                          nlohmann::json report, const std::filesystem::path& out) {
-  std::filesystem::create_directories(out);
-  writeImage(image, out / "image.png");
-  writeImage(image, out / "image.exr");  // the float image, unclamped and unquantised
-  writeImage(baseplane, out / "baseplane.png");
-  writeImage(baseplane, out / "baseplane.exr");  // float rays (host/scripts/reproduce_paper.py reads them)
-  writeTextFile(toToml(r.scene), out / "scene.toml");
+nlohmann::json writeFrame(OutputFiles& files, const OIIO::ImageBuf& image, const OIIO::ImageBuf& baseplane,
+                          const RenderOutcome& r, nlohmann::json report) {
+  files.image(image, "image.png");
+  files.image(image, "image.exr");  // the float image, unclamped and unquantised
+  files.image(baseplane, "baseplane.png");
+  files.image(baseplane, "baseplane.exr");  // float rays (host/scripts/reproduce_paper.py reads them)
+  files.text(toToml(r.scene), "scene.toml");
   if (r.reference) {
-    writeImage(r.reference->image, out / "reference.png");
+    files.image(r.reference->image, "reference.png");
     // The reference's opacity-weighted mean slice index per pixel (-1: empty), for depth masks.
     const glm::ivec2 size = r.scene.camera.image;
     OIIO::ImageBuf depth(OIIO::ImageSpec(size.x, size.y, 1, OIIO::TypeDesc::FLOAT));
@@ -149,8 +148,10 @@ nlohmann::json writeFrame(const OIIO::ImageBuf& image, const OIIO::ImageBuf& bas
         const float d = float(r.reference->mean_depth[size_t(y) * size.x + x]);
         depth.setpixel(x, y, &d, 1);
       }
-    writeImage(depth, out / "reference_depth.exr");
-    report["error"]["difference_range"] = writeDifferenceImage(image, r.reference->image, out / "difference.png");
+    files.image(depth, "reference_depth.exr");
+    double range = 0;
+    files.image(differenceImage(image, r.reference->image, range), "difference.png");
+    report["error"]["difference_range"] = range;
   }
   return report;
 }
@@ -158,8 +159,10 @@ nlohmann::json writeFrame(const OIIO::ImageBuf& image, const OIIO::ImageBuf& bas
 }  // namespace
 
 void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out) {
-  const nlohmann::json report = writeFrame(r.image, r.baseplane, r, r.report, out);
-  writeTextFile(report.dump(2) + "\n", out / "report.json");
+  OutputFiles files(out);
+  const nlohmann::json report = writeFrame(files, r.image, r.baseplane, r, r.report);
+  files.text(report.dump(2) + "\n", "report.json");
+  files.commit();
 }
 
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
@@ -168,7 +171,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
                             "er-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
   const rtl::ArchParams arch = archParams(scene);
   if (options.fault && options.fault->pe >= arch.pes)
-    throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes));
+    throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes), kExitUsage);
   auto s = std::make_unique<SimOutcome>();
   s->render = renderScene(scene, options.reference);
   const RenderOutcome& g = *s->render;
@@ -272,10 +275,12 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
 }
 
 void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out) {
-  const nlohmann::json report = writeFrame(s.image, s.baseplane, *s.render, s.report, out);
-  writeTextFile(report.dump(2) + "\n", out / "report.json");
-  writeTextFile("key,value\n" + csvOf(report), out / "report.csv");
-  writeTextFile(s.run.stats.toJson().dump(1) + "\n", out / "stats.json");
+  OutputFiles files(out);
+  const nlohmann::json report = writeFrame(files, s.image, s.baseplane, *s.render, s.report);
+  files.text(report.dump(2) + "\n", "report.json");
+  files.text("key,value\n" + csvOf(report), "report.csv");
+  files.text(s.run.stats.toJson().dump(1) + "\n", "stats.json");
+  files.commit();
 }
 
 }  // namespace ercube

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -62,8 +65,12 @@ rtl::ArchParams archParams(const Scene& scene) {
                              {"classify", &rtl::ArchParams::classify}, {"shade", &rtl::ArchParams::shade},
                              {"composite", &rtl::ArchParams::composite}, {"merge", &rtl::ArchParams::merge}};
   auto number = [&](const std::string& key, const toml::node& n, int64_t lo, int64_t hi) {
-    if (!n.is_integer() || *n.value<int64_t>() < lo || *n.value<int64_t>() > hi)
-      throw Error(fmt::format("{}: arch.{}: expected an integer in [{}, {}]", src, key, lo, hi));
+    if (!n.is_integer() || *n.value<int64_t>() < lo || *n.value<int64_t>() > hi) {
+      std::ostringstream got;
+      if (n.is_table()) got << "a table";
+      else n.visit([&](auto&& v) { got << v; });
+      throw Error(fmt::format("{}: arch.{}: expected an integer in [{}, {}], got {}", src, key, lo, hi, got.str()));
+    }
     return *n.value<int64_t>();
   };
   for (auto&& [k, v] : scene.arch) {
@@ -80,14 +87,20 @@ rtl::ArchParams archParams(const Scene& scene) {
           const std::string sub(sk.str());
           if (sub == "latency") (a.*st.field).latency = unsigned(number(key + ".latency", sv, 1, 1000));
           else if (sub == "throughput") (a.*st.field).throughput = unsigned(number(key + ".throughput", sv, 1, 16));
-          else throw Error(fmt::format("{}: arch.{}.{}: unknown key (known: latency, throughput)", src, key, sub));
+          else
+            throw Error(fmt::format("{}: arch.{}.{}: unknown key{} (known: latency, throughput)", src, key, sub,
+                                    didYouMean(sub, {"latency", "throughput"}, "arch." + key + ".")));
         }
         known = true;
       }
-    if (!known)
-      throw Error(fmt::format("{}: arch.{}: unknown key (known: pes, memory_latency, memory_bandwidth, link_latency, "
+    if (!known) {
+      std::vector<std::string> names = {"pes"};
+      for (const auto& sc : scalars) names.emplace_back(sc.name);
+      for (const auto& st : stages) names.emplace_back(st.name);
+      throw Error(fmt::format("{}: arch.{}: unknown key{} (known: pes, memory_latency, memory_bandwidth, link_latency, "
                               "link_width, fifo_depth, slice_lead, gradient, interp, classify, shade, composite, merge)",
-                              src, key));
+                              src, key, didYouMean(key, names, "arch.")));
+    }
   }
   return a;
 }

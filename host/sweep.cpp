@@ -18,6 +18,7 @@
 #include <toml++/toml.h>
 
 #include "host/error.h"
+#include "host/interrupt.h"
 #include "host/run.h"
 #include "host/scene.h"
 #include "host/sim_setup.h"
@@ -56,8 +57,8 @@ EnergyTable energyFrom(const toml::table& t, const std::string& file) {
   auto num = [&](const char* key, double& into) {
     auto n = t.at_path(key);
     if (!n) return;
-    if (!n.is_number() || n.value<double>().value() < 0)
-      throw Error(fmt::format("{}: {}: expected a non-negative number", file, key));
+    if (!n.is_number() || !(n.value<double>().value() >= 0) || !std::isfinite(n.value<double>().value()))
+      throw Error(fmt::format("{}: {}: expected a finite non-negative number", file, key));
     into = n.value<double>().value();
   };
   auto list = [&](const char* key) {
@@ -66,8 +67,8 @@ EnergyTable energyFrom(const toml::table& t, const std::string& file) {
     const auto* a = n.as_array();
     if (!a || a->empty()) throw Error(fmt::format("{}: {}: expected a non-empty array of numbers", file, key));
     for (auto&& x : *a) {
-      if (!x.is_number() || x.value<double>().value() <= 0)
-        throw Error(fmt::format("{}: {}: expected positive numbers", file, key));
+      if (!x.is_number() || !(x.value<double>().value() > 0) || !std::isfinite(x.value<double>().value()))
+        throw Error(fmt::format("{}: {}: expected finite positive numbers", file, key));
       v.push_back(x.value<double>().value());
     }
     return v;
@@ -240,6 +241,8 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   detail["energy_table"] = {{"file", E.file}, {"source", E.source}};
 }
 
+void writeAtomically(const fs::path& file, const std::string& text);
+
 nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::path& pointsDir) {
   nlohmann::json j;
   j["index"] = p.index;
@@ -256,9 +259,7 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
   try {
     const Scene scene = loadScene(spec.base, p.overrides);
     j["scene_toml"] = toToml(scene);
-    {
-      std::ofstream(pointsDir / (p.id + ".scene.toml")) << toToml(scene);
-    }
+    writeAtomically(pointsDir / (p.id + ".scene.toml"), toToml(scene));
     SimOptions options;
     options.reference = spec.reference;
     auto s = simulateScene(scene, options);
@@ -301,14 +302,25 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
 }
 
 void writeAtomically(const fs::path& file, const std::string& text) {
+  WritingOutputs guard;  // Ctrl-C waits for the rename (host/interrupt.h)
   const fs::path tmp = file.string() + fmt::format(".tmp.{}.{}", getpid(), std::hash<std::thread::id>{}(std::this_thread::get_id()));
   {
     std::ofstream out(tmp, std::ios::binary);
     out << text;
     out.flush();
-    if (!out) throw Error(fmt::format("{}: cannot write", tmp.string()));
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw Error(fmt::format("{}: cannot write", file.string()), kExitCantCreate);
+    }
   }
-  fs::rename(tmp, file);
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(fmt::format("{}: cannot write ({})", file.string(), ec.message()), kExitCantCreate);
+  }
 }
 
 std::string readText(const fs::path& file) {
@@ -407,7 +419,8 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
 std::vector<nlohmann::json> readPoints(const fs::path& dir, std::set<std::string>& seen) {
   std::vector<nlohmann::json> out;
   const fs::path pts = dir / "points";
-  if (!fs::is_directory(pts)) throw Error(fmt::format("{}: no points/ folder (not a sweep output)", dir.string()));
+  if (!fs::is_directory(pts))
+    throw Error(fmt::format("{}: no points/ folder (not a sweep output)", dir.string()), kExitNoInput);
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(pts))
     if (e.path().extension() == ".json") files.push_back(e.path());
@@ -458,7 +471,7 @@ double EnergyTable::multPj(int aBits, int bBits) const {
 EnergyTable defaultEnergyTable() { return energyFrom(toml::parse(std::string_view(kDefaultEnergy)), "<default>"); }
 
 EnergyTable loadEnergyTable(const fs::path& file) {
-  if (!fs::exists(file)) throw Error(fmt::format("{}: no such energy table", file.string()));
+  if (!fs::exists(file)) throw Error(fmt::format("{}: no such energy table", file.string()), kExitNoInput);
   try {
     return energyFrom(toml::parse_file(file.string()), file.string());
   } catch (const toml::parse_error& e) {
@@ -478,12 +491,15 @@ std::pair<int, int> parseShard(const std::string& text) {
     const long i = std::stol(m[1]), n = std::stol(m[2]);
     if (n >= 1 && n <= 100000 && i < n) return {int(i), int(n)};
   }
-  throw Error(fmt::format("--shard {}: expected I/N with 0 <= I < N, e.g. --shard 3/8", text));
+  throw Error(fmt::format("--shard {}: expected I/N with 0 <= I < N, e.g. --shard 3/8", text), kExitUsage);
 }
 
 SweepSpec loadSweep(const fs::path& file) {
   const std::string src = file.string();
-  if (!fs::exists(file)) throw Error(fmt::format("{}: cannot open sweep file", src));
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec))
+    throw Error(fmt::format("{}: cannot open sweep file: {}", src, fs::exists(file, ec) ? "not a file" : "no such file"),
+                kExitNoInput);
   toml::table t;
   try {
     t = toml::parse_file(src);
@@ -501,12 +517,14 @@ SweepSpec loadSweep(const fs::path& file) {
       if (!v.is_string()) throw Error(fmt::format("{}: base: expected a string (a scene file relative to the sweep file)", src));
       baseText = v.value<std::string>().value();
       spec.base = fs::path(baseText).is_absolute() ? fs::path(baseText) : dir / baseText;
-      if (!fs::exists(spec.base)) throw Error(fmt::format("{}: base: no such scene file {}", src, spec.base.string()));
+      if (!fs::exists(spec.base))
+        throw Error(fmt::format("{}: base: no such scene file {}", src, spec.base.string()), kExitNoInput);
     } else if (key == "reference") {
       if (!v.is_boolean()) throw Error(fmt::format("{}: reference: expected true or false", src));
       spec.reference = v.value<bool>().value();
     } else if (key == "clock_mhz") {
-      if (!v.is_number() || v.value<double>().value() <= 0) throw Error(fmt::format("{}: clock_mhz: expected a positive number", src));
+      if (!v.is_number() || !(v.value<double>().value() > 0) || !std::isfinite(v.value<double>().value()))
+        throw Error(fmt::format("{}: clock_mhz: expected a finite positive number", src));
       spec.clock_mhz = v.value<double>().value();
     } else if (key == "energy") {
       if (!v.is_string()) throw Error(fmt::format("{}: energy: expected a string (an energy table relative to the sweep file)", src));
@@ -519,9 +537,11 @@ SweepSpec loadSweep(const fs::path& file) {
     } else if (key == "points") {
       if (!v.is_array_of_tables()) throw Error(fmt::format("{}: points: expected [[points]] tables", src));
     } else if (key != "name" && key != "description") {
-      throw Error(fmt::format("{}: {}: unknown key (known: name, description, base, set, grid, points, reference, "
+      throw Error(fmt::format("{}: {}: unknown key{} (known: name, description, base, set, grid, points, reference, "
                               "clock_mhz, energy)",
-                              src, key));
+                              src, key,
+                              didYouMean(key, {"name", "description", "base", "set", "grid", "points", "reference",
+                                               "clock_mhz", "energy"})));
     }
   }
   if (t.contains("grid") && t.contains("points"))
@@ -596,7 +616,7 @@ SweepSpec loadSweep(const fs::path& file) {
       std::string key;
       for (const auto& [k, v] : raw[i])
         if (std::string(e.what()).find(k) != std::string::npos) key = "." + k;
-      throw Error(fmt::format("{}: {}{}: {}", src, where[i], key, e.what()));
+      throw Error(fmt::format("{}: {}{}: {}", src, where[i], key, e.what()), e.exitCode());
     }
     spec.points.push_back(std::move(p));
   }
@@ -605,7 +625,7 @@ SweepSpec loadSweep(const fs::path& file) {
 
 SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
   if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards)
-    throw Error(fmt::format("--shard {}/{}: expected I/N with 0 <= I < N", options.shard, options.shards));
+    throw Error(fmt::format("--shard {}/{}: expected I/N with 0 <= I < N", options.shard, options.shards), kExitUsage);
   const fs::path pointsDir = options.out / "points";
   fs::create_directories(pointsDir);
   {
