@@ -1,13 +1,16 @@
 #include "host/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include <fmt/format.h>
+#include <glm/geometric.hpp>
 
 #include "host/error.h"
+#include "host/sim_setup.h"
 
 namespace ercube {
 namespace {
@@ -68,6 +71,10 @@ step = 0.25
 filter = "box"   # box: the s x s rays inside the pixel, equal weights; gaussian: sigma 0.5 pixel over 2 x 2 pixels
 )toml";
 
+// Every number in an array key (coordinates, directions, sizes) is finite and at most this in
+// magnitude (docs/scene-format.md, "Limits"): beyond it double-precision ray set-up loses the voxel.
+constexpr double kMaxCoordinate = 1e6;
+
 [[noreturn]] void fail(const std::string& source, const std::string& key, const std::string& what) {
   throw Error(fmt::format("{}: {}: {}", source, key, what));
 }
@@ -76,7 +83,13 @@ std::string describe(const toml::node& n) {
   if (n.is_table()) return "a table";
   std::ostringstream os;
   n.visit([&](auto&& v) { os << v; });
-  return os.str();
+  // toml++ may spread an array over lines (it does for one holding nan): messages are one line.
+  std::string one;
+  for (char c : os.str()) {
+    if (c == '\n' || ((c == ' ' || c == '\t') && !one.empty() && (one.back() == ' ' || one.back() == '['))) continue;
+    one += c;
+  }
+  return one;
 }
 
 // Writes every leaf of `from` into `into`, reporting keys the defaults do not have.
@@ -93,8 +106,14 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
     }
     if (checkKnown && !existing) {
       std::string known;
-      for (auto&& [kk, _] : into) known += (known.empty() ? "" : ", ") + std::string(kk.str());
-      fail(source, key, fmt::format("unknown key (known here: {})", known));
+      std::vector<std::string> names;
+      for (auto&& [kk, _] : into) {
+        known += (known.empty() ? "" : ", ") + std::string(kk.str());
+        names.emplace_back(kk.str());
+      }
+      if (prefix.empty()) names.emplace_back("arch");
+      fail(source, key, fmt::format("unknown key{} (known here: {}{})", didYouMean(std::string(k.str()), names,
+                                    prefix.empty() ? "" : prefix + "."), known, prefix.empty() ? ", arch" : ""));
     }
     if (v.is_table() && existing && existing->is_table()) {
       mergeInto(*existing->as_table(), *v.as_table(), source, key, checkKnown);
@@ -110,7 +129,7 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
 toml::table overrideTable(const std::string& spec) {
   const auto eq = spec.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", spec));
+    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", spec), kExitUsage);
   const std::string key = spec.substr(0, eq), text = spec.substr(eq + 1);
   toml::table value;
   try {
@@ -122,7 +141,7 @@ toml::table overrideTable(const std::string& spec) {
   std::vector<std::string> parts;
   std::stringstream ss(key);
   for (std::string p; std::getline(ss, p, '.');) {
-    if (p.empty()) throw Error(fmt::format("-p {}: empty key component", spec));
+    if (p.empty()) throw Error(fmt::format("-p {}: empty key component", spec), kExitUsage);
     parts.push_back(p);
   }
   toml::table leaf;
@@ -175,7 +194,10 @@ struct Reader {
     std::vector<double> out;
     for (auto&& e : *a) {
       if (!e.is_number()) fail(source, key, fmt::format("expected numbers, got {}", describe(n)));
-      out.push_back(e.value<double>().value());
+      const double v = e.value<double>().value();
+      if (!std::isfinite(v) || std::abs(v) > kMaxCoordinate)
+        fail(source, key, fmt::format("expected finite numbers of magnitude at most {:g}, got {}", kMaxCoordinate, describe(n)));
+      out.push_back(v);
     }
     return out;
   }
@@ -196,22 +218,57 @@ void validate(Scene& s) {
     if (!std::filesystem::exists(s.volume.file) && std::filesystem::exists(base / s.volume.file))
       s.volume.file = base / s.volume.file;
   }
-  if (!s.volume.file.empty()) s.volume.generator.clear();
+  if (!s.volume.file.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::exists(s.volume.file, ec))
+      throw Error(fmt::format("{}: volume.file: {}: no such file or folder", s.source, s.volume.file.string()), kExitNoInput);
+    s.volume.generator.clear();
+  }
   if (s.volume.generator.empty() && s.volume.file.empty())
     fail(s.source, "volume", "expected volume.generator or volume.file");
+  if (!s.volume.generator.empty()) {
+    const std::vector<std::string> names(std::begin(kVolumeGenerators), std::end(kVolumeGenerators));
+    if (std::find(names.begin(), names.end(), s.volume.generator) == names.end())
+      fail(s.source, "volume.generator",
+           fmt::format("expected checker, neuron, impulse or sphere, got \"{}\"{}", s.volume.generator,
+                       didYouMean(s.volume.generator, names)));
+  }
   const auto size = r.numbers("volume.size", 3);
+  for (int i = 0; i < 3; ++i)
+    if (size[i] < 2 || size[i] != std::floor(size[i]))
+      fail(s.source, "volume.size", fmt::format("expected three integers in [2, 4096], got {}", size[i]));
+  if (!s.volume.generator.empty()) {
+    // A generated volume is allocated whole: refuse a size the memory limit does not allow before
+    // anything is allocated (2 bytes per voxel, 6 for the neuron's float densities).
+    const double voxels = size[0] * size[1] * size[2];
+    if (voxels > double(kMaxVolumeVoxels))
+      fail(s.source, "volume.size",
+           fmt::format("{:.0f} x {:.0f} x {:.0f} = {:.4g} voxels exceeds the memory limit of {} voxels (kMaxVolumeVoxels, "
+                       "docs/scene-format.md)", size[0], size[1], size[2], voxels, kMaxVolumeVoxels));
+  }
   for (int i = 0; i < 3; ++i) {
-    if (size[i] < 2 || size[i] > 4096 || size[i] != std::floor(size[i]))
+    if (size[i] > 4096)
       fail(s.source, "volume.size", fmt::format("expected three integers in [2, 4096], got {}", size[i]));
     s.volume.size[i] = static_cast<int>(size[i]);
   }
   s.volume.cube = r.integer("volume.cube", 1, 4096);
   s.volume.type = r.string("volume.type");
+  if (s.volume.type != "u8" && s.volume.type != "u12" && s.volume.type != "u16" && s.volume.type != "f32")
+    fail(s.source, "volume.type", fmt::format("expected \"u8\", \"u12\", \"u16\" or \"f32\", got \"{}\"", s.volume.type));
   s.volume.seed = static_cast<unsigned>(r.integer("volume.seed", 0, 1 << 30));
   // [camera]
   s.camera.eye = r.vec3("camera.eye");
   s.camera.look_at = r.vec3("camera.look_at");
   s.camera.up = r.vec3("camera.up");
+  const glm::dvec3 view = s.camera.look_at - s.camera.eye;
+  if (glm::length(view) < 1e-9)
+    fail(s.source, "camera.look_at", fmt::format("expected a point other than camera.eye, got [{}, {}, {}] for both",
+                                                 s.camera.eye.x, s.camera.eye.y, s.camera.eye.z));
+  // The same test cameraBasis makes, relative to the lengths: up must give the image a "right".
+  if (glm::length(glm::cross(s.camera.up, view)) <= 1e-9 * glm::length(s.camera.up) * glm::length(view))
+    fail(s.source, "camera.up",
+         fmt::format("expected a vector not parallel to the view direction look_at - eye = [{}, {}, {}], got [{}, {}, {}]",
+                     view.x, view.y, view.z, s.camera.up.x, s.camera.up.y, s.camera.up.z));
   s.camera.fov_deg = r.number("camera.fov_deg", 0, 179, true);
   const auto img = r.numbers("camera.image", 2);
   for (int i = 0; i < 2; ++i) {
@@ -219,6 +276,10 @@ void validate(Scene& s) {
       fail(s.source, "camera.image", fmt::format("expected two integers in [1, 16384], got {}", img[i]));
     s.camera.image[i] = static_cast<int>(img[i]);
   }
+  if (int64_t(s.camera.image.x) * s.camera.image.y > kMaxImagePixels)
+    fail(s.source, "camera.image",
+         fmt::format("{} x {} = {} pixels exceeds the memory limit of {} pixels (kMaxImagePixels, docs/scene-format.md)",
+                     s.camera.image.x, s.camera.image.y, int64_t(s.camera.image.x) * s.camera.image.y, kMaxImagePixels));
   // [render]
   s.render.method = parseMethod(r.string("render.method"), s.source + ": render.method");
   s.render.base_rate = r.number("render.base_rate", 0.125, 8);
@@ -234,7 +295,8 @@ void validate(Scene& s) {
     double v[5];
     for (int i = 0; i < 5; ++i) {
       auto x = (*a)[i].value<double>();
-      if (!x || *x < 0 || *x > 1) fail(s.source, "transfer.points", fmt::format("expected numbers in [0, 1], got {}", describe(p)));
+      if (!x || !(*x >= 0 && *x <= 1))  // NaN fails too
+        fail(s.source, "transfer.points", fmt::format("expected numbers in [0, 1], got {}", describe(p)));
       v[i] = *x;
     }
     if (!s.transfer.empty() && v[0] < s.transfer.back().density)
@@ -249,7 +311,7 @@ void validate(Scene& s) {
   s.light.specular = r.number("light.specular", 0, 1);
   s.light.shininess = r.number("light.shininess", 0, 1000);
   // [datapath]
-  s.datapath.voxel_bits = r.integer("datapath.voxel_bits", 4, 16);
+  s.datapath.voxel_bits = r.integer("datapath.voxel_bits", 8, 16);  // what the generators and readers take
   s.datapath.weight_bits = r.integer("datapath.weight_bits", 1, 15);
   s.datapath.color_bits = r.integer("datapath.color_bits", 4, 16);
   s.datapath.alpha_bits = r.integer("datapath.alpha_bits", 4, 16);
@@ -264,8 +326,9 @@ void validate(Scene& s) {
   if (filter == "box") s.reference.filter = ReferenceFilter::Box;
   else if (filter == "gaussian") s.reference.filter = ReferenceFilter::Gaussian;
   else fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
-  // [arch] is checked by the array model.
+  // [arch]: the array model's parameters, checked here too so that a typo fails every command.
   if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
+  (void)archParams(s);
 }
 
 }  // namespace
@@ -296,8 +359,13 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
   s.source = "<default>";
   if (!file.empty()) {
     s.source = file.string();
+    std::error_code ec;
+    if (std::filesystem::is_directory(file, ec))
+      throw Error(fmt::format("{}: cannot open scene file: is a folder", file.string()), kExitNoInput);
     std::ifstream in(file);
-    if (!in) throw Error(fmt::format("{}: cannot open scene file", file.string()));
+    if (!in)
+      throw Error(fmt::format("{}: cannot open scene file{}", file.string(),
+                              std::filesystem::exists(file, ec) ? " (unreadable)" : ": no such file"), kExitNoInput);
     std::stringstream text;
     text << in.rdbuf();
     toml::table t;

@@ -2,6 +2,7 @@
 // A scene: what to render and how (docs/scene-format.md). A scene is built in three layers, each
 // overriding the one before: the embedded defaults, a TOML file, and `-p key=value` overrides.
 // The merged table is kept (`resolved`) so every run can write the scene it actually used.
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -73,6 +74,10 @@ struct Scene {
   toml::table arch;              // [arch] as given; rtl_model parameters are read from it by `ercube sim`
   toml::table resolved;          // defaults + file + overrides, exactly what was used
 };
+
+// Largest final image (width x height) a scene may ask for: each image of a run is held as
+// 4 floats per pixel, several at once with the reference (docs/scene-format.md, "Limits").
+inline constexpr int64_t kMaxImagePixels = int64_t{1} << 24;  // 4096 x 4096
 
 // The embedded default scene (TOML text), also the source of every default value.
 const char* defaultSceneToml();
