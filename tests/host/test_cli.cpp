@@ -9,6 +9,16 @@
 #include <sstream>
 #include <string>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 namespace fs = std::filesystem;
@@ -199,4 +209,246 @@ TEST_F(Cli, MissingSceneFileIsAOneLineMessage) {
   expectOneLineMessage("render '" + (dir / "missing.toml").string() + "' --out '" + (dir / "never").string() + "'",
                        "missing.toml");
   EXPECT_FALSE(fs::exists(dir / "never"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input (README, "Exit codes"): one line naming the file or key and what was expected, the
+// code of its kind (64 usage, 65 bad data, 66 missing input, 73 unwritable output, 130 Ctrl-C),
+// nothing on stdout and no output folder.
+
+namespace {
+
+constexpr int kUsage = 64, kDataErr = 65, kNoInput = 66, kCantCreate = 73, kInterrupted = 130;
+
+class BadInput : public Cli {
+ protected:
+  // Runs `args --out DIR/never` (unless args has its own --out) and checks everything above.
+  void expectError(const std::string& args, int code, std::initializer_list<std::string> mentions) {
+    const fs::path never = dir / "never";
+    const bool ownOut = args.find("--out") != std::string::npos || args.rfind("info", 0) == 0;
+    const RunResult r = ercube(args + (ownOut ? "" : " --out '" + never.string() + "'"));
+    EXPECT_EQ(r.code, code) << args << "\n" << r.err;
+    ASSERT_FALSE(r.err.empty()) << args;
+    EXPECT_EQ(r.err.rfind("ercube: ", 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "more than one line: " << r.err;
+    for (const auto& m : mentions) EXPECT_NE(r.err.find(m), std::string::npos) << "'" << m << "' not in: " << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_FALSE(fs::exists(never)) << args;
+  }
+  fs::path write(const std::string& name, const std::string& text) {
+    const fs::path p = dir / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+};
+
+}  // namespace
+
+TEST_F(BadInput, InvalidTomlNamesFileAndLine) {
+  const fs::path f = write("syntax.toml", "[camera]\neye = [1.0, 2.0, -3.0]\nfov_deg = = 90\n");
+  expectError("render " + q(f), kDataErr, {f.string() + ":3:"});
+  const fs::path s = write("syntax-sweep.toml", "[grid\n\"arch.pes\" = [2]\n");
+  expectError("sweep " + q(s), kDataErr, {s.string() + ":1:"});
+}
+
+TEST_F(BadInput, UnknownKeysSuggestTheClosest) {
+  const fs::path f = write("typo.toml", "[camera]\nfvo_deg = 90.0\n");
+  expectError("render " + q(f), kDataErr, {f.string(), "camera.fvo_deg: unknown key; did you mean camera.fov_deg?"});
+  expectError("render -p camera.fvo_deg=90" + kSmall, kDataErr,
+              {"-p camera.fvo_deg=90", "camera.fvo_deg: unknown key; did you mean camera.fov_deg?"});
+  expectError("info -p rendr.method=er", kDataErr, {"rendr: unknown key; did you mean render?"});
+  // [arch], in a file and in -p, for every command (not only sim).
+  const fs::path a = write("arch.toml", "[arch]\npse = 4\n");
+  expectError("render " + q(a), kDataErr, {a.string(), "arch.pse: unknown key; did you mean arch.pes?"});
+  expectError("sim -p arch.interp.latncy=3" + kSmall, kDataErr,
+              {"arch.interp.latncy: unknown key; did you mean arch.interp.latency?"});
+  expectError("info -p arch.link_widht=2" + kSmall, kDataErr, {"arch.link_widht: unknown key; did you mean arch.link_width?"});
+  // Sweep files: their own keys and the scene keys they set.
+  const fs::path s1 = write("s1.toml", "bsae = \"x.toml\"\n");
+  expectError("sweep " + q(s1), kDataErr, {s1.string(), "bsae: unknown key; did you mean base?"});
+  const fs::path s2 = write("s2.toml", "[grid]\n\"camera.fvo_deg\" = [60.0, 90.0]\n");
+  expectError("sweep " + q(s2), kDataErr, {s2.string(), "did you mean camera.fov_deg?"});
+  const fs::path s3 = write("s3.toml", "[set]\n\"arch.fifo_dpeth\" = 8\n");
+  expectError("sweep " + q(s3), kDataErr, {s3.string(), "did you mean arch.fifo_depth?"});
+  // Nothing close: the known keys only.
+  expectError("info -p camera.zoom=2", kDataErr, {"camera.zoom: unknown key (known here: eye"});
+}
+
+TEST_F(BadInput, WrongTypesNameTheKey) {
+  expectError("render -p camera.fov_deg=wide" + kSmall, kDataErr, {"camera.fov_deg: expected a number, got", "wide"});
+  const fs::path f = write("types.toml", "[camera]\nimage = \"large\"\n");
+  expectError("render " + q(f), kDataErr, {f.string(), "camera.image: expected an array of 2 numbers"});
+  expectError("sim -p arch.pes=\\\"four\\\"" + kSmall, kDataErr, {"arch.pes: expected an integer in [1, 1024], got", "four"});
+  expectError("info -p datapath.color_bits=6.5", kDataErr, {"datapath.color_bits: expected an integer"});
+  expectError("info -p camera=3", kDataErr, {"camera: expected a table"});
+}
+
+TEST_F(BadInput, MissingFilesAreNoInput) {
+  expectError("render " + q(dir / "missing.toml"), kNoInput, {"missing.toml: cannot open scene file: no such file"});
+  expectError("render " + q(dir), kNoInput, {dir.string() + ": cannot open scene file: is a folder"});
+  expectError("render -p volume.file=" + q(dir / "head.nii.gz"), kNoInput, {"volume.file", "head.nii.gz: no such file"});
+  const fs::path rel = write("rel.toml", "[volume]\nfile = \"absent.raw\"\n");
+  expectError("info " + q(rel), kNoInput, {rel.string(), "volume.file: absent.raw: no such file"});
+  expectError("sweep " + q(dir / "missing-sweep.toml"), kNoInput, {"missing-sweep.toml: cannot open sweep file"});
+  const fs::path s = write("s.toml", "base = \"absent-scene.toml\"\n");
+  expectError("sweep " + q(s), kNoInput, {s.string(), "base: no such scene file"});
+  // A path through a regular file cannot be read as root either.
+  expectError("render " + q(s / "x.toml"), kNoInput, {"x.toml: cannot open scene file"});
+}
+
+TEST_F(BadInput, NonFiniteNumbersAreRefused) {
+  const fs::path f = write("nan.toml", "[camera]\nfov_deg = nan\n");
+  expectError("render " + q(f), kDataErr, {f.string(), "camera.fov_deg", "got nan"});
+  const fs::path g = write("inf.toml", "[camera]\neye = [128.0, inf, -64.0]\n");
+  expectError("render " + q(g), kDataErr, {g.string(), "camera.eye: expected finite numbers", "inf"});
+  expectError("render" + kSmall + " -p camera.fov_deg=inf", kDataErr, {"camera.fov_deg", "got inf"});
+  expectError("render" + kSmall + " -p camera.eye=[nan,16,-8]", kDataErr, {"camera.eye: expected finite numbers", "nan"});
+  expectError("render" + kSmall + " -p camera.look_at=[16,-inf,16]", kDataErr, {"camera.look_at: expected finite"});
+  expectError("render" + kSmall + " -p light.direction=[nan,0,-1]", kDataErr, {"light.direction: expected finite"});
+  expectError("render" + kSmall + " -p transfer.points=[[0,0,0,0,0],[1,nan,0,0,1]]", kDataErr,
+              {"transfer.points: expected numbers in [0, 1]", "nan"});
+  expectError("render" + kSmall + " -p render.base_rate=nan", kDataErr, {"render.base_rate"});
+  const fs::path s = write("clock.toml", "clock_mhz = inf\n");
+  expectError("sweep " + q(s), kDataErr, {s.string(), "clock_mhz: expected a finite positive number"});
+}
+
+TEST_F(BadInput, FieldOfViewInsideZeroTo180) {
+  for (const char* fov : {"0", "0.0", "-10", "180", "180.0", "200"})
+    expectError(std::string("render") + kSmall + " -p camera.fov_deg=" + fov, kDataErr,
+                {"camera.fov_deg: expected a number in (0, 179]"});
+  EXPECT_EQ(ercube("info" + kSmall + " -p camera.fov_deg=179").code, 0);
+  EXPECT_EQ(ercube("info" + kSmall + " -p camera.fov_deg=0.5").code, 0);
+}
+
+TEST_F(BadInput, CameraMustHaveAViewDirectionAndAnUp) {
+  expectError("render" + kSmall + " -p camera.up=[0,0,1]", kDataErr,
+              {"camera.up: expected a vector not parallel to the view direction"});
+  expectError("render" + kSmall + " -p camera.up=[0,0,-3]", kDataErr, {"camera.up"});
+  expectError("info" + kSmall + " -p camera.up=[0,0,0]", kDataErr, {"camera.up"});
+  expectError("render" + kSmall + " -p camera.look_at=[16,16,-8]", kDataErr,
+              {"camera.look_at: expected a point other than camera.eye"});
+}
+
+// The eye must be outside the volume and look toward it: an eye inside is refused (nothing is
+// rendered behind a near plane), before any output.
+TEST_F(BadInput, EyeInsideTheVolumeIsRefused) {
+  const std::string inside = kSmall + " -p camera.eye=[16,16,10] -p camera.look_at=[16,16,40]";
+  for (const char* cmd : {"render", "sim", "info"})
+    expectError(cmd + inside, kDataErr, {"camera.eye: expected a point at least 0.25 voxel outside the volume", "[16, 16, 10]"});
+  expectError("render" + kSmall + " -p camera.look_at=[16,16,-40]", kDataErr, {"camera.eye", "looking toward it"});
+}
+
+TEST_F(BadInput, ProcessorCountInRange) {
+  for (const char* p : {"0", "-1", "1025", "100000"})
+    expectError(std::string("sim --pes ") + p + kSmall, kUsage, {"--pes"});
+  for (const char* p : {"0", "1025"})
+    expectError(std::string("sim -p arch.pes=") + p + kSmall, kDataErr, {"arch.pes: expected an integer in [1, 1024], got " + std::string(p)});
+  const fs::path f = write("p0.toml", "[arch]\npes = 0\n");
+  expectError("render " + q(f), kDataErr, {f.string(), "arch.pes"});
+}
+
+TEST_F(BadInput, DatapathWidthsInRange) {
+  const struct { const char* set; const char* mentions; } cases[] = {
+      {"datapath.voxel_bits=4", "datapath.voxel_bits: expected an integer in [8, 16], got 4"},
+      {"datapath.voxel_bits=17", "datapath.voxel_bits"},
+      {"datapath.weight_bits=0", "datapath.weight_bits: expected an integer in [1, 15]"},
+      {"datapath.weight_bits=16", "datapath.weight_bits"},
+      {"datapath.color_bits=3", "datapath.color_bits"},
+      {"datapath.alpha_bits=17", "datapath.alpha_bits"},
+      {"datapath.buffer_bits=25", "datapath.buffer_bits"},
+      {"datapath.normal_bits=9", "datapath.normal_bits"},
+      {"datapath.normal_bits=0", "datapath.normal_bits"},
+  };
+  for (const auto& c : cases) expectError(std::string("render") + kSmall + " -p " + c.set, kDataErr, {c.mentions});
+}
+
+// Sizes whose buffers would not fit are refused by the scene, before anything is allocated.
+TEST_F(BadInput, AbsurdSizesHitTheMemoryLimits) {
+  expectError("render" + kSmall + " -p camera.image=[0,64]", kDataErr, {"camera.image: expected two integers in [1, 16384]"});
+  expectError("render" + kSmall + " -p camera.image=[16384,16384]", kDataErr,
+              {"camera.image: 16384 x 16384 = 268435456 pixels exceeds the memory limit of 16777216 pixels"});
+  expectError("render" + kSmall + " -p camera.image=[1000000,64]", kDataErr, {"camera.image"});
+  expectError("render -p volume.size=[100000,100000,100000]", kDataErr,
+              {"volume.size: 100000 x 100000 x 100000", "exceeds the memory limit of 1073741824 voxels"});
+  expectError("sim -p volume.size=[4096,4096,4096]", kDataErr, {"volume.size", "memory limit"});
+  expectError("info -p volume.generator=neuron -p volume.size=[2048,2048,512]", kDataErr, {"volume.size", "memory limit"});
+  expectError("render -p volume.size=[0,64,64]", kDataErr, {"volume.size: expected three integers in [2, 4096]"});
+  expectError("render -p volume.generator=chekcer", kDataErr, {"volume.generator", "did you mean checker?"});
+}
+
+TEST_F(BadInput, UnwritableOutputFolderFailsBeforeTheWork) {
+  const fs::path file = write("plain-file", "x");
+  expectError("render" + kSmall + " --out /proc/ercube-test", kCantCreate, {"/proc/ercube-test: cannot create the output folder"});
+  expectError("render" + kSmall + " --out " + q(file / "out"), kCantCreate,
+              {(file / "out").string() + ": cannot create the output folder: " + file.string() + " is not a folder"});
+  expectError("sim" + kSmall + " --out " + q(file / "a" / "b"), kCantCreate, {"cannot create the output folder"});
+  expectError("sim" + kSmall + " --vcd " + q(file / "w.vcd"), kCantCreate, {"cannot create the output folder"});
+  const fs::path s = write("s.toml", "[set]\n\"volume.size\" = [16, 16, 16]\n");
+  expectError("sweep " + q(s) + " --out " + q(file / "sweep"), kCantCreate, {"cannot create the output folder"});
+  EXPECT_EQ(slurp(file), "x");
+  // Checked before the work: the default scene with its reference takes several seconds to render.
+  const auto t0 = std::chrono::steady_clock::now();
+  expectError("render --reference --out " + q(file / "slow"), kCantCreate, {"cannot create the output folder"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+}
+
+// The outputs of a run are written as a set: when one cannot be written none is left, nor any
+// temporary, and the folder keeps what it held.
+TEST_F(BadInput, NoPartialOutputWhenAWriteFails) {
+  const fs::path out = dir / "o";
+  fs::create_directories(out / "report.json");  // a folder where the report goes
+  const RunResult r = ercube("render" + kSmall + " --out " + q(out));
+  EXPECT_EQ(r.code, kCantCreate) << r.err;
+  EXPECT_NE(r.err.find("report.json: cannot write"), std::string::npos) << r.err;
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(out)) left.push_back(e.path().filename().string());
+  EXPECT_EQ(left, std::vector<std::string>{"report.json"});
+}
+
+TEST_F(BadInput, UsageErrorsAreOneLine) {
+  expectError("render --bogus", kUsage, {"--bogus"});
+  expectError("", kUsage, {});
+  expectError("sim --pes four", kUsage, {"--pes"});
+  expectError("render -p camera.fov_deg", kUsage, {"-p camera.fov_deg: expected key=value"});
+  expectError("sim" + kSmall + " --window 9:3 --vcd " + q(dir / "w.vcd"), kUsage, {"--window 9:3"});
+  expectError("sim" + kSmall + " --inject-fault wire", kUsage, {"--inject-fault wire"});
+  expectError("sweep " + q(write("s.toml", "")) + " --shard 3/2", kUsage, {"--shard 3/2"});
+}
+
+// Ctrl-C during a run that takes several seconds: exit code 130, "ercube: interrupted", and no
+// output folder, half-written file or temporary left.
+TEST_F(BadInput, InterruptedRunLeavesNothing) {
+  extern char** environ;
+  const struct { std::vector<std::string> args; } runs[] = {
+      {{"render", "--reference"}},  // the default 256^3 scene with its reference: about 7 s here
+      {{"sim", "-p", "volume.size=[96,96,96]", "-p", "camera.eye=[48,48,-24]", "-p", "camera.look_at=[48,48,48]"}},
+  };
+  int k = 0;
+  for (const auto& run : runs) {
+    const fs::path out = dir / ("interrupted" + std::to_string(k++)), err = dir / "interrupted.err";
+    std::vector<std::string> args = {ERCUBE_BINARY};
+    args.insert(args.end(), run.args.begin(), run.args.end());
+    args.insert(args.end(), {"--out", out.string()});
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_t pid = 0;
+    ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&fa);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    kill(pid, SIGINT);
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+    EXPECT_EQ(WEXITSTATUS(status), kInterrupted) << run.args[0] << ": " << slurp(err);
+    EXPECT_EQ(slurp(err).substr(slurp(err).rfind("ercube:")), "ercube: interrupted\n") << slurp(err);
+    EXPECT_FALSE(fs::exists(out)) << run.args[0];
+    for (const auto& e : fs::directory_iterator(dir))
+      EXPECT_EQ(e.path().filename().string().find(".partial"), std::string::npos) << e.path();
+  }
 }

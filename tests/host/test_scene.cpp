@@ -201,3 +201,102 @@ TEST_F(SceneFiles, RelativeVolumeFileIsRelativeToTheScene) {
   EXPECT_EQ(s.volume.file, dir / "sub" / "v.raw");
   EXPECT_TRUE(s.volume.generator.empty());
 }
+
+TEST(Scene, DidYouMeanPicksTheClosestKey) {
+  const std::vector<std::string> camera = {"eye", "look_at", "up", "fov_deg", "image"};
+  EXPECT_EQ(ercube::didYouMean("fvo_deg", camera, "camera."), "; did you mean camera.fov_deg?");  // a swap is one edit
+  EXPECT_EQ(ercube::didYouMean("lookat", camera), "; did you mean look_at?");
+  EXPECT_EQ(ercube::didYouMean("imgae", camera), "; did you mean image?");
+  EXPECT_EQ(ercube::didYouMean("zoom", camera), "");      // nothing within a third of the length
+  EXPECT_EQ(ercube::didYouMean("x", {"y"}), "; did you mean y?");
+  EXPECT_EQ(ercube::didYouMean("anything", {}), "");
+  expectSceneError({}, {"camera.fvo_deg=90"}, {"camera.fvo_deg: unknown key; did you mean camera.fov_deg?"});
+  expectSceneError({}, {"volum.size=[8,8,8]"}, {"volum: unknown key; did you mean volume?"});
+  expectSceneError({}, {"arch.memroy_latency=3"}, {"arch.memroy_latency: unknown key; did you mean arch.memory_latency?"});
+  expectSceneError({}, {"arch.shade.throughptu=2"}, {"arch.shade.throughptu: unknown key; did you mean arch.shade.throughput?"});
+}
+
+TEST(Scene, ArchIsCheckedOnLoad) {
+  expectSceneError({}, {"arch.pes=0"}, {"arch.pes: expected an integer in [1, 1024], got 0"});
+  expectSceneError({}, {"arch.pes=1025"}, {"arch.pes", "got 1025"});
+  expectSceneError({}, {"arch.fifo_depth=1"}, {"arch.fifo_depth: expected an integer in [2, 4096]"});
+  expectSceneError({}, {"arch.interp=3"}, {"arch.interp: expected a table with latency and throughput"});
+  EXPECT_NO_THROW(ercube::loadScene({}, {"arch.pes=1024", "arch.interp.latency=5"}));
+}
+
+TEST(Scene, NonFiniteNumbersAreRefused) {
+  for (const char* o : {"camera.eye=[nan,0,-64]", "camera.look_at=[0,inf,0]", "camera.up=[0,-inf,0]",
+                        "light.direction=[nan,nan,nan]", "camera.eye=[1e7,0,-64]"})
+    expectSceneError({}, {o}, {std::string(o).substr(0, std::string(o).find('=')), "expected finite numbers"});
+  for (const char* o : {"camera.fov_deg=nan", "camera.fov_deg=inf", "light.ambient=nan", "render.base_rate=inf",
+                        "reference.step=nan", "render.early_termination=nan"})
+    expectSceneError({}, {o}, {std::string(o).substr(0, std::string(o).find('='))});
+  expectSceneError({}, {"transfer.points=[[0,0,0,0,0],[1,1,1,1,nan]]"}, {"transfer.points", "[0, 1]"});
+  expectSceneError({}, {"volume.size=[nan,8,8]"}, {"volume.size"});
+  expectSceneError({}, {"camera.image=[inf,64]"}, {"camera.image"});
+}
+
+TEST(Scene, CameraNeedsAViewDirectionAndAnUp) {
+  expectSceneError({}, {"camera.look_at=[128,128,-64]"}, {"camera.look_at: expected a point other than camera.eye"});
+  expectSceneError({}, {"camera.up=[0,0,1]"}, {"camera.up: expected a vector not parallel to the view direction"});
+  expectSceneError({}, {"camera.up=[0,0,0]"}, {"camera.up"});
+  expectSceneError({}, {"camera.up=[1,1,1]", "camera.look_at=[192,192,0]"}, {"camera.up"});  // view (64,64,64)
+  EXPECT_NO_THROW(ercube::loadScene({}, {"camera.up=[0,1,1e-3]"}));
+  for (const char* fov : {"0", "-1", "179.5", "180", "360"})
+    expectSceneError({}, {std::string("camera.fov_deg=") + fov}, {"camera.fov_deg: expected a number in (0, 179]"});
+}
+
+TEST(Scene, SizesOverTheMemoryLimitsAreRefused) {
+  expectSceneError({}, {"volume.size=[100000,100000,100000]"},
+                   {"volume.size: 100000 x 100000 x 100000", "memory limit of 1073741824 voxels", "docs/scene-format.md"});
+  expectSceneError({}, {"volume.size=[2048,2048,257]"}, {"volume.size", "memory limit"});  // just over 2^30
+  EXPECT_NO_THROW(ercube::loadScene({}, {"volume.size=[2048,2048,256]"}));  // exactly 2^30: allowed
+  expectSceneError({}, {"camera.image=[4097,4096]"}, {"camera.image: 4097 x 4096", "memory limit of 16777216 pixels"});
+  EXPECT_NO_THROW(ercube::loadScene({}, {"camera.image=[4096,4096]"}));
+  EXPECT_NO_THROW(ercube::loadScene({}, {"camera.image=[16384,1024]"}));
+  expectSceneError({}, {"camera.image=[0,0]"}, {"camera.image"});
+  expectSceneError({}, {"volume.generator=sphre"}, {"volume.generator", "did you mean sphere?"});
+  expectSceneError({}, {"volume.type=u32"}, {"volume.type", "\"u8\", \"u12\", \"u16\" or \"f32\""});
+  expectSceneError({}, {"datapath.voxel_bits=7"}, {"datapath.voxel_bits", "[8, 16]"});
+}
+
+TEST(Scene, ErrorsCarryTheirExitCode) {
+  auto code = [](const fs::path& f, const std::vector<std::string>& o) {
+    try {
+      ercube::loadScene(f, o);
+    } catch (const ercube::Error& e) {
+      return e.exitCode();
+    }
+    return 0;
+  };
+  EXPECT_EQ(code({}, {"camera.fov_deg=200"}), ercube::kExitDataErr);
+  EXPECT_EQ(code({}, {"camera.fvo_deg=90"}), ercube::kExitDataErr);
+  EXPECT_EQ(code({}, {"camera.fov_deg"}), ercube::kExitUsage);
+  EXPECT_EQ(code({}, {"camera..fov_deg=1"}), ercube::kExitUsage);
+  EXPECT_EQ(code(fs::temp_directory_path() / "ercube-no-such-scene.toml", {}), ercube::kExitNoInput);
+  EXPECT_EQ(code({}, {"volume.file=\"/no/such/volume.nii\""}), ercube::kExitNoInput);
+}
+
+// Found by fuzz_scene (tests/fuzz/corpus/fuzz_scene/override-error-named-default): a bad value given
+// with -p was reported against the scene file, or "<default>" without one.
+TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
+  expectSceneError({}, {"camera.eye=[128,1<8,-128]"}, {"-p camera.eye=[128,1<8,-128]: camera.eye: expected"});
+  const fs::path f = write("s.toml", "[camera]\nfov_deg = 60.0\n");
+  expectSceneError(f, {"render.method=sideways"}, {"-p render.method=sideways: render.method", "sideways"});
+  expectSceneError(f, {"transfer={points=[[0,0,0,0,0]]}"}, {"-p transfer={points=[[0,0,0,0,0]]}: transfer.points"});
+  // A value from the file is still the file's; the override of another key does not take the blame.
+  const fs::path g = write("g.toml", "[camera]\nfov_deg = 200.0\n");
+  expectSceneError(g, {"camera.image=[64,64]"}, {g.string() + ": camera.fov_deg"});
+  // A later override of the same key takes it over, and a file key replaced by a table override too.
+  expectSceneError(g, {"camera.fov_deg=300"}, {"-p camera.fov_deg=300: camera.fov_deg"});
+}
+
+// Found by fuzz_scene (corpus/fuzz_scene/override-with-newlines): a -p argument holding newlines
+// gave a multi-line message (and its second line was silently ignored); TOML keys and strings with
+// escaped newlines did the same. Messages stay one line, with control characters written \n, \xNN.
+TEST_F(SceneFiles, MessagesStayOneLine) {
+  expectSceneError({}, {"camera.fov_deg=90\nvolume.generator=sphere"}, {"-p camera.fov_deg=90\\nvolume.generator=sphere",
+                                                                        "expected key=value on one line"});
+  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "unknown key"});
+  expectSceneError(write("m.toml", "[render]\nmethod = \"e\\u0001r\\nx\"\n"), {}, {"render.method", "e\\x01r\\nx"});
+}

@@ -145,8 +145,11 @@ TEST(Sweep, ShardsMergeIntoTheUnshardedResults) {
 
 TEST(Sweep, FailedPointsAreRecordedAndTheRestRuns) {
   const fs::path d = tempDir("fail");
-  // A volume file that does not exist fails at load time (ercube::Error), inside the run.
-  const SweepSpec s = loadSweep(writeSweep(d, std::string(kTiny) + "volume.file = [\"\", \"/nonexistent/ercube.raw\"]\n"));
+  // A raw volume of the wrong length fails when it is read (ercube::Error), inside the run. (A
+  // missing file fails sooner, when the sweep is loaded.)
+  std::ofstream(d / "nonexistent.raw") << "abc";
+  const SweepSpec s = loadSweep(
+      writeSweep(d, std::string(kTiny) + "volume.file = [\"\", \"" + (d / "nonexistent.raw").string() + "\"]\n"));
   ASSERT_EQ(s.points.size(), 8u);
   const auto r = runSweep(s, quiet(d / "out"));
   EXPECT_EQ(r.ran, 8);
