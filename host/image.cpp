@@ -38,6 +38,10 @@ void writeImageAs(const OIIO::ImageBuf& image, const fs::path& tmp, const fs::pa
     // Clamp to the displayable range and quantise to 8 bits.
     out = OIIO::ImageBufAlgo::clamp(image, 0.0f, 1.0f);
     out.set_write_format(OIIO::TypeDesc::UINT8);
+  } else {
+    // OpenImageIO stamps an EXR with the wall-clock DateTime unless the spec has one, and leaves
+    // an empty one out: the same frame then writes the same bytes (docs/verification.md#determinism).
+    out.specmod().attribute("DateTime", "");
   }
   if (!out.write(tmp.string(), OIIO::TypeUnknown, exr ? "openexr" : "png")) {
     std::error_code ec;
