@@ -128,6 +128,9 @@ Volume readRaw(const fs::path& file, glm::ivec3 size, const std::string& type, i
   const uint64_t actual = existingFileSize(file);
   if (size.x < 1 || size.y < 1 || size.z < 1)
     fail(file, fmt::format("raw dimensions must be positive, got {}x{}x{}", size.x, size.y, size.z));
+  // Before the byte count: 2^21 x 2^21 x 2^22 would wrap it to 0 and match an empty file.
+  if (size.x > 65535 || size.y > 65535 || size.z > 65535)
+    fail(file, fmt::format("expected raw dimensions in 1..65535, got {}x{}x{}", size.x, size.y, size.z));
   const uint64_t expected = uint64_t(size.x) * uint64_t(size.y) * uint64_t(size.z) * uint64_t(bytes);
   if (actual != expected)
     fail(file, fmt::format("expected {} bytes for a {}x{}x{} {} raw volume, got {}", expected,
@@ -279,14 +282,23 @@ struct Slice {
   OIIO::ImageSpec spec;
 };
 
+// OIIO's TIFF reader only: ImageInput::open(file) falls back to every other format plugin when
+// the TIFF reader refuses a file, so a ".tif" holding PNG, EXR, ... bytes would be decoded (and
+// each refusal costs a trial of every plugin).
 std::unique_ptr<OIIO::ImageInput> openImage(const fs::path& file) {
-  auto in = OIIO::ImageInput::open(file.string());
-  if (!in) {
-    const std::string why = oneLine(OIIO::geterror());
+  auto in = OIIO::ImageInput::create("tiff");
+  if (!in) fail(file, "OpenImageIO has no TIFF reader (" + oneLine(OIIO::geterror()) + ")");
+  OIIO::ImageSpec spec;
+  if (!in->open(file.string(), spec)) {
+    const std::string why = oneLine(in->geterror());
+    (void)OIIO::geterror();
     fail(file, "not a readable TIFF image" + (why.empty() ? std::string() : " (" + why + ")"));
   }
   return in;
 }
+
+// Largest decoded-to-file size ratio a compressed TIFF may claim (see readTiffStack).
+constexpr double kMaxTiffExpansion = 2048;
 
 bool isTiffName(const fs::path& p) {
   const std::string e = lower(p.extension().string());
@@ -322,6 +334,33 @@ Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
     }
     (void)in->geterror();
     if (slices.empty()) fail(fileOrFolder, "TIFF holds no images");
+  }
+
+  // Plausibility before anything is allocated: the decoded samples a file's pages claim (all
+  // channels, at the stored bits per sample) must fit in the file when uncompressed, and be at most
+  // kMaxTiffExpansion times the file size when compressed (deflate stops near 1032:1, LZW near
+  // 1400:1), so a few-byte header cannot make the reader allocate gigabytes.
+  for (size_t i = 0; i < slices.size();) {
+    const fs::path& f = slices[i].file;
+    std::error_code sizeEc;
+    const uint64_t fileBytes = fs::file_size(f, sizeEc);
+    double claimed = 0;  // bytes; double: width * height * channels * pages may exceed 2^64
+    bool compressed = false;
+    for (; i < slices.size() && slices[i].file == f; ++i) {
+      const OIIO::ImageSpec& sp = slices[i].spec;
+      const int bitsPerSample = sp.get_int_attribute("oiio:BitsPerSample", int(sp.format.size() * 8));
+      claimed += double(sp.width) * double(sp.height) * double(std::max(1, sp.depth)) *
+                 double(std::max(1, sp.nchannels)) * double(std::max(1, bitsPerSample)) / 8;
+      const std::string c = lower(sp.get_string_attribute("compression", "none"));
+      compressed = compressed || (c != "none" && !c.empty());
+    }
+    if (sizeEc) fail(f, "cannot read file size (" + sizeEc.message() + ")");
+    if (!compressed && claimed > double(fileBytes))
+      fail(f, fmt::format("truncated TIFF: its uncompressed pages need {:.0f} bytes, the file has {}",
+                          claimed, fileBytes));
+    if (compressed && claimed > double(fileBytes) * kMaxTiffExpansion)
+      fail(f, fmt::format("TIFF pages claim {:.0f} bytes of samples, impossible for a {} byte file "
+                          "(at most {}:1 compression)", claimed, fileBytes, kMaxTiffExpansion));
   }
 
   const OIIO::ImageSpec& first = slices.front().spec;

@@ -258,6 +258,14 @@ TEST_F(RawReader, Errors) {
   expectError([&] { ercube::readRaw(dir / "nope.raw", {1, 1, 1}, "u8", 8); }, {"nope.raw", "no such file"});
 }
 
+// Dimensions whose byte count wraps around 2^64 (2^21 x 2^21 x 2^22 u8 = 2^64 = 0) matched an empty file
+// and were only stopped by the allocator's check; they are now refused first, with their own message.
+TEST_F(RawReader, DimensionsAreCheckedBeforeTheByteCount) {
+  const fs::path empty = write("empty.raw", {});
+  expectError([&] { ercube::readRaw(empty, {1 << 21, 1 << 21, 1 << 22}, "u8", 8); },
+              {"empty.raw", "expected raw dimensions in 1..65535", "2097152x2097152x4194304"});
+}
+
 // ---------------------------------------------------------------------------------------------
 // VolPack .den
 
@@ -513,6 +521,59 @@ TEST_F(TiffReader, Errors) {
   writeTiffPages(dir / "big.tif", 64, 64, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>(2, std::vector<uint8_t>(4096, 77)));
   fs::resize_file(dir / "big.tif", fs::file_size(dir / "big.tif") / 3);
   expectError([&] { ercube::readTiffStack(dir / "big.tif", 8); }, {"big.tif"});
+}
+
+namespace {
+// A minimal little-endian TIFF: one page, one strip, 8-bit grey, the given compression tag, whose
+// header may claim far more pixels than the strip holds (tests/fuzz/make_seeds.py writes the same).
+std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression, const std::vector<unsigned char>& strip) {
+  std::vector<unsigned char> t = {'I', 'I', 42, 0, 8, 0, 0, 0};
+  t.insert(t.end(), strip.begin(), strip.end());
+  if (t.size() % 2) t.push_back(0);
+  const uint32_t ifd = uint32_t(t.size());
+  t[4] = uint8_t(ifd), t[5] = uint8_t(ifd >> 8), t[6] = uint8_t(ifd >> 16), t[7] = uint8_t(ifd >> 24);
+  const uint32_t e[][3] = {{256, 4, w}, {257, 4, h}, {258, 3, 8}, {259, 3, compression}, {262, 3, 1},
+                           {273, 4, 8}, {277, 3, 1}, {278, 4, h}, {279, 4, uint32_t(strip.size())}};
+  auto put = [&](uint32_t v, int n) { for (int i = 0; i < n; ++i) t.push_back(uint8_t(v >> (8 * i))); };
+  put(std::size(e), 2);
+  for (const auto& x : e) put(x[0], 2), put(x[1], 2), put(1, 4), put(x[2], 4);
+  put(0, 4);
+  return t;
+}
+}  // namespace
+
+// Found by fuzz_tiff (tests/fuzz/corpus/fuzz_tiff/oom-huge-page-tiny-file): a ~150-byte TIFF whose
+// header claims a 10592x60000 page made the reader allocate ~2.5 GB before libtiff noticed the
+// strip was missing. The claimed samples are now checked against the file size first.
+TEST_F(TiffReader, HeaderClaimingMoreThanTheFileHolds) {
+  expectError([&] { ercube::readTiffStack(write("huge.tif", tinyTiff(10592, 60000, 1, std::vector<unsigned char>(16))), 8); },
+              {"huge.tif", "truncated TIFF", "635520000 bytes", "the file has"});
+  expectError([&] { ercube::readTiffStack(write("hugez.tif", tinyTiff(30000, 30000, 8, std::vector<unsigned char>(16))), 8); },
+              {"hugez.tif", "900000000 bytes", "impossible for a", "2048:1"});
+  // The same check on a slice of a folder names the slice.
+  const fs::path folder = dir / "stack";
+  fs::create_directories(folder);
+  const auto bad = tinyTiff(4000, 4000, 1, std::vector<unsigned char>(16));
+  std::ofstream(folder / "b.tif", std::ios::binary).write(reinterpret_cast<const char*>(bad.data()), std::streamsize(bad.size()));
+  expectError([&] { ercube::readTiffStack(folder, 8); }, {"b.tif", "truncated TIFF"});
+  // A well-formed tiny file still reads.
+  const Volume v = ercube::readTiffStack(write("ok.tif", tinyTiff(4, 2, 1, {0, 1, 2, 3, 4, 5, 6, 255})), 8);
+  EXPECT_EQ(v.size, glm::ivec3(4, 2, 1));
+  EXPECT_EQ(v.at(3, 1, 0), 255);
+}
+
+// OIIO's ImageInput::open falls back to every other format when the TIFF reader refuses a file;
+// the stack reader takes TIFF only, so a PNG named .tif is an error naming the file.
+TEST_F(TiffReader, OtherFormatsUnderATiffNameAreRefused) {
+  const fs::path p = dir / "really_a_png.tif";
+  auto out = OIIO::ImageOutput::create("png");
+  ASSERT_TRUE(out);
+  OIIO::ImageSpec spec(2, 2, 1, OIIO::TypeDesc::UINT8);
+  const uint8_t px[4] = {1, 2, 3, 4};
+  ASSERT_TRUE(out->open(p.string(), spec));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px));
+  out->close();
+  expectError([&] { ercube::readTiffStack(p, 8); }, {"really_a_png.tif", "not a readable TIFF image"});
 }
 
 // ---------------------------------------------------------------------------------------------
