@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -75,8 +76,50 @@ filter = "box"   # box: the s x s rays inside the pixel, equal weights; gaussian
 // magnitude (docs/scene-format.md, "Limits"): beyond it double-precision ray set-up loses the voxel.
 constexpr double kMaxCoordinate = 1e6;
 
+// Which layer set each key of the merged table ("camera.eye" -> "-p camera.eye=[1,2,3]" or the
+// file), while loadScene runs on this thread. An error that names the scene's own source then
+// names the override or file that supplied the bad value instead (fuzz_scene found
+// "<default>: camera.eye: ..." for a bad -p camera.eye).
+struct Origins {
+  std::map<std::string, std::string> bySource;
+  const std::string* base = nullptr;  // Scene::source
+};
+thread_local Origins* tOrigins = nullptr;
+
+// The layer that set `key` (or the table holding it), when `source` is the scene's own source.
+std::string originOf(const std::string& source, const std::string& key) {
+  if (!tOrigins || !tOrigins->base || source != *tOrigins->base) return source;
+  for (std::string k = key;;) {
+    if (auto it = tOrigins->bySource.find(k); it != tOrigins->bySource.end()) return it->second;
+    const auto dot = k.rfind('.');
+    if (dot == std::string::npos) return source;
+    k.resize(dot);
+  }
+}
+
+void recordOrigin(const std::string& key, const std::string& source) {
+  if (!tOrigins) return;
+  auto& m = tOrigins->bySource;
+  for (auto it = m.lower_bound(key + "."); it != m.end() && it->first.starts_with(key + ".");) it = m.erase(it);
+  m[key] = source;
+}
+
+// Messages are one line: a key, value or -p argument may hold newlines and other control
+// characters (TOML "a\nb", a -p argument spanning lines), which are written as \n, \r, \xNN.
+std::string oneLine(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') out += "\\n";
+    else if (c == '\r') out += "\\r";
+    else if (u < 0x20 && c != '\t') out += fmt::format("\\x{:02x}", u);
+    else out += c;
+  }
+  return out;
+}
+
 [[noreturn]] void fail(const std::string& source, const std::string& key, const std::string& what) {
-  throw Error(fmt::format("{}: {}: {}", source, key, what));
+  throw Error(oneLine(fmt::format("{}: {}: {}", originOf(source, key), key, what)));
 }
 
 std::string describe(const toml::node& n) {
@@ -121,12 +164,15 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
       fail(source, key, existing->is_table() ? "expected a table" : "expected a value, got a table");
     } else {
       into.insert_or_assign(k.str(), v);
+      recordOrigin(key, source);
     }
   }
 }
 
 // Parses the value of an override "a.b.c=value": TOML syntax, or a bare word as a string.
 toml::table overrideTable(const std::string& spec) {
+  if (spec.find_first_of("\n\r") != std::string::npos)
+    throw Error(fmt::format("-p {}: expected key=value on one line", oneLine(spec)));
   const auto eq = spec.find('=');
   if (eq == std::string::npos || eq == 0)
     throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", spec), kExitUsage);
@@ -221,7 +267,7 @@ void validate(Scene& s) {
   if (!s.volume.file.empty()) {
     std::error_code ec;
     if (!std::filesystem::exists(s.volume.file, ec))
-      throw Error(fmt::format("{}: volume.file: {}: no such file or folder", s.source, s.volume.file.string()), kExitNoInput);
+      throw Error(fmt::format("{}: volume.file: {}: no such file or folder", originOf(s.source, "volume.file"), oneLine(s.volume.file.string())), kExitNoInput);
     s.volume.generator.clear();
   }
   if (s.volume.generator.empty() && s.volume.file.empty())
@@ -281,7 +327,7 @@ void validate(Scene& s) {
          fmt::format("{} x {} = {} pixels exceeds the memory limit of {} pixels (kMaxImagePixels, docs/scene-format.md)",
                      s.camera.image.x, s.camera.image.y, int64_t(s.camera.image.x) * s.camera.image.y, kMaxImagePixels));
   // [render]
-  s.render.method = parseMethod(r.string("render.method"), s.source + ": render.method");
+  s.render.method = parseMethod(r.string("render.method"), originOf(s.source, "render.method") + ": render.method");
   s.render.base_rate = r.number("render.base_rate", 0.125, 8);
   s.render.early_termination = r.number("render.early_termination", 0, 1);
   s.render.threads = r.integer("render.threads", 0, 256);
@@ -348,7 +394,7 @@ std::string methodName(Method m) {
 Method parseMethod(const std::string& name, const std::string& where) {
   for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox})
     if (methodName(m) == name) return m;
-  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, got \"{}\"", where, name));
+  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, got \"{}\"", where, oneLine(name)));
 }
 
 const char* defaultSceneToml() { return kDefaultScene; }
@@ -357,6 +403,9 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
   Scene s;
   s.resolved = toml::parse(std::string_view(kDefaultScene), std::string_view("<default>"));
   s.source = "<default>";
+  Origins origins{{}, &s.source};
+  tOrigins = &origins;
+  struct Reset { ~Reset() { tOrigins = nullptr; } } reset;
   if (!file.empty()) {
     s.source = file.string();
     std::error_code ec;
@@ -372,8 +421,8 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
     try {
       t = toml::parse(text.str(), file.string());
     } catch (const toml::parse_error& e) {
-      throw Error(fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line,
-                              e.source().begin.column, e.description()));
+      throw Error(oneLine(fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line,
+                                      e.source().begin.column, e.description())));
     }
     mergeInto(s.resolved, t, s.source, "", true);
   }
