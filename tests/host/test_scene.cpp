@@ -300,27 +300,3 @@ TEST_F(SceneFiles, MessagesStayOneLine) {
   expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "unknown key"});
   expectSceneError(write("m.toml", "[render]\nmethod = \"e\\u0001r\\nx\"\n"), {}, {"render.method", "e\\x01r\\nx"});
 }
-
-// Found by fuzz_scene (tests/fuzz/corpus/fuzz_scene/override-error-named-default): a bad value given
-// with -p was reported against the scene file, or "<default>" without one.
-TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
-  expectSceneError({}, {"camera.eye=[128,1<8,-128]"}, {"-p camera.eye=[128,1<8,-128]: camera.eye: expected"});
-  const fs::path f = write("s.toml", "[camera]\nfov_deg = 60.0\n");
-  expectSceneError(f, {"render.method=sideways"}, {"-p render.method=sideways: render.method", "sideways"});
-  expectSceneError(f, {"transfer={points=[[0,0,0,0,0]]}"}, {"-p transfer={points=[[0,0,0,0,0]]}: transfer.points"});
-  // A value from the file is still the file's; the override of another key does not take the blame.
-  const fs::path g = write("g.toml", "[camera]\nfov_deg = 200.0\n");
-  expectSceneError(g, {"camera.image=[64,64]"}, {g.string() + ": camera.fov_deg"});
-  // A later override of the same key takes it over, and a file key replaced by a table override too.
-  expectSceneError(g, {"camera.fov_deg=300"}, {"-p camera.fov_deg=300: camera.fov_deg"});
-}
-
-// Found by fuzz_scene (corpus/fuzz_scene/override-with-newlines): a -p argument holding newlines
-// gave a multi-line message (and its second line was silently ignored); TOML keys and strings with
-// escaped newlines did the same. Messages stay one line, with control characters written \n, \xNN.
-TEST_F(SceneFiles, MessagesStayOneLine) {
-  expectSceneError({}, {"camera.fov_deg=90\nvolume.generator=sphere"}, {"-p camera.fov_deg=90\\nvolume.generator=sphere",
-                                                                        "expected key=value on one line"});
-  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "unknown key"});
-  expectSceneError(write("m.toml", "[render]\nmethod = \"e\\u0001r\\nx\"\n"), {}, {"render.method", "e\\x01r\\nx"});
-}
