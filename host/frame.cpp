@@ -1,12 +1,37 @@
 #include "host/frame.h"
 
+#include <fmt/format.h>
+
+#include "host/error.h"
+
 namespace ercube {
+
+namespace {
+
+void checkLevels(const Scene& scene, const RayPlan& plan) {
+  for (size_t i = 0; i < plan.levels.size(); ++i) {
+    const Level& l = plan.levels[i];
+    const int64_t rays = l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : int64_t(l.width()) * l.height();
+    if (rays > kMaxLevelRays)
+      throw Error(fmt::format("{}: render.base_rate: level {} needs a {} x {} ray buffer, over the memory limit of {} rays "
+                              "(kMaxLevelRays, docs/scene-format.md); lower render.base_rate or volume.size, or narrow "
+                              "camera.fov_deg", scene.source, i, l.width(), l.height(), kMaxLevelRays));
+  }
+}
+
+}  // namespace
+
+void checkFrame(const Scene& scene, glm::ivec3 size, Method method) {
+  const Geometry g = computeGeometry(scene.camera, size, scene.source);
+  checkLevels(scene, planRays(g, scene.camera, method, scene.render.base_rate));
+}
 
 FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method) {
   FrameSetup f;
   f.volume = &volume;
   f.geometry = computeGeometry(scene.camera, volume.size, scene.source);
   f.plan = planRays(f.geometry, scene.camera, method, scene.render.base_rate);
+  checkLevels(scene, f.plan);
   f.datapath = scene.datapath;
   f.datapath.voxel_bits = volume.bits;
   f.classification = buildClassificationLut(scene.transfer, f.datapath);

@@ -24,6 +24,16 @@ struct FrameSetup {
 
 FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method);
 
+// Largest compositing buffer (rays of one level, the baseplane among them) a frame may need: the
+// golden model and the array hold 4 words per ray, several levels at once (docs/scene-format.md,
+// "Limits").
+inline constexpr int64_t kMaxLevelRays = int64_t{1} << 26;
+
+// The geometry and ray plan of `scene` for a volume of `size`, refused (Error naming the key to
+// change) when the eye is inside the volume or a level's buffer exceeds kMaxLevelRays. Cheap: run
+// before a volume is generated, so an absurd scene allocates nothing.
+void checkFrame(const Scene& scene, glm::ivec3 size, Method method);
+
 // Slice-coordinate access to the volume by strides: the index permutation and flip of the slice
 // frame, applied to addresses, never to the data (§1: no volume rotation).
 struct SliceView {

@@ -86,6 +86,8 @@ std::string baseplaneChecksum(const std::vector<rtl::RayValue>& rays) {
 std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   auto r = std::make_unique<RenderOutcome>();
   r->scene = scene;
+  // A generated volume's size is known: refuse an eye inside it or an absurd plan before making it.
+  if (!scene.volume.generator.empty()) checkFrame(scene, scene.volume.size, scene.render.method);
   r->volume = loadVolume(scene.volume, scene.datapath.voxel_bits);
   const Method method = scene.render.method;
   r->frame = prepareFrame(scene, r->volume, method);

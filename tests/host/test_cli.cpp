@@ -374,6 +374,12 @@ TEST_F(BadInput, AbsurdSizesHitTheMemoryLimits) {
   expectError("sim -p volume.size=[4096,4096,4096]", kDataErr, {"volume.size", "memory limit"});
   expectError("info -p volume.generator=neuron -p volume.size=[2048,2048,512]", kDataErr, {"volume.size", "memory limit"});
   expectError("render -p volume.size=[0,64,64]", kDataErr, {"volume.size: expected three integers in [2, 4096]"});
+  // A plan whose baseplane would hold 32753 x 32753 rays (eye far away, 8 rays per voxel).
+  const auto t0 = std::chrono::steady_clock::now();
+  expectError("sim -p volume.size=[2048,2048,64] -p render.base_rate=8 -p camera.eye=[1024,1024,-4000] "
+              "-p camera.look_at=[1024,1024,32] -p camera.fov_deg=60", kDataErr,
+              {"render.base_rate: level 0 needs a 32753 x 32753 ray buffer, over the memory limit of 67108864 rays"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);  // nothing generated
   expectError("render -p volume.generator=chekcer", kDataErr, {"volume.generator", "did you mean checker?"});
 }
 
