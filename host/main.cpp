@@ -1,6 +1,7 @@
 // ercube: a cycle-accurate simulator of a Cube-style perspective volume-rendering array.
 #include <cstdio>
 #include <exception>
+#include <new>
 
 #include <CLI/CLI.hpp>
 
@@ -87,6 +88,11 @@ int main(int argc, char** argv) {
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::interrupted() ? ercube::kExitInterrupted : e.exitCode();
+  } catch (const std::bad_alloc&) {
+    // The scene limits (docs/scene-format.md, "Limits") keep the buffers below what they allow;
+    // this is a machine with less memory than that.
+    std::fprintf(stderr, "ercube: out of memory (a smaller volume.size, camera.image or render.base_rate needs less)\n");
+    return ercube::kExitFailure;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ercube: internal error: %s\n", e.what());
     return ercube::kExitFailure;

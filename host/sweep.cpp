@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -672,11 +673,19 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
                    p.id.c_str(), vals.c_str(), what.c_str(), j["row"].value("wall_seconds", 0.0));
     }
   };
+  std::exception_ptr writeError;  // the first point file that could not be written: stops the sweep
   auto worker = [&] {
     for (size_t i; (i = next++) < todo.size();) {
       const SweepPoint& p = *todo[i];
       nlohmann::json j = runPoint(spec, p, pointsDir);
-      writeAtomically(pointsDir / (p.id + ".json"), j.dump(1) + "\n");
+      try {
+        writeAtomically(pointsDir / (p.id + ".json"), j.dump(1) + "\n");
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!writeError) writeError = std::current_exception();
+        next = todo.size();
+        return;
+      }
       std::lock_guard<std::mutex> lock(mu);
       if (j.contains("error")) ++failedNow;
       report(p, j);
@@ -685,6 +694,7 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
   std::vector<std::thread> threads;
   for (int i = 0; i < jobs && !todo.empty(); ++i) threads.emplace_back(worker);
   for (auto& th : threads) th.join();
+  if (writeError) std::rethrow_exception(writeError);
   if (tty && !todo.empty()) std::fprintf(stderr, "\n");
   res.ran = done;
 
