@@ -226,12 +226,14 @@ double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, co
 }
 
 void writeImage(const OIIO::ImageBuf& image, const std::filesystem::path& file) {
+  WritingOutputs guard;  // Ctrl-C waits for the rename (host/interrupt.h)
   const auto tmp = temporaryBeside(file);
   writeImageAs(image, tmp, file);
   renameInto(tmp, file);
 }
 
 void writeTextFile(const std::string& text, const std::filesystem::path& file) {
+  WritingOutputs guard;
   const auto tmp = temporaryBeside(file);
   writeTextAs(text, tmp, file);
   renameInto(tmp, file);

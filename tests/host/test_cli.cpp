@@ -291,6 +291,7 @@ TEST_F(BadInput, MissingFilesAreNoInput) {
   const fs::path rel = write("rel.toml", "[volume]\nfile = \"absent.raw\"\n");
   expectError("info " + q(rel), kNoInput, {rel.string(), "volume.file: absent.raw: no such file"});
   expectError("sweep " + q(dir / "missing-sweep.toml"), kNoInput, {"missing-sweep.toml: cannot open sweep file"});
+  expectError("sweep " + q(dir), kNoInput, {"cannot open sweep file: not a file"});
   const fs::path s = write("s.toml", "base = \"absent-scene.toml\"\n");
   expectError("sweep " + q(s), kNoInput, {s.string(), "base: no such scene file"});
   // A path through a regular file cannot be read as root either.
@@ -428,7 +429,8 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
   extern char** environ;
   const struct { std::vector<std::string> args; } runs[] = {
       {{"render", "--reference"}},  // the default 256^3 scene with its reference: about 7 s here
-      {{"sim", "-p", "volume.size=[96,96,96]", "-p", "camera.eye=[48,48,-24]", "-p", "camera.look_at=[48,48,48]"}},
+      {{"sim", "-p", "volume.size=[96,96,96]", "-p", "camera.eye=[48,48,-24]", "-p", "camera.look_at=[48,48,48]", "--vcd",
+        (dir / "waves.vcd").string()}},  // the waveform is written as the array runs: removed too
   };
   int k = 0;
   for (const auto& run : runs) {
@@ -454,6 +456,7 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
     EXPECT_EQ(WEXITSTATUS(status), kInterrupted) << run.args[0] << ": " << slurp(err);
     EXPECT_EQ(slurp(err).substr(slurp(err).rfind("ercube:")), "ercube: interrupted\n") << slurp(err);
     EXPECT_FALSE(fs::exists(out)) << run.args[0];
+    EXPECT_FALSE(fs::exists(dir / "waves.vcd"));
     for (const auto& e : fs::directory_iterator(dir))
       EXPECT_EQ(e.path().filename().string().find(".partial"), std::string::npos) << e.path();
   }
