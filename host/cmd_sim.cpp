@@ -17,8 +17,6 @@ namespace ercube {
 
 Scene sceneFrom(const SceneArgs& a, std::vector<std::string> extra);
 
-namespace {
-
 rtl::FaultSpec parseFault(const std::string& spec) {
   static const std::regex re(R"((link|buffer)(?:@(\d+))?(?::(\d+))?)");
   std::smatch m;
@@ -30,6 +28,8 @@ rtl::FaultSpec parseFault(const std::string& spec) {
   if (m[3].matched) f.pe = std::stoi(m[3]);
   return f;
 }
+
+namespace {
 
 rtl::Waveform parseWaveform(const SimArgs& a) {
   rtl::Waveform w;

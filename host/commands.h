@@ -1,6 +1,7 @@
 #pragma once
 // The subcommands of `ercube`. Each returns the process exit code; user errors are thrown as
 // ercube::Error and reported by main().
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -59,5 +60,15 @@ struct RegressArgs {
   std::filesystem::path scenes;       // --scenes DIR (default <root>/traces/scenes/regress)
 };
 int runRegress(const RegressArgs& args);  // host/cmd_regress.cpp
+
+struct DifftestArgs {
+  uint64_t seed = 1;                  // --seed: case i uses seed + i
+  int count = 100;                    // --count
+  int jobs = 0;                       // --jobs (0: all cores)
+  std::string fault;                  // --inject-fault SPEC (every case should then fail)
+  bool list = false;                  // --list: print the cases as ercube sim commands, run nothing
+  std::filesystem::path out = "out/difftest";
+};
+int runDifftest(const DifftestArgs& args);  // host/cmd_difftest.cpp
 
 }  // namespace ercube

@@ -126,6 +126,30 @@ OIIO::ImageBuf baseplaneImage(const RealBaseplane& b) {
   return img;
 }
 
+namespace {
+
+// Per pixel of the final image: does its centre's ray meet the front-face plane ahead of the eye
+// (homogeneous w > 0) within `reach` rays of the baseplane's data window?
+std::vector<uint8_t> pixelsSeeingBaseplane(const glm::dmat3& imageToBase, glm::ivec2 image, const OIIO::ROI& base) {
+  constexpr double kReach = 2;  // the triangle filter's radius at unit scale, plus a ray of margin
+  std::vector<uint8_t> sees(size_t(image.x) * image.y, 0);
+  // The homography is known up to a factor of either sign: the baseplane's centre lies ahead of
+  // the eye, so the sign w takes at its image tells ahead from behind.
+  const glm::dvec3 centre = glm::inverse(imageToBase) * glm::dvec3((base.xbegin + base.xend) / 2.0, (base.ybegin + base.yend) / 2.0, 1.0);
+  const double ahead = centre.z > 0 ? 1 : -1;
+  for (int y = 0; y < image.y; ++y)
+    for (int x = 0; x < image.x; ++x) {
+      const glm::dvec3 p = imageToBase * glm::dvec3(x + 0.5, y + 0.5, 1.0);
+      if (!(p.z * ahead > 0)) continue;
+      const double u = p.x / p.z, v = p.y / p.z;
+      sees[size_t(y) * image.x + x] = u >= base.xbegin - kReach && u <= base.xend + kReach &&
+                                      v >= base.ybegin - kReach && v <= base.yend + kReach;
+    }
+  return sees;
+}
+
+}  // namespace
+
 OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, const Camera& camera, const RayPlan& plan) {
   OIIO::ImageBuf source = baseplane;
   if (plan.method == Method::Er || plan.method == Method::ErFrontToBack) {
@@ -166,8 +190,26 @@ OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, co
     for (int j = 0; j < 3; ++j) M[i][j] = float(K[i][j]);
   OIIO::ImageBuf warped(OIIO::ImageSpec(camera.image.x, camera.image.y, 4, OIIO::TypeDesc::FLOAT));
   OIIO::ImageBufAlgo::zero(warped);
-  if (!OIIO::ImageBufAlgo::warp(warped, source, M, "triangle", 0.0f, false, OIIO::ImageBuf::WrapBlack))
-    throw Error(fmt::format("image warp failed: {}", warped.geterror()));
+  // Only pixels whose ray meets the front face ahead of the eye, on the baseplane or within the
+  // filter's reach of it, can see the volume. OIIO sizes each pixel's filter footprint from the
+  // local Jacobian, which grows without bound toward the front plane's horizon: warping the other
+  // pixels would cost without limit (and, behind the eye, fold the baseplane back in). So the warp
+  // runs tile by tile over tiles holding a seeing pixel, and the others stay black.
+  const std::vector<uint8_t> sees = pixelsSeeingBaseplane(H, camera.image, source.roi());
+  constexpr int kTile = 8;
+  for (int ty = 0; ty < camera.image.y; ty += kTile)
+    for (int tx = 0; tx < camera.image.x; tx += kTile) {
+      const OIIO::ROI tile(tx, std::min(tx + kTile, camera.image.x), ty, std::min(ty + kTile, camera.image.y), 0, 1, 0, 4);
+      bool any = false;
+      for (int y = tile.ybegin; y < tile.yend && !any; ++y)
+        for (int x = tile.xbegin; x < tile.xend && !any; ++x) any = sees[size_t(y) * camera.image.x + x];
+      if (any && !OIIO::ImageBufAlgo::warp(warped, source, M, "triangle", 0.0f, false, OIIO::ImageBuf::WrapBlack, tile))
+        throw Error(fmt::format("image warp failed: {}", warped.geterror()));
+    }
+  const float black[4] = {0, 0, 0, 0};
+  for (int y = 0; y < camera.image.y; ++y)
+    for (int x = 0; x < camera.image.x; ++x)
+      if (!sees[size_t(y) * camera.image.x + x]) warped.setpixel(x, y, black, 4);
   // Premultiplied colour over a black background is the colour itself.
   return OIIO::ImageBufAlgo::channels(warped, 3, {0, 1, 2});
 }

@@ -68,6 +68,16 @@ int main(int argc, char** argv) {
                          "holds traces/scenes/regress, else under the source tree)");
   regressCmd->add_option("--scenes", regress.scenes, "scene folder (default traces/scenes/regress, found likewise)");
 
+  ercube::DifftestArgs difftest;
+  auto* difftestCmd = app.add_subcommand(
+      "difftest", "random small scenes through the array and the golden model, bit for bit; shrinks a failing case");
+  difftestCmd->add_option("--seed", difftest.seed, "first case's seed (case i uses SEED + i)")->capture_default_str();
+  difftestCmd->add_option("--count", difftest.count, "number of cases")->capture_default_str()->check(CLI::Range(1, 100000000));
+  difftestCmd->add_option("--jobs,-j", difftest.jobs, "cases run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
+  difftestCmd->add_option("--inject-fault", difftest.fault, "flip one bit in every case (the check must catch it): link|buffer[@CYCLE][:PE]");
+  difftestCmd->add_flag("--list", difftest.list, "print each case and the ercube sim command that runs it; run nothing");
+  difftestCmd->add_option("--out", difftest.out, "output folder (summary.json, shrunk failing scenes)")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -85,6 +95,7 @@ int main(int argc, char** argv) {
     if (*sweepCmd) return ercube::runSweepCommand(sweep);
     if (*mergeCmd) return ercube::runSweepMerge(sweepMerge);
     if (*regressCmd) return ercube::runRegress(regress);
+    if (*difftestCmd) return ercube::runDifftest(difftest);
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::interrupted() ? ercube::kExitInterrupted : e.exitCode();
