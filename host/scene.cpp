@@ -140,6 +140,10 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
                const std::string& prefix, bool checkKnown) {
   for (auto&& [k, v] : from) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    // No scene or [arch] key has control characters, and a NUL would cut std::exception::what()
+    // short ("<default>: arch.\x02" was all fuzz_scene got back for a key "\x02\0\0\0pes").
+    if (std::any_of(k.str().begin(), k.str().end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+      fail(source, key, "expected a key without control characters");
     toml::node* existing = into.get(k.str());
     if (prefix.empty() && k.str() == "arch") {
       if (!v.is_table()) fail(source, key, "expected a table");
@@ -172,10 +176,10 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
 // Parses the value of an override "a.b.c=value": TOML syntax, or a bare word as a string.
 toml::table overrideTable(const std::string& spec) {
   if (spec.find_first_of("\n\r") != std::string::npos)
-    throw Error(fmt::format("-p {}: expected key=value on one line", oneLine(spec)));
+    throw Error(fmt::format("-p {}: expected key=value on one line", oneLine(spec)), kExitUsage);
   const auto eq = spec.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", spec), kExitUsage);
+    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", oneLine(spec)), kExitUsage);
   const std::string key = spec.substr(0, eq), text = spec.substr(eq + 1);
   toml::table value;
   try {
@@ -187,7 +191,7 @@ toml::table overrideTable(const std::string& spec) {
   std::vector<std::string> parts;
   std::stringstream ss(key);
   for (std::string p; std::getline(ss, p, '.');) {
-    if (p.empty()) throw Error(fmt::format("-p {}: empty key component", spec), kExitUsage);
+    if (p.empty()) throw Error(fmt::format("-p {}: empty key component", oneLine(spec)), kExitUsage);
     parts.push_back(p);
   }
   toml::table leaf;
@@ -374,7 +378,15 @@ void validate(Scene& s) {
   else fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
   // [arch]: the array model's parameters, checked here too so that a typo fails every command.
   if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
-  (void)archParams(s);
+  // archParams names the scene's source; name the layer (file or -p) that set the [arch] key.
+  try {
+    (void)archParams(s);
+  } catch (const Error& e) {
+    const std::string m = e.what(), prefix = s.source + ": arch.";
+    if (!m.starts_with(prefix)) throw;
+    const std::string key = m.substr(s.source.size() + 2, m.find(':', prefix.size()) - s.source.size() - 2);
+    throw Error(oneLine(originOf(s.source, key) + m.substr(s.source.size())), e.exitCode());
+  }
 }
 
 }  // namespace

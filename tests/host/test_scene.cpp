@@ -289,6 +289,9 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
   expectSceneError(g, {"camera.image=[64,64]"}, {g.string() + ": camera.fov_deg"});
   // A later override of the same key takes it over, and a file key replaced by a table override too.
   expectSceneError(g, {"camera.fov_deg=300"}, {"-p camera.fov_deg=300: camera.fov_deg"});
+  // [arch] keys, checked by archParams, too.
+  expectSceneError({}, {"arch.pes=0"}, {"-p arch.pes=0: arch.pes: expected an integer"});
+  expectSceneError(write("a.toml", "[arch]\nfifo_depth = 1\n"), {"arch.pes=4"}, {"a.toml: arch.fifo_depth"});
 }
 
 // Found by fuzz_scene (corpus/fuzz_scene/override-with-newlines): a -p argument holding newlines
@@ -297,6 +300,8 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
 TEST_F(SceneFiles, MessagesStayOneLine) {
   expectSceneError({}, {"camera.fov_deg=90\nvolume.generator=sphere"}, {"-p camera.fov_deg=90\\nvolume.generator=sphere",
                                                                         "expected key=value on one line"});
-  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "unknown key"});
+  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "expected a key without control characters"});
+  // A NUL cut the message short (corpus/fuzz_scene/override-arch-key-with-nul): "<default>: arch.\x02".
+  expectSceneError({}, {std::string("arch.\x02\0pes=8", 12)}, {"-p arch.\\x02\\x00pes=8: arch.\\x02\\x00pes", "control characters"});
   expectSceneError(write("m.toml", "[render]\nmethod = \"e\\u0001r\\nx\"\n"), {}, {"render.method", "e\\x01r\\nx"});
 }
