@@ -382,9 +382,17 @@ void validate(Scene& s) {
   try {
     (void)archParams(s);
   } catch (const Error& e) {
+    // The message is "SOURCE: arch.KEY[.SUB]: ..."; a quoted key may itself hold ':' or '.', so
+    // the key is the longest recorded [arch] key the message starts with.
     const std::string m = e.what(), prefix = s.source + ": arch.";
-    if (!m.starts_with(prefix)) throw;
-    const std::string key = m.substr(s.source.size() + 2, m.find(':', prefix.size()) - s.source.size() - 2);
+    if (!m.starts_with(prefix) || !tOrigins) throw;
+    const size_t at = s.source.size() + 2;
+    std::string key;
+    for (const auto& [k, from] : tOrigins->bySource)
+      if (k.starts_with("arch.") && k.size() > key.size() && m.size() > at + k.size() &&
+          m.compare(at, k.size(), k) == 0 && (m[at + k.size()] == ':' || m[at + k.size()] == '.'))
+        key = k;
+    if (key.empty()) throw;
     throw Error(oneLine(originOf(s.source, key) + m.substr(s.source.size())), e.exitCode());
   }
 }

@@ -292,6 +292,8 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
   // [arch] keys, checked by archParams, too.
   expectSceneError({}, {"arch.pes=0"}, {"-p arch.pes=0: arch.pes: expected an integer"});
   expectSceneError(write("a.toml", "[arch]\nfifo_depth = 1\n"), {"arch.pes=4"}, {"a.toml: arch.fifo_depth"});
+  // A quoted key may hold ':' (corpus/fuzz_scene/override-arch-key-with-colon).
+  expectSceneError({}, {"arch.p!1979-05-27T07:32:00Zs=8"}, {"-p arch.p!1979-05-27T07:32:00Zs=8: arch.p!1979-05-27T07:32:00Zs: unknown key"});
 }
 
 // Found by fuzz_scene (corpus/fuzz_scene/override-with-newlines): a -p argument holding newlines
