@@ -230,6 +230,8 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
   if (c.base_rate != 1) with([](DiffCase& s) { s.base_rate = 1; });
   if (c.look_jitter != glm::dvec3(0)) with([](DiffCase& s) { s.look_jitter = glm::dvec3(0); });
   if (c.across != glm::dvec2(0.5)) with([](DiffCase& s) { s.across = glm::dvec2(0.5); });
+  for (glm::dvec3 up : {glm::dvec3(0, 1, 0), glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0)})
+    if (c.up != up) with([&](DiffCase& s) { s.up = up; });
   if (c.fov_deg != 90) with([](DiffCase& s) { s.fov_deg = 90; });
   if (c.ez != std::round(c.ez) && c.ez > 1) with([](DiffCase& s) { s.ez = std::round(s.ez); });
   if (c.generator != "impulse") with([](DiffCase& s) { s.generator = "impulse"; });

@@ -194,22 +194,20 @@ OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, co
   // filter's reach of it, can see the volume. OIIO sizes each pixel's filter footprint from the
   // local Jacobian, which grows without bound toward the front plane's horizon: warping the other
   // pixels would cost without limit (and, behind the eye, fold the baseplane back in). So the warp
-  // runs tile by tile over tiles holding a seeing pixel, and the others stay black.
+  // runs over each row's runs of seeing pixels, and the others stay black.
   const std::vector<uint8_t> sees = pixelsSeeingBaseplane(H, camera.image, source.roi());
-  constexpr int kTile = 8;
-  for (int ty = 0; ty < camera.image.y; ty += kTile)
-    for (int tx = 0; tx < camera.image.x; tx += kTile) {
-      const OIIO::ROI tile(tx, std::min(tx + kTile, camera.image.x), ty, std::min(ty + kTile, camera.image.y), 0, 1, 0, 4);
-      bool any = false;
-      for (int y = tile.ybegin; y < tile.yend && !any; ++y)
-        for (int x = tile.xbegin; x < tile.xend && !any; ++x) any = sees[size_t(y) * camera.image.x + x];
-      if (any && !OIIO::ImageBufAlgo::warp(warped, source, M, "triangle", 0.0f, false, OIIO::ImageBuf::WrapBlack, tile))
+  for (int y = 0; y < camera.image.y; ++y) {
+    const uint8_t* row = &sees[size_t(y) * camera.image.x];
+    for (int x = 0; x < camera.image.x;) {
+      if (!row[x]) { ++x; continue; }
+      int end = x;
+      while (end < camera.image.x && row[end]) ++end;
+      const OIIO::ROI run(x, end, y, y + 1, 0, 1, 0, 4);
+      if (!OIIO::ImageBufAlgo::warp(warped, source, M, "triangle", 0.0f, false, OIIO::ImageBuf::WrapBlack, run, 1))
         throw Error(fmt::format("image warp failed: {}", warped.geterror()));
+      x = end;
     }
-  const float black[4] = {0, 0, 0, 0};
-  for (int y = 0; y < camera.image.y; ++y)
-    for (int x = 0; x < camera.image.x; ++x)
-      if (!sees[size_t(y) * camera.image.x + x]) warped.setpixel(x, y, black, 4);
+  }
   // Premultiplied colour over a black background is the colour itself.
   return OIIO::ImageBufAlgo::channels(warped, 3, {0, 1, 2});
 }
