@@ -16,8 +16,13 @@ bool Fetch::needed(int t) const {
   return has[s] || (s > 0 && has[s - 1]) || (s + 1 < int(has.size()) && has[s + 1]);
 }
 
+// Skipped slices are announced with one end marker for the last of them: the gradient stage's
+// slice register, which bounds how far fetch may run ahead, must pass them too, or a run of more
+// than slice_lead skipped slices would wait for it forever.
 void Fetch::advanceToNeeded() {
+  const int from = t_;
   while (t_ < control_.program().ns && !needed(t_)) ++t_;
+  if (t_ > from && t_ < control_.program().ns) skippedEnd_ = t_ - 1;
 }
 
 // The first column of row v_ this PE owns: u = (pe - v - s') mod P (skew.h).
@@ -27,19 +32,30 @@ void Fetch::startRow() {
   u_ = floorMod(int64_t(pe_) - control_.owner(0, v_, s), control_.pes());
 }
 
+MemoryRequest Fetch::endOfSlice(int t) {
+  MemoryRequest end;
+  end.voxel = {t, -1, -1, 0};
+  end.address = -1;
+  return end;
+}
+
 void Fetch::evaluate(sim::Cycle) {
   const Program& p = control_.program();
   unsigned issued = 0;
   while (issued < params_.bandwidth && !done()) {
+    if (skippedEnd_ >= 0) {
+      if (!request.canPush()) return issued ? busy() : sleep("out_full");
+      request.push(endOfSlice(skippedEnd_));
+      skippedEnd_ = -1;
+      ++issued;
+      continue;
+    }
     if (t_ > gradient_slice->read() + int(params_.slice_lead)) return issued ? busy() : sleepStalled(stallLead_);
     if (u_ >= p.nu) {  // row finished
       if (v_ + 1 >= p.nv) {
         // Slice finished: tell the gradient stage, which may own no voxel of the next slices.
         if (!request.canPush()) return issued ? busy() : sleep("out_full");
-        MemoryRequest end;
-        end.voxel = {t_, -1, -1, 0};
-        end.address = -1;
-        request.push(end);
+        request.push(endOfSlice(t_));
         ++issued;
         v_ = 0;
         ++t_;

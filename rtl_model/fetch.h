@@ -28,11 +28,13 @@ class Fetch : public sim::Module {
   bool needed(int t) const;  // the slice, or a neighbour, is sampled
   void advanceToNeeded();
   void startRow();
+  static MemoryRequest endOfSlice(int t);  // the marker the gradient stage advances on
 
   const Control& control_;
   int pe_;
   Params params_;
   int t_ = 0, v_ = 0, u_ = 0;  // next voxel to request
+  int skippedEnd_ = -1;        // end marker owed for a run of skipped slices, or -1
   int stallLead_;
 };
 
