@@ -4,6 +4,7 @@ add_subdirectory(sim)
 add_subdirectory(host)
 add_subdirectory(rtl_model)
 add_subdirectory(regress)
+add_subdirectory(difftest)
 
 # libFuzzer targets (docs/fuzzing.md): clang only, off by default; host/scripts/run_fuzzers.sh
 # configures a separate build with -DERCUBE_FUZZ=ON and runs them.

@@ -1,0 +1,26 @@
+# ercube difftest with a fault injected into every case: it must exit 2 (mismatch), write at least
+# one shrunk scene, and that scene must fail `ercube sim --inject-fault` and pass without it.
+file(REMOVE_RECURSE ${WORK})
+execute_process(COMMAND ${ERCUBE} difftest --seed 11 --count 4 --inject-fault buffer --out ${WORK}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 2)
+  message(FATAL_ERROR "difftest with an injected fault exited ${rc}, expected 2:\n${out}\n${err}")
+endif()
+if(NOT out MATCHES "shrunk to seed [0-9]+: 4x4x4")
+  message(FATAL_ERROR "no case was shrunk to a 4x4x4 volume:\n${out}")
+endif()
+file(GLOB scenes ${WORK}/case-*.toml)
+list(LENGTH scenes n)
+if(n EQUAL 0)
+  message(FATAL_ERROR "difftest wrote no shrunk scene file:\n${out}")
+endif()
+list(GET scenes 0 scene)
+execute_process(COMMAND ${ERCUBE} sim ${scene} --inject-fault buffer --out ${WORK}/rerun-fault
+                RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+if(NOT rc EQUAL 2)
+  message(FATAL_ERROR "ercube sim ${scene} --inject-fault buffer exited ${rc}, expected 2")
+endif()
+execute_process(COMMAND ${ERCUBE} sim ${scene} --out ${WORK}/rerun-clean RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "ercube sim ${scene} without the fault exited ${rc}, expected 0 (bit-exact)")
+endif()

@@ -1,0 +1,90 @@
+// The difftest case generator and shrinker (host/difftest.h) without running the array: cases are
+// reproducible, valid scenes, spread over what the generator promises; shrinking finds the
+// smallest failing neighbour a greedy walk can reach. The array runs are the ctest tests in
+// tests/difftest/.
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "host/difftest.h"
+#include "host/error.h"
+#include "host/geometry.h"
+#include "host/scene.h"
+
+namespace ercube {
+namespace {
+
+TEST(Difftest, SameSeedSameCase) {
+  for (uint64_t seed : {1ull, 2ull, 977ull, 123456789ull}) {
+    EXPECT_EQ(caseOverrides(randomCase(seed)), caseOverrides(randomCase(seed)));
+    EXPECT_NE(caseOverrides(randomCase(seed)), caseOverrides(randomCase(seed + 1)));
+  }
+}
+
+// Every drawn case is a scene the loader and the geometry accept (an invalid one would be
+// reported by ercube difftest as a generator defect), within the promised ranges.
+TEST(Difftest, CasesAreValidScenesOverTheWholeRange) {
+  std::set<std::string> methods, sides, generators;
+  int closeEyes = 0, wideFov = 0, manyPes = 0, randomWidths = 0;
+  for (uint64_t seed = 1; seed <= 2000; ++seed) {
+    const DiffCase c = randomCase(seed);
+    SCOPED_TRACE(describeCase(c));
+    Scene scene;
+    ASSERT_NO_THROW(scene = loadScene("", caseOverrides(c)));
+    Geometry g;
+    ASSERT_NO_THROW(g = computeGeometry(scene.camera, scene.volume.size, "difftest"));
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_GE(c.size[a], 4);
+      EXPECT_LE(c.size[a], 48);
+    }
+    EXPECT_LE(c.fov_deg, 150);
+    EXPECT_GE(c.pes, 1);
+    EXPECT_LE(c.pes, 64);
+    EXPECT_LE(predictedSamples(scene.render.method, c.ez, std::max({c.size.x, c.size.y, c.size.z}), c.base_rate),
+              kCaseSampleBudget);
+    methods.insert(c.method);
+    sides.insert(std::string(c.positive ? "+" : "-") + "xyz"[c.axis]);
+    generators.insert(c.generator);
+    closeEyes += c.ez < 1;
+    wideFov += c.fov_deg >= 140;
+    manyPes += c.pes >= 48;
+    randomWidths += c.weight_bits != 0;
+  }
+  EXPECT_EQ(methods.size(), 4u);
+  EXPECT_EQ(sides.size(), 6u);
+  EXPECT_EQ(generators.size(), 4u);
+  EXPECT_GT(closeEyes, 100);
+  EXPECT_GT(wideFov, 100);
+  EXPECT_GT(manyPes, 100);
+  EXPECT_GT(randomWidths, 500);
+}
+
+TEST(Difftest, ShrinkingFindsTheSmallestFailingNeighbour) {
+  DiffCase c = randomCase(5);
+  c.pes = 40;
+  c.size = {30, 20, 10};
+  c.weight_bits = 3;
+  // A synthetic failure: present while there are at least 3 PEs and x is at least 9 wide.
+  int calls = 0;
+  const DiffCase small = shrinkCase(c, [&](const DiffCase& s) {
+    ++calls;
+    return s.pes >= 3 && s.size.x >= 9;
+  });
+  EXPECT_EQ(small.pes, 3);
+  EXPECT_EQ(small.size.x, 9);
+  EXPECT_EQ(small.size.y, 4);
+  EXPECT_EQ(small.size.z, 4);
+  EXPECT_EQ(small.weight_bits, 0);
+  EXPECT_TRUE(small.transfer.empty());
+  EXPECT_LE(calls, 300);
+}
+
+TEST(Difftest, ShrinkingStopsAtTheTryBudget) {
+  const DiffCase c = randomCase(9);
+  int calls = 0;
+  shrinkCase(c, [&](const DiffCase&) { return ++calls, true; }, 7);
+  EXPECT_EQ(calls, 7);
+}
+
+}  // namespace
+}  // namespace ercube
