@@ -12,3 +12,7 @@ target_compile_definitions(ercube_host PRIVATE ERCUBE_SOURCE_DIR="${ERCUBE_ROOT}
 
 add_executable(ercube main.cpp)
 target_link_libraries(ercube PRIVATE ercube_host)
+
+if(ERCUBE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -71,4 +71,23 @@ struct DifftestArgs {
 };
 int runDifftest(const DifftestArgs& args);  // host/cmd_difftest.cpp
 
+struct BenchArgs {
+  std::vector<int> sizes{64, 128, 256};  // --sizes: N of the N³ scenes (--scaling: the N table)
+  bool sizes_given = false;
+  std::vector<std::string> volumes;   // --volumes (default checker, neuron, mri-head)
+  std::vector<int> threads;           // --threads (default 1 and 0 = all cores)
+  bool sim = false;                   // --sim: the array at every size, not only <= sim_max_size
+  int sim_max_size = 64;              // --sim-max-size
+  int pes = 64;                       // --pes: P of the array cases
+  bool pes_given = false;
+  bool scaling = false;               // --scaling: cost against N, P, missing rays, an empty volume
+  int scaling_pes = 16;               // --scaling-pes: P of the N table and the two light scenes
+  int scaling_n = 64;                 // --scaling-n: N of the P table and the two light scenes
+  std::vector<int> scaling_p{1, 4, 16, 64, 256, 1024};  // --scaling-p
+  int repeat = 1;                     // --repeat: best of R runs per case
+  bool quick = false;                 // --quick: checker and neuron, one thread, P = 4
+  std::filesystem::path json, csv;    // --json FILE, --csv FILE ("-": standard output)
+};
+int runBench(const BenchArgs& args);  // host/cmd_bench.cpp
+
 }  // namespace ercube

@@ -78,6 +78,24 @@ int main(int argc, char** argv) {
   difftestCmd->add_flag("--list", difftest.list, "print each case and the ercube sim command that runs it; run nothing");
   difftestCmd->add_option("--out", difftest.out, "output folder (summary.json, shrunk failing scenes)")->capture_default_str();
 
+  ercube::BenchArgs bench;
+  auto* benchCmd = app.add_subcommand(
+      "bench", "measure golden-model and array speed and peak memory per scene, each case in its own process (docs/performance.md)");
+  benchCmd->add_option("--sizes", bench.sizes, "N of the N³ checker and neuron scenes")->delimiter(',')->capture_default_str()->check(CLI::Range(4, 1024));
+  benchCmd->add_option("--volumes", bench.volumes, "checker, neuron, mri-head (default all; mri-head skipped when absent)")->delimiter(',');
+  benchCmd->add_option("--threads", bench.threads, "golden-model thread counts (0: all cores; default 1,0)")->delimiter(',')->check(CLI::Range(0, 256));
+  benchCmd->add_flag("--sim", bench.sim, "run the array at every size (256³ on 64 PEs: about a minute)");
+  benchCmd->add_option("--sim-max-size", bench.sim_max_size, "without --sim, run the array only up to this N (0: never)")->capture_default_str();
+  benchCmd->add_option("--pes", bench.pes, "P of the array cases")->capture_default_str()->check(CLI::Range(1, 1024));
+  benchCmd->add_flag("--scaling", bench.scaling, "the array's cost against N (--sizes, default 32..256) and P, a missing view and an empty volume");
+  benchCmd->add_option("--scaling-pes", bench.scaling_pes, "P of the N table and the light scenes")->capture_default_str()->check(CLI::Range(1, 1024));
+  benchCmd->add_option("--scaling-n", bench.scaling_n, "N of the P table and the light scenes")->capture_default_str()->check(CLI::Range(4, 1024));
+  benchCmd->add_option("--scaling-p", bench.scaling_p, "P values of the P table")->delimiter(',')->capture_default_str()->check(CLI::Range(1, 1024));
+  benchCmd->add_option("--repeat", bench.repeat, "best of R runs per case")->capture_default_str()->check(CLI::Range(1, 100));
+  benchCmd->add_flag("--quick", bench.quick, "checker and neuron only, one thread, P = 4 (a smoke run)");
+  benchCmd->add_option("--json", bench.json, "write every case's figures as JSON (- for standard output)");
+  benchCmd->add_option("--csv", bench.csv, "write every case's figures as CSV (- for standard output)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -96,6 +114,11 @@ int main(int argc, char** argv) {
     if (*mergeCmd) return ercube::runSweepMerge(sweepMerge);
     if (*regressCmd) return ercube::runRegress(regress);
     if (*difftestCmd) return ercube::runDifftest(difftest);
+    if (*benchCmd) {
+      bench.sizes_given = benchCmd->count("--sizes") > 0;
+      bench.pes_given = benchCmd->count("--pes") > 0;
+      return ercube::runBench(bench);
+    }
   } catch (const ercube::Error& e) {
     std::fprintf(stderr, "ercube: %s\n", e.what());
     return ercube::interrupted() ? ercube::kExitInterrupted : e.exitCode();
