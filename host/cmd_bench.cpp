@@ -89,8 +89,13 @@ Case makeCase(const std::string& kind, const std::string& group, const std::stri
   c.group = group;
   c.volume = volume;
   c.size = n;
-  if (volume == "checker") {
+  if (volume == "checker" || volume == "impulse") {
     c.overrides = checkerScene(n);
+  } else if (volume == "checker-shaded") {
+    // The same frame with every sample visible: the default transfer function leaves the empty
+    // cells transparent, and a transparent sample skips shading and compositing.
+    c.overrides = checkerScene(n);
+    c.overrides.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.03]]");
   } else if (volume == "neuron") {
     c.file = sourceRoot() / "traces" / "scenes" / "neuron.toml";
     c.overrides = neuronScene(n);
@@ -142,16 +147,29 @@ json runCase(const Case& c) {
     j["volume_dims"] = {s->render->volume.size.x, s->render->volume.size.y, s->render->volume.size.z};
     j["checksum"] = s->report["baseplane_checksum"];
     j["baseplane"] = {s->run.width, s->run.height};
+    // The array's own traffic, which its cost follows (docs/performance.md): link words both ways,
+    // ray hand-overs and relays.
+    const json& words = s->report["link_words"];
+    j["link_words"] = words["left"].get<int64_t>() + words["right"].get<int64_t>();
+    j["ray_hops"] = s->report["ray_hops"];
+    j["link_relays"] = s->report["link_relays"];
   }
   return j;
 }
 
-// This process's resident set now (the program and its shared libraries, before any case).
-double baseRssMib() {
-  std::ifstream statm("/proc/self/statm");
-  long pages = 0, resident = 0;
-  statm >> pages >> resident;
-  return double(resident) * double(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+// The floor under every case's peak: the resident set of a child that does nothing. A forked
+// child starts with the parent's anonymous pages (among them the relocated data of the ~265
+// shared libraries OpenImageIO pulls in), so this is what any case pays before it starts.
+double floorRssMib() {
+  std::fflush(stdout);
+  std::fflush(stderr);
+  const pid_t pid = fork();
+  if (pid < 0) throw Error("bench: fork failed");
+  if (pid == 0) _exit(0);
+  int status = 0;
+  struct rusage ru {};
+  while (wait4(pid, &status, 0, &ru) < 0 && errno == EINTR) {}
+  return double(ru.ru_maxrss) / 1024.0;  // Linux: KiB
 }
 
 // Forks, runs the case in the child and returns its figures plus peak RSS, CPU and wall time.
@@ -198,7 +216,6 @@ json measure(const Case& c) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   json j = text.empty() ? json{{"error", "the case's process died (signal or out of memory)"}} : json::parse(text);
   j["peak_rss_mib"] = double(ru.ru_maxrss) / 1024.0;  // Linux: KiB
-  j["base_rss_mib"] = baseRssMib();  // inherited at the fork: the binary and its libraries
   j["cpu_s"] = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   j["wall_s"] = wall;
   return j;
@@ -219,8 +236,10 @@ json measureBest(const Case& c, int repeat) {
 
 double num(const json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : 0.0; }
 
-json record(const Case& c, const json& m, int allThreads) {
+json record(const Case& c, const json& m, int allThreads, double floorMib) {
   json r = m;
+  r["floor_rss_mib"] = floorMib;
+  if (num(m, "peak_rss_mib") > 0) r["above_floor_mib"] = num(m, "peak_rss_mib") - floorMib;
   r["case"] = c.label();
   r["kind"] = c.kind;
   r["group"] = c.group;
@@ -261,13 +280,13 @@ void printTables(const std::vector<json>& rs) {
   for (const auto& r : rs) any |= r["kind"] == "render" && !r.contains("error");
   if (any) {
     std::printf("\ngolden model (ER, full Phong)\n");
-    std::printf("%-34s %7s %11s %9s %11s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s", "M samples/s",
-                "frame s", "peak MiB", "vol MiB", "vol+64", "checksum");
+    std::printf("%-34s %7s %11s %9s %11s %9s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s", "M samples/s",
+                "frame s", "peak MiB", "own MiB", "vol MiB", "vol+64", "checksum");
     for (const auto& r : rs) {
       if (r["kind"] != "render" || r.contains("error")) continue;
-      std::printf("%-34s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f  %s\n", r["case"].get<std::string>().c_str(),
+      std::printf("%-34s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f %9.1f  %s\n", r["case"].get<std::string>().c_str(),
                   r["threads"].get<int>(), (long long)num(r, "samples"), num(r, "golden_s"), num(r, "samples_per_s") / 1e6,
-                  num(r, "frame_s"), num(r, "peak_rss_mib"), num(r, "volume_mib"), num(r, "memory_target_mib"),
+                  num(r, "frame_s"), num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "volume_mib"), num(r, "memory_target_mib"),
                   r["checksum"].get<std::string>().c_str());
     }
     // Thread speed-up: the same scene at 1 and at all threads, byte-identical baseplanes.
@@ -298,15 +317,15 @@ void printTables(const std::vector<json>& rs) {
   for (const auto& r : rs) any |= r["kind"] == "sim" && !r.contains("error");
   if (any) {
     std::printf("\ncycle-accurate array (ercube sim, ER)\n");
-    std::printf("%-38s %5s %10s %11s %8s %9s %11s %10s %10s %8s %9s %9s %9s  %s\n", "case", "P", "cycles", "samples", "sim s",
-                "cycles/s", "PE-cycles/s", "s/sample", "s/PE-cyc", "sim/gold", "frame s", "peak MiB", "vol+64", "exact");
+    std::printf("%-38s %5s %10s %11s %8s %9s %11s %10s %10s %8s %9s %9s %9s %9s  %s\n", "case", "P", "cycles", "samples", "sim s",
+                "cycles/s", "PE-cycles/s", "s/sample", "s/PE-cyc", "sim/gold", "frame s", "peak MiB", "own MiB", "vol+64", "exact");
     for (const auto& r : rs) {
       if (r["kind"] != "sim" || r.contains("error")) continue;
-      std::printf("%-38s %5d %10lld %11lld %8.2f %9.0f %11.3g %10.3g %10.3g %8.1f %9.2f %9.1f %9.1f  %s\n",
+      std::printf("%-38s %5d %10lld %11lld %8.2f %9.0f %11.3g %10.3g %10.3g %8.1f %9.2f %9.1f %9.1f %9.1f  %s\n",
                   r["case"].get<std::string>().c_str(), r["pes"].get<int>(), (long long)num(r, "cycles"),
                   (long long)num(r, "samples"), num(r, "sim_s"), num(r, "cycles_per_s"), num(r, "pe_cycles_per_s"),
                   num(r, "s_per_sample"), num(r, "s_per_pe_cycle"), num(r, "sim_over_golden"), num(r, "frame_s"),
-                  num(r, "peak_rss_mib"), num(r, "memory_target_mib"), r.value("bit_exact", false) ? "yes" : "NO");
+                  num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "memory_target_mib"), r.value("bit_exact", false) ? "yes" : "NO");
     }
   }
   for (const auto& r : rs)
@@ -347,7 +366,8 @@ void writeOut(const std::string& text, const fs::path& file) {
 std::vector<Case> defaultCases(const BenchArgs& a, bool haveMri) {
   std::vector<Case> cases;
   std::vector<std::string> volumes = a.volumes;
-  if (volumes.empty()) volumes = a.quick ? std::vector<std::string>{"checker", "neuron"} : std::vector<std::string>{"checker", "neuron", "mri-head"};
+  if (volumes.empty()) volumes = a.quick ? std::vector<std::string>{"checker", "neuron"}
+                        : std::vector<std::string>{"checker", "checker-shaded", "neuron", "mri-head"};
   std::vector<int> threads = a.threads;
   if (threads.empty()) threads = a.quick ? std::vector<int>{1} : std::vector<int>{1, 0};
   const int simMax = a.sim ? 1 << 30 : a.sim_max_size;
@@ -361,7 +381,7 @@ std::vector<Case> defaultCases(const BenchArgs& a, bool haveMri) {
         c.threads = t;
         cases.push_back(c);
       }
-      if (n <= simMax) {
+      if (n <= simMax && v != "checker-shaded") {  // the array's cost does not depend on the transfer function
         Case c = makeCase("sim", "size", v, n);
         c.pes = a.pes;
         cases.push_back(c);
@@ -402,7 +422,7 @@ std::vector<Case> scalingCases(const BenchArgs& a) {
   {
     Case c = makeCase("sim", "empty", "impulse", n);
     c.pes = a.scaling_pes;
-    c.overrides.push_back("volume.generator=\"impulse\"");
+    c.overrides[0] = "volume.generator=\"impulse\"";
     cases.push_back(c);
   }
   return cases;
@@ -414,8 +434,8 @@ int runBench(const BenchArgs& args) {
   for (int n : args.sizes)
     if (n < 4 || n > 1024) throw Error(fmt::format("--sizes: each size must be in 4..1024, got {}", n), kExitUsage);
   for (const auto& v : args.volumes)
-    if (v != "checker" && v != "neuron" && v != "mri-head")
-      throw Error(fmt::format("--volumes: {}: expected checker, neuron or mri-head", v), kExitUsage);
+    if (v != "checker" && v != "checker-shaded" && v != "neuron" && v != "mri-head")
+      throw Error(fmt::format("--volumes: {}: expected checker, checker-shaded, neuron or mri-head", v), kExitUsage);
   const int allThreads = int(std::max(1u, std::thread::hardware_concurrency()));
 
   bool haveMri = false;
@@ -439,12 +459,14 @@ int runBench(const BenchArgs& args) {
       if (c.kind == "sim") c.pes = 4;
 
   std::fprintf(stderr, "bench: %zu cases, each in its own process (%d cores; threads=all is %d)\n", cases.size(), allThreads, allThreads);
+  const double floorMib = floorRssMib();
+  std::fprintf(stderr, "bench: a case's process starts at %.1f MiB resident (libraries and their relocations)\n", floorMib);
   std::vector<json> results;
   for (size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];
     std::fprintf(stderr, "[%zu/%zu] %s ... ", i + 1, cases.size(), c.label().c_str());
     const json m = measureBest(c, args.repeat);
-    json r = record(c, m, allThreads);
+    json r = record(c, m, allThreads, floorMib);
     std::fprintf(stderr, "%s\n", progressLine(r).c_str());
     results.push_back(std::move(r));
   }

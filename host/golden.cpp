@@ -145,12 +145,16 @@ struct FixedArith {
   const FrameSetup& f;
   int wbits, wshift, nbits;
   int64_t mb, mc, ma, opaqueCode;
+  // The per-sample divisions by the format maxima, as multiply-and-shift (num::Divisor: the same
+  // integers; the 64-bit divisions were half the time of a shaded sample, docs/performance.md).
+  num::Divisor byC, byCA, byA, byB;
 
   explicit FixedArith(const FrameSetup& frame)
       : f(frame), wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
         nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
-        opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0) {}
+        opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0),
+        byC(mc), byCA(mc * ma), byA(ma), byB(mb) {}
 
   Ray zero() const { return {0, 0, 0, 0}; }
 
@@ -176,21 +180,21 @@ struct FixedArith {
     for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
     const auto& shade = f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
     for (int k = 0; k < 3; ++k) {
-      const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], mc) + shade[1], 0, mc);
-      out.c[k] = num::scaleRound(lit, a * mb, mc * ma);  // premultiplied, buffer precision
+      const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], byC) + shade[1], 0, mc);
+      out.c[k] = num::scaleRound(lit, a * mb, byCA);  // premultiplied, buffer precision
     }
-    out.c[3] = num::scaleRound(a, mb, ma);
+    out.c[3] = num::scaleRound(a, mb, byA);
     out.alpha = a;
     return true;
   }
   // Back to front: ray = sample + (1 - alpha) ray.
   void over(Ray& r, const Sample& s) const {
-    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, s.c[k] + num::scaleRound(r[k], ma - s.alpha, ma));
+    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, s.c[k] + num::scaleRound(r[k], ma - s.alpha, byA));
   }
   // Front to back: ray = ray + (1 - ray alpha) sample.
   void under(Ray& r, const Sample& s) const {
     const int64_t transparency = mb - r[3];
-    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, mb));
+    for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
   }
   bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
   void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < 4; ++k) acc[k] += w * x[k]; }

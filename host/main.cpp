@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
   auto* benchCmd = app.add_subcommand(
       "bench", "measure golden-model and array speed and peak memory per scene, each case in its own process (docs/performance.md)");
   benchCmd->add_option("--sizes", bench.sizes, "N of the N³ checker and neuron scenes")->delimiter(',')->capture_default_str()->check(CLI::Range(4, 1024));
-  benchCmd->add_option("--volumes", bench.volumes, "checker, neuron, mri-head (default all; mri-head skipped when absent)")->delimiter(',');
+  benchCmd->add_option("--volumes", bench.volumes, "checker, checker-shaded (every sample visible), neuron, mri-head (default all; mri-head skipped when absent)")->delimiter(',');
   benchCmd->add_option("--threads", bench.threads, "golden-model thread counts (0: all cores; default 1,0)")->delimiter(',')->check(CLI::Range(0, 256));
   benchCmd->add_flag("--sim", bench.sim, "run the array at every size (256³ on 64 PEs: about a minute)");
   benchCmd->add_option("--sim-max-size", bench.sim_max_size, "without --sim, run the array only up to this N (0: never)")->capture_default_str();

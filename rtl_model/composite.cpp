@@ -12,7 +12,9 @@ constexpr size_t kOutboxLimit = 8;  // entries waiting for an output before the 
 }
 
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), buffer_(*this, "buffer", 8),
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
+      buffer_(*this, "buffer", 8),
       hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),
       outStall_(stallCause("out_full")), composited_(counter("samples")), hops_(counter("ray_hops")) {
   const int L = control.program().levelCount();
@@ -147,10 +149,10 @@ void Composite::evaluate(sim::Cycle) {
     }
     if (p.backToFront()) {
       const int64_t a = s.rgba[3];
-      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, s.colour[k] + num::scaleRound(ray[k], ma - a, ma));
+      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, s.colour[k] + num::scaleRound(ray[k], ma - a, byA_));
     } else if (!(p.opaque_code > 0 && ray[3] >= p.opaque_code)) {
       const int64_t transparency = mb - ray[3];
-      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(s.colour[k], transparency, mb));
+      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(s.colour[k], transparency, byB_));
     }
     composited_.add();
     const int next = control_.nextSample(s.level, s.index, s.m, s.n);

@@ -11,6 +11,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
+#include "rtl_model/numerics.h"
 #include "rtl_model/store.h"
 #include "sim/kernel.h"
 
@@ -48,6 +49,7 @@ class Composite : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
+  num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
   KeyedStore<RayValue> buffer_;
   std::deque<Message> toLink_, toMerge_, loop_;
   std::deque<FinalWord> toReadout_;

@@ -24,16 +24,21 @@ void Classify::apply(SampleToken& s) const {
   for (int k = 0; k < 4; ++k) s.rgba[k] = e[k];
 }
 
+Shade::Shade(sim::Module& parent, const std::string& name, const Program& program, unsigned throughput)
+    : PipelineStage(parent, name, program, throughput), byC_(num::unormMax(program.datapath.color_bits)),
+      byCA_(num::unormMax(program.datapath.color_bits) * num::unormMax(program.datapath.alpha_bits)),
+      byA_(num::unormMax(program.datapath.alpha_bits)) {}
+
 void Shade::apply(SampleToken& s) const {
   const num::Datapath& dp = program_.datapath;
-  const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits), ma = num::unormMax(dp.alpha_bits);
+  const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits);
   const auto& lut = program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
   const int64_t a = s.rgba[3];
   for (int k = 0; k < 3; ++k) {
-    const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], mc) + lut[1], 0, mc);
-    s.colour[k] = num::scaleRound(lit, a * mb, mc * ma);
+    const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], byC_) + lut[1], 0, mc);
+    s.colour[k] = num::scaleRound(lit, a * mb, byCA_);
   }
-  s.colour[3] = num::scaleRound(a, mb, ma);
+  s.colour[3] = num::scaleRound(a, mb, byA_);
 }
 
 }  // namespace ercube::rtl

@@ -4,6 +4,7 @@
 // the shading LUT with the gradient (a cube map of its direction), lights the colour and
 // premultiplies it by opacity at compositing-buffer precision.
 #include "rtl_model/messages.h"
+#include "rtl_model/numerics.h"
 #include "rtl_model/program.h"
 #include "sim/kernel.h"
 
@@ -36,10 +37,13 @@ class Classify final : public PipelineStage {
 
 class Shade final : public PipelineStage {
  public:
-  using PipelineStage::PipelineStage;
+  Shade(sim::Module& parent, const std::string& name, const Program& program, unsigned throughput);
 
  private:
   void apply(SampleToken& s) const override;
+  // Multipliers by the reciprocals of the format maxima: dividing by a constant, as hardware
+  // would (num::Divisor gives the same integers as the division).
+  num::Divisor byC_, byCA_, byA_;
 };
 
 }  // namespace ercube::rtl

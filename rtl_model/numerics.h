@@ -5,6 +5,7 @@
 // drift between them without the bit-exact check seeing it. docs/numerics.md explains each
 // format and rule; a raw shift or division in datapath code outside this header is a smell.
 #include <cstdint>
+#include <stdexcept>
 
 namespace ercube::num {
 
@@ -39,6 +40,42 @@ constexpr int64_t ceilDiv(int64_t x, int64_t d) { return -floorDiv(-x, d); }
 // values and multiplying them (a * b as unorm = scaleRound(a, b, max)).
 constexpr int64_t scaleRound(int64_t x, int64_t num, int64_t den) {
   return (x * num + den / 2) / den;
+}
+
+// floor(n / d) for a divisor fixed for a whole frame, by one 64 x 64 -> 128-bit multiply and a
+// shift instead of a 64-bit division (Granlund and Montgomery, "Division by invariant integers
+// using multiplication", PLDI 1994, Theorem 4.2): with l = ceil(log2 d) and
+// m = ceil(2^(63+l) / d), m d - 2^(63+l) < d <= 2^l, so floor(n / d) = floor(m n / 2^(63+l)) for
+// every 0 <= n < 2^63, and m < 2^64 because d > 2^(l-1). The result is the same integer as
+// n / d: it changes the simulator's speed, not a single bit (tests/rtl_model/test_numerics.cpp).
+__extension__ typedef unsigned __int128 Uint128;  // gcc and clang; __extension__ keeps -Wpedantic quiet
+
+class Divisor {
+ public:
+  // 1 <= d <= 2^62.
+  constexpr explicit Divisor(int64_t d) : d_(d) {
+    if (d < 1 || d > (int64_t{1} << 62)) throw std::invalid_argument("num::Divisor: divisor outside 1 .. 2^62");
+    while ((int64_t{1} << l_) < d) ++l_;
+    const Uint128 twoPow = static_cast<Uint128>(1) << (63 + l_);
+    m_ = static_cast<uint64_t>((twoPow + static_cast<uint64_t>(d) - 1) / static_cast<uint64_t>(d));
+  }
+  constexpr int64_t value() const { return d_; }
+  // floor(n / d), 0 <= n < 2^63.
+  constexpr int64_t divide(int64_t n) const {
+    if (l_ == 0) return n;  // d = 1
+    const uint64_t hi = static_cast<uint64_t>((static_cast<Uint128>(static_cast<uint64_t>(n)) * m_) >> 64);
+    return static_cast<int64_t>(hi >> (l_ - 1));
+  }
+
+ private:
+  int64_t d_;
+  int l_ = 0;
+  uint64_t m_ = 0;
+};
+
+// scaleRound with a Divisor: the same rounding, for the hot loops (x * num + den / 2 < 2^63).
+constexpr int64_t scaleRound(int64_t x, int64_t num, const Divisor& den) {
+  return den.divide(x * num + den.value() / 2);
 }
 
 constexpr int64_t clampTo(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : (x > hi ? hi : x); }

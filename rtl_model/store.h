@@ -2,6 +2,7 @@
 // An addressed on-chip buffer (compositing buffer, row and slice buffers): entries written and
 // read by key, with read/write counts and the peak number of live entries, from which the report
 // derives bytes per PE. The key packs the entry's address fields.
+#include <cassert>
 #include <cstdint>
 #include <vector>
 
@@ -42,72 +43,76 @@ class BufferStats {
 };
 
 // An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
-// insert and erase an entry per sample, which node-based maps make slow.
+// insert and erase an entry per sample, which node-based maps make slow. Key and value share one
+// slot, and an empty slot holds kEmptyKey, so a lookup touches one cache line, not three (the
+// compositing buffer's lookups were the array's largest hot spot, docs/performance.md).
 template <class V>
 class FlatMap {
  public:
+  // No buffer key is all ones: rayKey and voxelKey leave their top bits zero for any level or
+  // slice the model can have.
+  static constexpr uint64_t kEmptyKey = ~uint64_t{0};
+
   FlatMap() { rehash(16); }
   size_t size() const { return size_; }
   V* find(uint64_t key) {
     for (size_t i = slot(key);; i = (i + 1) & mask_) {
-      if (!used_[i]) return nullptr;
-      if (keys_[i] == key) return &values_[i];
+      Slot& s = slots_[i];
+      if (s.key == key) return &s.value;
+      if (s.key == kEmptyKey) return nullptr;
     }
   }
   // Inserts or overwrites.
   void put(uint64_t key, const V& value) {
+    assert(key != kEmptyKey);
     const V v = value;  // `value` may live in this table, which a rehash moves
-    if ((size_ + 1) * 4 > keys_.size() * 3) rehash(keys_.size() * 2);
+    if ((size_ + 1) * 4 > slots_.size() * 3) rehash(slots_.size() * 2);
     size_t i = slot(key);
-    for (; used_[i]; i = (i + 1) & mask_)
-      if (keys_[i] == key) { values_[i] = v; return; }
-    used_[i] = 1;
-    keys_[i] = key;
-    values_[i] = v;
+    for (; slots_[i].key != kEmptyKey; i = (i + 1) & mask_)
+      if (slots_[i].key == key) { slots_[i].value = v; return; }
+    slots_[i].key = key;
+    slots_[i].value = v;
     ++size_;
   }
   bool erase(uint64_t key) {
     size_t i = slot(key);
     for (;; i = (i + 1) & mask_) {
-      if (!used_[i]) return false;
-      if (keys_[i] == key) break;
+      if (slots_[i].key == kEmptyKey) return false;
+      if (slots_[i].key == key) break;
     }
     // Backward-shift the entries that follow so that no probe sequence is broken.
-    for (size_t j = (i + 1) & mask_; used_[j]; j = (j + 1) & mask_) {
-      const size_t home = slot(keys_[j]);
+    for (size_t j = (i + 1) & mask_; slots_[j].key != kEmptyKey; j = (j + 1) & mask_) {
+      const size_t home = slot(slots_[j].key);
       if (((j - home) & mask_) >= ((j - i) & mask_)) {
-        keys_[i] = keys_[j];
-        values_[i] = values_[j];
+        slots_[i] = slots_[j];
         i = j;
       }
     }
-    used_[i] = 0;
+    slots_[i].key = kEmptyKey;
     --size_;
     return true;
   }
   template <class Fn>
   void forEach(Fn fn) const {
-    for (size_t i = 0; i < keys_.size(); ++i)
-      if (used_[i]) fn(keys_[i], values_[i]);
+    for (const Slot& s : slots_)
+      if (s.key != kEmptyKey) fn(s.key, s.value);
   }
 
  private:
+  struct Slot {
+    uint64_t key = kEmptyKey;
+    V value{};
+  };
   size_t slot(uint64_t key) const { return size_t((key * 0x9E3779B97F4A7C15ull) >> 20) & mask_; }
   void rehash(size_t capacity) {
-    std::vector<uint64_t> keys(capacity);
-    std::vector<V> values(capacity);
-    std::vector<uint8_t> used(capacity, 0);
-    keys.swap(keys_);
-    values.swap(values_);
-    used.swap(used_);
+    std::vector<Slot> old(capacity);
+    old.swap(slots_);
     mask_ = capacity - 1;
     size_ = 0;
-    for (size_t i = 0; i < keys.size(); ++i)
-      if (used[i]) put(keys[i], values[i]);
+    for (const Slot& s : old)
+      if (s.key != kEmptyKey) put(s.key, s.value);
   }
-  std::vector<uint64_t> keys_;
-  std::vector<V> values_;
-  std::vector<uint8_t> used_;
+  std::vector<Slot> slots_;
   size_t mask_ = 0, size_ = 0;
 };
 

@@ -65,7 +65,7 @@ void expectRegionsPartition(const ercube::Geometry& g) {
   for (size_t i = 0; i < g.regions.size(); ++i) {
     const auto& r = g.regions[i];
     EXPECT_EQ(r.rear_depth, g.e_z * std::ldexp(1.0, int(i) + 1));
-    if (i > 0) EXPECT_EQ(r.first_slice, g.regions[i - 1].last_slice + 1) << "region " << i;
+    if (i > 0) { EXPECT_EQ(r.first_slice, g.regions[i - 1].last_slice + 1) << "region " << i; }
     for (int s = r.first_slice; s <= r.last_slice; ++s) {
       const double d = g.e_z + s;
       EXPECT_GE(d, g.e_z * std::ldexp(1.0, int(i))) << "slice " << s << " region " << i;
@@ -129,7 +129,7 @@ Checked checkWithinBound(const std::string& name, const FrameSetup& f, double ma
   const RayBounds b = tracker.run();
   c.undetermined = tracker.undetermined_terminations;
   EXPECT_EQ(tracker.samples, c.real.counts.samples);
-  if (c.undetermined == 0) EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples);
+  if (c.undetermined == 0) { EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples); }
   EXPECT_EQ(b.width, c.golden.baseplane.width);
   EXPECT_EQ(b.height, c.golden.baseplane.height);
   double exactDiff = 0;
@@ -247,7 +247,7 @@ TEST(HardCases, EyeOnRegionBoundaryAndHalfVoxel) {
     // Slice 9 (depth 12) is the front of region 2 (D = 24): its step is exactly half a voxel.
     if (m == Method::Er || m == Method::ErFrontToBack)
       for (const auto& ss : f.plan.levels[2].slices)
-        if (ss.slice == 9) EXPECT_EQ(ss.step, num::kPositionOne / 2);
+        if (ss.slice == 9) { EXPECT_EQ(ss.step, num::kPositionOne / 2); }
     expectPositionsInRange(f);
     checkWithinBound("boundary e_z 3, eye x.5", f);
     if (m == Method::Er) expectFiniteReference(f, sc);
@@ -304,10 +304,10 @@ TEST(HardCases, OpacitySaturatesEarly) {
       const uint32_t a = c.golden.baseplane.rays[i][3];
       opaque += a == B;
       partial += a != 0 && a != B;
-      if (a == B) EXPECT_EQ(c.real.baseplane.rays[i].a, 1.0);
+      if (a == B) { EXPECT_EQ(c.real.baseplane.rays[i].a, 1.0); }
     }
     EXPECT_GT(opaque, int64_t(c.golden.baseplane.rays.size()) / 2) << ercube::methodName(m);
-    if (m == Method::Under || m == Method::Over) EXPECT_EQ(partial, 0) << ercube::methodName(m);
+    if (m == Method::Under || m == Method::Over) { EXPECT_EQ(partial, 0) << ercube::methodName(m); }
     if (m == Method::Er) erSamples = c.golden.counts.samples;
   }
   for (double et : {0.95, 1.0}) {
@@ -318,7 +318,7 @@ TEST(HardCases, OpacitySaturatesEarly) {
     const Checked c = checkWithinBound(fmt::format("alpha 1, et {}", et), f);
     EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples);
     EXPECT_LT(c.golden.counts.samples, erSamples / 4) << "early termination did not stop the opaque rays";
-    if (et < 1) EXPECT_EQ(c.undetermined, 0);
+    if (et < 1) { EXPECT_EQ(c.undetermined, 0); }
   }
 }
 

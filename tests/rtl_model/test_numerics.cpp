@@ -1,0 +1,88 @@
+// num::Divisor, the multiply-and-shift division of the hot loops, against the hardware division
+// it replaces: it must give the same integer for every dividend the datapath can produce.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "rtl_model/numerics.h"
+
+namespace num = ercube::num;
+
+namespace {
+
+// Dividends around the places a wrong magic number or shift would show first: 0, the multiples
+// of d and their neighbours, powers of two, and the top of the range.
+std::vector<int64_t> edgeDividends(int64_t d) {
+  std::vector<int64_t> n = {0, 1, 2, d - 1, d, d + 1, 2 * d - 1, 2 * d, std::numeric_limits<int64_t>::max(),
+                            std::numeric_limits<int64_t>::max() - 1};
+  for (int b = 1; b < 63; ++b) {
+    const int64_t p = int64_t{1} << b;
+    n.insert(n.end(), {p - 1, p, p + 1});
+  }
+  const int64_t top = std::numeric_limits<int64_t>::max() / d;
+  for (int64_t q : {top, top - 1, int64_t{1} << 20, int64_t{12345}})
+    if (q > 0 && q <= top) n.insert(n.end(), {q * d - 1, q * d, q * d + (q < top ? d - 1 : 0)});
+  return n;
+}
+
+void expectExact(int64_t d, const std::vector<int64_t>& dividends) {
+  const num::Divisor div(d);
+  ASSERT_EQ(div.value(), d);
+  for (int64_t n : dividends) {
+    if (n < 0) continue;
+    ASSERT_EQ(div.divide(n), n / d) << n << " / " << d;
+  }
+}
+
+}  // namespace
+
+// Every divisor the datapath uses at any width: 2^b - 1 (colour, alpha, buffer maxima), their
+// products (colour x alpha), and every d up to 70,000 besides.
+TEST(Divisor, EqualsDivisionForEveryDatapathDivisor) {
+  std::vector<int64_t> divisors;
+  for (int64_t d = 1; d <= 70000; ++d) divisors.push_back(d);
+  for (int a = 1; a <= 31; ++a)
+    for (int b = 1; b <= 31; ++b) divisors.push_back(num::unormMax(a) * num::unormMax(b));
+  for (int b = 1; b <= 61; ++b) divisors.insert(divisors.end(), {int64_t{1} << b, (int64_t{1} << b) - 1, (int64_t{1} << b) + 1});
+  divisors.insert(divisors.end(), {(int64_t{1} << 62) - 1, int64_t{1} << 62});  // the largest allowed
+  for (int64_t d : divisors) expectExact(d, edgeDividends(d));
+}
+
+TEST(Divisor, EqualsDivisionOnRandomOperands) {
+  std::mt19937_64 rng(20261214);
+  for (int i = 0; i < 20000; ++i) {
+    const int64_t d = int64_t(rng() >> (2 + rng() % 61)) + 1;  // 1 .. 2^62, every magnitude
+    std::vector<int64_t> n;
+    for (int k = 0; k < 50; ++k) n.push_back(int64_t(rng() >> (1 + rng() % 63)));
+    expectExact(d, n);
+  }
+}
+
+// scaleRound with a Divisor is scaleRound: on the datapath's own operands at the widest formats.
+TEST(Divisor, ScaleRoundIsUnchanged) {
+  std::mt19937_64 rng(7);
+  for (int c : {4, 8, 12, 16})
+    for (int a : {4, 8, 16})
+      for (int b : {8, 16, 24}) {
+        const int64_t C = num::unormMax(c), A = num::unormMax(a), B = num::unormMax(b);
+        const num::Divisor byC(C), byCA(C * A), byA(A), byB(B);
+        for (int i = 0; i < 2000; ++i) {
+          const int64_t x = int64_t(rng() % uint64_t(C + 1)), y = int64_t(rng() % uint64_t(A + 1)),
+                        r = int64_t(rng() % uint64_t(B + 1));
+          ASSERT_EQ(num::scaleRound(x, y, byC), num::scaleRound(x, y, C));
+          ASSERT_EQ(num::scaleRound(x, y * B, byCA), num::scaleRound(x, y * B, C * A));
+          ASSERT_EQ(num::scaleRound(r, A - y, byA), num::scaleRound(r, A - y, A));
+          ASSERT_EQ(num::scaleRound(r, B - r, byB), num::scaleRound(r, B - r, B));
+        }
+      }
+}
+
+TEST(Divisor, RefusesDivisorsOutsideItsRange) {
+  EXPECT_THROW(num::Divisor(0), std::invalid_argument);
+  EXPECT_THROW(num::Divisor(-3), std::invalid_argument);
+  EXPECT_THROW(num::Divisor((int64_t{1} << 62) + 1), std::invalid_argument);
+}
