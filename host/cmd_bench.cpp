@@ -280,11 +280,11 @@ void printTables(const std::vector<json>& rs) {
   for (const auto& r : rs) any |= r["kind"] == "render" && !r.contains("error");
   if (any) {
     std::printf("\ngolden model (ER, full Phong)\n");
-    std::printf("%-34s %7s %11s %9s %11s %9s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s", "M samples/s",
+    std::printf("%-42s %7s %11s %9s %11s %9s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s", "M samples/s",
                 "frame s", "peak MiB", "own MiB", "vol MiB", "vol+64", "checksum");
     for (const auto& r : rs) {
       if (r["kind"] != "render" || r.contains("error")) continue;
-      std::printf("%-34s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f %9.1f  %s\n", r["case"].get<std::string>().c_str(),
+      std::printf("%-42s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f %9.1f  %s\n", r["case"].get<std::string>().c_str(),
                   r["threads"].get<int>(), (long long)num(r, "samples"), num(r, "golden_s"), num(r, "samples_per_s") / 1e6,
                   num(r, "frame_s"), num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "volume_mib"), num(r, "memory_target_mib"),
                   r["checksum"].get<std::string>().c_str());
@@ -302,11 +302,11 @@ void printTables(const std::vector<json>& rs) {
       for (const json* r : v) {
         if ((*r)["threads"] == 1) continue;
         if (!header) {
-          std::printf("\nthreads: golden model speed-up against one thread\n%-20s %7s %11s %11s %9s  %s\n", "scene", "threads",
+          std::printf("\nthreads: golden model speed-up against one thread\n%-24s %7s %11s %11s %9s  %s\n", "scene", "threads",
                       "1-thread s", "threads s", "speed-up", "baseplane");
           header = true;
         }
-        std::printf("%-20s %7d %11.3f %11.3f %9.2f  %s\n", fmt::format("{} {}³", key.first, key.second).c_str(),
+        std::printf("%-24s %7d %11.3f %11.3f %9.2f  %s\n", fmt::format("{} {}³", key.first, key.second).c_str(),
                     (*r)["threads"].get<int>(), num(*one, "golden_s"), num(*r, "golden_s"),
                     num(*r, "golden_s") > 0 ? num(*one, "golden_s") / num(*r, "golden_s") : 0.0,
                     (*r)["checksum"] == (*one)["checksum"] ? "identical" : "DIFFERENT");

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 #include <glm/geometric.hpp>
 
@@ -12,33 +16,104 @@
 namespace ercube {
 namespace {
 
-// Runs fn(row, count) for rows lo..hi on up to `threads` threads, each with its own sample
-// counter. `work` (items in all rows) decides how many threads pay for their start-up: one per
-// kMinWorkPerThread items, so small slices stay on one thread.
+// A team of worker threads kept for a whole render. Each parallel step hands worker k one
+// contiguous block of rows and waits for all of them. Starting threads per step instead (twice a
+// slice) cost more than the second core gave back: every start maps a stack and every exit
+// unmaps it, with a TLB shoot-down across the cores, 2 N times a frame.
+class RowTeam {
+ public:
+  explicit RowTeam(int threads) : size_(std::max(1, threads)) {
+    for (int k = 1; k < size_; ++k) workers_.emplace_back([this, k] { work(k); });
+  }
+  ~RowTeam() {
+    {
+      std::lock_guard lock(mu_);
+      stop_ = true;
+      ++generation_;
+    }
+    wake_.notify_all();
+    for (auto& t : workers_) t.join();
+  }
+  RowTeam(const RowTeam&) = delete;
+  RowTeam& operator=(const RowTeam&) = delete;
+
+  int size() const { return size_; }
+
+  // Runs job(k) for k = 0 .. t-1 (t <= size()), k = 0 on the calling thread, and returns when all
+  // have finished.
+  void run(int t, const std::function<void(int)>& job) {
+    if (t <= 1) {
+      job(0);
+      return;
+    }
+    {
+      std::lock_guard lock(mu_);
+      job_ = &job;
+      active_ = t;
+      pending_ = t - 1;
+      ++generation_;
+    }
+    wake_.notify_all();
+    job(0);
+    std::unique_lock lock(mu_);
+    done_.wait(lock, [&] { return pending_ == 0; });
+  }
+
+ private:
+  void work(int k) {
+    uint64_t seen = 0;
+    for (;;) {
+      const std::function<void(int)>* job = nullptr;
+      {
+        std::unique_lock lock(mu_);
+        wake_.wait(lock, [&] { return generation_ != seen; });
+        seen = generation_;
+        if (stop_) return;
+        if (k >= active_) continue;  // not needed for this step
+        job = job_;
+      }
+      (*job)(k);
+      std::lock_guard lock(mu_);
+      if (--pending_ == 0) done_.notify_one();
+    }
+  }
+
+  const int size_;
+  std::vector<std::thread> workers_;
+  std::mutex mu_;
+  std::condition_variable wake_, done_;
+  const std::function<void(int)>* job_ = nullptr;
+  uint64_t generation_ = 0;
+  int active_ = 0, pending_ = 0;
+  bool stop_ = false;
+};
+
+// Runs fn(row, count) for rows lo..hi on up to team.size() threads, each with its own sample
+// counter and a contiguous block of rows. `work` (items in all rows) decides how many threads
+// are worth waking: one per kMinWorkPerThread items, so small slices stay on one thread. The
+// blocks depend only on the row range and the thread count, and each row is computed the same
+// way on any thread, so the output does not depend on the thread count.
 constexpr int64_t kMinWorkPerThread = 32768;
 
 template <class F>
-int64_t parallelRows(int lo, int hi, int threads, int64_t work, F&& fn) {
+int64_t parallelRows(RowTeam& team, int lo, int hi, int64_t work, F&& fn) {
   const int rows = hi - lo + 1;
   if (rows <= 0) return 0;
-  const int t = int(std::max<int64_t>(1, std::min<int64_t>({threads, rows / 4, work / kMinWorkPerThread})));
+  const int t = int(std::max<int64_t>(1, std::min<int64_t>({team.size(), rows / 4, work / kMinWorkPerThread})));
   if (t == 1) {
     int64_t count = 0;
     for (int n = lo; n <= hi; ++n) fn(n, count);
     return count;
   }
+  // Each thread counts locally: per-sample writes to a shared cache line (neighbouring counters,
+  // interleaved rows) would cost more than the thread gains.
   std::vector<int64_t> counts(t, 0);
-  std::vector<std::thread> pool;
-  for (int k = 0; k < t; ++k)
-    pool.emplace_back([&, k] {
-      // Each thread counts locally and a contiguous block of rows: per-sample writes to a shared
-      // cache line (neighbouring counters, interleaved rows) would cost more than the thread gains.
-      int64_t count = 0;
-      const int begin = lo + int(int64_t(rows) * k / t), end = lo + int(int64_t(rows) * (k + 1) / t);
-      for (int n = begin; n < end; ++n) fn(n, count);
-      counts[k] = count;
-    });
-  for (auto& th : pool) th.join();
+  team.run(t, [&](int k) {
+    int64_t count = 0;
+    const int begin = lo + int(int64_t(rows) * k / t), end = lo + int(int64_t(rows) * (k + 1) / t);
+    for (int n = begin; n < end; ++n) fn(n, count);
+    counts[size_t(k)] = count;
+  });
   int64_t total = 0;
   for (int64_t c : counts) total += c;
   return total;
@@ -57,8 +132,8 @@ struct Slab {
   }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
 
-  void fill(const SliceView& vol, int s, int threads) {
-    parallelRows(0, vol.dims.y - 1, threads, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
+  void fill(const SliceView& vol, int s, RowTeam& team) {
+    parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
   }
   void fillRow(const SliceView& vol, int s, int v) {
     for (int u = 0; u < vol.dims.x; ++u) {
@@ -273,11 +348,12 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   Slab slab(f.geometry.frame.dims);
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  RowTeam team(threads);
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
-    slab.fill(view, ss.slice, threads);
-    const int64_t taken = parallelRows(ss.n_lo, ss.n_hi, threads, ss.samples(), [&](int n, int64_t& count) {
+    slab.fill(view, ss.slice, team);
+    const int64_t taken = parallelRows(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, int64_t& count) {
       typename Arith::Sample s;
       for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
         Ray& ray = buf.at(m, n);
