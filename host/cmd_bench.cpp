@@ -32,10 +32,6 @@
 #include "host/interrupt.h"
 #include "host/run.h"
 
-#ifndef ERCUBE_SOURCE_DIR
-#define ERCUBE_SOURCE_DIR "."
-#endif
-
 namespace ercube {
 namespace {
 
@@ -61,10 +57,7 @@ struct Case {
   }
 };
 
-fs::path sourceRoot() {
-  if (fs::is_directory(fs::path("traces") / "scenes")) return fs::current_path();
-  return fs::path(ERCUBE_SOURCE_DIR);
-}
+fs::path sourceRoot() { return sourceTree(fs::path("traces") / "scenes"); }
 
 std::string vec3(double x, double y, double z) { return fmt::format("[{},{},{}]", x, y, z); }
 

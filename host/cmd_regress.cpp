@@ -19,19 +19,10 @@
 #include "host/image.h"
 #include "host/run.h"
 
-#ifndef ERCUBE_SOURCE_DIR
-#define ERCUBE_SOURCE_DIR "."
-#endif
-
 namespace ercube {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path defaultRoot() {
-  if (fs::is_directory(fs::path("traces") / "scenes" / "regress")) return fs::current_path();
-  return fs::path(ERCUBE_SOURCE_DIR);
-}
 
 // The recorded figures of one run. nlohmann::json keeps keys sorted: a stable order for diffs.
 nlohmann::json recordOf(const nlohmann::json& report) {
@@ -68,7 +59,7 @@ nlohmann::json readRecords(const fs::path& file, bool mayBeMissing) {
 }  // namespace
 
 int runRegress(const RegressArgs& args) {
-  const fs::path root = defaultRoot();
+  const fs::path root = sourceTree(fs::path("traces") / "scenes" / "regress");
   const fs::path scenes = args.scenes.empty() ? root / "traces" / "scenes" / "regress" : args.scenes;
   const fs::path recordsFile = args.records.empty() ? root / "traces" / "golden" / "records.json" : args.records;
   if (!fs::is_directory(scenes)) throw Error(fmt::format("{}: no such scene folder", scenes.string()), kExitNoInput);

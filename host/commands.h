@@ -71,6 +71,11 @@ struct DifftestArgs {
 };
 int runDifftest(const DifftestArgs& args);  // host/cmd_difftest.cpp
 
+// The folder that holds traces/: the working folder when `marker` (a folder under it) is there,
+// else the source tree ercube was built from (compiled in), so that `ercube regress` and
+// `ercube bench` find their scenes when run from anywhere.
+std::filesystem::path sourceTree(const std::filesystem::path& marker);  // host/source_tree.cpp
+
 struct BenchArgs {
   std::vector<int> sizes{64, 128, 256};  // --sizes: N of the N³ scenes (--scaling: the N table)
   bool sizes_given = false;
