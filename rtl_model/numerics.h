@@ -103,18 +103,20 @@ constexpr int64_t midpoint4(int64_t a, int64_t b, int64_t c, int64_t d) { return
 constexpr int shadingLutSize(int normal_bits) { return 1 + 6 * (1 << normal_bits) * (1 << normal_bits); }
 
 constexpr int shadingIndex(int64_t g0, int64_t g1, int64_t g2, int normal_bits) {
-  const int64_t g[3] = {g0, g1, g2};
-  const int64_t mag[3] = {g0 < 0 ? -g0 : g0, g1 < 0 ? -g1 : g1, g2 < 0 ? -g2 : g2};
-  int axis = 0;
-  if (mag[1] > mag[axis]) axis = 1;
-  if (mag[2] > mag[axis]) axis = 2;
-  const int64_t m = mag[axis];
+  // Scalars, not arrays indexed by the axis: gcc vectorised the array form through a stack copy
+  // that stalled store forwarding on every shaded sample.
+  const int64_t m0 = g0 < 0 ? -g0 : g0, m1 = g1 < 0 ? -g1 : g1, m2 = g2 < 0 ? -g2 : g2;
+  int axis = m1 > m0 ? 1 : 0;
+  if (m2 > (axis == 1 ? m1 : m0)) axis = 2;
+  const int64_t m = axis == 0 ? m0 : axis == 1 ? m1 : m2;
   if (m == 0) return 0;
+  const int64_t major = axis == 0 ? g0 : axis == 1 ? g1 : g2;
+  const int64_t a = axis == 0 ? g1 : axis == 1 ? g2 : g0;  // g[(axis + 1) % 3]
+  const int64_t b = axis == 0 ? g2 : axis == 1 ? g0 : g1;  // g[(axis + 2) % 3]
   const int64_t cells = int64_t{1} << normal_bits;
-  const int64_t a = g[(axis + 1) % 3], b = g[(axis + 2) % 3];
   const int64_t ia = ((a + m) * (cells - 1) + m) / (2 * m);
   const int64_t ib = ((b + m) * (cells - 1) + m) / (2 * m);
-  const int face = 2 * axis + (g[axis] < 0 ? 1 : 0);
+  const int face = 2 * axis + (major < 0 ? 1 : 0);
   return static_cast<int>(1 + (face * cells + ia) * cells + ib);
 }
 

@@ -86,3 +86,35 @@ TEST(Divisor, RefusesDivisorsOutsideItsRange) {
   EXPECT_THROW(num::Divisor(-3), std::invalid_argument);
   EXPECT_THROW(num::Divisor((int64_t{1} << 62) + 1), std::invalid_argument);
 }
+
+// shadingIndex against the cube-map rule of docs/numerics.md section 6 written out with arrays
+// (the form it had before it was rewritten with scalars for speed), on random gradients of
+// every magnitude a 16-bit datapath produces, with ties between components, and every normal_bits.
+TEST(ShadingIndex, MatchesTheCubeMapRule) {
+  auto rule = [](int64_t g0, int64_t g1, int64_t g2, int nb) {
+    const int64_t g[3] = {g0, g1, g2};
+    const int64_t mag[3] = {g0 < 0 ? -g0 : g0, g1 < 0 ? -g1 : g1, g2 < 0 ? -g2 : g2};
+    int axis = 0;
+    if (mag[1] > mag[axis]) axis = 1;
+    if (mag[2] > mag[axis]) axis = 2;
+    const int64_t m = mag[axis];
+    if (m == 0) return 0;
+    const int64_t cells = int64_t{1} << nb;
+    const int64_t a = g[(axis + 1) % 3], b = g[(axis + 2) % 3];
+    const int64_t ia = ((a + m) * (cells - 1) + m) / (2 * m), ib = ((b + m) * (cells - 1) + m) / (2 * m);
+    return int(1 + ((2 * axis + (g[axis] < 0 ? 1 : 0)) * cells + ia) * cells + ib);
+  };
+  std::mt19937_64 rng(99);
+  const int64_t lim = (int64_t{1} << 17) - 1;
+  for (int nb = 1; nb <= 8; ++nb)
+    for (int i = 0; i < 100000; ++i) {
+      const int shift = int(rng() % 18);  // every magnitude up to 2^17
+      auto draw = [&] { return (int64_t(rng() % uint64_t(2 * lim + 1)) - lim) >> shift; };
+      int64_t g[3] = {draw(), draw(), draw()};
+      if (i % 5 == 0) g[(i / 5) % 3] = g[(i / 5 + 1) % 3];             // equal components
+      if (i % 7 == 0) g[(i / 7) % 3] = -g[(i / 7 + 2) % 3];            // equal magnitudes, other sign
+      if (i % 11 == 0) g[i % 3] = 0;
+      ASSERT_EQ(num::shadingIndex(g[0], g[1], g[2], nb), rule(g[0], g[1], g[2], nb)) << g[0] << " " << g[1] << " " << g[2];
+    }
+  EXPECT_EQ(num::shadingIndex(0, 0, 0, 5), 0);
+}
