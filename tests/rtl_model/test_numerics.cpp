@@ -17,8 +17,9 @@ namespace {
 // Dividends around the places a wrong magic number or shift would show first: 0, the multiples
 // of d and their neighbours, powers of two, and the top of the range.
 std::vector<int64_t> edgeDividends(int64_t d) {
-  std::vector<int64_t> n = {0, 1, 2, d - 1, d, d + 1, 2 * d - 1, 2 * d, std::numeric_limits<int64_t>::max(),
+  std::vector<int64_t> n = {0, 1, 2, d - 1, d, d + 1, std::numeric_limits<int64_t>::max(),
                             std::numeric_limits<int64_t>::max() - 1};
+  if (d <= std::numeric_limits<int64_t>::max() / 2) n.insert(n.end(), {2 * d - 1, 2 * d});
   for (int b = 1; b < 63; ++b) {
     const int64_t p = int64_t{1} << b;
     n.insert(n.end(), {p - 1, p, p + 1});
