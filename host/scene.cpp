@@ -274,8 +274,10 @@ void validate(Scene& s) {
       throw Error(fmt::format("{}: volume.file: {}: no such file or folder", originOf(s.source, "volume.file"), oneLine(s.volume.file.string())), kExitNoInput);
     s.volume.generator.clear();
   }
+  // The defaults name a generator, so both are empty only when a layer set volume.generator to
+  // "": that layer takes the blame (found by fuzz_scene, corpus/fuzz_scene/override-empty-generator).
   if (s.volume.generator.empty() && s.volume.file.empty())
-    fail(s.source, "volume", "expected volume.generator or volume.file");
+    fail(s.source, "volume.generator", "expected checker, neuron, impulse or sphere (or a volume.file), got an empty string");
   if (!s.volume.generator.empty()) {
     const std::vector<std::string> names(std::begin(kVolumeGenerators), std::end(kVolumeGenerators));
     if (std::find(names.begin(), names.end(), s.volume.generator) == names.end())

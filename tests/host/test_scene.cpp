@@ -294,6 +294,9 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
   expectSceneError(write("a.toml", "[arch]\nfifo_depth = 1\n"), {"arch.pes=4"}, {"a.toml: arch.fifo_depth"});
   // A quoted key may hold ':' (corpus/fuzz_scene/override-arch-key-with-colon).
   expectSceneError({}, {"arch.p!1979-05-27T07:32:00Zs=8"}, {"-p arch.p!1979-05-27T07:32:00Zs=8: arch.p!1979-05-27T07:32:00Zs: unknown key"});
+  // An empty generator with no file was blamed on "<default>: volume" (corpus/fuzz_scene/override-empty-generator).
+  expectSceneError({}, {"camera.fov_deg=90", "volume.generator="}, {"-p volume.generator=: volume.generator: expected checker", "empty string"});
+  expectSceneError(write("e.toml", "[volume]\ngenerator = \"\"\n"), {}, {"e.toml: volume.generator: expected checker"});
 }
 
 // Found by fuzz_scene (corpus/fuzz_scene/override-with-newlines): a -p argument holding newlines
