@@ -99,14 +99,6 @@ Case makeCase(const std::string& kind, const std::string& group, const std::stri
   return c;
 }
 
-uint64_t fnv(uint64_t h, int64_t v) {
-  for (int b = 0; b < 4; ++b) {
-    h ^= uint64_t(v >> (8 * b)) & 0xFF;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 // The child's work: one case, its figures as JSON.
 json runCase(const Case& c) {
   std::vector<std::string> overrides = c.overrides;
@@ -122,10 +114,7 @@ json runCase(const Case& c) {
     j["samples"] = r->golden.counts.samples;
     j["volume_bytes"] = r->volume.voxels.size() * sizeof(uint16_t);
     j["volume_dims"] = {r->volume.size.x, r->volume.size.y, r->volume.size.z};
-    uint64_t h = 1469598103934665603ull;
-    for (const auto& ray : r->golden.baseplane.rays)
-      for (uint32_t v : ray) h = fnv(h, v);
-    j["checksum"] = fmt::format("{:016x}", h);
+    j["checksum"] = baseplaneChecksum(r->golden.baseplane.rays);
   } else {
     SimOptions options;
     auto s = simulateScene(scene, options);

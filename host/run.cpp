@@ -72,17 +72,6 @@ nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImag
                      compareImages(image, ref.image, halfMask(ref, slices, false)));
 }
 
-std::string baseplaneChecksum(const std::vector<rtl::RayValue>& rays) {
-  uint64_t h = 1469598103934665603ull;
-  for (const auto& r : rays)
-    for (int64_t v : r)
-      for (int b = 0; b < 4; ++b) {
-        h ^= uint64_t(v >> (8 * b)) & 0xFF;
-        h *= 1099511628211ull;
-      }
-  return fmt::format("{:016x}", h);
-}
-
 std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   auto r = std::make_unique<RenderOutcome>();
   r->scene = scene;

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imagebuf.h>
 
@@ -58,6 +59,19 @@ void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out);
 nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImage& ref, int slices);
 
 // FNV-1a over the baseplane's codes: the regression records' checksum.
-std::string baseplaneChecksum(const std::vector<rtl::RayValue>& rays);
+// FNV-1a over the low four bytes of every channel code, taken by shifts: independent of byte order
+// and of the integer type holding the codes, so the golden model's rays (FixedRay) and the
+// array's (rtl::RayValue) give the same checksum for the same codes.
+template <class Ray>
+std::string baseplaneChecksum(const std::vector<Ray>& rays) {
+  uint64_t h = 1469598103934665603ull;
+  for (const auto& r : rays)
+    for (const auto code : r)
+      for (int b = 0; b < 4; ++b) {
+        h ^= uint64_t(int64_t(code) >> (8 * b)) & 0xFF;
+        h *= 1099511628211ull;
+      }
+  return fmt::format("{:016x}", h);
+}
 
 }  // namespace ercube

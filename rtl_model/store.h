@@ -45,7 +45,8 @@ class BufferStats {
 // An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
 // insert and erase an entry per sample, which node-based maps make slow. Key and value share one
 // slot, and an empty slot holds kEmptyKey, so a lookup touches one cache line, not three (the
-// compositing buffer's lookups were the array's largest hot spot, docs/performance.md).
+// compositing buffer's lookups are the array's largest hot spot; the change measured within
+// noise, docs/performance.md).
 template <class V>
 class FlatMap {
  public:
