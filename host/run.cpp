@@ -13,9 +13,14 @@
 #include "host/novins.h"
 #include "host/report.h"
 #include "host/sim_setup.h"
+#include "rtl_model/storage.h"
 
 namespace ercube {
 namespace {
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
 
 // Pixels whose reference contribution lies mostly in the front (or rear) half of the volume.
 std::vector<bool> halfMask(const ReferenceImage& ref, int slices, bool front) {
@@ -41,9 +46,60 @@ std::map<std::string, uint64_t> sumOverPes(const sim::Stats& stats, std::map<int
   return sums;
 }
 
-bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+// Every storage element of a PE ("<stage>.<name>", from its peak_bytes counter) with its peak
+// bytes on the busiest PE, and the two LUTs.
+nlohmann::json storagePerPe(const sim::Stats& stats, uint64_t lutBytes) {
+  static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*)\.peak_bytes)");
+  std::map<std::string, uint64_t> peak;
+  for (const auto& [name, c] : stats.counters()) {
+    std::smatch m;
+    if (std::regex_match(name, m, re)) peak[m[2]] = std::max(peak[m[2]], c.value());
+  }
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [name, b] : peak) j[name] = b;
+  j["luts"] = lutBytes;
+  return j;
 }
+
+// Link traffic per direction of every PE: the busiest link's words, its average words a cycle,
+// and the message sizes.
+nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& arch) {
+  uint64_t busiest = 0;
+  std::string which;
+  for (const auto& [name, c] : run.stats.counters())
+    if ((endsWith(name, ".link.words_right") || endsWith(name, ".link.words_left")) && c.value() >= busiest) {
+      busiest = c.value();
+      which = name.substr(0, name.size() - 6);
+    }
+  const auto& f = run.message_format;
+  return {{"busiest", which},
+          {"busiest_words", busiest},
+          {"busiest_words_per_cycle", run.cycles_render ? double(busiest) / double(run.cycles_render) : 0.0},
+          {"busiest_utilisation", run.cycles_render ? double(busiest) / (double(run.cycles_render) * arch.link_width) : 0.0},
+          {"width_words", arch.link_width},
+          {"word_bits", arch.link_word_bits},
+          {"message_bits", {{"density", f.bits[0]}, {"record", f.bits[1]}, {"ray", f.bits[2]}, {"contribution", f.bits[3]}, {"token", f.bits[4]}}}};
+}
+
+}  // namespace
+
+// A memory given fewer entries than the frame needs is refused before the run: one line naming
+// the memory, the PE, the entries needed and the capacity (exit 65).
+void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source) {
+  const rtl::Control control(program, arch.pes);
+  const rtl::MemoryEntries& e = arch.entries;
+  for (const rtl::StorageNeed& n : rtl::storageNeeds(control, arch.slice_lead)) {
+    const uint64_t given = n.memory == "voxel_fifo" ? e.voxel_fifo
+                           : n.memory == "composite_buffer" ? e.composite_buffer
+                           : n.memory == "accumulators" ? e.accumulators
+                                                        : e.readout;
+    if (given == 0 || given >= n.entries) continue;
+    throw Error(fmt::format("{}: arch.{}_entries: pe[{}] needs {} entries for this frame, the capacity is {} (use \"auto\" "
+                            "or at least {})", source, n.memory, n.pe, n.entries, given, n.entries));
+  }
+}
+
+namespace {
 
 std::string csvOf(const nlohmann::json& j, const std::string& prefix = "") {
   std::string out;
@@ -169,6 +225,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const FrameSetup& frame = g.frame;
 
   const rtl::Program program = arrayProgram(frame);
+  checkStorage(program, arch, scene.source);
   rtl::Array array(program, arch, rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes));
   const bool tty = options.progress && isatty(fileno(stderr));
   s->run = array.run(options.waveform, options.fault, sim::kNever, [&](sim::Cycle c) {
@@ -214,10 +271,14 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   if (!run.fault.empty()) report["fault_injected"] = run.fault;
   report["pes"] = arch.pes;
   report["cycles"] = run.cycles;
+  report["cycles_load"] = run.cycles_load;
+  report["cycles_render"] = run.cycles_render;
+  report["cycles_readout"] = run.cycles_readout;
   const uint64_t samples = sum("interp.samples");
   report["samples"] = samples;
-  report["samples_per_pe_cycle"] = run.cycles ? double(samples) / (double(arch.pes) * run.cycles) : 0.0;
-  report["cycles_over_samples_per_pe"] = samples ? double(run.cycles) * arch.pes / double(samples) : 0.0;
+  // Efficiency figures are of the render: the load and readout do not depend on the method.
+  report["samples_per_pe_cycle"] = run.cycles_render ? double(samples) / (double(arch.pes) * run.cycles_render) : 0.0;
+  report["cycles_over_samples_per_pe"] = samples ? double(run.cycles_render) * arch.pes / double(samples) : 0.0;
   {
     // Cycles spent in each region (front to back), from when the last PE finished each level.
     nlohmann::json perRegion = nlohmann::json::array();
@@ -231,7 +292,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   }
   nlohmann::json util = nlohmann::json::object(), stalls = nlohmann::json::object();
   for (const std::string st : {"memory", "fetch", "gradient", "interp", "classify", "shade", "composite", "merge", "link", "readout"}) {
-    util[st] = run.cycles ? double(sum(st + ".busy")) / (double(arch.pes) * run.cycles) : 0.0;
+    util[st] = run.cycles_render ? double(sum(st + ".busy")) / (double(arch.pes) * run.cycles_render) : 0.0;
     const std::string prefix = st + ".stall.";
     for (const auto& [name, v] : sums)
       if (name.rfind(prefix, 0) == 0 && v > 0) stalls[st + "." + name.substr(prefix.size())] = v;
@@ -240,8 +301,10 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["stall_cycles"] = stalls;
   report["voxel_reads"] = sum("memory.reads");
   report["link_words"] = {{"right", sum("link.words_right")}, {"left", sum("link.words_left")}};
+  report["link_bits"] = {{"right", sum("link.bits_right")}, {"left", sum("link.bits_left")}};
   report["link_relays"] = sum("link.relayed");
   report["ray_hops"] = sum("composite.ray_hops");
+  report["link"] = linkReport(run, arch);
   uint64_t reads = 0, writes = 0;
   for (const auto& [name, v] : sums) {
     if (name == "memory.reads") continue;
@@ -250,14 +313,16 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   }
   report["buffer_reads"] = reads;
   report["buffer_writes"] = writes;
-  const uint64_t memWords = uint64_t(arch.pes) * rtl::skewedModuleWords(g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
-  uint64_t regWords = 0;
-  for (const auto& l : program.levels) regWords += 4 + 7 * l.slices.size();
+  report["host_io_words"] = run.host_words_load + run.host_words_readout;
+  report["host_io"] = {{"words_load", run.host_words_load}, {"words_readout", run.host_words_readout},
+                       {"words_per_cycle", arch.host_words_per_cycle}};
   const uint64_t lutWords = 4 * program.classification.size() + 2 * program.shading.size();
-  report["host_io_words"] = memWords + uint64_t(arch.pes) * (lutWords + regWords) + 4 * uint64_t(run.width) * run.height;
+  report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
   uint64_t peak = 0;
-  for (const auto& [pe, b] : peakBytes) peak = std::max(peak, b);
-  report["peak_buffer_bytes_per_pe"] = peak + 2 * lutWords;  // the buffers plus the two LUTs
+  for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();
+  report["peak_buffer_bytes_per_pe"] = peak;
+  report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo}, {"composite_buffer", run.entries.composite_buffer},
+                              {"accumulators", run.entries.accumulators}, {"readout", run.entries.readout}};
   report["sim_seconds"] = run.sim_seconds;
   report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles) / run.sim_seconds : 0.0;
   report["golden_seconds"] = g.golden.counts.seconds;

@@ -53,6 +53,8 @@ struct SimOutcome {
 
 // Programs the array from the scene, runs it and the golden model, and compares them.
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options);
+// Refuses (Error, exit 65) a frame whose memories have fewer entries than it needs.
+void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source);
 void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out);
 
 // The error object of a report: image against reference, whole and per half of the volume.

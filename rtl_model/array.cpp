@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "rtl_model/skew.h"
+#include "rtl_model/storage.h"
 
 namespace ercube::rtl {
 
@@ -21,6 +22,7 @@ std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxel
 Array::Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory)
     : program_(program), arch_(arch), control_(program, arch.pes) {
   if (arch.pes < 1 || arch.pes > 1024) throw std::invalid_argument("arch.pes: expected 1 .. 1024");
+  arch_.entries = resolveEntries(arch.entries, storageNeeds(control_, arch.slice_lead));
   top_ = std::make_unique<sim::Module>(sim_, "array");
   for (int k = 0; k < arch.pes; ++k) {
     pes_.push_back(std::make_unique<ProcessingElement>(*top_, k, control_, arch_));
@@ -40,6 +42,18 @@ Array::Array(const Program& program, const ArchParams& arch, std::vector<std::ve
 }
 
 Array::~Array() = default;
+
+// 16-bit words: voxels one each; LUT entries their fields; registers as the host writes them
+// (a level's ray window 4 words, a slice's index and window 5 and its Q47.16 origin and step 4
+// each, the datapath widths and flags 8).
+uint64_t Array::hostLoadWords() const {
+  uint64_t words = 0;
+  for (const auto& pe : pes_) words += pe->memory.words.size();
+  words += 4 * uint64_t(program_.classification.size()) + 2 * uint64_t(program_.shading.size());
+  words += 8;
+  for (const LevelRegs& l : program_.levels) words += 4 + 17 * uint64_t(l.slices.size());
+  return words;
+}
 
 ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
                        std::function<void(sim::Cycle)> progress) {
@@ -99,9 +113,13 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
           });
       }
   }
+  // Host interface, in: every PE's memory image, then the LUTs and the register file, which one
+  // bus write delivers to every PE (docs/architecture.md, "Host interface").
+  result.host_words_load = hostLoadWords();
+  result.cycles_load = (result.host_words_load + arch_.host_words_per_cycle - 1) / arch_.host_words_per_cycle;
   const auto t0 = std::chrono::steady_clock::now();
   size_t firstUnfinished = 0;
-  result.cycles = sim_.runUntil([&] {
+  result.cycles_render = sim_.runUntil([&] {
     if (progress && (sim_.now() & 0xFFFF) == 0) progress(sim_.now());
     while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
     return firstUnfinished == pes_.size();
@@ -111,14 +129,16 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   if (firstUnfinished != pes_.size()) {
     std::ostringstream os;
     const auto& pe = *pes_[firstUnfinished];
-    if (maxCycles != sim::kNever && result.cycles >= maxCycles) os << "array ran " << result.cycles << " cycles";
+    if (maxCycles != sim::kNever && result.cycles_render >= maxCycles) os << "array ran " << result.cycles_render << " cycles";
     else os << "array deadlocked (every module waits, nothing is in flight)";
     os << " before pe[" << firstUnfinished << "] finished ("
        << pe.fetch.state() << "; " << pe.gradient.state() << "; " << pe.interp.state() << "; " << pe.composite.state()
        << "; " << pe.merge.state() << ")";
     throw std::runtime_error(os.str());
   }
-  // Host interface: read the baseplane out of every PE.
+  for (auto& pe : pes_) pe->settle(sim_.now());
+  // Host interface, out: read the baseplane out of every PE, a ray's four channels each.
+  const uint64_t wordsPerRay = 4 * uint64_t((program_.datapath.buffer_bits + 15) / 16);
   const LevelRegs& front = program_.levels.front();
   result.width = std::max(0, front.m_hi - front.m_lo + 1);
   result.height = std::max(0, front.n_hi - front.n_lo + 1);
@@ -131,7 +151,12 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
       const size_t i = size_t(n - front.n_lo) * result.width + (m - front.m_lo);
       result.baseplane[i] = v;
       result.baseplane_pe[i] = int16_t(pe->index);
+      result.host_words_readout += wordsPerRay;
     });
+  result.cycles_readout = (result.host_words_readout + arch_.host_words_per_cycle - 1) / arch_.host_words_per_cycle;
+  result.cycles = result.cycles_load + result.cycles_render + result.cycles_readout;
+  result.entries = arch_.entries;
+  result.message_format = messageFormat(program_, arch_.pes);
   result.level_end.assign(size_t(program_.levelCount()), 0);
   for (auto& pe : pes_)
     for (size_t i = 0; i < result.level_end.size(); ++i)

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "rtl_model/control.h"
+#include "rtl_model/messages.h"
 #include "rtl_model/params.h"
 #include "rtl_model/pe.h"
 #include "rtl_model/program.h"
@@ -35,7 +36,13 @@ struct ArrayResult {
   int width = 0, height = 0;          // baseplane rays (front level range)
   std::vector<RayValue> baseplane;    // row-major from ray (m_lo, n_lo)
   std::vector<int16_t> baseplane_pe;  // the PE each ray was read from (-1: none, an empty ray)
-  sim::Cycle cycles = 0;
+  sim::Cycle cycles = 0;               // the frame: load + render + readout (they do not overlap)
+  sim::Cycle cycles_load = 0;          // volume, tables and registers over the host interface
+  sim::Cycle cycles_render = 0;        // the PEs, from the first fetch to the last baseplane write
+  sim::Cycle cycles_readout = 0;       // the baseplane over the host interface
+  uint64_t host_words_load = 0, host_words_readout = 0;  // 16-bit words moved each way
+  MemoryEntries entries;               // the capacities the memories had ("auto" resolved)
+  MessageFormat message_format;        // link message sizes of the frame
   double sim_seconds = 0;
   std::string fault;                  // what was flipped, if anything
   sim::Stats stats;                   // every counter of the run
@@ -53,9 +60,12 @@ class Array {
                   sim::Cycle maxCycles = sim::kNever, std::function<void(sim::Cycle)> progress = {});
 
   int pes() const { return int(pes_.size()); }
+  const ArchParams& arch() const { return arch_; }  // with the memories' entries resolved
   sim::Simulator& simulator() { return sim_; }
 
  private:
+  uint64_t hostLoadWords() const;
+
   const Program& program_;
   ArchParams arch_;
   Control control_;

@@ -7,14 +7,12 @@
 
 namespace ercube::rtl {
 
-namespace {
-constexpr size_t kOutboxLimit = 8;  // entries waiting for an output before the stage stalls
-}
-
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
-      buffer_(*this, "buffer", 8),
+      buffer_(*this, "buffer", 8, params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
+      toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
+      loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
       hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),
       outStall_(stallCause("out_full")), composited_(counter("samples")), hops_(counter("ray_hops")) {
   const int L = control.program().levelCount();
@@ -23,24 +21,29 @@ Composite::Composite(sim::Module& parent, const std::string& name, const Control
 }
 
 void Composite::sendContribution(int phase, int level, int m, int n, const RayValue& value) {
-  Message c;
-  c.kind = MsgKind::Contribution;
-  c.src = int16_t(pe_);
-  c.dst = int16_t(control_.anchorPe(level, m, n));
-  c.level = phase;
-  c.a = m;
-  c.b = n;
-  c.value = value;
-  (c.dst == pe_ ? toMerge_ : toLink_).push_back(c);
+  Outgoing& o = retiring_[retiringCount_++];
+  o.final = false;
+  o.msg = Message{};
+  o.msg.kind = MsgKind::Contribution;
+  o.msg.src = int16_t(pe_);
+  o.msg.dst = int16_t(control_.anchorPe(level, m, n));
+  o.msg.level = phase;
+  o.msg.a = m;
+  o.msg.b = n;
+  o.msg.value = value;
 }
 
 // §2.3: back to front, a ray adds its value with Bartlett weights to the up to 2 x 2 parents
 // whose 3 x 3 footprints hold it; front to back it hands its value to the 3 x 3 children it
-// interpolates (each child divides by its own number of parents, docs/architecture.md).
+// interpolates (each child divides by its own number of parents, docs/architecture.md). The
+// contributions wait in `retiring_` and enter the outboxes as they have room.
 void Composite::retire(int level, int m, int n, const RayValue& value) {
+  retiringCount_ = retiringPos_ = 0;
   const int phase = control_.phaseAfterLevel(level);
   if (phase < 0) {
-    toReadout_.push_back({false, m, n, value});
+    Outgoing& o = retiring_[retiringCount_++];
+    o.final = true;
+    o.word = {false, m, n, value};
     return;
   }
   const Control::Phase ph = control_.phase(phase);
@@ -62,113 +65,192 @@ void Composite::retire(int level, int m, int n, const RayValue& value) {
     }
 }
 
-// The rays of `level` still in the buffer were never sampled by it: retire them, then the token.
-void Composite::endLevel(int level) {
-  std::vector<std::pair<uint64_t, RayValue>> holding;
-  buffer_.forEach([&](uint64_t key, const RayValue& v) {
-    if (int(key >> 48) == level) holding.emplace_back(key, v);
+// Moves the retirement's words into their outboxes while they have room; true when all are in.
+bool Composite::drainRetirement() {
+  while (retiringPos_ < retiringCount_) {
+    const Outgoing& o = retiring_[retiringPos_];
+    if (o.final) {
+      if (toReadout_.full()) return false;
+      toReadout_.push(o.word);
+    } else {
+      auto& box = o.msg.dst == pe_ ? toMerge_ : toLink_;
+      if (box.full()) return false;
+      box.push(o.msg);
+    }
+    ++retiringPos_;
+  }
+  retiringCount_ = retiringPos_ = 0;
+  return true;
+}
+
+// The end-of-level marker: the rays of `level` still in the buffer were never sampled by it.
+// The stage walks them in address order, one buffer read a cycle (stepLevelEnd).
+void Composite::beginLevelEnd(int level) {
+  endingLevel_ = level;
+  endingKeys_.clear();
+  endingPos_ = 0;
+  buffer_.forEach([&](uint64_t key, const RayValue&) {
+    if (int(key >> 48) == level) endingKeys_.push_back(key);
   });
-  std::sort(holding.begin(), holding.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  for (const auto& [key, v] : holding) {
+  std::sort(endingKeys_.begin(), endingKeys_.end());
+}
+
+// One step of the walk; true when the level is over. `blocked` names what held it up.
+bool Composite::stepLevelEnd(int& blocked) {
+  if (!drainRetirement()) { blocked = outStall_; return false; }
+  if (endingPos_ < endingKeys_.size()) {
+    if (!ports_.canRead(now())) return false;
+    ports_.read(now());
     RayValue taken;
+    const uint64_t key = endingKeys_[endingPos_++];
     buffer_.take(key, taken);
     const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
-    retire(level, m, n, taken);
+    retire(endingLevel_, m, n, taken);
+    if (!drainRetirement()) blocked = outStall_;
+    return false;
   }
-  const int phase = control_.phaseAfterLevel(level);
+  // Then this PE's barrier token for the phase, on the same routes as its contributions.
+  const int phase = control_.phaseAfterLevel(endingLevel_);
+  const int next = endingLevel_ + (control_.program().backToFront() ? -1 : 1);
+  const bool last = next < 0 || next >= control_.program().levelCount();
+  const bool needLink = phase >= 0 && control_.pes() > 1;
+  if ((phase >= 0 && toMerge_.full()) || (needLink && toLink_.full()) || (last && toReadout_.full())) {
+    blocked = outStall_;
+    return false;
+  }
   if (phase >= 0) {
     Message token;
     token.kind = MsgKind::Token;
     token.src = token.dst = int16_t(pe_);
     token.level = phase;
-    toMerge_.push_back(token);
-    if (control_.pes() > 1) toLink_.push_back(token);
+    toMerge_.push(token);
+    if (needLink) toLink_.push(token);
   }
+  finishLevel(endingLevel_);
+  return true;
+}
+
+void Composite::finishLevel(int level) {
   levelEnd_[level] = now();
   const int L = control_.program().levelCount();
   const int next = control_.program().backToFront() ? level - 1 : level + 1;
   if (next < 0 || next >= L) {
     finished_ = true;
-    toReadout_.push_back({true, 0, 0, {0, 0, 0, 0}});
+    toReadout_.push({true, 0, 0, {0, 0, 0, 0}});
   }
   currentLevel_ = next;
+  endingLevel_ = -1;
 }
 
 bool Composite::flushOutputs() {
   bool moved = false;
-  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.front()); toLink_.pop_front(); moved = true; }
-  while (!toMerge_.empty() && to_merge.canPush()) { to_merge.push(toMerge_.front()); toMerge_.pop_front(); moved = true; }
-  while (!loop_.empty() && loop_out.canPush()) { loop_out.push(loop_.front()); loop_.pop_front(); moved = true; }
-  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.front()); toReadout_.pop_front(); moved = true; }
+  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.pop()); moved = true; }
+  while (!toMerge_.empty() && to_merge.canPush()) { to_merge.push(toMerge_.pop()); moved = true; }
+  while (!loop_.empty() && loop_out.canPush()) { loop_out.push(loop_.pop()); moved = true; }
+  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.pop()); moved = true; }
   return moved;
+}
+
+// Arriving rays and deposits are buffer writes: as many a cycle as the write ports allow, the
+// stage's own loop first. Deposit markers write nothing.
+void Composite::acceptInputs(bool& worked) {
+  const sim::Cycle t = now();
+  while (loop_in.canPop() && ports_.canWrite(t)) {
+    const Message r = loop_in.pop();
+    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
+    ports_.write(t);
+    worked = true;
+  }
+  while (rays.canPop() && ports_.canWrite(t)) {
+    const Message r = rays.pop();
+    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
+    ports_.write(t);
+    worked = true;
+  }
+  while (deposits.canPop()) {
+    const Deposit& d = deposits.peek();
+    if (d.marker) {
+      readyLevel_ = d.level;
+    } else {
+      if (!ports_.canWrite(t)) break;
+      buffer_.put(rayKey(d.level, d.m, d.n), d.value);
+      ports_.write(t);
+    }
+    deposits.pop();
+    worked = true;
+  }
+}
+
+// Over (back to front) or under (front to back, with early ray termination), at buffer
+// precision (docs/numerics.md).
+void Composite::composite(const SampleToken& s, RayValue& ray) const {
+  const Program& p = control_.program();
+  const num::Datapath& dp = p.datapath;
+  const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
+  if (p.backToFront()) {
+    const int64_t a = s.rgba[3];
+    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, s.colour[k] + num::scaleRound(ray[k], ma - a, byA_));
+  } else if (!(p.opaque_code > 0 && ray[3] >= p.opaque_code)) {
+    const int64_t transparency = mb - ray[3];
+    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(s.colour[k], transparency, byB_));
+  }
 }
 
 void Composite::evaluate(sim::Cycle) {
   bool worked = false;
-  while (rays.canPop()) {
-    const Message r = rays.pop();
-    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
-    worked = true;
-  }
-  while (loop_in.canPop()) {
-    const Message r = loop_in.pop();
-    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
-    worked = true;
-  }
-  while (deposits.canPop()) {
-    const Deposit d = deposits.pop();
-    if (d.marker) readyLevel_ = d.level;
-    else buffer_.put(rayKey(d.level, d.m, d.n), d.value);
-    worked = true;
-  }
+  acceptInputs(worked);
   bool flushed = flushOutputs();
   worked |= flushed;
   const Program& p = control_.program();
-  const num::Datapath& dp = p.datapath;
-  const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
   int blocked = -1;
-  for (unsigned done = 0; done < params_.throughput && samples.canPop();) {
-    const size_t waiting = toLink_.size() + toMerge_.size() + loop_.size() + toReadout_.size();
-    if (waiting >= kOutboxLimit) { blocked = outStall_; break; }
+  for (unsigned done = 0; done < params_.throughput;) {
+    if (endingLevel_ >= 0) {
+      const size_t before = endingPos_;
+      if (stepLevelEnd(blocked)) { worked = true; ++done; continue; }
+      worked |= endingPos_ != before;
+      break;
+    }
+    if (!drainRetirement()) { blocked = outStall_; break; }
+    if (!samples.canPop()) break;
     const SampleToken& s = samples.peek();
     // A level starts once its merged or split rays are all in (the first level has none); the
     // end-of-level marker waits too, since it retires the rays the level never sampled.
     if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
     if (s.marker) {
-      endLevel(s.level);
+      beginLevelEnd(s.level);
       samples.pop();
       worked = true;
-      ++done;
       continue;
     }
+    // Where the ray goes next, to check its outbox before the read-modify-write.
+    const int next = control_.nextSample(s.level, s.index, s.m, s.n);
+    const int dst = next >= 0 ? control_.samplePe(p.levels[s.level].slices[next], s.m, s.n) : -1;
+    sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
+    if (box && box->full()) { blocked = box->fullCause(); break; }
+    if (!ports_.canRead(now())) break;
     const uint64_t key = rayKey(s.level, s.m, s.n);
     RayValue ray{0, 0, 0, 0};
     if (!buffer_.take(key, ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
       blocked = hazardStall_;  // the ray's previous update is still on its way
       break;
     }
-    if (p.backToFront()) {
-      const int64_t a = s.rgba[3];
-      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, s.colour[k] + num::scaleRound(ray[k], ma - a, byA_));
-    } else if (!(p.opaque_code > 0 && ray[3] >= p.opaque_code)) {
-      const int64_t transparency = mb - ray[3];
-      for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(s.colour[k], transparency, byB_));
-    }
+    ports_.read(now());
+    composite(s, ray);
     composited_.add();
-    const int next = control_.nextSample(s.level, s.index, s.m, s.n);
-    if (next >= 0) {
+    if (box) {
       Message st;
       st.kind = MsgKind::RayState;
       st.src = int16_t(pe_);
-      st.dst = int16_t(control_.samplePe(p.levels[s.level].slices[next], s.m, s.n));
+      st.dst = int16_t(dst);
       st.level = s.level;
       st.a = s.m;
       st.b = s.n;
       st.value = ray;
-      if (st.dst == pe_) loop_.push_back(st);
-      else { toLink_.push_back(st); hops_.add(); }
+      box->push(st);
+      if (dst != pe_) hops_.add();
     } else {
       retire(s.level, s.m, s.n, ray);
+      drainRetirement();
     }
     samples.pop();
     worked = true;
@@ -178,9 +260,14 @@ void Composite::evaluate(sim::Cycle) {
   worked |= flushed;
   if (worked) busy();
   // Sleep only when nothing can change before an input arrives or a full output drains: with
-  // words still waiting for an output that merely reached its per-cycle width, stay awake.
+  // words still waiting for an output that merely reached its per-cycle width, or inputs behind
+  // a used port, or a level end in progress, stay awake.
   const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
-  if (blocked >= 0) {
+  const bool inputsWaiting = loop_in.visible() > 0 || rays.visible() > 0 || deposits.visible() > 0;
+  const bool walking = endingLevel_ >= 0 && blocked < 0;
+  if (inputsWaiting || walking) {
+    if (blocked >= 0) stall(blocked);
+  } else if (blocked >= 0) {
     if (outputsEmpty || !flushed) sleepStalled(blocked);
     else stall(blocked);
   } else if (!worked) {

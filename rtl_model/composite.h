@@ -7,13 +7,14 @@
 // accumulators (§2.3) or, on the front level, into the baseplane readout. A sample whose ray has
 // not arrived yet stalls (the read-modify-write hazard). At the end of a level the rays the
 // level never sampled are retired too, and this PE's barrier token follows them.
-#include <deque>
+#include <array>
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
 #include "rtl_model/numerics.h"
 #include "rtl_model/store.h"
 #include "sim/kernel.h"
+#include "sim/queue.h"
 
 namespace ercube::rtl {
 
@@ -21,6 +22,9 @@ class Composite : public sim::Module {
  public:
   struct Params {
     unsigned throughput = 1;
+    unsigned outbox_depth = 4;        // each of the four output queues
+    unsigned buffer_ports = 1;        // compositing-buffer reads and writes per cycle
+    uint64_t buffer_entries = 1;      // compositing-buffer entries (rtl_model/storage.h)
   };
   Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -36,23 +40,44 @@ class Composite : public sim::Module {
   KeyedStore<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   void evaluate(sim::Cycle now) override;
+  void settle(sim::Cycle now) { toLink_.settle(now); toMerge_.settle(now); loop_.settle(now); toReadout_.settle(now); }
   std::string state() const {
-    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + (finished_ ? " finished" : "");
+    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) + (finished_ ? " finished" : "");
   }
 
  private:
+  // A message or final word that a retirement produced, waiting for room in its outbox.
+  struct Outgoing {
+    bool final = false;
+    Message msg;
+    FinalWord word;
+  };
+  void acceptInputs(bool& worked);
   void retire(int level, int m, int n, const RayValue& value);
   void sendContribution(int phase, int level, int m, int n, const RayValue& value);
+  bool drainRetirement();
   bool flushOutputs();
-  void endLevel(int level);
+  void beginLevelEnd(int level);
+  bool stepLevelEnd(int& blocked);
+  void finishLevel(int level);
+  void composite(const SampleToken& s, RayValue& ray) const;
 
   const Control& control_;
   int pe_;
   Params params_;
   num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
   KeyedStore<RayValue> buffer_;
-  std::deque<Message> toLink_, toMerge_, loop_;
-  std::deque<FinalWord> toReadout_;
+  Ports ports_;
+  sim::Queue<Message> toLink_, toMerge_, loop_;
+  sim::Queue<FinalWord> toReadout_;
+  // The retirement in progress: up to 3 x 3 contributions (a split) or one final word, which
+  // enter their outboxes as room frees up.
+  std::array<Outgoing, 9> retiring_;
+  size_t retiringCount_ = 0, retiringPos_ = 0;
+  // The end of a level: the rays the level never sampled, walked one buffer read at a time.
+  int endingLevel_ = -1;
+  std::vector<uint64_t> endingKeys_;
+  size_t endingPos_ = 0;
   int readyLevel_ = -1;    // the last level whose deposits are complete
   int firstLevel_;         // processed first: starts without deposits
   int currentLevel_;

@@ -4,6 +4,7 @@ namespace ercube::rtl {
 
 Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), params_(params),
+      voxelFifo_(*this, "voxel_fifo", params.voxel_fifo, 2),
       neighbourBuffer_(*this, "neighbour_buffer", control, pe, 2 * int(params.slice_lead) + 3, 2), operandStall_(stallCause("operand")),
       leadStall_(stallCause("record_buffer_full")), records_(counter("records")) {}
 
@@ -22,31 +23,41 @@ void Gradient::advanceSlice(int t) {
   neighbourBuffer_.expireBelow(t - 1);
 }
 
+// The neighbour buffer has one write port per bank (the left and the right neighbour's voxels
+// live in different banks); the own-voxel FIFO takes one word a cycle while it has room.
+void Gradient::acceptInputs(bool& worked) {
+  bool bankWritten[3] = {false, false, false};
+  while (neighbours.canPop()) {
+    const VoxelWord& w = neighbours.peek();
+    const int bank = neighbourBuffer_.bank(w.t, w.u, w.v);
+    if (bankWritten[bank]) break;
+    bankWritten[bank] = true;
+    neighbourBuffer_.put(w.t, w.u, w.v, w.density);
+    neighbours.pop();
+    worked = true;
+  }
+  if (own.canPop() && !voxelFifo_.full()) {
+    voxelFifo_.push(own.pop());
+    worked = true;
+  }
+}
+
 void Gradient::evaluate(sim::Cycle) {
   bool worked = false;
-  // The slice buffers accept every arriving word.
-  while (neighbours.canPop()) {
-    const VoxelWord w = neighbours.pop();
-    neighbourBuffer_.put(w.t, w.u, w.v, w.density);
-    worked = true;
-  }
-  while (own.canPop()) {
-    sliceBuffer_.push_back(own.pop());
-    worked = true;
-  }
+  acceptInputs(worked);
   const Program& p = control_.program();
   int blocked = -1;
-  for (unsigned done = 0; done < params_.throughput && !sliceBuffer_.empty();) {
-    const VoxelWord w = sliceBuffer_.front();
+  for (unsigned done = 0; done < params_.throughput && !voxelFifo_.empty();) {
+    const VoxelWord w = voxelFifo_.front();
     if (w.u < 0) {  // end of slice w.t: this PE may own nothing of the next one
       advanceSlice(w.t + 1);
-      sliceBuffer_.pop_front();
+      voxelFifo_.pop();
       worked = true;
       continue;
     }
     const int s = control_.sliceAt(w.t);
     if (!p.slice_has_samples[s]) {  // read only for the neighbours' gradients
-      sliceBuffer_.pop_front();
+      voxelFifo_.pop();
       continue;
     }
     if (w.t > interp_slice->read() + int(params_.slice_lead)) {
@@ -76,13 +87,21 @@ void Gradient::evaluate(sim::Cycle) {
     to_interp.push(r);
     to_link.push(r);
     records_.add();
-    sliceBuffer_.pop_front();
+    voxelFifo_.pop();
     worked = true;
     ++done;
   }
   if (worked) busy();
-  if (blocked >= 0) sleepStalled(blocked);
-  else if (sliceBuffer_.empty()) sleep();
+  // Words still waiting behind a used write port: stay awake (no input event would wake us).
+  const bool inputsWaiting = neighbours.visible() > 0 || (own.visible() > 0 && !voxelFifo_.full());
+  if (blocked >= 0) {
+    if (inputsWaiting) stall(blocked);
+    else sleepStalled(blocked);
+  } else if (voxelFifo_.empty() && !inputsWaiting) {
+    sleep();
+  } else if (!worked && voxelFifo_.full()) {
+    sleep();  // unreachable in practice: a full FIFO has a front to work on
+  }
 }
 
 }  // namespace ercube::rtl

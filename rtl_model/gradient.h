@@ -5,12 +5,12 @@
 // right, which send every voxel they read over the links. Own voxels wait in the slice buffer
 // until the neighbours of the next processed slice have arrived. Records (density and gradient)
 // go to the PE's own interpolation stage and to both neighbours.
-#include <deque>
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
 #include "rtl_model/slice_buffer.h"
 #include "sim/kernel.h"
+#include "sim/queue.h"
 
 namespace ercube::rtl {
 
@@ -19,6 +19,7 @@ class Gradient : public sim::Module {
   struct Params {
     unsigned throughput = 1;
     unsigned slice_lead = 2;  // slices ahead of the interpolation stage (record buffers)
+    uint64_t voxel_fifo = 1;  // entries of the own-voxel FIFO (rtl_model/storage.h)
   };
   Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -30,9 +31,10 @@ class Gradient : public sim::Module {
   const sim::Register<int>* interp_slice = nullptr;
 
   void evaluate(sim::Cycle) override;
+  void settle(sim::Cycle now) { voxelFifo_.settle(now); }  // close the queue figures at the end
   std::string state() const {
-    return "gradient slice=" + std::to_string(current_) + " buffered=" + std::to_string(sliceBuffer_.size()) +
-           (sliceBuffer_.empty() ? "" : " next=(" + std::to_string(sliceBuffer_.front().t) + "," + std::to_string(sliceBuffer_.front().u) + "," + std::to_string(sliceBuffer_.front().v) + ")");
+    return "gradient slice=" + std::to_string(current_) + " buffered=" + std::to_string(voxelFifo_.size()) +
+           (voxelFifo_.empty() ? "" : " next=(" + std::to_string(voxelFifo_.front().t) + "," + std::to_string(voxelFifo_.front().u) + "," + std::to_string(voxelFifo_.front().v) + ")");
   }
 
  private:
@@ -41,7 +43,9 @@ class Gradient : public sim::Module {
 
   const Control& control_;
   Params params_;
-  std::deque<VoxelWord> sliceBuffer_;  // own voxels, in order
+  void acceptInputs(bool& worked);
+
+  sim::Queue<VoxelWord> voxelFifo_;  // own voxels, in order
   SliceBuffer<int32_t> neighbourBuffer_;
   int current_ = 0;
   int operandStall_, leadStall_;

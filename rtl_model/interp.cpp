@@ -52,16 +52,20 @@ const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing, int& reads
 
 void Interp::evaluate(sim::Cycle) {
   bool worked = false;
-  while (own.canPop()) {
-    const VoxelRecord r = own.pop();
-    records_.put(r.t, r.u, r.v, r);
-    worked = true;
-  }
-  while (neighbours.canPop()) {
-    const VoxelRecord r = neighbours.pop();
-    records_.put(r.t, r.u, r.v, r);
-    worked = true;
-  }
+  // The record buffer has one write port per bank: the records of the left neighbour, this PE
+  // and the right neighbour live in different banks.
+  bool bankWritten[3] = {false, false, false};
+  for (sim::In<VoxelRecord>* in : {&own, &neighbours})
+    while (in->canPop()) {
+      const VoxelRecord& r = in->peek();
+      const int bank = records_.bank(r.t, r.u, r.v);
+      if (bankWritten[bank]) break;
+      bankWritten[bank] = true;
+      records_.put(r.t, r.u, r.v, r);
+      in->pop();
+      worked = true;
+    }
+  const bool inputsWaiting = own.visible() > 0 || neighbours.visible() > 0;
   if (!started_) {
     started_ = true;
     enterSlice();
@@ -121,8 +125,12 @@ void Interp::evaluate(sim::Cycle) {
     ++issued;
   }
   if (worked) busy();
-  if (blocked >= 0) sleepStalled(blocked);
-  else if (done()) sleep();
+  if (blocked >= 0) {
+    if (inputsWaiting) stall(blocked);  // words behind a used write port: no event would wake us
+    else sleepStalled(blocked);
+  } else if (done() && !inputsWaiting) {
+    sleep();
+  }
 }
 
 }  // namespace ercube::rtl

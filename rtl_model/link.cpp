@@ -1,17 +1,90 @@
 #include "rtl_model/link.h"
 
+#include <algorithm>
+
 namespace ercube::rtl {
 
+namespace {
+// Bits to tell `n` values apart (at least 1).
+unsigned bitsFor(int64_t n) {
+  unsigned b = 1;
+  while (b < 62 && (int64_t{1} << b) < n) ++b;
+  return b;
+}
+}  // namespace
+
+MessageFormat messageFormat(const Program& p, int pes) {
+  const num::Datapath& dp = p.datapath;
+  const unsigned kind = 3, pe = bitsFor(pes);
+  const int phases = p.backToFront() ? p.levelCount() - 1 : 2 * (p.levelCount() - 1);
+  const unsigned level = bitsFor(std::max(p.levelCount(), phases + 1));
+  const unsigned voxel = bitsFor(p.ns) + bitsFor(p.nu) + bitsFor(p.nv);
+  unsigned ray = 2;
+  for (const LevelRegs& l : p.levels)
+    ray = std::max(ray, bitsFor(int64_t(l.m_hi) - l.m_lo + 1) + bitsFor(int64_t(l.n_hi) - l.n_lo + 1));
+  const unsigned vb = unsigned(dp.voxel_bits), bb = unsigned(dp.buffer_bits);
+  MessageFormat f;
+  f.header_bits = kind + pe + level + ray;
+  f.bits[size_t(MsgKind::Density)] = kind + pe + voxel + vb;
+  f.bits[size_t(MsgKind::Record)] = kind + pe + voxel + vb + 3 * (vb + 1);  // central differences: one bit more
+  f.bits[size_t(MsgKind::RayState)] = kind + pe + level + ray + 4 * bb;
+  f.bits[size_t(MsgKind::Contribution)] = kind + pe + level + ray + 4 * (bb + 2);  // Bartlett taps up to 4
+  f.bits[size_t(MsgKind::Token)] = kind + pe + level;  // source and phase; every PE is a destination
+  return f;
+}
+
 Link::Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), relayed_(counter("relayed")) {
-  words_[kRight] = &counter("words_right");
-  words_[kLeft] = &counter("words_left");
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      right_(*this, "queue_right", params.queue_depth, 16), left_(*this, "queue_left", params.queue_depth, 16),
+      relayed_(counter("relayed")) {
+  const MessageFormat f = messageFormat(control.program(), control.pes());
+  for (size_t k = 0; k < bits_.size(); ++k) {
+    bits_[k] = f.bits[k];
+    words_[k] = (f.bits[k] + params.word_bits - 1) / params.word_bits;
+  }
+  wordCount_[kRight] = &counter("words_right");
+  wordCount_[kLeft] = &counter("words_left");
+  bitCount_[kRight] = &counter("bits_right");
+  bitCount_[kLeft] = &counter("bits_left");
+  messages_[kRight] = &counter("messages_right");
+  messages_[kLeft] = &counter("messages_left");
+}
+
+// One cycle of a wire: finish the message in flight when its last word has gone, then start
+// messages while word slots of this cycle are left.
+bool Link::send(Dir d, sim::Cycle now) {
+  auto& out = d == kRight ? right_out : left_out;
+  Wire& w = wire_[d];
+  const uint64_t W = params_.width;
+  bool worked = false;
+  w.nextWord = std::max<uint64_t>(w.nextWord, uint64_t(now) * W);
+  for (;;) {
+    if (w.inFlight) {
+      if (w.done > now || !out.canPush()) break;
+      out.push(w.msg);
+      w.inFlight = false;
+      worked = true;
+      continue;
+    }
+    if (queue_[d]->empty() || w.nextWord >= uint64_t(now + 1) * W) break;
+    w.msg = queue_[d]->pop();
+    if (on_send) on_send(w.msg, pe_, now);
+    const unsigned words = words_[size_t(w.msg.kind)];
+    w.nextWord += words;
+    w.done = sim::Cycle((w.nextWord - 1) / W);
+    w.inFlight = true;
+    wordCount_[d]->add(words);
+    bitCount_[d]->add(bits_[size_t(w.msg.kind)]);
+    messages_[d]->add();
+    worked = true;
+  }
+  return worked;
 }
 
 // Handles messages arriving on one side. Returns true if any was taken.
 bool Link::receive(sim::In<Message>& in, Dir travelling) {
   bool took = false;
-  for (unsigned k = 0; k < params_.width && in.canPop(); ++k) {
+  while (in.canPop()) {
     const Message& m = in.peek();
     switch (m.kind) {
       case MsgKind::Density: {
@@ -32,7 +105,7 @@ bool Link::receive(sim::In<Message>& in, Dir travelling) {
           out.push(m);
         } else {
           if (!room(travelling)) return took;
-          queue_[travelling].push_back(m);
+          queue_[travelling]->push(m);
           relayed_.add();
         }
         break;
@@ -43,7 +116,7 @@ bool Link::receive(sim::In<Message>& in, Dir travelling) {
         const bool forward = next != m.src && (travelling == kRight) == control_.goesRight(m.src, next);
         if (!to_merge.canPush() || (forward && !room(travelling))) return took;
         to_merge.push(m);
-        if (forward) queue_[travelling].push_back(m);
+        if (forward) queue_[travelling]->push(m);
         break;
       }
     }
@@ -58,8 +131,8 @@ bool Link::enqueueLocal(const Message& m) {
   if (m.kind == MsgKind::Token) {
     const bool left = P >= 3;  // with two PEs the right neighbour is everyone else
     if (!room(kRight) || (left && !room(kLeft))) return false;
-    queue_[kRight].push_back(m);
-    if (left) queue_[kLeft].push_back(m);
+    queue_[kRight]->push(m);
+    if (left) queue_[kLeft]->push(m);
     return true;
   }
   if (m.kind == MsgKind::Density || m.kind == MsgKind::Record) {
@@ -68,16 +141,16 @@ bool Link::enqueueLocal(const Message& m) {
     if (!room(kRight) || (left && !room(kLeft))) return false;
     Message r = m;
     r.dst = int16_t(control_.right(pe_));
-    queue_[kRight].push_back(r);
+    queue_[kRight]->push(r);
     if (left) {
       r.dst = int16_t(control_.left(pe_));
-      queue_[kLeft].push_back(r);
+      queue_[kLeft]->push(r);
     }
     return true;
   }
   const Dir d = control_.goesRight(pe_, m.dst) ? kRight : kLeft;
   if (!room(d)) return false;
-  queue_[d].push_back(m);
+  queue_[d]->push(m);
   return true;
 }
 
@@ -94,38 +167,26 @@ Message Link::neighbourMessage(MsgKind kind, int t, int u, int v, std::array<int
 
 void Link::evaluate(sim::Cycle now) {
   bool worked = false;
-  // Send.
-  for (Dir d : {kRight, kLeft}) {
-    auto& out = d == kRight ? right_out : left_out;
-    for (unsigned k = 0; k < params_.width && !queue_[d].empty() && out.canPush(); ++k) {
-      Message m = queue_[d].front();
-      queue_[d].pop_front();
-      if (on_send) on_send(m, pe_, now);
-      words_[d]->add(m.words());
-      out.push(m);
-      worked = true;
-    }
-  }
+  worked |= send(kRight, now);
+  worked |= send(kLeft, now);
   // Relay and deliver what arrives.
   worked |= receive(left_in, kRight);
   worked |= receive(right_in, kLeft);
   // Local traffic: ray states and contributions first, then records, then voxels.
-  for (unsigned k = 0; k < params_.width && from_composite.canPop() && enqueueLocal(from_composite.peek()); ++k) {
-    from_composite.pop();
-    worked = true;
-  }
-  for (unsigned k = 0; k < params_.width && from_merge.canPop() && enqueueLocal(from_merge.peek()); ++k) {
-    from_merge.pop();
-    worked = true;
-  }
+  while (from_composite.canPop() && enqueueLocal(from_composite.peek())) { from_composite.pop(); worked = true; }
+  while (from_merge.canPop() && enqueueLocal(from_merge.peek())) { from_merge.pop(); worked = true; }
   worked |= sendToNeighbours(from_gradient, [&](const VoxelRecord& r) {
     return neighbourMessage(MsgKind::Record, r.t, r.u, r.v, {r.density, r.gradient[0], r.gradient[1], r.gradient[2]});
   });
   worked |= sendToNeighbours(from_memory, [&](const VoxelWord& w) {
     return neighbourMessage(MsgKind::Density, w.t, w.u, w.v, {w.density, 0, 0, 0});
   });
-  if (worked) busy();
-  else if (queue_[kRight].empty() && queue_[kLeft].empty()) sleep();
+  const bool flying = wire_[kRight].inFlight || wire_[kLeft].inFlight;
+  if (worked || flying) {
+    busy();  // a wire still carrying a message's words is busy
+    return;
+  }
+  if (right_.empty() && left_.empty()) sleep();
   else sleep("link_full");
 }
 

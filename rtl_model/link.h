@@ -2,22 +2,29 @@
 // A PE's link interface: the only way out of a PE besides the host interface. It sends this
 // PE's voxels and records to both neighbours, routes ray states and contributions around the
 // ring (each hop to the neighbour on the shorter side), relays barrier tokens, and delivers what
-// arrives for this PE to its stages. Relayed traffic goes first; each direction carries at most
-// `width` messages per cycle.
-#include <deque>
+// arrives for this PE to its stages. Each direction is a wire of `width` words of `word_bits`
+// bits a cycle: a message of b bits occupies ⌈b / word_bits⌉ consecutive word slots (messages
+// are packed back to back), and reaches the neighbour `link_latency` cycles after the cycle of
+// its last word. Messages wait for their wire in a bounded queue per direction, relayed ones
+// first.
 #include <functional>
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
 #include "sim/kernel.h"
+#include "sim/queue.h"
 
 namespace ercube::rtl {
+
+// The bits of each message kind for a frame on P PEs (docs/architecture.md, "Links").
+MessageFormat messageFormat(const Program& program, int pes);
 
 class Link : public sim::Module {
  public:
   struct Params {
-    unsigned width = 4;           // messages per cycle per direction
-    unsigned queue_depth = 32;    // per direction
+    unsigned width = 8;           // words per cycle per direction
+    unsigned word_bits = 32;      // bits per word
+    unsigned queue_depth = 8;     // messages waiting per direction
   };
   Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -40,20 +47,30 @@ class Link : public sim::Module {
   // Fault injection: called on every message as it leaves on a link; may change it.
   std::function<void(Message&, int pe, sim::Cycle)> on_send;
 
+  unsigned wordsOf(MsgKind k) const { return words_[size_t(k)]; }
   void evaluate(sim::Cycle now) override;
+  void settle(sim::Cycle now) { right_.settle(now); left_.settle(now); }
 
  private:
   enum Dir { kRight = 0, kLeft = 1 };
+  // One direction's wire: the next free word slot (counted from cycle 0, `width` a cycle) and
+  // the message whose last word is still on its way.
+  struct Wire {
+    uint64_t nextWord = 0;
+    bool inFlight = false;
+    sim::Cycle done = 0;
+    Message msg;
+  };
+  bool send(Dir d, sim::Cycle now);
   bool receive(sim::In<Message>& in, Dir travelling);
   bool enqueueLocal(const Message& m);
-  bool room(Dir d, size_t n = 1) const { return queue_[d].size() + n <= params_.queue_depth; }
+  bool room(Dir d, size_t n = 1) const { return queue_[d]->space() >= n; }
   Message neighbourMessage(MsgKind kind, int t, int u, int v, std::array<int64_t, 4> value) const;
-  // Packs up to `width` words from a local stage into messages for both neighbours.
+  // Takes words from a local stage into messages for both neighbours while there is room.
   template <class T, class Pack>
   bool sendToNeighbours(sim::In<T>& in, Pack pack) {
     bool took = false;
-    for (unsigned k = 0; k < params_.width && in.canPop(); ++k) {
-      if (!enqueueLocal(pack(in.peek()))) break;
+    while (in.canPop() && enqueueLocal(pack(in.peek()))) {
       in.pop();
       took = true;
     }
@@ -63,8 +80,14 @@ class Link : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
-  std::deque<Message> queue_[2];
-  sim::Counter* words_[2];
+  std::array<unsigned, 5> words_{};  // by MsgKind
+  std::array<unsigned, 5> bits_{};
+  sim::Queue<Message> right_, left_;
+  sim::Queue<Message>* queue_[2] = {&right_, &left_};
+  Wire wire_[2];
+  sim::Counter* wordCount_[2];
+  sim::Counter* bitCount_[2];
+  sim::Counter* messages_[2];
   sim::Counter& relayed_;
 };
 

@@ -7,42 +7,61 @@
 namespace ercube::rtl {
 
 Merge::Merge(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), accumulators_(*this, "accumulators", 10) {
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      accumulators_(*this, "accumulators", 10, params.entries), ports_(params.buffer_ports, params.buffer_ports),
+      toComposite_(*this, "to_composite", params.outbox_depth, 8), toLink_(*this, "to_link", params.outbox_depth, 8),
+      toReadout_(*this, "to_readout", params.outbox_depth, 8), outStall_(stallCause("out_full")) {
   tokens_.assign(std::max(0, control.phaseCount()), 0);
   phaseEnd_.assign(tokens_.size(), 0);
 }
 
-void Merge::accept(const Message& msg) {
+// A contribution is a read-modify-write of its accumulator (one read and one write port); a
+// token only counts.
+bool Merge::accept(const Message& msg) {
   if (msg.kind == MsgKind::Token) {
     ++tokens_[msg.level];
-    return;
+    return true;
   }
   if (msg.level < nextPhase_ || msg.level == finishing_)  // the barrier guarantees this never happens
     throw sim::ModelError(path() + ": contribution for phase " + std::to_string(msg.level) + " from pe[" +
                           std::to_string(msg.src) + "] arrived after the phase's barrier");
+  const sim::Cycle t = now();
+  if (!ports_.canRead(t) || !ports_.canWrite(t)) return false;
+  ports_.read(t);
+  ports_.write(t);
   const uint64_t key = rayKey(msg.level, msg.a, msg.b);
   RayValue* acc = accumulators_.findMutable(key);
   if (!acc) {
     accumulators_.put(key, msg.value);
-    return;
+    return true;
   }
   for (int k = 0; k < 4; ++k) (*acc)[k] += msg.value[k];
   accumulators_.put(key, *acc);
+  return true;
 }
 
+void Merge::acceptInputs(bool& worked) {
+  for (sim::In<Message>* in : {&from_composite, &from_link})
+    while (in->canPop() && accept(in->peek())) {
+      in->pop();
+      worked = true;
+    }
+}
+
+// The barrier is complete: walk the phase's accumulators in address order.
 void Merge::startPhase(int phase) {
   finishing_ = phase;
   pending_.clear();
   pendingPos_ = 0;
-  accumulators_.forEach([&](uint64_t key, const RayValue& v) {
-    if (int(key >> 48) == phase) pending_.emplace_back(key, v);
+  accumulators_.forEach([&](uint64_t key, const RayValue&) {
+    if (int(key >> 48) == phase) pending_.push_back(key);
   });
-  std::sort(pending_.begin(), pending_.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  for (const auto& [key, v] : pending_) accumulators_.erase(key);
+  std::sort(pending_.begin(), pending_.end());
 }
 
 // One accumulator, rounded once: the Bartlett sum by 16, a split child by its parent count.
 void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
+  outCount_ = outPos_ = 0;
   const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
   const Control::Phase ph = control_.phase(phase);
   const int shift = ph.split ? (m & 1) + (n & 1) : num::kBartlettShift;
@@ -50,11 +69,15 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   for (int k = 0; k < 4; ++k) v[k] = num::roundShift(sum[k], shift);
   const bool mergeDown = !control_.program().backToFront() && !ph.split;
   if (!mergeDown) {
-    toComposite_.push_back({false, ph.to, m, n, v});
+    Outgoing& o = outgoing_[outCount_++];
+    o.kind = Outgoing::ToComposite;
+    o.deposit = {false, ph.to, m, n, v};
     return;
   }
   if (ph.to == 0) {
-    toReadout_.push_back({false, m, n, v});
+    Outgoing& o = outgoing_[outCount_++];
+    o.kind = Outgoing::ToReadout;
+    o.word = {false, m, n, v};
     return;
   }
   // Merging down to the baseplane: straight on into the next phase's accumulators.
@@ -72,50 +95,106 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
       c.b = pn;
       const int w = num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1];
       for (int k = 0; k < 4; ++k) c.value[k] = w * v[k];
-      if (c.dst == pe_) accept(c); else toLink_.push_back(c);
+      Outgoing& o = outgoing_[outCount_++];
+      o.kind = c.dst == pe_ ? Outgoing::Local : Outgoing::ToLink;
+      o.msg = c;
     }
+}
+
+// Places what the last finished accumulator produced; true when all of it is placed.
+bool Merge::drainOutgoing() {
+  while (outPos_ < outCount_) {
+    const Outgoing& o = outgoing_[outPos_];
+    switch (o.kind) {
+      case Outgoing::ToComposite:
+        if (toComposite_.full()) return false;
+        toComposite_.push(o.deposit);
+        break;
+      case Outgoing::ToReadout:
+        if (toReadout_.full()) return false;
+        toReadout_.push(o.word);
+        break;
+      case Outgoing::ToLink:
+        if (toLink_.full()) return false;
+        toLink_.push(o.msg);
+        break;
+      case Outgoing::Local:
+        if (!accept(o.msg)) return false;
+        break;
+    }
+    ++outPos_;
+  }
+  outCount_ = outPos_ = 0;
+  return true;
+}
+
+// Every ray of the phase is out: tell the next stage. False while its outbox is full.
+bool Merge::endPhase() {
+  const Control::Phase ph = control_.phase(finishing_);
+  const bool mergeDown = !control_.program().backToFront() && !ph.split;
+  if (!mergeDown) {
+    if (toComposite_.full()) return false;
+    toComposite_.push({true, ph.to, 0, 0, {0, 0, 0, 0}});
+  } else if (ph.to == 0) {
+    if (toReadout_.full()) return false;
+    toReadout_.push({true, 0, 0, {0, 0, 0, 0}});
+  } else {
+    if (control_.pes() > 1 && toLink_.full()) return false;
+    Message token;
+    token.kind = MsgKind::Token;
+    token.src = token.dst = int16_t(pe_);
+    token.level = finishing_ + 1;
+    ++tokens_[finishing_ + 1];
+    if (control_.pes() > 1) toLink_.push(token);
+  }
+  phaseEnd_[finishing_] = now();
+  ++nextPhase_;
+  finishing_ = -1;
+  return true;
+}
+
+bool Merge::flushOutputs() {
+  bool moved = false;
+  while (!toComposite_.empty() && to_composite.canPush()) { to_composite.push(toComposite_.pop()); moved = true; }
+  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.pop()); moved = true; }
+  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.pop()); moved = true; }
+  return moved;
 }
 
 void Merge::evaluate(sim::Cycle) {
   bool worked = false;
-  while (from_composite.canPop()) { accept(from_composite.pop()); worked = true; }
-  while (from_link.canPop()) { accept(from_link.pop()); worked = true; }
+  bool blocked = false;
+  // The last accumulator's results first: they hold the walk up.
+  if (!drainOutgoing()) blocked = true;
+  acceptInputs(worked);
   if (finishing_ < 0 && nextPhase_ < int(tokens_.size()) && tokens_[nextPhase_] == control_.pes()) {
     startPhase(nextPhase_);
     worked = true;
   }
-  if (finishing_ >= 0) {
-    const size_t waiting = toComposite_.size() + toLink_.size() + toReadout_.size();
-    for (unsigned k = 0; k < params_.throughput && pendingPos_ < pending_.size() && waiting < 8; ++k, ++pendingPos_)
-      finish(finishing_, pending_[pendingPos_].first, pending_[pendingPos_].second);
+  for (unsigned k = 0; !blocked && finishing_ >= 0 && k < params_.throughput; ++k) {
     if (pendingPos_ == pending_.size()) {
-      // Every ray of the phase is out: tell the next stage.
-      const Control::Phase ph = control_.phase(finishing_);
-      const bool mergeDown = !control_.program().backToFront() && !ph.split;
-      if (!mergeDown) {
-        toComposite_.push_back({true, ph.to, 0, 0, {0, 0, 0, 0}});
-      } else if (ph.to == 0) {
-        toReadout_.push_back({true, 0, 0, {0, 0, 0, 0}});
-      } else {
-        Message token;
-        token.kind = MsgKind::Token;
-        token.src = token.dst = int16_t(pe_);
-        token.level = finishing_ + 1;
-        ++tokens_[finishing_ + 1];
-        if (control_.pes() > 1) toLink_.push_back(token);
-      }
-      phaseEnd_[finishing_] = now();
-      ++nextPhase_;
-      finishing_ = -1;
+      if (endPhase()) worked = true;
+      else blocked = true;
+      break;
     }
+    if (!ports_.canRead(now())) break;
+    ports_.read(now());
+    RayValue sum;
+    accumulators_.take(pending_[pendingPos_++], sum);
+    finish(finishing_, pending_[pendingPos_ - 1], sum);
     worked = true;
+    if (!drainOutgoing()) blocked = true;
   }
-  while (!toComposite_.empty() && to_composite.canPush()) { to_composite.push(toComposite_.front()); toComposite_.pop_front(); worked = true; }
-  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.front()); toLink_.pop_front(); worked = true; }
-  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.front()); toReadout_.pop_front(); worked = true; }
+  worked |= flushOutputs();
   if (worked) busy();
-  else if (toComposite_.empty() && toLink_.empty() && toReadout_.empty()) sleep();
-  else sleep("out_full");
+  const bool inputsWaiting = from_composite.visible() > 0 || from_link.visible() > 0;
+  const bool outputsEmpty = toComposite_.empty() && toLink_.empty() && toReadout_.empty();
+  const bool walking = finishing_ >= 0 && !blocked;
+  if (inputsWaiting || walking || outCount_ > 0) {
+    if (blocked) stall(outStall_);
+  } else if (!worked) {
+    if (outputsEmpty) sleep(); else sleep("out_full");
+  }
 }
 
 }  // namespace ercube::rtl

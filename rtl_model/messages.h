@@ -1,8 +1,9 @@
 #pragma once
 // The words that move between stages and over the links. A link message is one flit: its kind,
-// route (source and destination PE) and payload. `words()` is its size in datapath words, which
-// the link statistics count.
+// route (source and destination PE) and payload. Its size in bits is given by MessageFormat
+// (computed from the frame's widths, link.h), and a link moves it in words of link_word_bits.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 namespace ercube::rtl {
@@ -66,13 +67,14 @@ struct Message {
   int a = 0, b = 0;          // u, v (voxels) or m, n (rays)
   int t = 0;                 // Density, Record: processing slice
   std::array<int64_t, 4> value{0, 0, 0, 0};  // density / record (d, g0, g1, g2) / RGBA
-  int words() const {
-    switch (kind) {
-      case MsgKind::Density: return 1;
-      case MsgKind::Token: return 1;
-      default: return 4;
-    }
-  }
+};
+
+// The size of each kind of link message in bits, at the widths the frame needs: a header (kind,
+// destination PE, level or phase, coordinates) and the payload. Link words are counted from it.
+struct MessageFormat {
+  std::array<unsigned, 5> bits{};  // by MsgKind
+  unsigned header_bits = 0;
+  unsigned bitsOf(MsgKind k) const { return bits[std::size_t(k)]; }
 };
 
 }  // namespace ercube::rtl

@@ -17,15 +17,16 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
       index(i),
       memory(*this, "memory", {a.memory_bandwidth}),
       fetch(*this, "fetch", control, i, {a.memory_bandwidth, a.slice_lead}),
-      gradient(*this, "gradient", control, i, {a.gradient.throughput, a.slice_lead}),
+      gradient(*this, "gradient", control, i, {a.gradient.throughput, a.slice_lead, a.entries.voxel_fifo}),
       interp(*this, "interp", control, i, {a.interp.throughput, a.slice_lead}),
       classify(*this, "classify", control.program(), a.classify.throughput),
       shade(*this, "shade", control.program(), a.shade.throughput),
-      composite(*this, "composite", control, i, {a.composite.throughput}),
-      merge(*this, "merge", control, i, {a.merge.throughput}),
-      link(*this, "link", control, i, {a.link_width, 8 * a.link_width}),
+      composite(*this, "composite", control, i, {a.composite.throughput, a.outbox_depth, a.buffer_ports, a.entries.composite_buffer}),
+      merge(*this, "merge", control, i, {a.merge.throughput, a.outbox_depth, a.buffer_ports, a.entries.accumulators}),
+      link(*this, "link", control, i, {a.link_width, a.link_word_bits, a.link_queue_depth}),
       readout(*this, "readout",
-              !control.program().backToFront() && control.program().levelCount() > 1 ? 2 : 1) {
+              !control.program().backToFront() && control.program().levelCount() > 1 ? 2 : 1,
+              {a.buffer_ports, a.entries.readout}) {
   const unsigned depth = a.fifo_depth;
   // Memory pipeline: requests take memory_latency cycles; reads fan out to gradient and link.
   channel("mem_request", fetch.request, memory.request, a.memory_latency, a.memory_bandwidth,
@@ -40,13 +41,13 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
   channel("classify_to_shade", classify.out, shade.in, a.classify.latency, a.classify.throughput, depth);
   channel("shade_to_composite", shade.out, composite.samples, a.shade.latency, a.shade.throughput, depth);
   channel("composite_loop", composite.loop_out, composite.loop_in, a.composite.latency, a.composite.throughput, depth);
-  channel("composite_to_link", composite.to_link, link.from_composite, 1, a.link_width, depth);
+  channel("composite_to_link", composite.to_link, link.from_composite, 1, 2, depth);
   channel("composite_to_merge", composite.to_merge, merge.from_composite, 1, 4, depth);
   channel("composite_to_readout", composite.to_readout, readout.from_composite, 1, 4, depth);
   channel("link_to_composite", link.to_composite, composite.rays, 1, 2 * a.link_width, 4 * depth);
   channel("link_to_merge", link.to_merge, merge.from_link, 1, 2 * a.link_width, 4 * depth);
   channel("merge_to_composite", merge.to_composite, composite.deposits, a.merge.latency, a.merge.throughput, depth);
-  channel("merge_to_link", merge.to_link, link.from_merge, 1, a.link_width, depth);
+  channel("merge_to_link", merge.to_link, link.from_merge, 1, 2, depth);
   channel("merge_to_readout", merge.to_readout, readout.from_merge, 1, 4, depth);
   // Stage-to-stage progress registers bound the slice and record buffers.
   fetch.gradient_slice = &gradient.slice;

@@ -1,6 +1,9 @@
 #pragma once
 // The baseplane buffer: finished front-level rays wait here for the host interface to read them
-// out at the end of the frame.
+// out at the end of the frame. One write port (buffer_ports): rays arriving together from
+// Composite and Merge take turns.
+#include <functional>
+
 #include "rtl_model/messages.h"
 #include "rtl_model/store.h"
 #include "sim/kernel.h"
@@ -9,8 +12,13 @@ namespace ercube::rtl {
 
 class Readout : public sim::Module {
  public:
-  Readout(sim::Module& parent, const std::string& name, int expectedDone)
-      : sim::Module(parent, name), buffer_(*this, "baseplane", 8), expectedDone_(expectedDone) {}
+  struct Params {
+    unsigned ports = 1;    // writes per cycle
+    uint64_t entries = 1;  // baseplane rays held (rtl_model/storage.h)
+  };
+  Readout(sim::Module& parent, const std::string& name, int expectedDone, Params params)
+      : sim::Module(parent, name), buffer_(*this, "baseplane", 8, params.entries), ports_(params.ports, params.ports),
+        expectedDone_(expectedDone) {}
 
   sim::In<FinalWord> from_composite{*this, "from_composite"};
   sim::In<FinalWord> from_merge{*this, "from_merge"};
@@ -24,17 +32,22 @@ class Readout : public sim::Module {
     bool worked = false;
     for (auto* in : {&from_composite, &from_merge})
       while (in->canPop()) {
+        if (!in->peek().done && !ports_.canWrite(now)) break;
         FinalWord w = in->pop();
         worked = true;
         if (w.done) { ++done_; continue; }
+        ports_.write(now);
         if (on_write) on_write(w, now);
         buffer_.put(rayKey(0, w.m, w.n), w.value);
       }
-    if (worked) busy(); else sleep();
+    const bool waiting = from_composite.visible() > 0 || from_merge.visible() > 0;
+    if (worked) busy();
+    if (!waiting) sleep();
   }
 
  private:
   KeyedStore<RayValue> buffer_;
+  Ports ports_;
   int done_ = 0, expectedDone_;
 };
 

@@ -23,7 +23,7 @@ class SliceBuffer {
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
         perRow_((control.program().nu + control.pes() - 1) / control.pes()),
         data_(size_t(slots) * control.program().nv * perRow_ * 3),
-        live_(size_t(slots), 0), stats_(owner, name, entryBytes) {}
+        live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {}
 
   void put(int t, int u, int v, const V& value) {
     Entry& e = data_[index(t, u, v)];
@@ -52,6 +52,12 @@ class SliceBuffer {
     return e.t == t ? &e.value : nullptr;
   }
   void countReads(uint64_t n) { stats_.read(n); }
+  // The bank an entry lives in: the residue of its owner, 0, 1, 2 for PEs pe-1, pe, pe+1. Each
+  // bank has one write port: the words of the three owners arrive on separate paths.
+  int bank(int t, int u, int v) const {
+    return int(floorMod(int64_t(control_.owner(u, v, control_.sliceAt(t))) - pe_ + 1, control_.pes()));
+  }
+  size_t entries() const { return data_.size(); }
 
  private:
   struct Entry {
@@ -60,8 +66,7 @@ class SliceBuffer {
   };
   size_t index(int t, int u, int v) const {
     const int P = control_.pes();
-    const int s = control_.sliceAt(t);
-    const int residue = floorMod(int64_t(control_.owner(u, v, s)) - pe_ + 1, P);  // 0, 1, 2 for pe-1, pe, pe+1
+    const int residue = bank(t, u, v);
     if (residue > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
     return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + residue;
   }

@@ -18,14 +18,33 @@ constexpr uint64_t rayKey(int level, int m, int n) {
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
 }
 
-// The statistics every on-chip buffer reports under its name: reads, writes, and the peak number
-// of live entries (and bytes, from the entry size), for the storage figures of the report.
+// A memory that a frame would overflow: the model stops at the write (never a silent drop),
+// and the host reports the memory, the PE and the capacity (exit 65, docs/architecture.md).
+class CapacityError : public sim::ModelError {
+ public:
+  CapacityError(const std::string& memory, uint64_t capacity)
+      : sim::ModelError(memory + ": needs more than its " + std::to_string(capacity) + " entries"),
+        memory_(memory), capacity_(capacity) {}
+  const std::string& memory() const { return memory_; }
+  uint64_t capacity() const { return capacity_; }
+
+ private:
+  std::string memory_;
+  uint64_t capacity_;
+};
+
+// The statistics every on-chip buffer reports under its name: its capacity, reads, writes, and
+// the peak number of live entries (and bytes, from the entry size), for the storage figures of
+// the report.
 class BufferStats {
  public:
-  BufferStats(sim::Module& owner, const std::string& name, unsigned entryBytes)
+  BufferStats(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
       : reads_(owner.counter(name + ".reads")), writes_(owner.counter(name + ".writes")),
         peak_(owner.counter(name + ".peak_entries")), peakBytes_(owner.counter(name + ".peak_bytes")),
-        entryBytes_(entryBytes) {}
+        entryBytes_(entryBytes) {
+    owner.counter(name + ".capacity_entries").set(capacity);
+    owner.counter(name + ".capacity_bytes").set(capacity * entryBytes);
+  }
   void read(uint64_t n = 1) { reads_.add(n); }
   void write() { writes_.add(); }
   void occupancy(uint64_t live) {
@@ -40,6 +59,30 @@ class BufferStats {
   sim::Counter& peak_;
   sim::Counter& peakBytes_;
   unsigned entryBytes_;
+};
+
+// The read and write ports of a memory: how many accesses of each kind one cycle allows. A stage
+// asks before each access and stops its work for the cycle when the port is used up, so a burst
+// of arrivals or a level's retirements take as many cycles as the ports need.
+class Ports {
+ public:
+  Ports(unsigned reads, unsigned writes) : reads_(reads), writes_(writes) {}
+  bool canRead(sim::Cycle now) { roll(now); return readsUsed_ < reads_; }
+  bool canWrite(sim::Cycle now) { roll(now); return writesUsed_ < writes_; }
+  void read(sim::Cycle now) { roll(now); ++readsUsed_; }
+  void write(sim::Cycle now) { roll(now); ++writesUsed_; }
+  unsigned reads() const { return reads_; }
+  unsigned writes() const { return writes_; }
+
+ private:
+  void roll(sim::Cycle now) {
+    if (now == stamp_) return;
+    stamp_ = now;
+    readsUsed_ = writesUsed_ = 0;
+  }
+  unsigned reads_, writes_;
+  unsigned readsUsed_ = 0, writesUsed_ = 0;
+  sim::Cycle stamp_ = sim::kNever;
 };
 
 // An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
@@ -120,9 +163,13 @@ class FlatMap {
 template <class V>
 class KeyedStore {
  public:
-  KeyedStore(sim::Module& owner, const std::string& name, unsigned entryBytes) : stats_(owner, name, entryBytes) {}
+  // `capacity`: entries of the memory; a write of a new entry beyond it throws CapacityError.
+  KeyedStore(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
+      : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
 
+  uint64_t capacity() const { return capacity_; }
   void put(uint64_t key, const V& v) {
+    if (map_.size() >= capacity_ && !map_.find(key)) throw CapacityError(path_, capacity_);
     map_.put(key, v);
     stats_.write();
     stats_.occupancy(map_.size());
@@ -154,6 +201,8 @@ class KeyedStore {
   V* rawFind(uint64_t key) { return map_.find(key); }  // fault injection, host readout: not counted
 
  private:
+  std::string path_;
+  uint64_t capacity_;
   FlatMap<V> map_;
   BufferStats stats_;
 };

@@ -1,0 +1,34 @@
+#pragma once
+// The entries each memory of a PE needs for a frame, worked out by the host from the register
+// file before the run, as a compiler for the chip would: `arch.<memory>_entries = "auto"` takes
+// these, and a number below them is refused (host/sim_setup.cpp). Each figure is the largest
+// over the PEs, with the PE that needs it.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rtl_model/control.h"
+#include "rtl_model/params.h"
+
+namespace ercube::rtl {
+
+struct StorageNeed {
+  std::string memory;   // arch key stem: voxel_fifo, composite_buffer, accumulators, readout
+  uint64_t entries = 0; // needed on the busiest PE
+  int pe = 0;           // that PE
+  unsigned entry_bytes = 0;
+};
+
+// voxel_fifo: the own voxels of slice_lead + 2 slices (Fetch runs slice_lead slices ahead of the
+// Gradient stage's slice register, which lags by one) and their end markers.
+// composite_buffer: every ray of the largest level; where a ray is when depends on timing, so
+// this is the bound that holds for any timing (the report gives the peak the frame reached).
+// accumulators: the rays of a phase and of the phase after it anchored at the PE (contributions
+// of the next phase may arrive before this PE has finished the current one).
+// readout: the front-level rays that finish at the PE.
+std::vector<StorageNeed> storageNeeds(const Control& control, unsigned sliceLead);
+
+// The capacities the model uses: the given entries, or the needs where they are 0 ("auto").
+MemoryEntries resolveEntries(const MemoryEntries& given, const std::vector<StorageNeed>& needs);
+
+}  // namespace ercube::rtl
