@@ -131,6 +131,12 @@ DiffCase randomCase(uint64_t seed) {
     c.link_latency = d.integer(1, 3);
     c.memory_latency = d.integer(1, 8);
     c.fifo_depth = d.integer(2, 16);
+    // The bounded queues and links at and near their smallest (issue: the smallest capacities
+    // must give the same bits as the defaults).
+    c.outbox_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
+    c.link_queue_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
+    c.link_word_bits = d.chance(0.5) ? 8 : 8 << d.integer(0, 3);
+    c.buffer_ports = d.integer(1, 2);
   }
   return c;
 }
@@ -171,7 +177,9 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
   }
   o.push_back(fmt::format("arch.pes={}", c.pes));
   const std::pair<const char*, int> arch[] = {{"link_width", c.link_width}, {"link_latency", c.link_latency},
-                                              {"memory_latency", c.memory_latency}, {"fifo_depth", c.fifo_depth}};
+                                              {"memory_latency", c.memory_latency}, {"fifo_depth", c.fifo_depth},
+                                              {"outbox_depth", c.outbox_depth}, {"link_queue_depth", c.link_queue_depth},
+                                              {"link_word_bits", c.link_word_bits}, {"buffer_ports", c.buffer_ports}};
   for (const auto& [key, value] : arch)
     if (value) o.push_back(fmt::format("arch.{}={}", key, value));
   return o;
@@ -222,7 +230,8 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
   int DiffCase::*widths[] = {&DiffCase::voxel_bits, &DiffCase::weight_bits, &DiffCase::color_bits,
                              &DiffCase::alpha_bits, &DiffCase::buffer_bits, &DiffCase::normal_bits,
                              &DiffCase::link_width, &DiffCase::link_latency, &DiffCase::memory_latency,
-                             &DiffCase::fifo_depth};
+                             &DiffCase::fifo_depth, &DiffCase::outbox_depth, &DiffCase::link_queue_depth,
+                             &DiffCase::link_word_bits, &DiffCase::buffer_ports};
   for (auto field : widths)
     if (c.*field) with([&](DiffCase& s) { s.*field = 0; });
   if (c.custom_light) with([](DiffCase& s) { s.custom_light = false; });
@@ -267,7 +276,10 @@ std::string describeCase(const DiffCase& c) {
   if (c.base_rate != 1) s += fmt::format(", base rate {}", c.base_rate);
   if (c.weight_bits) s += fmt::format(", widths v{} w{} c{} a{} b{} n{}", c.voxel_bits, c.weight_bits, c.color_bits,
                                       c.alpha_bits, c.buffer_bits, c.normal_bits);
-  if (c.link_width) s += fmt::format(", link {}x{} memory {} fifo {}", c.link_width, c.link_latency, c.memory_latency, c.fifo_depth);
+  if (c.link_width)
+    s += fmt::format(", link {}x{}b latency {} memory {} fifo {} outbox {} link queue {} ports {}", c.link_width,
+                     c.link_word_bits, c.link_latency, c.memory_latency, c.fifo_depth, c.outbox_depth, c.link_queue_depth,
+                     c.buffer_ports);
   return s;
 }
 

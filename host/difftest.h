@@ -50,6 +50,7 @@ struct DiffCase {
   // [arch]: 0 keeps the default
   int pes = 1;
   int link_width = 0, link_latency = 0, memory_latency = 0, fifo_depth = 0;
+  int outbox_depth = 0, link_queue_depth = 0, link_word_bits = 0, buffer_ports = 0;
 };
 
 // Predicted samples (Eqs. 10-12 on the widest side) a random case may ask for: about a second of

@@ -69,7 +69,9 @@ nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& ar
   for (const auto& [name, c] : run.stats.counters())
     if ((endsWith(name, ".link.words_right") || endsWith(name, ".link.words_left")) && c.value() >= busiest) {
       busiest = c.value();
-      which = name.substr(0, name.size() - 6);
+      // "array.pe[3].link.words_right" -> "pe[3].link.right"
+      const bool right = endsWith(name, "right");
+      which = name.substr(6, name.size() - 6 - (right ? 12 : 11)) + (right ? ".right" : ".left");
     }
   const auto& f = run.message_format;
   return {{"busiest", which},

@@ -260,16 +260,16 @@ void Composite::evaluate(sim::Cycle) {
   worked |= flushed;
   if (worked) busy();
   // Sleep only when nothing can change before an input arrives or a full output drains: with
-  // words still waiting for an output that merely reached its per-cycle width, or inputs behind
-  // a used port, or a level end in progress, stay awake.
+  // inputs behind a used port, a level end in progress, or an output that moved this cycle (an
+  // outbox with room again, or one that merely reached its channel's width), stay awake.
   const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
+  const bool pendingOut = retiringPos_ < retiringCount_;
   const bool inputsWaiting = loop_in.visible() > 0 || rays.visible() > 0 || deposits.visible() > 0;
   const bool walking = endingLevel_ >= 0 && blocked < 0;
-  if (inputsWaiting || walking) {
+  if (inputsWaiting || walking || (flushed && (pendingOut || !outputsEmpty || blocked >= 0))) {
     if (blocked >= 0) stall(blocked);
   } else if (blocked >= 0) {
-    if (outputsEmpty || !flushed) sleepStalled(blocked);
-    else stall(blocked);
+    sleepStalled(blocked);
   } else if (!worked) {
     if (outputsEmpty) sleep(); else sleep("out_full");
   }

@@ -27,11 +27,14 @@ void Gradient::advanceSlice(int t) {
 // live in different banks); the own-voxel FIFO takes one word a cycle while it has room.
 void Gradient::acceptInputs(bool& worked) {
   bool bankWritten[3] = {false, false, false};
+  int turn = 0;
   while (neighbours.canPop()) {
     const VoxelWord& w = neighbours.peek();
-    const int bank = neighbourBuffer_.bank(w.t, w.u, w.v);
+    if (turn > 1) break;  // two banks: the left and the right neighbour's voxels
+    const int bank = neighbourBuffer_.bank(w.t, w.u, w.v, turn);
     if (bankWritten[bank]) break;
     bankWritten[bank] = true;
+    ++turn;
     neighbourBuffer_.put(w.t, w.u, w.v, w.density);
     neighbours.pop();
     worked = true;

@@ -55,12 +55,15 @@ void Interp::evaluate(sim::Cycle) {
   // The record buffer has one write port per bank: the records of the left neighbour, this PE
   // and the right neighbour live in different banks.
   bool bankWritten[3] = {false, false, false};
+  int turn = 0;
   for (sim::In<VoxelRecord>* in : {&own, &neighbours})
     while (in->canPop()) {
       const VoxelRecord& r = in->peek();
-      const int bank = records_.bank(r.t, r.u, r.v);
+      if (turn > 2) break;
+      const int bank = records_.bank(r.t, r.u, r.v, turn);
       if (bankWritten[bank]) break;
       bankWritten[bank] = true;
+      ++turn;
       records_.put(r.t, r.u, r.v, r);
       in->pop();
       worked = true;

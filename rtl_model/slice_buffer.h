@@ -53,9 +53,11 @@ class SliceBuffer {
   }
   void countReads(uint64_t n) { stats_.read(n); }
   // The bank an entry lives in: the residue of its owner, 0, 1, 2 for PEs pe-1, pe, pe+1. Each
-  // bank has one write port: the words of the three owners arrive on separate paths.
-  int bank(int t, int u, int v) const {
-    return int(floorMod(int64_t(control_.owner(u, v, control_.sliceAt(t))) - pe_ + 1, control_.pes()));
+  // bank has one write port: the words of the three owners arrive on separate paths. On a ring
+  // of one or two PEs the owners coincide, and so would the banks; the three paths still exist,
+  // so there the bank is the arrival's turn in the cycle (the caller passes it).
+  int bank(int t, int u, int v, int turn) const {
+    return control_.pes() < 3 ? turn : residue(t, u, v);
   }
   size_t entries() const { return data_.size(); }
 
@@ -66,9 +68,13 @@ class SliceBuffer {
   };
   size_t index(int t, int u, int v) const {
     const int P = control_.pes();
-    const int residue = bank(t, u, v);
-    if (residue > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + residue;
+    const int r = residue(t, u, v);
+    if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
+    return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + r;
+  }
+
+  int residue(int t, int u, int v) const {
+    return int(floorMod(int64_t(control_.owner(u, v, control_.sliceAt(t))) - pe_ + 1, control_.pes()));
   }
 
   sim::Module& owner_;

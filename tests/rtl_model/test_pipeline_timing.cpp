@@ -92,7 +92,7 @@ RunFigures runParallel(int n, const rtl::ArchParams& arch) {
   uint64_t samples = 0;
   for (const auto& [name, c] : r.stats.counters())
     if (name.ends_with(".interp.samples")) samples += c.value();
-  return {r.cycles, samples};
+  return {r.cycles_render, samples};  // the PEs' cycles: the host interface's load and readout come before and after
 }
 
 // The formula above.

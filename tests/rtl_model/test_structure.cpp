@@ -42,7 +42,7 @@ TEST_P(FaultInjection, DetectedAndCleanRunIsExact) {
   ASSERT_TRUE(clean->bit_exact) << clean->first_difference;
   ASSERT_TRUE(clean->run.fault.empty());
   ASSERT_FALSE(clean->report.contains("fault_injected"));
-  const sim::Cycle cycles = clean->run.cycles;
+  const sim::Cycle cycles = clean->run.cycles_render;  // a fault's cycle counts from the first fetch
 
   // Anywhere, from cycle 0; then from mid-run on one PE; then late on another.
   std::vector<FaultSpec> faults;
