@@ -30,6 +30,10 @@ nlohmann::json recordOf(const nlohmann::json& report) {
   r["baseplane_checksum"] = report["baseplane_checksum"];
   r["bit_exact"] = report["bit_exact"];
   r["cycles"] = report["cycles"];
+  r["cycles_load"] = report["cycles_load"];
+  r["cycles_render"] = report["cycles_render"];
+  r["cycles_readout"] = report["cycles_readout"];
+  r["host_io_words"] = report["host_io_words"];
   r["samples"] = report["samples"];
   r["voxel_reads"] = report["voxel_reads"];
   r["link_words_right"] = report["link_words"]["right"];

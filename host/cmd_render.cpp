@@ -11,6 +11,8 @@
 #include "host/image.h"
 #include "host/report.h"
 #include "host/run.h"
+#include "host/sim_setup.h"
+#include "rtl_model/storage.h"
 
 namespace ercube {
 
@@ -46,6 +48,10 @@ int runRender(const RenderArgs& args) {
 }
 
 int runInfo(const InfoArgs& args) {
+  if (args.arch) {
+    std::cout << archKeyTable();
+    return 0;
+  }
   const Scene scene = sceneFrom(args.scene, {});
   // Only the volume's size is needed; a file is opened just to read it.
   glm::ivec3 size = scene.volume.size;
@@ -57,6 +63,28 @@ int runInfo(const InfoArgs& args) {
   for (Method m : {Method::Under, Method::Over, Method::Er})
     planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
   j["planned_samples_by_method"] = planned;
+  // What the array's memories need for this frame (rtl_model/storage.h), without rendering.
+  const Method method = scene.render.method;
+  const bool arrayMethod = method == Method::Under || method == Method::Over || method == Method::Er ||
+                           method == Method::ErFrontToBack;
+  std::vector<rtl::StorageNeed> needs;
+  const rtl::ArchParams arch = archParams(scene);
+  if (arrayMethod) {
+    Volume shape;  // the size is all the register file needs
+    shape.size = size;
+    FrameSetup f;
+    f.volume = &shape;
+    f.geometry = g;
+    f.plan = planRays(g, scene.camera, method, scene.render.base_rate);
+    f.datapath = scene.datapath;
+    const rtl::Program program = arrayProgram(f);
+    needs = rtl::storageNeeds(rtl::Control(program, arch.pes), arch.slice_lead);
+    nlohmann::json m = nlohmann::json::object();
+    for (const auto& n : needs)
+      m[n.memory] = {{"entries", n.entries}, {"pe", n.pe}, {"bytes", n.entries * n.entry_bytes}};
+    j["array_memory_needs"] = m;
+    j["array_pes"] = arch.pes;
+  }
   if (args.json) {
     std::cout << j.dump() << "\n";
     return 0;
@@ -69,6 +97,13 @@ int runInfo(const InfoArgs& args) {
   for (Method m : {Method::Under, Method::Over, Method::Er})
     std::cout << fmt::format("  {:<6}     {:>20.0f}   {:>10}\n", methodName(m),
                              j["predicted_samples_by_method"][methodName(m)].get<double>(), planned[methodName(m)].get<int64_t>());
+  if (arrayMethod) {
+    std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
+                             methodName(method), arch.pes);
+    for (const auto& n : needs)
+      std::cout << fmt::format("  {:<18} {:>10} entries  {:>10} bytes  (pe[{}])\n", n.memory, n.entries,
+                               n.entries * n.entry_bytes, n.pe);
+  }
   return 0;
 }
 

@@ -25,6 +25,7 @@ int runRender(const RenderArgs& args);
 struct InfoArgs {
   SceneArgs scene;
   bool json = false;
+  bool arch = false;  // --arch: the [arch] key table (docs/scene-format.md), nothing else
 };
 int runInfo(const InfoArgs& args);
 

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   auto* infoCmd = app.add_subcommand("info", "print the geometry and predicted sample counts without rendering");
   addSceneOptions(infoCmd, info.scene);
   infoCmd->add_flag("--json", info.json, "one JSON object on standard output");
+  infoCmd->add_flag("--arch", info.arch, "print every [arch] key (default, range, unit, meaning) as a Markdown table");
 
   ercube::SimArgs simArgs;
   auto* simCmd = app.add_subcommand("sim", "run the cycle-accurate PE array and check it bit for bit against the golden model");

@@ -454,8 +454,18 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
 }
 
 std::string toToml(const Scene& scene) {
+  // [arch] with every key of the declaration (host/sim_setup.cpp), the defaults filled in.
+  toml::table resolved = scene.resolved;
+  if (!resolved.contains("arch")) resolved.insert("arch", toml::table{});
+  toml::table& arch = *resolved.get_as<toml::table>("arch");
+  const rtl::ArchParams defaults;
+  for (const ArchKey& k : archKeys()) {
+    if (arch.contains(k.name)) continue;
+    if (!k.special.empty()) arch.insert(k.name, k.special);
+    else arch.insert(k.name, int64_t(k.get(defaults)));
+  }
   std::ostringstream os;
-  os << "# resolved ercube scene (defaults + " << scene.source << " + overrides)\n" << scene.resolved << "\n";
+  os << "# resolved ercube scene (defaults + " << scene.source << " + overrides)\n" << resolved << "\n";
   return os.str();
 }
 
