@@ -117,6 +117,15 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   // bus write delivers to every PE (docs/architecture.md, "Host interface").
   result.host_words_load = hostLoadWords();
   result.cycles_load = (result.host_words_load + arch_.host_words_per_cycle - 1) / arch_.host_words_per_cycle;
+  if (!wave.file.empty())
+    for (auto& pe : pes_)
+      for (FillProbe& probe : pe->fillProbes()) {
+        const std::string name = probe.path + ".fill";
+        const bool wanted = wave.signals.empty() || std::any_of(wave.signals.begin(), wave.signals.end(), [&](const std::string& s) {
+          return name.find(s) != std::string::npos;
+        });
+        if (wanted) sim_.trace(name, 32, probe.fill);
+      }
   const auto t0 = std::chrono::steady_clock::now();
   size_t firstUnfinished = 0;
   result.cycles_render = sim_.runUntil([&] {

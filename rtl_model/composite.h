@@ -40,6 +40,11 @@ class Composite : public sim::Module {
   KeyedStore<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   void evaluate(sim::Cycle now) override;
+  void fillProbes(std::vector<FillProbe>& out) const {
+    out.push_back(buffer_.probe());
+    for (const sim::Queue<Message>* q : {&toLink_, &toMerge_, &loop_}) out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
+    out.push_back({toReadout_.path(), [this] { return uint64_t(toReadout_.size()); }});
+  }
   void settle(sim::Cycle now) { toLink_.settle(now); toMerge_.settle(now); loop_.settle(now); toReadout_.settle(now); }
   std::string state() const {
     return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) + (finished_ ? " finished" : "");

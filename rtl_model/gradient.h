@@ -32,6 +32,10 @@ class Gradient : public sim::Module {
 
   void evaluate(sim::Cycle) override;
   void settle(sim::Cycle now) { voxelFifo_.settle(now); }  // close the queue figures at the end
+  void fillProbes(std::vector<FillProbe>& out) const {
+    out.push_back({voxelFifo_.path(), [this] { return uint64_t(voxelFifo_.size()); }});
+    out.push_back(neighbourBuffer_.probe());
+  }
   std::string state() const {
     return "gradient slice=" + std::to_string(current_) + " buffered=" + std::to_string(voxelFifo_.size()) +
            (voxelFifo_.empty() ? "" : " next=(" + std::to_string(voxelFifo_.front().t) + "," + std::to_string(voxelFifo_.front().u) + "," + std::to_string(voxelFifo_.front().v) + ")");

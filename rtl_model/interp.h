@@ -30,6 +30,7 @@ class Interp : public sim::Module {
 
   bool done() const { return levelPos_ >= int(levelOrder_.size()); }
   void evaluate(sim::Cycle) override;
+  void fillProbes(std::vector<FillProbe>& out) const { out.push_back(records_.probe()); }
   std::string state() const {
     return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) + " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size());
   }

@@ -11,6 +11,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
+#include "rtl_model/store.h"
 #include "sim/kernel.h"
 #include "sim/queue.h"
 
@@ -49,6 +50,9 @@ class Link : public sim::Module {
 
   unsigned wordsOf(MsgKind k) const { return words_[size_t(k)]; }
   void evaluate(sim::Cycle now) override;
+  void fillProbes(std::vector<FillProbe>& out) const {
+    for (const sim::Queue<Message>* q : {&right_, &left_}) out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
+  }
   void settle(sim::Cycle now) { right_.settle(now); left_.settle(now); }
 
  private:

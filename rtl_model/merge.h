@@ -36,6 +36,12 @@ class Merge : public sim::Module {
 
   const std::vector<sim::Cycle>& phaseEndCycles() const { return phaseEnd_; }
   void evaluate(sim::Cycle now) override;
+  void fillProbes(std::vector<FillProbe>& out) const {
+    out.push_back(accumulators_.probe());
+    out.push_back({toComposite_.path(), [this] { return uint64_t(toComposite_.size()); }});
+    out.push_back({toLink_.path(), [this] { return uint64_t(toLink_.size()); }});
+    out.push_back({toReadout_.path(), [this] { return uint64_t(toReadout_.size()); }});
+  }
   void settle(sim::Cycle now) { toComposite_.settle(now); toLink_.settle(now); toReadout_.settle(now); }
   std::string state() const {
     std::string t;

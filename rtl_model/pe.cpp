@@ -56,6 +56,21 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
   interp.slice.watch(gradient);
 }
 
+std::vector<FillProbe> ProcessingElement::fillProbes() const {
+  std::vector<FillProbe> out;
+  gradient.fillProbes(out);
+  interp.fillProbes(out);
+  composite.fillProbes(out);
+  merge.fillProbes(out);
+  link.fillProbes(out);
+  readout.fillProbes(out);
+  for (const auto& ch : channels_) {
+    const sim::detail::ChannelBase* c = ch.get();
+    out.push_back({c->path(), [c] { return uint64_t(c->occupancy()); }});
+  }
+  return out;
+}
+
 std::vector<sim::Module*> ProcessingElement::stages() {
   return {&memory, &fetch, &gradient, &interp, &classify, &shade, &composite, &merge, &link, &readout};
 }

@@ -36,6 +36,8 @@ class ProcessingElement : public sim::Module {
 
   // The stage modules, for statistics and waveforms.
   std::vector<sim::Module*> stages();
+  // Every queue's and memory's fill and every channel's occupancy, for waveforms.
+  std::vector<FillProbe> fillProbes() const;
   // Closes the queues' full-cycle figures at the end of a run.
   void settle(sim::Cycle now) { gradient.settle(now); composite.settle(now); merge.settle(now); link.settle(now); }
 

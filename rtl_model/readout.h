@@ -25,6 +25,7 @@ class Readout : public sim::Module {
 
   bool finished() const { return done_ >= expectedDone_; }
   KeyedStore<RayValue>& buffer() { return buffer_; }
+  void fillProbes(std::vector<FillProbe>& out) const { out.push_back(buffer_.probe()); }
   // Fault injection: called on every entry as it is written; may change it.
   std::function<void(FinalWord&, sim::Cycle)> on_write;
 

@@ -60,6 +60,15 @@ class SliceBuffer {
     return control_.pes() < 3 ? turn : residue(t, u, v);
   }
   size_t entries() const { return data_.size(); }
+  // Entries of slices not yet expired (the fill a waveform shows).
+  FillProbe probe() const {
+    return {owner_.path() + "." + name_, [this] {
+              uint64_t live = 0;
+              for (size_t i = 0; i < live_.size(); ++i)
+                if (i < slotTag_.size() && slotTag_[i] >= expired_) live += live_[i];
+              return live;
+            }};
+  }
 
  private:
   struct Entry {

@@ -4,6 +4,8 @@
 // derives bytes per PE. The key packs the entry's address fields.
 #include <cassert>
 #include <cstdint>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include "sim/kernel.h"
@@ -17,6 +19,12 @@ constexpr uint64_t rayKey(int level, int m, int n) {
   return (uint64_t(uint32_t(level)) << 48) | (uint64_t(uint32_t(m + (1 << 23)) & 0xFFFFFF) << 24) |
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
 }
+
+// A storage element's fill, for waveforms: `<path>.fill` in entries (--vcd).
+struct FillProbe {
+  std::string path;
+  std::function<uint64_t()> fill;
+};
 
 // A memory that a frame would overflow: the model stops at the write (never a silent drop),
 // and the host reports the memory, the PE and the capacity (exit 65, docs/architecture.md).
@@ -168,6 +176,7 @@ class KeyedStore {
       : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
 
   uint64_t capacity() const { return capacity_; }
+  FillProbe probe() const { return {path_, [this] { return uint64_t(map_.size()); }}; }
   void put(uint64_t key, const V& v) {
     if (map_.size() >= capacity_ && !map_.find(key)) throw CapacityError(path_, capacity_);
     map_.put(key, v);

@@ -46,6 +46,7 @@ public:
   bool full() const { return size_ == capacity_; }
   std::size_t space() const { return capacity_ - size_; }
   const std::string& name() const { return name_; }
+  std::string path() const { return owner_.path() + "." + name_; }
   // The stall cause "full.<name>", interned in the owner: owner.stall(q.fullCause()).
   int fullCause() const { return fullCause_; }
 

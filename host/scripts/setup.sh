@@ -18,6 +18,7 @@ packages=(
   python3-matplotlib                      # plots of sweeps and reproductions
   mricron-data                            # real data: MRI head ch2.nii.gz
   libvolpack1-dev                         # real data: brainsmall.den
+  gtkwave                                 # vcd2fst: tests that the --vcd waveforms are readable
 )
 
 missing=()

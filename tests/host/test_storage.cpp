@@ -5,7 +5,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <regex>
+
+#include <unistd.h>
 
 #include "host/error.h"
 #include "host/run.h"
@@ -150,6 +153,38 @@ TEST(Storage, HostInterfaceCyclesFollowTheWordsItMoves) {
   EXPECT_EQ(a->run.host_words_readout, 4 * rays);
   EXPECT_EQ(a->run.cycles_render, b->run.cycles_render);  // the render does not depend on the host rate
   EXPECT_LT(b->run.cycles, a->run.cycles);
+}
+
+}  // namespace
+}  // namespace ercube
+
+namespace ercube {
+namespace {
+
+// --vcd traces every queue's occupancy and every memory's fill as 32-bit signals beside the
+// stages' valid and stall bits, and GTKWave's vcd2fst reads the file.
+TEST(Storage, WaveformsCarryEveryFillAndGtkwaveReadsThem) {
+  const auto file = std::filesystem::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml";
+  const auto dir = std::filesystem::temp_directory_path() / ("ercube-vcd-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  SimOptions o;
+  o.waveform.file = (dir / "w.vcd").string();
+  o.waveform.begin = 0;
+  o.waveform.end = 3000;
+  const auto s = simulateScene(loadScene(file, {}), o);
+  ASSERT_TRUE(s->bit_exact);
+  std::ifstream in(o.waveform.file);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // pe[2]'s scopes, in the file's hierarchy: the memories and queues each have a 32-bit fill.
+  for (const char* scope : {"voxel_fifo", "neighbour_buffer", "record_buffer", "buffer", "loop", "to_link", "to_merge",
+                            "to_readout", "accumulators", "to_composite", "queue_right", "queue_left", "baseplane"})
+    EXPECT_NE(text.find(std::string("$scope module ") + scope + " $end\n$var wire 32 "), std::string::npos) << scope;
+  EXPECT_NE(text.find("$var wire 1 "), std::string::npos);  // valid and stall bits
+  if (std::system("command -v vcd2fst >/dev/null 2>&1") != 0) GTEST_SKIP() << "vcd2fst (gtkwave) not installed; host/scripts/setup.sh installs it";
+  const std::string cmd = "vcd2fst '" + o.waveform.file + "' '" + (dir / "w.fst").string() + "' >/dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_GT(std::filesystem::file_size(dir / "w.fst"), 0u);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
