@@ -151,6 +151,19 @@ double vecDistance(const toml::table& t, const char* a, const char* b) {
 }
 
 // The VLSI figures and the energy estimate of one run (docs/exploration.md, "VLSI requirements").
+// What the busiest PE's storage elements hold at capacity (their declared entries), plus the LUTs.
+uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
+  static const std::regex re(R"(array\.pe\[(\d+)\]\..*\.capacity_bytes)");
+  std::map<int, uint64_t> perPe;
+  for (const auto& [name, c] : stats.counters()) {
+    std::smatch m;
+    if (std::regex_match(name, m, re)) perPe[std::stoi(m[1])] += c.value();
+  }
+  uint64_t most = 0;
+  for (const auto& [pe, b] : perPe) most = std::max(most, b);
+  return most + lutBytes;
+}
+
 void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec, nlohmann::json& row, nlohmann::json& detail) {
   static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*))");
   const auto& rep = s.report;
@@ -159,7 +172,6 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   const double samples = rep["samples"].get<double>();
   struct Buf { uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0; };
   std::map<std::string, Buf> bufs;                 // stage.buffer -> max over PEs / sums
-  std::map<int, uint64_t> perPeBytes;
   std::map<int, uint64_t> rightByPe, leftByPe;
   for (const auto& [name, c] : s.run.stats.counters()) {
     std::smatch m;
@@ -171,7 +183,7 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
       const std::string x(sfx);
       return rest.size() > x.size() && rest.compare(rest.size() - x.size(), x.size(), x) == 0 ? rest.substr(0, rest.size() - x.size()) : std::string();
     };
-    if (auto b = suffix(".peak_bytes"); !b.empty()) { bufs[b].peakBytes = std::max(bufs[b].peakBytes, v); perPeBytes[pe] += v; }
+    if (auto b = suffix(".peak_bytes"); !b.empty()) bufs[b].peakBytes = std::max(bufs[b].peakBytes, v);
     else if (auto b2 = suffix(".peak_entries"); !b2.empty()) bufs[b2].peakEntries = std::max(bufs[b2].peakEntries, v);
     else if (rest == "link.words_right") rightByPe[pe] = v;
     else if (rest == "link.words_left") leftByPe[pe] = v;
@@ -180,10 +192,7 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
       else if (auto b4 = suffix(".writes"); !b4.empty()) bufs[b4].writes += v;
     }
   }
-  uint64_t buffersPeak = 0;
-  for (const auto& [pe, b] : perPeBytes) buffersPeak = std::max(buffersPeak, b);
-  const uint64_t peak = rep["peak_buffer_bytes_per_pe"].get<uint64_t>();
-  const uint64_t lutBytes = peak > buffersPeak ? peak - buffersPeak : 0;
+  const uint64_t lutBytes = rep["storage_per_pe"]["luts"].get<uint64_t>();
   const EnergyTable& E = spec.energy;
   const num::Datapath& dp = scene.datapath;
 
@@ -270,7 +279,11 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
     row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
     row["cycles"] = rep["cycles"];
-    const double cycles = rep["cycles"].get<double>();
+    row["cycles_load"] = rep["cycles_load"];
+    row["cycles_render"] = rep["cycles_render"];
+    row["cycles_readout"] = rep["cycles_readout"];
+    // A new view re-renders the loaded volume: frames/s counts the render and the readout.
+    const double cycles = rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>();
     row["frames_per_s"] = cycles > 0 ? spec.clock_mhz * 1e6 / cycles : 0.0;
     row["samples"] = rep["samples"];
     row["samples_per_pe_cycle"] = rep["samples_per_pe_cycle"];
@@ -286,6 +299,7 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     row["buffer_reads"] = rep["buffer_reads"];
     row["buffer_writes"] = rep["buffer_writes"];
     row["peak_buffer_bytes_per_pe"] = rep["peak_buffer_bytes_per_pe"];
+    row["capacity_bytes_per_pe"] = capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>());
     for (auto it = rep["stall_cycles"].begin(); it != rep["stall_cycles"].end(); ++it) row["stall." + it.key()] = *it;
     nlohmann::json detail;
     vlsiFigures(*s, scene, spec, row, detail);
@@ -365,9 +379,9 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
     for (const auto& k : p["keys"])
       if (std::find(keys.begin(), keys.end(), k.get<std::string>()) == keys.end()) keys.push_back(k.get<std::string>());
   const std::vector<std::string> fixed = {
-      "method", "pes", "volume", "eye_distance", "cycles", "frames_per_s", "samples", "samples_per_pe_cycle", "bit_exact",
+      "method", "pes", "volume", "eye_distance", "cycles", "cycles_load", "cycles_render", "cycles_readout", "frames_per_s", "samples", "samples_per_pe_cycle", "bit_exact",
       "rmse", "psnr_db", "max_abs", "voxel_reads", "link_words_right", "link_words_left", "buffer_reads", "buffer_writes",
-      "peak_buffer_bytes_per_pe", "voxel_memory_bytes_per_pe", "link_bw_right", "link_bw_left", "link_bw_right_max",
+      "peak_buffer_bytes_per_pe", "capacity_bytes_per_pe", "voxel_memory_bytes_per_pe", "link_bw_right", "link_bw_left", "link_bw_right_max",
       "link_bw_left_max", "voxel_bw", "multiplies", "energy_uj_per_frame", "energy_pj_per_sample", "power_mw"};
   std::set<std::string> stall, storage, energy;
   for (const auto& p : points)

@@ -154,8 +154,9 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   result.baseplane.assign(size_t(result.width) * result.height, RayValue{0, 0, 0, 0});
   result.baseplane_pe.assign(result.baseplane.size(), -1);
   for (auto& pe : pes_)
-    pe->readout.buffer().forEach([&](uint64_t key, const RayValue& v) {
-      const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
+    pe->readout.buffer().readOut([&](const FinalWord& w) {
+      const int m = w.m, n = w.n;
+      const RayValue& v = w.value;
       if (m < front.m_lo || m > front.m_hi || n < front.n_lo || n > front.n_hi) return;
       const size_t i = size_t(n - front.n_lo) * result.width + (m - front.m_lo);
       result.baseplane[i] = v;

@@ -1,6 +1,6 @@
 #pragma once
-// The baseplane buffer: finished front-level rays wait here for the host interface to read them
-// out at the end of the frame. One write port (buffer_ports): rays arriving together from
+// The baseplane buffer: finished front-level rays wait here, with their coordinates, for the host
+// interface to read them out at the end of the frame (a FIFO: its address is its write pointer). One write port (buffer_ports): rays arriving together from
 // Composite and Merge take turns.
 #include <functional>
 
@@ -17,14 +17,14 @@ class Readout : public sim::Module {
     uint64_t entries = 1;  // baseplane rays held (rtl_model/storage.h)
   };
   Readout(sim::Module& parent, const std::string& name, int expectedDone, Params params)
-      : sim::Module(parent, name), buffer_(*this, "baseplane", 8, params.entries), ports_(params.ports, params.ports),
+      : sim::Module(parent, name), buffer_(*this, "baseplane", 11, params.entries), ports_(params.ports, params.ports),
         expectedDone_(expectedDone) {}
 
   sim::In<FinalWord> from_composite{*this, "from_composite"};
   sim::In<FinalWord> from_merge{*this, "from_merge"};
 
   bool finished() const { return done_ >= expectedDone_; }
-  KeyedStore<RayValue>& buffer() { return buffer_; }
+  FifoMemory<FinalWord>& buffer() { return buffer_; }
   void fillProbes(std::vector<FillProbe>& out) const { out.push_back(buffer_.probe()); }
   // Fault injection: called on every entry as it is written; may change it.
   std::function<void(FinalWord&, sim::Cycle)> on_write;
@@ -39,7 +39,7 @@ class Readout : public sim::Module {
         if (w.done) { ++done_; continue; }
         ports_.write(now);
         if (on_write) on_write(w, now);
-        buffer_.put(rayKey(0, w.m, w.n), w.value);
+        buffer_.push(w);
       }
     const bool waiting = from_composite.visible() > 0 || from_merge.visible() > 0;
     if (worked) busy();
@@ -47,7 +47,7 @@ class Readout : public sim::Module {
   }
 
  private:
-  KeyedStore<RayValue> buffer_;
+  FifoMemory<FinalWord> buffer_;  // finished rays with their coordinates, in arrival order
   Ports ports_;
   int done_ = 0, expectedDone_;
 };

@@ -67,7 +67,7 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
   const LevelRegs& front = p.levels.front();
   for (int n = front.n_lo; n <= front.n_hi; ++n)
     for (int m = front.m_lo; m <= front.m_hi; ++m) ++out[size_t(readoutPe(c, m, n))];
-  needs.push_back(largest("readout", out, 8));
+  needs.push_back(largest("readout", out, 11));  // RGBA and the ray's coordinates
   return needs;
 }
 

@@ -2,6 +2,7 @@
 // An addressed on-chip buffer (compositing buffer, row and slice buffers): entries written and
 // read by key, with read/write counts and the peak number of live entries, from which the report
 // derives bytes per PE. The key packs the entry's address fields.
+#include <algorithm>
 #include <cassert>
 #include <cstdint>
 #include <functional>
@@ -166,6 +167,38 @@ class FlatMap {
   }
   std::vector<Slot> slots_;
   size_t mask_ = 0, size_ = 0;
+};
+
+// A memory written in arrival order and read out whole by the host (the baseplane buffer): its
+// address is its write pointer, and each entry carries its ray's coordinates.
+template <class V>
+class FifoMemory {
+ public:
+  FifoMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
+      : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
+  uint64_t capacity() const { return capacity_; }
+  size_t size() const { return entries_.size(); }
+  FillProbe probe() const { return {path_, [this] { return uint64_t(entries_.size()); }}; }
+  void push(const V& v) {
+    if (entries_.size() >= capacity_) throw CapacityError(path_, capacity_);
+    entries_.push_back(v);
+    stats_.write();
+    stats_.occupancy(entries_.size());
+  }
+  // The host interface's read-out, in address order.
+  template <class Fn>
+  void readOut(Fn fn) {
+    for (const V& v : entries_) {
+      stats_.read();
+      fn(v);
+    }
+  }
+
+ private:
+  std::string path_;
+  uint64_t capacity_;
+  std::vector<V> entries_;  // reserved lazily: the capacity is a bound, not an allocation
+  BufferStats stats_;
 };
 
 template <class V>

@@ -5,7 +5,7 @@
 // which both pushes and pops it in its own evaluate(), so it needs no two-phase update. What it
 // adds to a std::deque is a bound and the figures a hardware architect sizes it by:
 //
-//   <owner>.<name>.capacity_entries   declared depth
+//   <owner>.<name>.capacity_entries   declared depth (and .capacity_bytes)
 //   <owner>.<name>.peak_entries       most entries held at once
 //   <owner>.<name>.peak_bytes         peak_entries x the entry's size in the hardware
 //   <owner>.<name>.full_cycles        cycles that ended with the queue full
@@ -36,6 +36,7 @@ public:
         fullCause_(owner.stallCause("full." + name)) {
     if (capacity == 0) throw ModelError(owner.path() + "." + name + ": a queue needs a capacity of at least 1");
     capacityCounter_.set(capacity);
+    owner.counter(name + ".capacity_bytes").set(uint64_t(capacity) * entryBytes);
   }
   Queue(const Queue&) = delete;
   Queue& operator=(const Queue&) = delete;
