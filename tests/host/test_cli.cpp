@@ -2,6 +2,8 @@
 // the reference comparison, reproducibility from the written scene, and failures.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -84,6 +86,35 @@ class Cli : public ::testing::Test {
 };
 
 }  // namespace
+
+// The [arch] table in docs/scene-format.md is `ercube info --arch`: the one declaration.
+TEST_F(Cli, ArchTableInTheDocsIsTheDeclaration) {
+  const RunResult r = ercube("info --arch");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string doc = slurp(fs::path(ERCUBE_SOURCE_DIR) / "docs/scene-format.md");
+  const std::string begin = "<!-- ercube info --arch -->\n", end = "<!-- end ercube info --arch -->";
+  const size_t a = doc.find(begin), b = doc.find(end);
+  ASSERT_NE(a, std::string::npos);
+  ASSERT_NE(b, std::string::npos);
+  EXPECT_EQ(doc.substr(a + begin.size(), b - a - begin.size()), r.out);
+  EXPECT_NE(r.out.find("| `composite_buffer_entries` | \"auto\""), std::string::npos);
+}
+
+// ercube info lists the entries every memory of the array needs, without rendering.
+TEST_F(Cli, InfoPrintsTheMemoriesTheArrayNeeds) {
+  const RunResult r = ercube("info --json" + kSmall);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(r.out);
+  for (const char* m : {"voxel_fifo", "composite_buffer", "accumulators", "readout"}) {
+    ASSERT_TRUE(j["array_memory_needs"].contains(m)) << m;
+    EXPECT_GT(j["array_memory_needs"][m]["entries"].get<uint64_t>(), 0u) << m;
+  }
+  // The figure info gives is the one sim refuses below.
+  const uint64_t need = j["array_memory_needs"]["readout"]["entries"].get<uint64_t>();
+  expectOneLineMessage("sim" + kSmall + " -p arch.readout_entries=" + std::to_string(need - 1) + " --out '" + (dir / "o").string() + "'",
+                       fmt::format("needs {} entries for this frame, the capacity is {}", need, need - 1));
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
 
 TEST_F(Cli, InfoJsonIsOneObject) {
   const RunResult r = ercube("info --json" + kSmall);
