@@ -243,9 +243,25 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
     s->differing_rays = int64_t(golden.width) * golden.height;
   } else {
     const Level& front = frame.plan.levels.front();
+    // Complete readout: every ray of the front level exactly once, and nothing else. A ray the
+    // array lost would otherwise read as zero, which most rays of most frames are.
+    for (const auto& r : run.stray_rays)
+      if (s->differing_rays++ == 0)
+        s->first_difference = fmt::format("pe[{}] read out ray ({}, {}), which is not a ray of region 0 (rays ({}..{}, {}..{}))",
+                                          r.pe, r.m, r.n, front.m_lo, front.m_hi, front.n_lo, front.n_hi);
     for (int y = 0; y < run.height; ++y)
       for (int x = 0; x < run.width; ++x) {
         const size_t i = size_t(y) * run.width + x;
+        const unsigned reads = run.baseplane_reads[i];
+        if (reads != 1) {
+          if (s->differing_rays++ == 0)
+            s->first_difference =
+                reads == 0 ? fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was never read out", x + front.m_lo,
+                                         y + front.n_lo, x, y)
+                           : fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was read out {} times, last from pe[{}]",
+                                         x + front.m_lo, y + front.n_lo, x, y, reads, run.baseplane_pe[i]);
+          continue;
+        }
         const auto& a = run.baseplane[i];
         const auto& b = golden.at(x, y);
         if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3]) continue;

@@ -77,13 +77,22 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
         };
       } else {
         pe->readout.on_write = [&, f = *fault, idx = pe->index](FinalWord& w, sim::Cycle now) {
-          if (injected || now < f.cycle) return;
-          w.value[0] ^= int64_t{1} << topBit;
+          if (injected || now < f.cycle) return 1;
+          if (f.zero_rays_only && (w.value[0] | w.value[1] | w.value[2] | w.value[3]) != 0) return 1;
           injected = true;
           std::ostringstream os;
+          if (f.where == FaultSpec::Where::DropRay || f.where == FaultSpec::Where::DuplicateRay) {
+            const bool drop = f.where == FaultSpec::Where::DropRay;
+            os << "readout: baseplane ray (" << w.m << ", " << w.n << ") in pe[" << idx << "] " << (drop ? "dropped" : "written twice")
+               << " at cycle " << now;
+            result.fault = os.str();
+            return drop ? 0 : 2;
+          }
+          w.value[0] ^= int64_t{1} << topBit;
           os << "buffer: bit " << topBit << " of the red channel of baseplane ray (" << w.m << ", " << w.n
              << ") in pe[" << idx << "] at cycle " << now;
           result.fault = os.str();
+          return 1;
         };
       }
     }
@@ -153,15 +162,20 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   result.height = std::max(0, front.n_hi - front.n_lo + 1);
   result.baseplane.assign(size_t(result.width) * result.height, RayValue{0, 0, 0, 0});
   result.baseplane_pe.assign(result.baseplane.size(), -1);
+  result.baseplane_reads.assign(result.baseplane.size(), 0);
   for (auto& pe : pes_)
     pe->readout.buffer().readOut([&](const FinalWord& w) {
       const int m = w.m, n = w.n;
       const RayValue& v = w.value;
-      if (m < front.m_lo || m > front.m_hi || n < front.n_lo || n > front.n_hi) return;
+      result.host_words_readout += wordsPerRay;
+      if (m < front.m_lo || m > front.m_hi || n < front.n_lo || n > front.n_hi) {
+        result.stray_rays.push_back({m, n, pe->index});
+        return;
+      }
       const size_t i = size_t(n - front.n_lo) * result.width + (m - front.m_lo);
       result.baseplane[i] = v;
       result.baseplane_pe[i] = int16_t(pe->index);
-      result.host_words_readout += wordsPerRay;
+      ++result.baseplane_reads[i];
     });
   result.cycles_readout = (result.host_words_readout + arch_.host_words_per_cycle - 1) / arch_.host_words_per_cycle;
   result.cycles = result.cycles_load + result.cycles_render + result.cycles_readout;

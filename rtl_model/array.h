@@ -21,9 +21,12 @@ namespace ercube::rtl {
 
 // A deliberate single-bit error, to show that the bit-exact check can fail.
 struct FaultSpec {
-  enum class Where { Link, Buffer } where = Where::Link;
+  // Link, Buffer: flip one bit. DropRay, DuplicateRay: lose a baseplane ray, or write it twice
+  // (the readout check must catch both; they are not bit flips, so not in --inject-fault).
+  enum class Where { Link, Buffer, DropRay, DuplicateRay } where = Where::Link;
   sim::Cycle cycle = 0;  // first cycle at which it may strike
   int pe = -1;           // -1: any PE
+  bool zero_rays_only = false;  // DropRay, DuplicateRay: strike a ray whose value is zero
 };
 
 struct Waveform {
@@ -35,7 +38,12 @@ struct Waveform {
 struct ArrayResult {
   int width = 0, height = 0;          // baseplane rays (front level range)
   std::vector<RayValue> baseplane;    // row-major from ray (m_lo, n_lo)
-  std::vector<int16_t> baseplane_pe;  // the PE each ray was read from (-1: none, an empty ray)
+  std::vector<int16_t> baseplane_pe;  // the PE each ray was read from (-1: none)
+  std::vector<uint16_t> baseplane_reads;  // how often each ray was read out (exactly once when right)
+  struct StrayRay {
+    int m = 0, n = 0, pe = 0;
+  };
+  std::vector<StrayRay> stray_rays;   // read out, but not rays of the front level
   sim::Cycle cycles = 0;               // the frame: load + render + readout (they do not overlap)
   sim::Cycle cycles_load = 0;          // volume, tables and registers over the host interface
   sim::Cycle cycles_render = 0;        // the PEs, from the first fetch to the last baseplane write

@@ -26,8 +26,9 @@ class Readout : public sim::Module {
   bool finished() const { return done_ >= expectedDone_; }
   FifoMemory<FinalWord>& buffer() { return buffer_; }
   void fillProbes(std::vector<FillProbe>& out) const { out.push_back(buffer_.probe()); }
-  // Fault injection: called on every entry as it is written; may change it.
-  std::function<void(FinalWord&, sim::Cycle)> on_write;
+  // Fault injection: called on every entry as it is written; may change it, and returns how many
+  // copies to write (1; 0 drops the ray, 2 writes it twice).
+  std::function<int(FinalWord&, sim::Cycle)> on_write;
 
   void evaluate(sim::Cycle now) override {
     bool worked = false;
@@ -38,8 +39,8 @@ class Readout : public sim::Module {
         worked = true;
         if (w.done) { ++done_; continue; }
         ports_.write(now);
-        if (on_write) on_write(w, now);
-        buffer_.push(w);
+        const int copies = on_write ? on_write(w, now) : 1;
+        for (int c = 0; c < copies; ++c) buffer_.push(w);
       }
     const bool waiting = from_composite.visible() > 0 || from_merge.visible() > 0;
     if (worked) busy();
