@@ -52,6 +52,16 @@ void Gradient::evaluate(sim::Cycle) {
   int blocked = -1;
   for (unsigned done = 0; done < params_.throughput && !voxelFifo_.empty();) {
     const VoxelWord w = voxelFifo_.front();
+    // The run-ahead bound holds for every word, the end markers and the voxels of slices without
+    // samples included: the slice register (which bounds Fetch, and through the neighbours'
+    // fetch their gradients) must never pass interp + slice_lead, or a neighbour's records could
+    // outrun this PE's record buffer where a run of PEs has no samples (ercube difftest seed 566:
+    // 37 PEs, 4 x 4 rays).
+    const int t = w.u < 0 ? w.t + 1 : w.t;
+    if (t > interp_slice->read() + int(params_.slice_lead)) {
+      blocked = leadStall_;
+      break;
+    }
     if (w.u < 0) {  // end of slice w.t: this PE may own nothing of the next one
       advanceSlice(w.t + 1);
       voxelFifo_.pop();
@@ -62,10 +72,6 @@ void Gradient::evaluate(sim::Cycle) {
     if (!p.slice_has_samples[s]) {  // read only for the neighbours' gradients
       voxelFifo_.pop();
       continue;
-    }
-    if (w.t > interp_slice->read() + int(params_.slice_lead)) {
-      blocked = leadStall_;
-      break;
     }
     advanceSlice(w.t);
     // g_s = d(s+1) - d(s-1); in processing order s+1 is t-1 back to front, t+1 front to back.
