@@ -83,16 +83,32 @@ bool Composite::drainRetirement() {
   return true;
 }
 
-// The end-of-level marker: the rays of `level` still in the buffer were never sampled by it.
-// The stage walks them in address order, one buffer read a cycle (stepLevelEnd).
+// The end-of-level marker: the rays of `level` anchored here that the level never sampled are
+// retired now, with their deposit; when the level retires into the readout, also those never
+// deposited, as zero, so that every front-level ray is read out exactly once. The stage walks them in address order, one buffer read a cycle (stepLevelEnd). Every
+// ray the level sampled was retired at its last sample: nothing else of the level is left.
 void Composite::beginLevelEnd(int level) {
   endingLevel_ = level;
   endingKeys_.clear();
   endingPos_ = 0;
-  buffer_.forEach([&](uint64_t key, const RayValue&) {
-    if (int(key >> 48) == level) endingKeys_.push_back(key);
-  });
-  std::sort(endingKeys_.begin(), endingKeys_.end());
+  if (control_.phaseAfterLevel(level) < 0) {
+    // The level retires into the readout: every unsampled ray anchored here, deposited or not.
+    for (const Control::RayRef& r : control_.anchoredRays(level, pe_))
+      if (!r.sampled) endingKeys_.push_back(rayKey(level, r.m, r.n));
+  } else {
+    // Into the next phase: a ray without a deposit would contribute zero, so only deposits.
+    buffer_.forEach([&](uint64_t key, const RayValue&) {
+      if (int(key >> 48) == level) endingKeys_.push_back(key);
+    });
+    std::sort(endingKeys_.begin(), endingKeys_.end());
+  }
+  size_t left = 0;
+  buffer_.forEach([&](uint64_t key, const RayValue&) { left += int(key >> 48) == level; });
+  size_t deposited = 0;
+  for (uint64_t key : endingKeys_) deposited += buffer_.rawFind(key) != nullptr;
+  if (left != deposited)
+    throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " + std::to_string(left - deposited) +
+                          " sampled rays still in the compositing buffer");
 }
 
 // One step of the walk; true when the level is over. `blocked` names what held it up.
@@ -101,9 +117,9 @@ bool Composite::stepLevelEnd(int& blocked) {
   if (endingPos_ < endingKeys_.size()) {
     if (!ports_.canRead(now())) return false;
     ports_.read(now());
-    RayValue taken;
+    RayValue taken{0, 0, 0, 0};
     const uint64_t key = endingKeys_[endingPos_++];
-    buffer_.take(key, taken);
+    buffer_.take(key, taken);  // absent: never deposited, zero
     const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
     retire(endingLevel_, m, n, taken);
     if (!drainRetirement()) blocked = outStall_;

@@ -11,11 +11,39 @@ int Control::nextSample(int level, int index, int m, int n) const {
   return -1;
 }
 
+Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
+  // First sample of every ray of every level: one pass over the slices' windows.
+  for (const LevelRegs& l : p_.levels) {
+    const int64_t w = std::max(0, l.m_hi - l.m_lo + 1), h = std::max(0, l.n_hi - l.n_lo + 1);
+    std::vector<int32_t> first(size_t(w * h), -1);
+    for (int j = int(l.slices.size()) - 1; j >= 0; --j) {
+      const SliceRegs& s = l.slices[size_t(j)];
+      for (int n = std::max(s.n_lo, l.n_lo); n <= std::min(s.n_hi, l.n_hi); ++n)
+        for (int m = std::max(s.m_lo, l.m_lo); m <= std::min(s.m_hi, l.m_hi); ++m)
+          first[size_t(n - l.n_lo) * size_t(w) + size_t(m - l.m_lo)] = j;
+    }
+    first_.push_back(std::move(first));
+  }
+  anchored_.resize(p_.levels.size());
+}
+
 bool Control::firstSample(int level, int index, int m, int n) const {
-  const auto& slices = p_.levels[level].slices;
-  for (int j = index - 1; j >= 0; --j)
-    if (slices[j].contains(m, n)) return false;
-  return true;
+  const int first = firstSampleIndex(level, m, n);
+  return first < 0 || first >= index;
+}
+
+const std::vector<Control::RayRef>& Control::anchoredRays(int level, int pe) const {
+  auto& perPe = anchored_[size_t(level)];
+  if (perPe.empty()) {
+    perPe.resize(size_t(pes_));
+    const LevelRegs& l = p_.levels[size_t(level)];
+    for (int n = l.n_lo; n <= l.n_hi; ++n)
+      for (int m = l.m_lo; m <= l.m_hi; ++m) {
+        const bool sampled = firstSampleIndex(level, m, n) >= 0;
+        perPe[size_t(anchorPe(level, m, n))].push_back({m, n, sampled});
+      }
+  }
+  return perPe[size_t(pe)];
 }
 
 int Control::holdingPe(int level, int m, int n) const {
@@ -29,7 +57,7 @@ int Control::holdingPe(int level, int m, int n) const {
 }
 
 int Control::anchorPe(int level, int m, int n) const {
-  const int first = nextSample(level, -1, m, n);
+  const int first = firstSampleIndex(level, m, n);
   return first >= 0 ? samplePe(p_.levels[level].slices[first], m, n) : holdingPe(level, m, n);
 }
 

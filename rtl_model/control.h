@@ -3,6 +3,7 @@
 // merge (or split) phase follows a level. These are pure functions of the register file and P,
 // the same in every PE, like address generators in hardware.
 #include <cstdint>
+#include <vector>
 
 #include "rtl_model/numerics.h"
 #include "rtl_model/program.h"
@@ -12,7 +13,7 @@ namespace ercube::rtl {
 
 class Control {
  public:
-  Control(const Program& program, int pes) : p_(program), pes_(pes) {}
+  Control(const Program& program, int pes);
 
   const Program& program() const { return p_; }
   int pes() const { return pes_; }
@@ -37,11 +38,26 @@ class Control {
   int nextSample(int level, int index, int m, int n) const;
   // True when no slice before `index` in the level samples ray (m, n).
   bool firstSample(int level, int index, int m, int n) const;
+  // Position of the first slice of the level that samples ray (m, n), or -1 (a ray of the level
+  // lattice no slice samples: it is held at its anchor and only passes through).
+  int firstSampleIndex(int level, int m, int n) const {
+    const LevelRegs& l = p_.levels[size_t(level)];
+    if (!l.holds(m, n)) return nextSample(level, -1, m, n);
+    return first_[size_t(level)][size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)];
+  }
 
   // The PE where ray (m, n) of a level starts: that of its first sample, or, for a ray the level
   // never samples, a holding PE near its position (it only passes through to the next phase).
   int anchorPe(int level, int m, int n) const;
   int holdingPe(int level, int m, int n) const;
+  // The rays of a level anchored at `pe`, in address order (n, then m): every one is deposited
+  // at its anchor, and every unsampled one retired there, zero or not, so that every ray of the
+  // front level reaches the readout exactly once. Built on first use.
+  struct RayRef {
+    int m = 0, n = 0;
+    bool sampled = false;
+  };
+  const std::vector<RayRef>& anchoredRays(int level, int pe) const;
 
   // Routing on the ring: a message from src to dst goes right when that is not longer.
   bool goesRight(int src, int dst) const { return floorMod(int64_t(dst) - src, pes_) <= pes_ / 2; }
@@ -63,6 +79,8 @@ class Control {
  private:
   const Program& p_;
   int pes_;
+  std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
+  mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
 };
 
 }  // namespace ercube::rtl

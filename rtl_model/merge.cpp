@@ -48,11 +48,19 @@ void Merge::acceptInputs(bool& worked) {
     }
 }
 
-// The barrier is complete: walk the phase's accumulators in address order.
+// The barrier is complete: walk the phase's accumulators in address order, one a cycle. A ray
+// no contribution reached needs no accumulator (its first sample starts from zero), except in
+// the phase that finishes into the readout: there every front-level ray anchored here is walked,
+// zero or not, so that every one is read out exactly once.
 void Merge::startPhase(int phase) {
   finishing_ = phase;
   pending_.clear();
   pendingPos_ = 0;
+  const Control::Phase ph = control_.phase(phase);
+  if (!control_.program().backToFront() && !ph.split && ph.to == 0) {
+    for (const Control::RayRef& r : control_.anchoredRays(0, pe_)) pending_.push_back(rayKey(phase, r.m, r.n));
+    return;
+  }
   accumulators_.forEach([&](uint64_t key, const RayValue&) {
     if (int(key >> 48) == phase) pending_.push_back(key);
   });
@@ -179,8 +187,8 @@ void Merge::evaluate(sim::Cycle) {
     }
     if (!ports_.canRead(now())) break;
     ports_.read(now());
-    RayValue sum;
-    accumulators_.take(pending_[pendingPos_++], sum);
+    RayValue sum{0, 0, 0, 0};
+    accumulators_.take(pending_[pendingPos_++], sum);  // absent: no contribution, zero
     finish(finishing_, pending_[pendingPos_ - 1], sum);
     worked = true;
     if (!drainOutgoing()) blocked = true;
