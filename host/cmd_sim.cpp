@@ -75,9 +75,11 @@ int runSim(const SimArgs& args) {
   s->report["command"] = "sim";
   writeSimOutputs(*s, args.out);
   const auto& rep = s->report;
-  std::printf("%s on %d PEs: %llu cycles (%.2f x samples/P), %s, %.2f s simulated (%.0f cycles/s)\n",
-              methodName(scene.render.method).c_str(), rep["pes"].get<int>(),
-              static_cast<unsigned long long>(s->run.cycles), rep["cycles_over_samples_per_pe"].get<double>(),
+  std::printf("%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s simulated "
+              "(%.0f cycles/s)\n",
+              methodName(scene.render.method).c_str(), rep["pes"].get<int>(), static_cast<unsigned long long>(s->run.cycles),
+              static_cast<unsigned long long>(s->run.cycles_load), static_cast<unsigned long long>(s->run.cycles_render),
+              rep["cycles_over_samples_per_pe"].get<double>(), static_cast<unsigned long long>(s->run.cycles_readout),
               s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
               rep["simulated_cycles_per_s"].get<double>());
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());

@@ -342,7 +342,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo}, {"composite_buffer", run.entries.composite_buffer},
                               {"accumulators", run.entries.accumulators}, {"readout", run.entries.readout}};
   report["sim_seconds"] = run.sim_seconds;
-  report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles) / run.sim_seconds : 0.0;
+  report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles_render) / run.sim_seconds : 0.0;  // the load and readout are counted, not simulated
   report["golden_seconds"] = g.golden.counts.seconds;
   report["baseplane_checksum"] = baseplaneChecksum(run.baseplane);
   return s;
