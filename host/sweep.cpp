@@ -168,7 +168,10 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*))");
   const auto& rep = s.report;
   const int P = rep["pes"].get<int>();
-  const double cycles = std::max<double>(1, rep["cycles"].get<double>());
+  // Bandwidths are per render cycle (the links and voxel memories work while the PEs render);
+  // power is per frame of a loaded volume, render and readout, as frames_per_s.
+  const double cycles = std::max<double>(1, rep["cycles_render"].get<double>());
+  const double frameCycles = std::max<double>(1, rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>());
   const double samples = rep["samples"].get<double>();
   struct Buf { uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0; };
   std::map<std::string, Buf> bufs;                 // stage.buffer -> max over PEs / sums
@@ -244,7 +247,7 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   row["energy_pj.voxel_memory"] = voxelPj;
   row["energy_uj_per_frame"] = totalPj * 1e-6;
   row["energy_pj_per_sample"] = samples > 0 ? totalPj / samples : 0.0;
-  row["power_mw"] = totalPj * 1e-12 * (spec.clock_mhz * 1e6 / cycles) * 1e3;
+  row["power_mw"] = totalPj * 1e-12 * (spec.clock_mhz * 1e6 / frameCycles) * 1e3;
   detail["storage"] = storage;
   detail["multiplies"] = {{"interp", interpMul}, {"shade", shadeMul}, {"premultiply", premulMul}, {"composite", compMul},
                           {"per_sample", 23}};
