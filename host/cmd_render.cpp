@@ -27,6 +27,7 @@ int runRender(const RenderArgs& args) {
   const Scene scene = sceneFrom(args.scene, {});
   checkOutputFolder(args.out);  // before the work, not after it
   auto r = renderScene(scene, args.reference);
+  printWarnings(r->warnings);
   r->report["command"] = "render";
   writeRenderOutputs(*r, args.out);
   auto rep = r->report;
@@ -55,7 +56,12 @@ int runInfo(const InfoArgs& args) {
   const Scene scene = sceneFrom(args.scene, {});
   // Only the volume's size is needed; a file is opened just to read it.
   glm::ivec3 size = scene.volume.size;
-  if (!scene.volume.file.empty()) size = loadVolume(scene.volume, scene.datapath.voxel_bits).size;
+  int voxelBits = scene.datapath.voxel_bits;
+  if (!scene.volume.file.empty()) {
+    const Volume v = loadVolume(scene.volume, scene.datapath.voxel_bits);
+    size = v.size;
+    voxelBits = v.bits;
+  }
   const Geometry g = computeGeometry(scene.camera, size, scene.source);
   nlohmann::json j = geometryReport(g, scene.render.method, scene.render.base_rate);
   j["predicted_samples_by_method"] = predictionsByMethod(g, scene.render.base_rate);
@@ -63,6 +69,12 @@ int runInfo(const InfoArgs& args) {
   for (Method m : {Method::Under, Method::Over, Method::Er})
     planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
   j["planned_samples_by_method"] = planned;
+  // Precision the classification LUT loses (the volume's width when a file was read).
+  num::Datapath dp = scene.datapath;
+  dp.voxel_bits = voxelBits;
+  const LutLoss loss = classificationLoss(scene.transfer, dp);
+  addLutReport(j, loss);
+  const std::vector<std::string> warnings = lutWarnings(loss, dp, scene.source);
   // What the array's memories need for this frame (rtl_model/storage.h), without rendering.
   const Method method = scene.render.method;
   const bool arrayMethod = method == Method::Under || method == Method::Over || method == Method::Er ||
@@ -85,6 +97,7 @@ int runInfo(const InfoArgs& args) {
     j["array_memory_needs"] = m;
     j["array_pes"] = arch.pes;
   }
+  printWarnings(warnings);
   if (args.json) {
     std::cout << j.dump() << "\n";
     return 0;

@@ -72,6 +72,7 @@ int runSim(const SimArgs& args) {
   }
   // Bad input fails before anything is printed: the only stderr line is then the error.
   auto s = simulateScene(scene, options);
+  printWarnings(s->render->warnings);
   s->report["command"] = "sim";
   writeSimOutputs(*s, args.out);
   const auto& rep = s->report;

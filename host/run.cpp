@@ -125,6 +125,18 @@ OIIO::ImageBuf arrayBaseplaneImage(const rtl::ArrayResult& run, int bits) {
 
 }  // namespace
 
+void addLutReport(nlohmann::json& report, const LutLoss& loss) {
+  report["lut_lost_opacity_fraction"] = loss.lost_opacity_fraction;
+  report["lut_lost_colour_fraction"] = loss.lost_colour_fraction;
+  report["lut_saturated_fraction"] = loss.saturated_fraction;
+  report["lut"] = {{"visible_entries", loss.visible_entries}, {"alpha_bits_needed", loss.alpha_bits_needed},
+                   {"color_bits_needed", loss.color_bits_needed}};
+}
+
+void printWarnings(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) std::fprintf(stderr, "ercube: warning: %s\n", w.c_str());
+}
+
 nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImage& ref, int slices) {
   return errorReport(compareImages(image, ref.image), compareImages(image, ref.image, halfMask(ref, slices, true)),
                      compareImages(image, ref.image, halfMask(ref, slices, false)));
@@ -156,6 +168,9 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
 
   nlohmann::json& report = r->report;
   report = geometryReport(r->frame.geometry, method, scene.render.base_rate);
+  const LutLoss loss = classificationLoss(scene.transfer, r->frame.datapath);
+  addLutReport(report, loss);
+  r->warnings = lutWarnings(loss, r->frame.datapath, scene.source);
   report["scene"] = scene.source;
   report["samples_total"] = r->golden.counts.samples;
   report["samples_per_slice"] = r->golden.counts.samples_per_slice;

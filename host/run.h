@@ -27,7 +27,13 @@ struct RenderOutcome {
   OIIO::ImageBuf baseplane, image;       // the golden model's
   std::optional<ReferenceImage> reference;
   nlohmann::json report;
+  std::vector<std::string> warnings;     // precision lost in the tables (lutWarnings); not errors
 };
+
+// The LUT's losses as report fields (`lut` and the top-level lut_* figures).
+void addLutReport(nlohmann::json& report, const LutLoss& loss);
+// Prints each warning as one line on stderr: "ercube: warning: ...".
+void printWarnings(const std::vector<std::string>& warnings);
 
 // Loads the volume, renders with the golden model and, when asked, the reference (adding the
 // `error` object to the report).

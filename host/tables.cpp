@@ -1,5 +1,7 @@
 #include "host/tables.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -45,6 +47,63 @@ ClassificationLut buildClassificationLut(const std::vector<TransferPoint>& tf, c
     lut.rgba[i][3] = static_cast<uint16_t>(std::lround(c[3] * amax));
   }
   return lut;
+}
+
+LutLoss classificationLoss(const std::vector<TransferPoint>& tf, const num::Datapath& dp) {
+  const int64_t vmax = num::unormMax(dp.voxel_bits), cmax = num::unormMax(dp.color_bits),
+                amax = num::unormMax(dp.alpha_bits);
+  LutLoss loss;
+  int64_t lostA = 0, lostC = 0, saturated = 0;
+  double smallestA = 1, smallestC = 1;  // the smallest non-zero opacity and colour component
+  for (int64_t i = 0; i <= vmax; ++i) {
+    const glm::dvec4 c = evalTransfer(tf, double(i) / vmax);
+    if (c[3] <= 0) continue;
+    ++loss.visible_entries;
+    lostA += std::lround(c[3] * amax) == 0;
+    smallestA = std::min(smallestA, c[3]);
+    bool colourLost = false, clamped = c[3] > 1;
+    for (int k = 0; k < 3; ++k) {
+      if (c[k] > 0) {
+        colourLost |= std::lround(c[k] * cmax) == 0;
+        smallestC = std::min(smallestC, c[k]);
+      }
+      clamped |= c[k] > 1;
+    }
+    lostC += colourLost;
+    saturated += clamped;
+  }
+  if (loss.visible_entries == 0) return loss;
+  const double n = double(loss.visible_entries);
+  loss.lost_opacity_fraction = double(lostA) / n;
+  loss.lost_colour_fraction = double(lostC) / n;
+  loss.saturated_fraction = double(saturated) / n;
+  // round(x (2^b - 1)) >= 1 exactly when x (2^b - 1) >= 1/2.
+  auto bitsFor = [](double smallest) {
+    for (int b = 1; b <= 16; ++b)
+      if (smallest * double(num::unormMax(b)) >= 0.5) return b;
+    return 17;  // more than any datapath width
+  };
+  loss.alpha_bits_needed = bitsFor(smallestA);
+  loss.color_bits_needed = bitsFor(smallestC);
+  return loss;
+}
+
+std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& dp, const std::string& source) {
+  std::vector<std::string> w;
+  auto keeps = [](int bits, const char* key) {
+    return bits <= 16 ? fmt::format("datapath.{} = {} keeps them", key, bits) : fmt::format("no datapath.{} up to 16 keeps them", key);
+  };
+  if (loss.lost_opacity_fraction > 0)
+    w.push_back(fmt::format("{}: datapath.alpha_bits = {} rounds the opacity of {:.1f} % of the visible density entries to "
+                            "zero: those samples vanish; {}", source, dp.alpha_bits, 100 * loss.lost_opacity_fraction,
+                            keeps(loss.alpha_bits_needed, "alpha_bits")));
+  // A colour component that rounds to zero under a visible opacity is reported (lut_lost_colour_
+  // fraction) but not warned about: the ramps of ordinary transfer functions start at zero, and
+  // the sample still shows, only a shade darker.
+  if (loss.saturated_fraction > 0)
+    w.push_back(fmt::format("{}: the transfer function exceeds 1 on {:.1f} % of the visible density entries; the LUT clamps "
+                            "them", source, 100 * loss.saturated_fraction));
+  return w;
 }
 
 glm::dvec3 shadingCellNormal(int index, int normal_bits) {

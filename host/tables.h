@@ -5,6 +5,7 @@
 // here too, for the double-precision renderers.
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/vec2.hpp>
@@ -34,6 +35,24 @@ struct ClassificationLut {
   std::vector<std::array<uint16_t, 4>> rgba;  // [2^voxel_bits]: r, g, b in color_bits, a in alpha_bits
 };
 ClassificationLut buildClassificationLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp);
+
+// What rounding the transfer function into the LUT loses, over the density entries whose
+// opacity is not zero in the transfer function: the fraction whose opacity rounds to zero (the
+// sample vanishes), whose colour rounds to zero while the function's is not (it turns black),
+// and whose values clamp at a format's maximum; and the widths that would keep every opacity
+// and colour above zero (at most 16).
+struct LutLoss {
+  int64_t visible_entries = 0;       // entries with a non-zero opacity in the transfer function
+  double lost_opacity_fraction = 0;
+  double lost_colour_fraction = 0;
+  double saturated_fraction = 0;
+  int alpha_bits_needed = 0;         // the smallest alpha_bits that keeps every opacity
+  int color_bits_needed = 0;
+};
+LutLoss classificationLoss(const std::vector<TransferPoint>& tf, const num::Datapath& dp);
+// One warning line for lost opacities and one for clamped values (none when nothing is lost),
+// naming the key to change.
+std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& dp, const std::string& source);
 
 struct ShadingLut {
   std::vector<std::array<uint16_t, 2>> entries;  // [shadingLutSize]: diffuse, specular in color_bits

@@ -492,3 +492,21 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
       EXPECT_EQ(e.path().filename().string().find(".partial"), std::string::npos) << e.path();
   }
 }
+
+// A transfer function too faint for the opacity width: render, sim and info warn on stderr with
+// one line, and the run still succeeds (exit 0) with the figures in the report.
+TEST_F(Cli, FaintFogWarnsButSucceeds) {
+  const std::string fog = kSmall + " -p 'transfer.points=[[0,1,1,1,0.0015],[1,1,1,1,0.0015]]'";
+  const std::string expected = "ercube: warning: <default>: datapath.alpha_bits = 8 rounds the opacity of 100.0 % of the "
+                               "visible density entries to zero: those samples vanish; datapath.alpha_bits = 9 keeps them\n";
+  for (const std::string cmd : {"info", "render", "sim --pes 2"}) {
+    SCOPED_TRACE(cmd);
+    const fs::path out = dir / ("out-" + cmd.substr(0, 4));
+    const RunResult r = ercube(cmd + fog + (cmd == "info" ? "" : " --out '" + out.string() + "'"));
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(r.err, expected);
+    if (cmd != "info") EXPECT_DOUBLE_EQ(report(out)["lut_lost_opacity_fraction"].get<double>(), 1.0);
+  }
+  const RunResult clean = ercube("info" + kSmall + " -p 'transfer.points=[[0,1,1,1,0.01],[1,1,1,1,0.01]]'");
+  EXPECT_EQ(clean.err, "");
+}
