@@ -18,14 +18,18 @@ namespace ercube {
 Scene sceneFrom(const SceneArgs& a, std::vector<std::string> extra);
 
 rtl::FaultSpec parseFault(const std::string& spec) {
-  static const std::regex re(R"((link|buffer)(?:@(\d+))?(?::(\d+))?)");
+  static const std::regex re(R"((link|buffer)(?:@(\d{1,18}))?(?::(\d{1,4}))?(?:/(\d{1,2}))?)");
   std::smatch m;
   if (!std::regex_match(spec, m, re))
-    throw Error(fmt::format("--inject-fault {}: expected link|buffer[@CYCLE][:PE], e.g. link@2000:3", spec), kExitUsage);
+    throw Error(fmt::format("--inject-fault {}: expected link|buffer[@CYCLE][:PE][/BIT], e.g. link@2000:3/7", spec), kExitUsage);
   rtl::FaultSpec f;
   f.where = m[1] == "link" ? rtl::FaultSpec::Where::Link : rtl::FaultSpec::Where::Buffer;
   if (m[2].matched) f.cycle = std::stoull(m[2]);
   if (m[3].matched) f.pe = std::stoi(m[3]);
+  if (m[4].matched) {
+    f.bit = std::stoi(m[4]);
+    if (f.bit > 31) throw Error(fmt::format("--inject-fault {}: BIT must be 0 .. 31, got {}", spec, f.bit), kExitUsage);
+  }
   return f;
 }
 
@@ -84,11 +88,24 @@ int runSim(const SimArgs& args) {
               s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
               rep["simulated_cycles_per_s"].get<double>());
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
+  if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
   std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",
               args.out.string().c_str(), args.reference ? ", reference.png, difference.png" : "");
   if (!s->bit_exact) {
     std::fprintf(stderr, "ercube sim: %s (%lld rays differ)\n", s->first_difference.c_str(), static_cast<long long>(s->differing_rays));
     return kExitMismatch;
+  }
+  // A fault that struck and left the frame bit-exact, or never struck, is not a pass.
+  if (s->fault_outcome == "masked") {
+    std::fprintf(stderr, "ercube sim: the fault struck (%s) but was masked: the frame is bit-exact\n", s->run.fault.c_str());
+    return kExitFaultMasked;
+  }
+  if (s->fault_outcome == "did-not-strike") {
+    std::fprintf(stderr, "ercube sim: the fault did not strike (no %s after cycle %llu%s)\n",
+                 options.fault->where == rtl::FaultSpec::Where::Link ? "front-level ray on a link" : "baseplane write",
+                 static_cast<unsigned long long>(options.fault->cycle),
+                 options.fault->pe >= 0 ? fmt::format(" on pe[{}]", options.fault->pe).c_str() : "");
+    return kExitFaultDidNotStrike;
   }
   return 0;
 }

@@ -245,9 +245,25 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   checkStorage(program, arch, scene.source);
   rtl::Array array(program, arch, rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes));
   const bool tty = options.progress && isatty(fileno(stderr));
-  s->run = array.run(options.waveform, options.fault, sim::kNever, [&](sim::Cycle c) {
+  // A fault may stop the array for good (a lost message leaves a stage waiting): a watchdog of
+  // a hundred times the frame's work per PE (samples, voxels, rays of every level) plus a million
+  // cycles turns that into a hang, never an endless run. A deadlock (every stage asleep) ends at
+  // once: the kernel skips to the limit.
+  uint64_t work = uint64_t(frame.plan.samples()) + g.volume.voxels.size();
+  for (const auto& l : program.levels) work += uint64_t(std::max(0, l.m_hi - l.m_lo + 1)) * uint64_t(std::max(0, l.n_hi - l.n_lo + 1));
+  const sim::Cycle watchdog = options.fault ? sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000 : sim::kNever;
+  s->run = array.run(options.waveform, options.fault, watchdog, [&](sim::Cycle c) {
     if (tty) std::fprintf(stderr, "\r  simulating: cycle %llu", static_cast<unsigned long long>(c));
   });
+  const std::string hang = s->run.hang;  // names the stuck stage and PE
+  if (!hang.empty()) {
+    const Level& front = frame.plan.levels.front();
+    s->run.width = std::max(0, front.m_hi - front.m_lo + 1);
+    s->run.height = std::max(0, front.n_hi - front.n_lo + 1);
+    s->run.baseplane.assign(size_t(s->run.width) * size_t(s->run.height), rtl::RayValue{0, 0, 0, 0});
+    s->run.baseplane_pe.assign(s->run.baseplane.size(), -1);
+    s->run.baseplane_reads.assign(s->run.baseplane.size(), 0);
+  }
   if (tty) std::fprintf(stderr, "\r%40s\r", "");
   const rtl::ArrayResult& run = s->run;
 
@@ -287,7 +303,13 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
               x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]);
       }
   }
+  if (!hang.empty()) {
+    s->first_difference = "the array hung after the fault: " + hang;
+    s->differing_rays = std::max<int64_t>(s->differing_rays, 1);
+  }
   s->bit_exact = s->differing_rays == 0;
+  if (options.fault)
+    s->fault_outcome = !hang.empty() ? "hang" : s->run.fault.empty() ? "did-not-strike" : s->bit_exact ? "masked" : "detected";
   s->baseplane = arrayBaseplaneImage(run, g.golden.bits);
   s->image = finalImage(s->baseplane, frame.geometry, scene.camera, frame.plan);
 
@@ -302,6 +324,20 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["differing_rays"] = s->differing_rays;
   if (!s->first_difference.empty()) report["first_difference"] = s->first_difference;
   if (!run.fault.empty()) report["fault_injected"] = run.fault;
+  if (options.fault) {
+    const rtl::FaultSpec& f = *options.fault;
+    const char* site = f.where == rtl::FaultSpec::Where::Link     ? "link"
+                       : f.where == rtl::FaultSpec::Where::Buffer ? "buffer"
+                       : f.where == rtl::FaultSpec::Where::DropRay ? "readout.drop"
+                       : f.where == rtl::FaultSpec::Where::DropMessage ? "link.drop"
+                                                                   : "readout.duplicate";
+    report["fault"] = {{"site", site},
+                       {"pe", run.fault_pe >= 0 ? nlohmann::json(run.fault_pe) : nlohmann::json(f.pe >= 0 ? f.pe : -1)},
+                       {"cycle", run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(run.fault_cycle)},
+                       {"bit", run.fault_bit >= 0 ? nlohmann::json(run.fault_bit) : nlohmann::json(nullptr)},
+                       {"outcome", s->fault_outcome},
+                       {"what", run.fault}};
+  }
   report["pes"] = arch.pes;
   report["cycles"] = run.cycles;
   report["cycles_load"] = run.cycles_load;

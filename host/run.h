@@ -53,6 +53,9 @@ struct SimOutcome {
   bool bit_exact = false;
   int64_t differing_rays = 0;
   std::string first_difference;
+  // With --inject-fault: "detected" (the check failed), "masked" (it struck, and the frame is
+  // still bit-exact), "hang" (the array stopped: a deadlock or the watchdog) or "did-not-strike".
+  std::string fault_outcome;
   OIIO::ImageBuf baseplane, image;        // the array's
   nlohmann::json report;
 };

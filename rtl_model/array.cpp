@@ -60,26 +60,43 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   ArrayResult result;
   // Fault injection: one bit of one word, on a link or in the baseplane buffer.
   bool injected = false;
-  const int topBit = program_.datapath.buffer_bits - 1;
+  const int topBit = fault && fault->bit >= 0 ? fault->bit : program_.datapath.buffer_bits - 1;
   const int targetLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
   if (fault) {
     for (auto& pe : pes_) {
       if (fault->pe >= 0 && fault->pe != pe->index) continue;
-      if (fault->where == FaultSpec::Where::Link) {
+      if (fault->where == FaultSpec::Where::Link || fault->where == FaultSpec::Where::DropMessage) {
         pe->link.on_send = [&, f = *fault](Message& m, int pe, sim::Cycle now) {
-          if (injected || now < f.cycle || m.kind != MsgKind::RayState || m.level != targetLevel) return;
+          if (injected || now < f.cycle || m.kind != MsgKind::RayState || m.level != targetLevel) return true;
+          if (f.where == FaultSpec::Where::DropMessage) {
+            injected = true;
+            result.fault_cycle = now;
+            result.fault_pe = pe;
+            std::ostringstream os;
+            os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << pe << "] to pe["
+               << m.dst << "] lost at cycle " << now;
+            result.fault = os.str();
+            return false;
+          }
           m.value[0] ^= int64_t{1} << topBit;
           injected = true;
+          result.fault_cycle = now;
+          result.fault_pe = pe;
+          result.fault_bit = topBit;
           std::ostringstream os;
           os << "link: bit " << topBit << " of the red channel of ray (" << m.a << ", " << m.b << ") of level "
              << m.level << " sent by pe[" << pe << "] to pe[" << m.dst << "] at cycle " << now;
           result.fault = os.str();
+          return true;
         };
       } else {
         pe->readout.on_write = [&, f = *fault, idx = pe->index](FinalWord& w, sim::Cycle now) {
           if (injected || now < f.cycle) return 1;
           if (f.zero_rays_only && (w.value[0] | w.value[1] | w.value[2] | w.value[3]) != 0) return 1;
           injected = true;
+          result.fault_cycle = now;
+          result.fault_pe = idx;
+          result.fault_bit = f.where == FaultSpec::Where::Buffer ? topBit : -1;
           std::ostringstream os;
           if (f.where == FaultSpec::Where::DropRay || f.where == FaultSpec::Where::DuplicateRay) {
             const bool drop = f.where == FaultSpec::Where::DropRay;
@@ -147,12 +164,21 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   if (firstUnfinished != pes_.size()) {
     std::ostringstream os;
     const auto& pe = *pes_[firstUnfinished];
-    if (maxCycles != sim::kNever && result.cycles_render >= maxCycles) os << "array ran " << result.cycles_render << " cycles";
-    else os << "array deadlocked (every module waits, nothing is in flight)";
+    // Every stage asleep is a deadlock, whether or not the kernel then skipped to the limit.
+    bool allAsleep = true;
+    for (auto& p : pes_)
+      for (sim::Module* m : p->stages()) allAsleep = allAsleep && m->asleep();
+    if (allAsleep) os << "array deadlocked (every module waits, nothing is in flight)";
+    else os << "array ran " << result.cycles_render << " cycles";
     os << " before pe[" << firstUnfinished << "] finished ("
        << pe.fetch.state() << "; " << pe.gradient.state() << "; " << pe.interp.state() << "; " << pe.composite.state()
        << "; " << pe.merge.state() << ")";
-    throw std::runtime_error(os.str());
+    // With a fault injected, a stuck array is an outcome of the experiment (a hang), not an
+    // internal error: the result says what happened and the fault that did it.
+    if (!fault) throw std::runtime_error(os.str());
+    result.hang = os.str();
+    result.stats = sim_.stats();
+    return result;
   }
   for (auto& pe : pes_) pe->settle(sim_.now());
   // Host interface, out: read the baseplane out of every PE, a ray's four channels each.

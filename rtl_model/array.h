@@ -23,10 +23,13 @@ namespace ercube::rtl {
 struct FaultSpec {
   // Link, Buffer: flip one bit. DropRay, DuplicateRay: lose a baseplane ray, or write it twice
   // (the readout check must catch both; they are not bit flips, so not in --inject-fault).
-  enum class Where { Link, Buffer, DropRay, DuplicateRay } where = Where::Link;
+  // DropMessage: lose one ray-state message on a link (the array must stop with a one-line
+  // deadlock naming the stuck stage, never hang).
+  enum class Where { Link, Buffer, DropRay, DuplicateRay, DropMessage } where = Where::Link;
   sim::Cycle cycle = 0;  // first cycle at which it may strike
   int pe = -1;           // -1: any PE
   bool zero_rays_only = false;  // DropRay, DuplicateRay: strike a ray whose value is zero
+  int bit = -1;          // the bit flipped in the red channel; -1: the top bit of the buffer format
 };
 
 struct Waveform {
@@ -53,6 +56,9 @@ struct ArrayResult {
   MessageFormat message_format;        // link message sizes of the frame
   double sim_seconds = 0;
   std::string fault;                  // what was flipped, if anything
+  sim::Cycle fault_cycle = sim::kNever;  // when it struck (render cycles), kNever: it did not
+  std::string hang;                   // with a fault: why the array stopped early (else empty)
+  int fault_pe = -1, fault_bit = -1;     // where
   sim::Stats stats;                   // every counter of the run
   std::vector<sim::Cycle> level_end;  // per level: cycle at which the last PE finished it
 };

@@ -46,6 +46,9 @@ void Composite::retire(int level, int m, int n, const RayValue& value) {
     o.word = {false, m, n, value};
     return;
   }
+  // A zero ray hands nothing on: its parents' (children's) sums and first samples are the same
+  // without it. Rays that never meet the volume are zero, and on a wide view there are many.
+  if ((value[0] | value[1] | value[2] | value[3]) == 0) return;
   const Control::Phase ph = control_.phase(phase);
   const LevelRegs& target = control_.program().levels[ph.to];
   if (ph.split) {

@@ -68,7 +68,10 @@ bool Link::send(Dir d, sim::Cycle now) {
     }
     if (queue_[d]->empty() || w.nextWord >= uint64_t(now + 1) * W) break;
     w.msg = queue_[d]->pop();
-    if (on_send) on_send(w.msg, pe_, now);
+    if (on_send && !on_send(w.msg, pe_, now)) {  // lost on the wire (fault injection)
+      worked = true;
+      continue;
+    }
     const unsigned words = words_[size_t(w.msg.kind)];
     w.nextWord += words;
     w.done = sim::Cycle((w.nextWord - 1) / W);

@@ -45,8 +45,9 @@ class Link : public sim::Module {
   sim::Out<Message> to_composite{*this, "to_composite"};
   sim::Out<Message> to_merge{*this, "to_merge"};
 
-  // Fault injection: called on every message as it leaves on a link; may change it.
-  std::function<void(Message&, int pe, sim::Cycle)> on_send;
+  // Fault injection: called on every message as it leaves on a link; may change it, and returns
+  // false to lose it.
+  std::function<bool(Message&, int pe, sim::Cycle)> on_send;
 
   unsigned wordsOf(MsgKind k) const { return words_[size_t(k)]; }
   void evaluate(sim::Cycle now) override;

@@ -76,6 +76,8 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   RayValue v;
   for (int k = 0; k < 4; ++k) v[k] = num::roundShift(sum[k], shift);
   const bool mergeDown = !control_.program().backToFront() && !ph.split;
+  const bool zero = (v[0] | v[1] | v[2] | v[3]) == 0;
+  if (zero && !(mergeDown && ph.to == 0)) return;  // nothing to hand on (the readout takes every ray)
   if (!mergeDown) {
     Outgoing& o = outgoing_[outCount_++];
     o.kind = Outgoing::ToComposite;

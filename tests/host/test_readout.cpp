@@ -38,11 +38,21 @@ TEST(Readout, EveryRayOnceOnEveryRegressionScene) {
 // A dropped ray is a mismatch with its own message, also when its value is zero (which the
 // value comparison alone cannot see).
 TEST(Readout, ADroppedRayIsCaughtEvenWhenItIsZero) {
+  int zeroDrops = 0;
   for (const auto& f : regressionScenes()) {
     SCOPED_TRACE(f.filename().string());
     const Scene scene = loadScene(f, {});
     for (bool zeroOnly : {true, false}) {
       const auto s = runWith(scene, rtl::FaultSpec::Where::DropRay, zeroOnly);
+      if (zeroOnly && s->run.fault.empty()) {
+        // Only a frame without a zero ray has none to drop.
+        for (size_t i = 0; i < s->run.baseplane.size(); ++i) {
+          const auto& r = s->run.baseplane[i];
+          EXPECT_NE(r[0] | r[1] | r[2] | r[3], 0) << "ray " << i << " is zero, outcome " << s->fault_outcome;
+        }
+        continue;
+      }
+      zeroDrops += zeroOnly;
       ASSERT_FALSE(s->run.fault.empty()) << "no ray was dropped";
       EXPECT_NE(s->run.fault.find("dropped"), std::string::npos) << s->run.fault;
       EXPECT_FALSE(s->bit_exact) << s->run.fault;
@@ -50,6 +60,7 @@ TEST(Readout, ADroppedRayIsCaughtEvenWhenItIsZero) {
       EXPECT_NE(s->first_difference.find("was never read out"), std::string::npos) << s->first_difference;
     }
   }
+  EXPECT_GE(zeroDrops, 8);  // all the 32^3 scenes have zero rays
 }
 
 TEST(Readout, ARayReadOutTwiceIsCaught) {
