@@ -108,8 +108,6 @@ void Gradient::evaluate(sim::Cycle) {
     else sleepStalled(blocked);
   } else if (voxelFifo_.empty() && !inputsWaiting) {
     sleep();
-  } else if (!worked && voxelFifo_.full()) {
-    sleep();  // unreachable in practice: a full FIFO has a front to work on
   }
 }
 

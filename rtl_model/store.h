@@ -1,7 +1,8 @@
 #pragma once
-// An addressed on-chip buffer (compositing buffer, row and slice buffers): entries written and
-// read by key, with read/write counts and the peak number of live entries, from which the report
-// derives bytes per PE. The key packs the entry's address fields.
+// A PE's on-chip memories and what they report: the statistics every memory keeps (capacity,
+// reads, writes, peak entries and bytes), their ports per cycle, the baseplane FIFO, and the
+// associative store of a fixed number of entries that models the compositing buffer and the
+// accumulators (docs/architecture.md, "Storage"). Keys pack the entry's coordinates.
 #include <algorithm>
 #include <cassert>
 #include <cstdint>
