@@ -26,6 +26,8 @@ rtl::FaultSpec parseFault(const std::string& spec) {
   f.where = m[1] == "link" ? rtl::FaultSpec::Where::Link : rtl::FaultSpec::Where::Buffer;
   if (m[2].matched) f.cycle = std::stoull(m[2]);
   if (m[3].matched) f.pe = std::stoi(m[3]);
+  // Bare `link` or `buffer`: the general site, which picks a word that reaches the frame.
+  f.choose = !m[2].matched && !m[3].matched && !m[4].matched;
   if (m[4].matched) {
     f.bit = std::stoi(m[4]);
     if (f.bit > 31) throw Error(fmt::format("--inject-fault {}: BIT must be 0 .. 31, got {}", spec, f.bit), kExitUsage);

@@ -85,6 +85,20 @@ nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& ar
 
 }  // namespace
 
+// True when the array's frame equals the golden model's, every ray read once: a fault that
+// struck left no trace.
+bool reachesNothing(const rtl::ArrayResult& run, const FixedBaseplane& golden) {
+  if (run.width != golden.width || run.height != golden.height || !run.stray_rays.empty()) return false;
+  for (int y = 0; y < run.height; ++y)
+    for (int x = 0; x < run.width; ++x) {
+      const size_t i = size_t(y) * run.width + x;
+      const auto& a = run.baseplane[i];
+      const auto& b = golden.at(x, y);
+      if (run.baseplane_reads[i] != 1 || a[0] != b[0] || a[1] != b[1] || a[2] != b[2] || a[3] != b[3]) return false;
+    }
+  return true;
+}
+
 // A memory given fewer entries than the frame needs is refused before the run: one line naming
 // the memory, the PE, the entries needed and the capacity (exit 65).
 void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source) {
@@ -243,7 +257,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
 
   const rtl::Program program = arrayProgram(frame);
   checkStorage(program, arch, scene.source);
-  rtl::Array array(program, arch, rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes));
+  const auto memories = rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
   const bool tty = options.progress && isatty(fileno(stderr));
   // A fault may stop the array for good (a lost message leaves a stage waiting): a watchdog of
   // a hundred times the frame's work per PE (samples, voxels, rays of every level) plus a million
@@ -252,9 +266,26 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   uint64_t work = uint64_t(frame.plan.samples()) + g.volume.voxels.size();
   for (const auto& l : program.levels) work += uint64_t(std::max(0, l.m_hi - l.m_lo + 1)) * uint64_t(std::max(0, l.n_hi - l.n_lo + 1));
   const sim::Cycle watchdog = options.fault ? sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000 : sim::kNever;
-  s->run = array.run(options.waveform, options.fault, watchdog, [&](sim::Cycle c) {
-    if (tty) std::fprintf(stderr, "\r  simulating: cycle %llu", static_cast<unsigned long long>(c));
-  });
+  auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
+    rtl::Array array(program, arch, memories);
+    return array.run(options.waveform, fault, watchdog, [&](sim::Cycle c) {
+      if (tty) std::fprintf(stderr, "\r  simulating: cycle %llu", static_cast<unsigned long long>(c));
+    });
+  };
+  s->run = runArray(options.fault);
+  // The bare general link site (`--inject-fault link`) must pick a word that reaches the frame:
+  // a ray state that later opaque samples cover is masked, so the host tries the next eligible
+  // message, up to kReachAttempts, and reports the ones it passed over.
+  constexpr int kReachAttempts = 8;
+  if (options.fault && options.fault->choose && options.fault->where == rtl::FaultSpec::Where::Link)
+    for (int attempt = 1; attempt < kReachAttempts && s->run.hang.empty() && !s->run.fault.empty() &&
+                          reachesNothing(s->run, g.golden.baseplane);
+         ++attempt) {
+      s->masked_attempts.push_back(s->run.fault);
+      rtl::FaultSpec next = *options.fault;
+      next.skip = attempt;
+      s->run = runArray(next);
+    }
   const std::string hang = s->run.hang;  // names the stuck stage and PE
   if (!hang.empty()) {
     const Level& front = frame.plan.levels.front();
@@ -336,7 +367,9 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
                        {"cycle", run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(run.fault_cycle)},
                        {"bit", run.fault_bit >= 0 ? nlohmann::json(run.fault_bit) : nlohmann::json(nullptr)},
                        {"outcome", s->fault_outcome},
-                       {"what", run.fault}};
+                       {"what", run.fault},
+                       {"attempts", s->masked_attempts.size() + 1},
+                       {"masked_attempts", s->masked_attempts}};
   }
   report["pes"] = arch.pes;
   report["cycles"] = run.cycles;

@@ -56,6 +56,7 @@ struct SimOutcome {
   // With --inject-fault: "detected" (the check failed), "masked" (it struck, and the frame is
   // still bit-exact), "hang" (the array stopped: a deadlock or the watchdog) or "did-not-strike".
   std::string fault_outcome;
+  std::vector<std::string> masked_attempts;  // the bare link site: earlier strikes that were masked
   OIIO::ImageBuf baseplane, image;        // the array's
   nlohmann::json report;
 };

@@ -60,6 +60,7 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   ArrayResult result;
   // Fault injection: one bit of one word, on a link or in the baseplane buffer.
   bool injected = false;
+  int eligibleSeen = 0;
   const int topBit = fault && fault->bit >= 0 ? fault->bit : program_.datapath.buffer_bits - 1;
   const int targetLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
   if (fault) {
@@ -68,6 +69,7 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
       if (fault->where == FaultSpec::Where::Link || fault->where == FaultSpec::Where::DropMessage) {
         pe->link.on_send = [&, f = *fault](Message& m, int pe, sim::Cycle now) {
           if (injected || now < f.cycle || m.kind != MsgKind::RayState || m.level != targetLevel) return true;
+          if (eligibleSeen++ < f.skip) return true;
           if (f.where == FaultSpec::Where::DropMessage) {
             injected = true;
             result.fault_cycle = now;

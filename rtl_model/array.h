@@ -30,6 +30,8 @@ struct FaultSpec {
   int pe = -1;           // -1: any PE
   bool zero_rays_only = false;  // DropRay, DuplicateRay: strike a ray whose value is zero
   int bit = -1;          // the bit flipped in the red channel; -1: the top bit of the buffer format
+  int skip = 0;          // Link: strike the (skip + 1)-th eligible message, not the first
+  bool choose = false;   // the bare general site: the host retries until a word reaches the frame
 };
 
 struct Waveform {

@@ -2,6 +2,8 @@
 // cycle and bit in report.json; none of them passes silently.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "host/run.h"
 #include "host/scene.h"
 
@@ -63,6 +65,38 @@ TEST(FaultOutcome, ALostMessageEndsAsAHangNamingTheStage) {
   EXPECT_NE(s->first_difference.find("before pe["), std::string::npos) << s->first_difference;
   EXPECT_NE(s->first_difference.find("composite level="), std::string::npos) << s->first_difference;
   EXPECT_EQ(s->report["fault"]["outcome"], "hang");
+}
+
+}  // namespace
+}  // namespace ercube
+
+namespace ercube {
+namespace {
+
+// The README's example, the bare general site, picks a word that reaches the frame: detected on
+// every 32^3 regression scene (the sparse 37-PE scene, whose few front rays are reached by few
+// rear-level rays, is the known exception: docs/verification.md).
+TEST(FaultOutcome, TheBareLinkSiteIsDetectedOnTheRegressionScenes) {
+  int scenes = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress")) {
+    if (e.path().extension() != ".toml" || e.path().filename().string().rfind("checker", 0) != 0 &&
+                                               e.path().filename().string().rfind("neuron", 0) != 0)
+      continue;
+    SCOPED_TRACE(e.path().filename().string());
+    rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
+    f.choose = true;
+    const auto s = withFault(loadScene(e.path(), {}), f);
+    EXPECT_EQ(s->fault_outcome, "detected") << s->run.fault;
+    EXPECT_EQ(s->report["fault"]["attempts"].get<size_t>(), s->masked_attempts.size() + 1);
+    ++scenes;
+  }
+  EXPECT_EQ(scenes, 8);
+  // The new user's case: the first ray struck is masked, a later one is not.
+  rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
+  f.choose = true;
+  const auto s = withFault(maskingScene(), f);
+  EXPECT_EQ(s->fault_outcome, "detected");
+  EXPECT_GE(s->masked_attempts.size(), 1u);
 }
 
 }  // namespace
