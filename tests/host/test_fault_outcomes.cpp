@@ -6,6 +6,7 @@
 
 #include "host/run.h"
 #include "host/scene.h"
+#include "regression_scenes.h"
 
 namespace ercube {
 namespace {
@@ -78,14 +79,13 @@ namespace {
 // rear-level rays, is the known exception: docs/verification.md).
 TEST(FaultOutcome, TheBareLinkSiteIsDetectedOnTheRegressionScenes) {
   int scenes = 0;
-  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress")) {
-    if (e.path().extension() != ".toml" || e.path().filename().string().rfind("checker", 0) != 0 &&
-                                               e.path().filename().string().rfind("neuron", 0) != 0)
-      continue;
-    SCOPED_TRACE(e.path().filename().string());
+  for (const auto& file : testing_util::regressionScenes()) {
+    const std::string name = file.filename().string();
+    if (name.rfind("checker", 0) != 0 && name.rfind("neuron", 0) != 0) continue;  // the 32^3 ones
+    SCOPED_TRACE(name);
     rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
     f.choose = true;
-    const auto s = withFault(loadScene(e.path(), {}), f);
+    const auto s = withFault(loadScene(file, {}), f);
     EXPECT_EQ(s->fault_outcome, "detected") << s->run.fault;
     EXPECT_EQ(s->report["fault"]["attempts"].get<size_t>(), s->masked_attempts.size() + 1);
     ++scenes;

@@ -6,17 +6,12 @@
 
 #include "host/run.h"
 #include "host/scene.h"
+#include "regression_scenes.h"
 
 namespace ercube {
 namespace {
 
-std::vector<std::filesystem::path> regressionScenes() {
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress"))
-    if (e.path().extension() == ".toml") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  return files;
-}
+using testing_util::regressionScenes;
 
 std::unique_ptr<SimOutcome> runWith(const Scene& scene, rtl::FaultSpec::Where where, bool zeroOnly, sim::Cycle cycle = 0) {
   SimOptions o;
