@@ -85,26 +85,51 @@ nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& ar
 
 }  // namespace
 
-// True when the array's frame equals the golden model's, every ray read once: a fault that
-// struck left no trace.
-bool reachesNothing(const rtl::ArrayResult& run, const FixedBaseplane& golden) {
-  if (run.width != golden.width || run.height != golden.height || !run.stray_rays.empty()) return false;
+// The array's baseplane against the golden model's: every ray of the front level read out
+// exactly once and nothing else (a ray the array lost would otherwise read as zero, which most
+// rays of most frames are), then the values bit for bit. Counts the differing rays and describes
+// the first.
+FrameComparison compareBaseplanes(const rtl::ArrayResult& run, const FixedBaseplane& golden, const Level& front) {
+  FrameComparison c;
+  auto note = [&](const std::string& what) {
+    if (c.differing_rays++ == 0) c.first_difference = what;
+  };
+  if (run.width != golden.width || run.height != golden.height) {
+    c.first_difference = fmt::format("baseplane sizes differ: array {}x{}, golden {}x{}", run.width, run.height, golden.width, golden.height);
+    c.differing_rays = int64_t(golden.width) * golden.height;
+    return c;
+  }
+  for (const auto& r : run.stray_rays)
+    note(fmt::format("pe[{}] read out ray ({}, {}), which is not a ray of region 0 (rays ({}..{}, {}..{}))", r.pe, r.m, r.n,
+                     front.m_lo, front.m_hi, front.n_lo, front.n_hi));
   for (int y = 0; y < run.height; ++y)
     for (int x = 0; x < run.width; ++x) {
       const size_t i = size_t(y) * run.width + x;
+      const unsigned reads = run.baseplane_reads[i];
+      if (reads != 1) {
+        note(reads == 0 ? fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was never read out", x + front.m_lo,
+                                      y + front.n_lo, x, y)
+                        : fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was read out {} times, last from pe[{}]",
+                                      x + front.m_lo, y + front.n_lo, x, y, reads, run.baseplane_pe[i]));
+        continue;
+      }
       const auto& a = run.baseplane[i];
       const auto& b = golden.at(x, y);
-      if (run.baseplane_reads[i] != 1 || a[0] != b[0] || a[1] != b[1] || a[2] != b[2] || a[3] != b[3]) return false;
+      if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3]) continue;
+      note(fmt::format("first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
+                       "golden ({}, {}, {}, {}); read from pe[{}]",
+                       x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]));
     }
-  return true;
+  return c;
 }
 
 // A memory given fewer entries than the frame needs is refused before the run: one line naming
 // the memory, the PE, the entries needed and the capacity (exit 65).
-void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source) {
+rtl::MemoryEntries checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source) {
   const rtl::Control control(program, arch.pes);
   const rtl::MemoryEntries& e = arch.entries;
-  for (const rtl::StorageNeed& n : rtl::storageNeeds(control, arch.slice_lead)) {
+  const std::vector<rtl::StorageNeed> needs = rtl::storageNeeds(control, arch.slice_lead);
+  for (const rtl::StorageNeed& n : needs) {
     const uint64_t given = n.memory == "voxel_fifo" ? e.voxel_fifo
                            : n.memory == "composite_buffer" ? e.composite_buffer
                            : n.memory == "accumulators" ? e.accumulators
@@ -113,6 +138,7 @@ void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, cons
     throw Error(fmt::format("{}: arch.{}_entries: pe[{}] needs {} entries for this frame, the capacity is {} (use \"auto\" "
                             "or at least {})", source, n.memory, n.pe, n.entries, given, n.entries));
   }
+  return rtl::resolveEntries(e, needs);
 }
 
 namespace {
@@ -247,7 +273,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   if (scene.render.method == Method::Novins || scene.render.method == Method::ErBox)
     throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er and "
                             "er-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
-  const rtl::ArchParams arch = archParams(scene);
+  rtl::ArchParams arch = archParams(scene);
   if (options.fault && options.fault->pe >= arch.pes)
     throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes), kExitUsage);
   auto s = std::make_unique<SimOutcome>();
@@ -256,7 +282,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const FrameSetup& frame = g.frame;
 
   const rtl::Program program = arrayProgram(frame);
-  checkStorage(program, arch, scene.source);
+  arch.entries = checkStorage(program, arch, scene.source);  // "auto" resolved once, here
   const auto memories = rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
   const bool tty = options.progress && isatty(fileno(stderr));
   // A fault may stop the array for good (a lost message leaves a stage waiting): a watchdog of
@@ -279,7 +305,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   constexpr int kReachAttempts = 8;
   if (options.fault && options.fault->choose && options.fault->where == rtl::FaultSpec::Where::Link)
     for (int attempt = 1; attempt < kReachAttempts && s->run.hang.empty() && !s->run.fault.empty() &&
-                          reachesNothing(s->run, g.golden.baseplane);
+                          compareBaseplanes(s->run, g.golden.baseplane, frame.plan.levels.front()).differing_rays == 0;
          ++attempt) {
       s->masked_attempts.push_back(s->run.fault);
       rtl::FaultSpec next = *options.fault;
@@ -298,42 +324,10 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   if (tty) std::fprintf(stderr, "\r%40s\r", "");
   const rtl::ArrayResult& run = s->run;
 
-  // Bit-exact comparison of the baseplanes.
-  const auto& golden = g.golden.baseplane;
-  if (run.width != golden.width || run.height != golden.height) {
-    s->first_difference = fmt::format("baseplane sizes differ: array {}x{}, golden {}x{}", run.width, run.height, golden.width, golden.height);
-    s->differing_rays = int64_t(golden.width) * golden.height;
-  } else {
-    const Level& front = frame.plan.levels.front();
-    // Complete readout: every ray of the front level exactly once, and nothing else. A ray the
-    // array lost would otherwise read as zero, which most rays of most frames are.
-    for (const auto& r : run.stray_rays)
-      if (s->differing_rays++ == 0)
-        s->first_difference = fmt::format("pe[{}] read out ray ({}, {}), which is not a ray of region 0 (rays ({}..{}, {}..{}))",
-                                          r.pe, r.m, r.n, front.m_lo, front.m_hi, front.n_lo, front.n_hi);
-    for (int y = 0; y < run.height; ++y)
-      for (int x = 0; x < run.width; ++x) {
-        const size_t i = size_t(y) * run.width + x;
-        const unsigned reads = run.baseplane_reads[i];
-        if (reads != 1) {
-          if (s->differing_rays++ == 0)
-            s->first_difference =
-                reads == 0 ? fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was never read out", x + front.m_lo,
-                                         y + front.n_lo, x, y)
-                           : fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was read out {} times, last from pe[{}]",
-                                         x + front.m_lo, y + front.n_lo, x, y, reads, run.baseplane_pe[i]);
-          continue;
-        }
-        const auto& a = run.baseplane[i];
-        const auto& b = golden.at(x, y);
-        if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3]) continue;
-        if (s->differing_rays++ == 0)
-          s->first_difference = fmt::format(
-              "first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
-              "golden ({}, {}, {}, {}); read from pe[{}]",
-              x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]);
-      }
-  }
+  // Bit-exact comparison of the baseplanes, complete readout included.
+  const FrameComparison cmp = compareBaseplanes(run, g.golden.baseplane, frame.plan.levels.front());
+  s->differing_rays = cmp.differing_rays;
+  s->first_difference = cmp.first_difference;
   if (!hang.empty()) {
     s->first_difference = "the array hung after the fault: " + hang;
     s->differing_rays = std::max<int64_t>(s->differing_rays, 1);

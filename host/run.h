@@ -63,8 +63,15 @@ struct SimOutcome {
 
 // Programs the array from the scene, runs it and the golden model, and compares them.
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options);
-// Refuses (Error, exit 65) a frame whose memories have fewer entries than it needs.
-void checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source);
+// The array's baseplane against the golden model's (complete readout, then bit for bit).
+struct FrameComparison {
+  int64_t differing_rays = 0;
+  std::string first_difference;
+};
+FrameComparison compareBaseplanes(const rtl::ArrayResult& run, const FixedBaseplane& golden, const Level& front);
+// Refuses (Error, exit 65) a frame whose memories have fewer entries than it needs; returns the
+// entries with "auto" resolved.
+rtl::MemoryEntries checkStorage(const rtl::Program& program, const rtl::ArchParams& arch, const std::string& source);
 void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out);
 
 // The error object of a report: image against reference, whole and per half of the volume.

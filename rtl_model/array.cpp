@@ -22,7 +22,10 @@ std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxel
 Array::Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory)
     : program_(program), arch_(arch), control_(program, arch.pes) {
   if (arch.pes < 1 || arch.pes > 1024) throw std::invalid_argument("arch.pes: expected 1 .. 1024");
-  arch_.entries = resolveEntries(arch.entries, storageNeeds(control_, arch.slice_lead));
+  // "auto" (0) entries are sized here unless the host resolved them already (checkStorage).
+  const MemoryEntries& e = arch.entries;
+  if (!e.voxel_fifo || !e.composite_buffer || !e.accumulators || !e.readout)
+    arch_.entries = resolveEntries(arch.entries, storageNeeds(control_, arch.slice_lead));
   top_ = std::make_unique<sim::Module>(sim_, "array");
   for (int k = 0; k < arch.pes; ++k) {
     pes_.push_back(std::make_unique<ProcessingElement>(*top_, k, control_, arch_));
