@@ -114,8 +114,8 @@ int runInfo(const InfoArgs& args) {
     std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
                              methodName(method), arch.pes);
     for (const auto& n : needs)
-      std::cout << fmt::format("  {:<18} {:>10} entries  {:>10} bytes  (pe[{}])\n", n.memory, n.entries,
-                               n.entries * n.entry_bytes, n.pe);
+      std::cout << fmt::format("  {:<18} {:>10} entries  {:>10} bytes  (pe[{}]; {})\n", n.memory, n.entries,
+                               n.entries * n.entry_bytes, n.pe, n.layout);
   }
   return 0;
 }

@@ -10,7 +10,7 @@ namespace ercube::rtl {
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
-      buffer_(*this, "buffer", 8, params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
+      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
       toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
       loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
       hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),
@@ -100,17 +100,24 @@ void Composite::beginLevelEnd(int level) {
       if (!r.sampled) endingKeys_.push_back(rayKey(level, r.m, r.n));
   } else {
     // Into the next phase: a ray without a deposit would contribute zero, so only deposits.
-    buffer_.forEach([&](uint64_t key, const RayValue&) {
-      if (int(key >> 48) == level) endingKeys_.push_back(key);
-    });
-    std::sort(endingKeys_.begin(), endingKeys_.end());
+    std::vector<uint64_t> addresses;
+    buffer_.addressesOf(uint8_t(level), addresses);
+    for (uint64_t a : addresses) {
+      int m = 0, n = 0;
+      control_.rayAt(level, a, m, n);
+      endingKeys_.push_back(rayKey(level, m, n));
+    }
   }
-  size_t left = 0;
-  buffer_.forEach([&](uint64_t key, const RayValue&) { left += int(key >> 48) == level; });
-  size_t deposited = 0;
-  for (uint64_t key : endingKeys_) deposited += buffer_.rawFind(key) != nullptr;
-  if (left != deposited)
-    throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " + std::to_string(left - deposited) +
+  // Nothing the level sampled may be left: every resident ray of the level is one of the walk's.
+  std::vector<uint64_t> resident;
+  buffer_.addressesOf(uint8_t(level), resident);
+  size_t walked = 0;
+  for (uint64_t key : endingKeys_) {
+    const uint64_t a = control_.compositeAddress(level, rayKeyM(key), rayKeyN(key));
+    walked += std::binary_search(resident.begin(), resident.end(), a);
+  }
+  if (resident.size() != walked)
+    throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " + std::to_string(resident.size() - walked) +
                           " sampled rays still in the compositing buffer");
 }
 
@@ -122,8 +129,8 @@ bool Composite::stepLevelEnd(int& blocked) {
     ports_.read(now());
     RayValue taken{0, 0, 0, 0};
     const uint64_t key = endingKeys_[endingPos_++];
-    buffer_.take(key, taken);  // absent: never deposited, zero
-    const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
+    const int m = rayKeyM(key), n = rayKeyN(key);
+    buffer_.take(control_.compositeAddress(endingLevel_, m, n), uint8_t(endingLevel_), taken);  // absent: never deposited, zero
     retire(endingLevel_, m, n, taken);
     if (!drainRetirement()) blocked = outStall_;
     return false;
@@ -176,13 +183,13 @@ void Composite::acceptInputs(bool& worked) {
   const sim::Cycle t = now();
   while (loop_in.canPop() && ports_.canWrite(t)) {
     const Message r = loop_in.pop();
-    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
+    buffer_.put(control_.compositeAddress(r.level, r.a, r.b), uint8_t(r.level), r.value);
     ports_.write(t);
     worked = true;
   }
   while (rays.canPop() && ports_.canWrite(t)) {
     const Message r = rays.pop();
-    buffer_.put(rayKey(r.level, r.a, r.b), r.value);
+    buffer_.put(control_.compositeAddress(r.level, r.a, r.b), uint8_t(r.level), r.value);
     ports_.write(t);
     worked = true;
   }
@@ -192,7 +199,7 @@ void Composite::acceptInputs(bool& worked) {
       readyLevel_ = d.level;
     } else {
       if (!ports_.canWrite(t)) break;
-      buffer_.put(rayKey(d.level, d.m, d.n), d.value);
+      buffer_.put(control_.compositeAddress(d.level, d.m, d.n), uint8_t(d.level), d.value);
       ports_.write(t);
     }
     deposits.pop();
@@ -247,9 +254,8 @@ void Composite::evaluate(sim::Cycle) {
     sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
     if (box && box->full()) { blocked = box->fullCause(); break; }
     if (!ports_.canRead(now())) break;
-    const uint64_t key = rayKey(s.level, s.m, s.n);
     RayValue ray{0, 0, 0, 0};
-    if (!buffer_.take(key, ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
+    if (!buffer_.take(control_.compositeAddress(s.level, s.m, s.n), uint8_t(s.level), ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
       blocked = hazardStall_;  // the ray's previous update is still on its way
       break;
     }

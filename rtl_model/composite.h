@@ -12,6 +12,7 @@
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
 #include "rtl_model/numerics.h"
+#include "rtl_model/storage.h"
 #include "rtl_model/store.h"
 #include "sim/kernel.h"
 #include "sim/queue.h"
@@ -37,7 +38,7 @@ class Composite : public sim::Module {
   sim::Out<Message> to_merge{*this, "to_merge"};
   sim::Out<FinalWord> to_readout{*this, "to_readout"};
 
-  KeyedStore<RayValue>& buffer() { return buffer_; }
+  DirectMappedMemory<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   void evaluate(sim::Cycle now) override;
   void fillProbes(std::vector<FillProbe>& out) const {
@@ -71,7 +72,7 @@ class Composite : public sim::Module {
   int pe_;
   Params params_;
   num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
-  KeyedStore<RayValue> buffer_;
+  DirectMappedMemory<RayValue> buffer_;
   Ports ports_;
   sim::Queue<Message> toLink_, toMerge_, loop_;
   sim::Queue<FinalWord> toReadout_;

@@ -25,6 +25,10 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
     first_.push_back(std::move(first));
   }
   anchored_.resize(p_.levels.size());
+  const auto latticeSize = [](const LevelRegs& l) {
+    return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? uint64_t(0) : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
+  };
+  for (const LevelRegs& l : p_.levels) compositeAddresses_ = std::max(compositeAddresses_, latticeSize(l));
 }
 
 bool Control::firstSample(int level, int index, int m, int n) const {

@@ -59,6 +59,25 @@ class Control {
   };
   const std::vector<RayRef>& anchoredRays(int level, int pe) const;
 
+  // The address generator of the compositing buffer (rtl_model/store.h, docs/architecture.md
+  // "Storage"): a ray's address is its lattice address in its level, column-major (m, then n),
+  // so that address order is coordinate order, the order the level-end walk visits. The buffer
+  // has an entry for every ray of the largest level: one level is resident at a time (a level's
+  // rays are all retired at the level's end, before the next level's deposits can arrive), so no
+  // two live rays share an address.
+  uint64_t compositeAddresses() const { return compositeAddresses_; }
+  uint64_t compositeAddress(int level, int m, int n) const {
+    const LevelRegs& l = p_.levels[size_t(level)];
+    return uint64_t(m - l.m_lo) * uint64_t(l.n_hi - l.n_lo + 1) + uint64_t(n - l.n_lo);
+  }
+  // The ray at an address of a level (the inverse).
+  void rayAt(int level, uint64_t address, int& m, int& n) const {
+    const LevelRegs& l = p_.levels[size_t(level)];
+    const uint64_t h = uint64_t(l.n_hi - l.n_lo + 1);
+    m = l.m_lo + int(address / h);
+    n = l.n_lo + int(address % h);
+  }
+
   // Routing on the ring: a message from src to dst goes right when that is not longer.
   bool goesRight(int src, int dst) const { return floorMod(int64_t(dst) - src, pes_) <= pes_ / 2; }
   int right(int pe) const { return floorMod(pe + 1, pes_); }
@@ -79,6 +98,7 @@ class Control {
  private:
   const Program& p_;
   int pes_;
+  uint64_t compositeAddresses_ = 1;
   std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
   mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
 };

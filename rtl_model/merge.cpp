@@ -62,7 +62,7 @@ void Merge::startPhase(int phase) {
     return;
   }
   accumulators_.forEach([&](uint64_t key, const RayValue&) {
-    if (int(key >> 48) == phase) pending_.push_back(key);
+    if (rayKeyLevel(key) == phase) pending_.push_back(key);
   });
   std::sort(pending_.begin(), pending_.end());
 }
@@ -70,7 +70,7 @@ void Merge::startPhase(int phase) {
 // One accumulator, rounded once: the Bartlett sum by 16, a split child by its parent count.
 void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   outCount_ = outPos_ = 0;
-  const int m = int((key >> 24) & 0xFFFFFF) - (1 << 23), n = int(key & 0xFFFFFF) - (1 << 23);
+  const int m = rayKeyM(key), n = rayKeyN(key);
   const Control::Phase ph = control_.phase(phase);
   const int shift = ph.split ? (m & 1) + (n & 1) : num::kBartlettShift;
   RayValue v;

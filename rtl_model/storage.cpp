@@ -13,10 +13,6 @@ StorageNeed largest(const std::string& memory, const std::vector<uint64_t>& perP
   return n;
 }
 
-uint64_t levelRays(const LevelRegs& l) {
-  return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
-}
-
 // The PE at which a front-level ray is written into the readout buffer.
 int readoutPe(const Control& c, int m, int n) {
   const Program& p = c.program();
@@ -35,11 +31,10 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
   const int P = c.pes();
   std::vector<StorageNeed> needs;
   const uint64_t ownPerSlice = uint64_t((p.nu + P - 1) / P) * uint64_t(p.nv);
-  needs.push_back({"voxel_fifo", (sliceLead + 2) * (ownPerSlice + 1), 0, 2});
+  needs.push_back({"voxel_fifo", (sliceLead + 2) * (ownPerSlice + 1), 0, 2, "FIFO"});
 
-  uint64_t rays = 1;
-  for (const auto& l : p.levels) rays = std::max(rays, levelRays(l));
-  needs.push_back({"composite_buffer", rays, 0, 8});
+  // An entry per ray of the largest level (Control::compositeAddress).
+  needs.push_back({"composite_buffer", c.compositeAddresses(), 0, compositeEntryBytes(p.datapath), "direct-mapped by lattice address"});
 
   // Rays anchored at each PE, per target level of a phase.
   const int phases = c.phaseCount();
@@ -62,12 +57,14 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
       }
   }
   needs.push_back(largest("accumulators", acc, 10));
+  needs.back().layout = "fully associative";
 
   std::vector<uint64_t> out(size_t(P), 0);
   const LevelRegs& front = p.levels.front();
   for (int n = front.n_lo; n <= front.n_hi; ++n)
     for (int m = front.m_lo; m <= front.m_hi; ++m) ++out[size_t(readoutPe(c, m, n))];
   needs.push_back(largest("readout", out, 11));  // RGBA and the ray's coordinates
+  needs.back().layout = "FIFO";
   return needs;
 }
 

@@ -17,15 +17,20 @@ struct StorageNeed {
   uint64_t entries = 0; // needed on the busiest PE
   int pe = 0;           // that PE
   unsigned entry_bytes = 0;
+  std::string layout;   // how the memory is addressed, for `ercube info`
 };
 
 // voxel_fifo: the own voxels of slice_lead + 2 slices (Fetch runs slice_lead slices ahead of the
 // Gradient stage's slice register, which lags by one) and their end markers.
-// composite_buffer: every ray of the largest level; where a ray is when depends on timing, so
-// this is the bound that holds for any timing (the report gives the peak the frame reached).
+// composite_buffer: one entry per ray of the largest level (it is addressed by the ray's
+// lattice address, Control::compositeAddress); the report gives the peak the frame reached.
 // accumulators: the rays of a phase and of the phase after it anchored at the PE (contributions
 // of the next phase may arrive before this PE has finished the current one).
 // readout: the front-level rays that finish at the PE.
+// A compositing-buffer entry: four channels of buffer_bits (the level tag is not counted, as no
+// other memory's valid bits are).
+inline unsigned compositeEntryBytes(const num::Datapath& dp) { return unsigned(4 * dp.buffer_bits + 7) / 8; }
+
 std::vector<StorageNeed> storageNeeds(const Control& control, unsigned sliceLead);
 
 // The capacities the model uses: the given entries, or the needs where they are 0 ("auto").

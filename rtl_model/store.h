@@ -1,8 +1,9 @@
 #pragma once
 // A PE's on-chip memories and what they report: the statistics every memory keeps (capacity,
 // reads, writes, peak entries and bytes), their ports per cycle, the baseplane FIFO, and the
-// associative store of a fixed number of entries that models the compositing buffer and the
-// accumulators (docs/architecture.md, "Storage"). Keys pack the entry's coordinates.
+// memories that hold rays: the compositing buffer, addressed from the ray's coordinates
+// (DirectMappedMemory), and the fully associative accumulators (docs/architecture.md, "Storage"). Keys
+// pack the entry's coordinates; they are the tags.
 #include <algorithm>
 #include <cassert>
 #include <cstdint>
@@ -21,6 +22,9 @@ constexpr uint64_t rayKey(int level, int m, int n) {
   return (uint64_t(uint32_t(level)) << 48) | (uint64_t(uint32_t(m + (1 << 23)) & 0xFFFFFF) << 24) |
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
 }
+constexpr int rayKeyLevel(uint64_t key) { return int(key >> 48); }
+constexpr int rayKeyM(uint64_t key) { return int((key >> 24) & 0xFFFFFF) - (1 << 23); }
+constexpr int rayKeyN(uint64_t key) { return int(key & 0xFFFFFF) - (1 << 23); }
 
 // A storage element's fill, for waveforms: `<path>.fill` in entries (--vcd).
 struct FillProbe {
@@ -202,11 +206,80 @@ class FifoMemory {
   BufferStats stats_;
 };
 
+// A memory addressed directly by an index the stage computes from the entry's coordinates
+// (Control::compositeAddress), each entry with a small tag, the level it belongs to, that tells
+// an entry of this level from a free one or from another level's. Two live entries never share
+// an address (the address generator is one to one within a level, and one level is resident at
+// a time), so a write to an address that holds another level's entry is a fault of the model and
+// reported as one.
+//
+// The simulator keeps only the live entries, in a hash table keyed by address: a dense array of
+// every address on every PE would take P times a level's rays of host memory and miss the cache
+// on every access (measured 8-10 % slower on the 128^3 frame on 64 PEs, with 60 MB more
+// resident). What the model computes is the same: the address, the capacity, the tag check.
 template <class V>
-class KeyedStore {
+class DirectMappedMemory {
+ public:
+  DirectMappedMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
+      : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
+
+  uint64_t capacity() const { return capacity_; }
+  size_t size() const { return live_.size(); }
+  FillProbe probe() const { return {path_, [this] { return uint64_t(live_.size()); }}; }
+
+  // Writes the entry at `address`, new or not.
+  void put(uint64_t address, uint8_t tag, const V& v) {
+    if (address >= capacity_) throw CapacityError(path_ + " (address " + std::to_string(address) + ")", capacity_);
+    Entry* e = live_.find(address);
+    if (e && e->tag != tag)
+      throw sim::ModelError(path_ + ": address " + std::to_string(address) + " holds a level " + std::to_string(e->tag) +
+                            " entry when level " + std::to_string(tag) + " writes it");
+    if (e) {
+      e->value = v;
+    } else {
+      live_.put(address, Entry{tag, v});
+      stats_.occupancy(live_.size());
+    }
+    stats_.write();
+  }
+  // Reads and frees the entry at `address` if it holds `tag`.
+  bool take(uint64_t address, uint8_t tag, V& out) {
+    Entry* e = live_.find(address);
+    if (!e || e->tag != tag) return false;
+    stats_.read();
+    out = e->value;
+    live_.erase(address);
+    return true;
+  }
+  // The addresses holding `tag`, in address order: what a walk over the tags visits.
+  void addressesOf(uint8_t tag, std::vector<uint64_t>& out) const {
+    const size_t first = out.size();
+    live_.forEach([&](uint64_t address, const Entry& e) {
+      if (e.tag == tag) out.push_back(address);
+    });
+    std::sort(out.begin() + std::ptrdiff_t(first), out.end());
+  }
+
+ private:
+  struct Entry {
+    uint8_t tag = 0;
+    V value{};
+  };
+  std::string path_;
+  uint64_t capacity_;
+  FlatMap<Entry> live_;
+  BufferStats stats_;
+};
+
+// A fully associative memory of a fixed number of entries: a tag compare over every entry (the
+// accumulators, docs/architecture.md "Storage", says why they are not indexed). The model finds
+// the matching entry through a hash table, which is how it simulates the compare, not a part of
+// the memory: the capacity is the memory's, and a new entry beyond it is an error.
+template <class V>
+class AssociativeMemory {
  public:
   // `capacity`: entries of the memory; a write of a new entry beyond it throws CapacityError.
-  KeyedStore(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
+  AssociativeMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
       : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
 
   uint64_t capacity() const { return capacity_; }

@@ -1,13 +1,79 @@
-// The open-addressing table behind the array's addressed buffers, against std::map.
+// The array's memories: the direct-mapped memory (against an array), the hash table that
+// simulates the associative one, the FIFO and the ports.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <optional>
 #include <random>
 
 #include "rtl_model/store.h"
 
 namespace ercube::rtl {
 namespace {
+
+// The direct-mapped memory against an array of optional values: random puts, takes and walks
+// over the addresses of two levels (tags), the values packed and unpacked unchanged.
+TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValues) {
+  sim::Simulator s;
+  sim::Module m(s, "pe");
+  using Value = std::array<int64_t, 4>;
+  const uint64_t addresses = 40;
+  DirectMappedMemory<Value> mem(m, "buffer", 8, addresses);
+  std::vector<std::optional<std::pair<uint8_t, Value>>> ref(addresses);
+  std::mt19937_64 rng(7);
+  for (int step = 0; step < 100000; ++step) {
+    const uint64_t a = rng() % addresses;
+    const uint8_t tag = uint8_t(rng() % 2);
+    const Value v{int64_t(rng() % (1 << 24)), step % 7, 0, (1 << 24) - 1};
+    if (rng() % 2) {
+      if (ref[a] && ref[a]->first != tag) continue;  // another level's entry: see the next test
+      mem.put(a, tag, v);
+      ref[a] = std::make_pair(tag, v);
+    } else {
+      Value out{-1, -1, -1, -1};
+      const bool held = ref[a] && ref[a]->first == tag;
+      ASSERT_EQ(mem.take(a, tag, out), held) << "address " << a << " at step " << step;
+      if (held) { EXPECT_EQ(out, ref[a]->second); ref[a].reset(); }
+    }
+    ASSERT_EQ(mem.size(), size_t(std::count_if(ref.begin(), ref.end(), [](const auto& e) { return e.has_value(); })));
+  }
+  for (uint8_t tag : {uint8_t(0), uint8_t(1)}) {
+    std::vector<uint64_t> walked, expected;
+    mem.addressesOf(tag, walked);
+    for (uint64_t a = 0; a < addresses; ++a)
+      if (ref[a] && ref[a]->first == tag) expected.push_back(a);
+    EXPECT_EQ(walked, expected);
+  }
+}
+
+// The memory never grows and never mixes levels: an address past its entries is an error naming
+// the memory, and a write over another level's live entry is a fault of the model.
+TEST(DirectMappedMemory, AnAddressPastItsEntriesOrAnotherLevelsEntryIsAnError) {
+  sim::Simulator s;
+  sim::Module m(s, "pe");
+  using Value = std::array<int64_t, 4>;
+  DirectMappedMemory<Value> mem(m, "buffer", 8, 4);
+  mem.put(1, 0, {1, 2, 3, 4});
+  mem.put(1, 0, {5, 6, 7, 8});  // overwrite: still one entry
+  try {
+    mem.put(4, 0, {0, 0, 0, 0});
+    FAIL() << "no error";
+  } catch (const CapacityError& e) {
+    EXPECT_EQ(e.memory(), "pe.buffer (address 4)");
+    EXPECT_EQ(e.capacity(), 4u);
+  }
+  EXPECT_THROW(mem.put(1, 3, {0, 0, 0, 0}), sim::ModelError);
+  Value v{};
+  EXPECT_FALSE(mem.take(1, 3, v));  // a different tag is a miss
+  EXPECT_TRUE(mem.take(1, 0, v));
+  EXPECT_EQ(v, (Value{5, 6, 7, 8}));
+  mem.put(1, 3, {0, 0, 0, 0});  // free again
+  const sim::Stats st = s.stats();
+  EXPECT_EQ(st.get("pe.buffer.capacity_entries"), 4u);
+  EXPECT_EQ(st.get("pe.buffer.peak_entries"), 1u);
+  EXPECT_EQ(st.get("pe.buffer.capacity_bytes"), 32u);
+}
 
 TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
   FlatMap<int64_t> flat;
@@ -41,10 +107,10 @@ TEST(FlatMap, PutOfAValueStoredInTheTableSurvivesARehash) {
 }
 
 // A memory never grows: a new entry beyond its capacity is an error naming it, an overwrite is not.
-TEST(KeyedStore, ANewEntryBeyondTheCapacityIsAnErrorNamingTheMemory) {
+TEST(AssociativeMemory, ANewEntryBeyondTheCapacityIsAnErrorNamingTheMemory) {
   sim::Simulator s;
   sim::Module m(s, "pe");
-  KeyedStore<int64_t> store(m, "buffer", 8, 2);
+  AssociativeMemory<int64_t> store(m, "buffer", 8, 2);
   store.put(1, 10);
   store.put(2, 20);
   store.put(2, 21);  // overwrite: still two entries
