@@ -93,7 +93,7 @@ int runInfo(const InfoArgs& args) {
     needs = rtl::storageNeeds(rtl::Control(program, arch.pes), arch.slice_lead);
     nlohmann::json m = nlohmann::json::object();
     for (const auto& n : needs)
-      m[n.memory] = {{"entries", n.entries}, {"pe", n.pe}, {"bytes", n.entries * n.entry_bytes}};
+      m[n.memory] = {{"entries", n.entries}, {"pe", n.pe}, {"bytes", n.entries * n.entry_bytes}, {"layout", n.layout}};
     j["array_memory_needs"] = m;
     j["array_pes"] = arch.pes;
   }

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <regex>
@@ -10,6 +12,7 @@
 
 #include "host/error.h"
 #include "host/image.h"
+#include "host/progress.h"
 #include "host/novins.h"
 #include "host/report.h"
 #include "host/sim_setup.h"
@@ -294,9 +297,22 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const sim::Cycle watchdog = options.fault ? sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000 : sim::kNever;
   auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
     rtl::Array array(program, arch, memories);
-    return array.run(options.waveform, fault, watchdog, [&](sim::Cycle c) {
-      if (tty) std::fprintf(stderr, "\r  simulating: cycle %llu", static_cast<unsigned long long>(c));
-    });
+    // On a terminal: a bar of the samples composited against the plan's, the cycle and the time
+    // left, redrawn at most four times a second.
+    const auto start = std::chrono::steady_clock::now();
+    double drawn = -1;
+    const double planned = double(std::max<int64_t>(1, frame.plan.samples()));
+    rtl::Array::Progress progress;
+    if (tty)
+      progress = [&](sim::Cycle c, uint64_t composited) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (elapsed - drawn < 0.25) return;
+        drawn = elapsed;
+        const double fraction = std::min(1.0, double(composited) / planned);
+        std::fprintf(stderr, "\r  simulating %s %3.0f %%  cycle %llu  %s left   ", progressBar(fraction).c_str(), 100 * fraction,
+                     static_cast<unsigned long long>(c), durationText(timeLeft(elapsed, fraction)).c_str());
+      };
+    return array.run(options.waveform, fault, watchdog, progress);
   };
   s->run = runArray(options.fault);
   // The bare general link site (`--inject-fault link`) must pick a word that reaches the frame:
@@ -321,7 +337,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
     s->run.baseplane_pe.assign(s->run.baseplane.size(), -1);
     s->run.baseplane_reads.assign(s->run.baseplane.size(), 0);
   }
-  if (tty) std::fprintf(stderr, "\r%40s\r", "");
+  if (tty) std::fprintf(stderr, "\r%90s\r", "");
   const rtl::ArrayResult& run = s->run;
 
   // Bit-exact comparison of the baseplanes, complete readout included.

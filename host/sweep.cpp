@@ -20,6 +20,7 @@
 
 #include "host/error.h"
 #include "host/interrupt.h"
+#include "host/progress.h"
 #include "host/run.h"
 #include "host/scene.h"
 #include "host/sim_setup.h"
@@ -456,13 +457,6 @@ std::vector<nlohmann::json> readPoints(const fs::path& dir, std::set<std::string
   return out;
 }
 
-std::string duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  const long t = std::lround(s);
-  if (t >= 3600) return fmt::format("{}h{:02}m", t / 3600, (t / 60) % 60);
-  if (t >= 60) return fmt::format("{}m{:02}s", t / 60, t % 60);
-  return fmt::format("{}s", t);
-}
 
 }  // namespace
 
@@ -677,9 +671,9 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
     const double eta = el / done * double(todo.size() - done);
     if (options.quiet) return;
     if (tty) {
-      const int width = 30, fill = int(width * (res.skipped + done) / std::max<size_t>(1, mine.size()));
-      std::fprintf(stderr, "\r[%s%s] %d/%zu points, ETA %s   ", std::string(size_t(fill), '#').c_str(),
-                   std::string(size_t(width - fill), '.').c_str(), res.skipped + done, mine.size(), duration(eta).c_str());
+      const double fraction = double(res.skipped + done) / double(std::max<size_t>(1, mine.size()));
+      std::fprintf(stderr, "\r%s %d/%zu points, ETA %s   ", progressBar(fraction).c_str(), res.skipped + done, mine.size(),
+                   durationText(eta).c_str());
       if (j.contains("error")) std::fprintf(stderr, "\npoint %d failed: %s\n", p.index, j["error"].get<std::string>().c_str());
     } else {
       std::string what = j.contains("error") ? "FAILED: " + j["error"].get<std::string>()

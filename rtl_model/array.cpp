@@ -59,7 +59,7 @@ uint64_t Array::hostLoadWords() const {
 }
 
 ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
-                       std::function<void(sim::Cycle)> progress) {
+                       Progress progress) {
   ArrayResult result;
   // Fault injection: one bit of one word, on a link or in the baseplane buffer.
   bool injected = false;
@@ -159,8 +159,14 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
       }
   const auto t0 = std::chrono::steady_clock::now();
   size_t firstUnfinished = 0;
+  sim::Cycle nextProgress = 0;
   result.cycles_render = sim_.runUntil([&] {
-    if (progress && (sim_.now() & 0xFFFF) == 0) progress(sim_.now());
+    if (progress && sim_.now() >= nextProgress) {
+      nextProgress = sim_.now() + 4096;
+      uint64_t composited = 0;
+      for (const auto& pe : pes_) composited += pe->composite.samplesComposited();
+      progress(sim_.now(), composited);
+    }
     while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
     return firstUnfinished == pes_.size();
   }, maxCycles);

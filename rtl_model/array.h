@@ -71,9 +71,11 @@ class Array {
   Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory);
   ~Array();
 
-  // `progress` (optional) is called now and then with the current cycle.
+  // `progress` (optional) is called every few thousand cycles with the current cycle and the
+  // samples composited so far on all PEs (the plan's samples are the total).
+  using Progress = std::function<void(sim::Cycle, uint64_t)>;
   ArrayResult run(const Waveform& waveform = {}, std::optional<FaultSpec> fault = std::nullopt,
-                  sim::Cycle maxCycles = sim::kNever, std::function<void(sim::Cycle)> progress = {});
+                  sim::Cycle maxCycles = sim::kNever, Progress progress = {});
 
   int pes() const { return int(pes_.size()); }
   const ArchParams& arch() const { return arch_; }  // with the memories' entries resolved

@@ -40,6 +40,7 @@ class Composite : public sim::Module {
 
   DirectMappedMemory<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
+  uint64_t samplesComposited() const { return composited_.value(); }
   void evaluate(sim::Cycle now) override;
   void fillProbes(std::vector<FillProbe>& out) const {
     out.push_back(buffer_.probe());

@@ -1,0 +1,28 @@
+#include "host/progress.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace ercube {
+
+std::string progressBar(double fraction, int width) {
+  const int fill = std::clamp(int(std::floor(fraction * width)), 0, width);
+  return "[" + std::string(size_t(fill), '#') + std::string(size_t(width - fill), '.') + "]";
+}
+
+std::string durationText(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const long t = std::lround(s);
+  if (t >= 3600) return fmt::format("{}h{:02}m", t / 3600, (t / 60) % 60);
+  if (t >= 60) return fmt::format("{}m{:02}s", t / 60, t % 60);
+  return fmt::format("{}s", t);
+}
+
+double timeLeft(double elapsed, double fraction) {
+  if (!(fraction > 0)) return -1;
+  return elapsed * std::max(0.0, 1 - fraction) / fraction;
+}
+
+}  // namespace ercube
