@@ -17,21 +17,25 @@ namespace ercube {
 
 Scene sceneFrom(const SceneArgs& a, std::vector<std::string> extra);
 
+// SITE[@CYCLE][:PE][/BIT], SITE one of rtl::faultSites() (the bit's range depends on the frame's
+// widths and is checked in runSim).
 rtl::FaultSpec parseFault(const std::string& spec) {
-  static const std::regex re(R"((link|buffer)(?:@(\d{1,18}))?(?::(\d{1,4}))?(?:/(\d{1,2}))?)");
+  static const std::regex re(R"(([a-z.]+)(?:@(\d{1,18}))?(?::(\d{1,4}))?(?:/(\d{1,2}))?)");
   std::smatch m;
-  if (!std::regex_match(spec, m, re))
-    throw Error(fmt::format("--inject-fault {}: expected link|buffer[@CYCLE][:PE][/BIT], e.g. link@2000:3/7", spec), kExitUsage);
+  const rtl::FaultSite* site = nullptr;
+  if (!std::regex_match(spec, m, re) || !(site = rtl::faultSiteNamed(m[1]))) {
+    std::string names;
+    for (const rtl::FaultSite& s : rtl::faultSites()) names += (names.empty() ? "" : "|") + std::string(s.name);
+    throw Error(fmt::format("--inject-fault {}: expected SITE[@CYCLE][:PE][/BIT] with SITE one of {}, e.g. link@2000:3/7", spec, names),
+                kExitUsage);
+  }
   rtl::FaultSpec f;
-  f.where = m[1] == "link" ? rtl::FaultSpec::Where::Link : rtl::FaultSpec::Where::Buffer;
+  f.where = site->where;
   if (m[2].matched) f.cycle = std::stoull(m[2]);
   if (m[3].matched) f.pe = std::stoi(m[3]);
   // Bare `link` or `buffer`: the general site, which picks a word that reaches the frame.
   f.choose = !m[2].matched && !m[3].matched && !m[4].matched;
-  if (m[4].matched) {
-    f.bit = std::stoi(m[4]);
-    if (f.bit > 31) throw Error(fmt::format("--inject-fault {}: BIT must be 0 .. 31, got {}", spec, f.bit), kExitUsage);
-  }
+  if (m[4].matched) f.bit = std::stoi(m[4]);
   return f;
 }
 
@@ -103,8 +107,8 @@ int runSim(const SimArgs& args) {
     return kExitFaultMasked;
   }
   if (s->fault_outcome == "did-not-strike") {
-    std::fprintf(stderr, "ercube sim: the fault did not strike (no %s after cycle %llu%s)\n",
-                 options.fault->where == rtl::FaultSpec::Where::Link ? "front-level ray on a link" : "baseplane write",
+    std::fprintf(stderr, "ercube sim: the fault did not strike (no %s word at or after cycle %llu%s)\n",
+                 rtl::faultSiteName(options.fault->where),
                  static_cast<unsigned long long>(options.fault->cycle),
                  options.fault->pe >= 0 ? fmt::format(" on pe[{}]", options.fault->pe).c_str() : "");
     return kExitFaultDidNotStrike;

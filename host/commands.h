@@ -72,6 +72,16 @@ struct DifftestArgs {
 };
 int runDifftest(const DifftestArgs& args);  // host/cmd_difftest.cpp
 
+struct FaultsArgs {
+  SceneArgs scene;
+  int count = 100;                    // --count
+  uint64_t seed = 1;                  // --seed
+  int jobs = 0;                       // --jobs (0: all cores)
+  std::string sites;                  // --sites LIST (default: every per-kind site)
+  std::filesystem::path out = "out/faults";
+};
+int runFaults(const FaultsArgs& args);  // host/cmd_faults.cpp
+
 // The folder that holds traces/: the working folder when `marker` (a folder under it) is there,
 // else the source tree ercube was built from (compiled in), so that `ercube regress` and
 // `ercube bench` find their scenes when run from anywhere.

@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   simCmd->add_option("--vcd", simArgs.vcd, "write a VCD waveform (stage valid/stall signals, first 10000 cycles)");
   simCmd->add_option("--trace", simArgs.trace, "comma-separated fragments of the signal names to trace");
   simCmd->add_option("--window", simArgs.window, "cycle window A:B of the waveform");
-  simCmd->add_option("--inject-fault", simArgs.fault, "flip one bit: link|buffer[@CYCLE][:PE]");
+  simCmd->add_option("--inject-fault", simArgs.fault, "flip one bit: SITE[@CYCLE][:PE][/BIT]; SITE is link, buffer, link.voxel, link.record, link.ray, link.contribution, link.token, queue, memory.records, memory.composite, memory.accumulators, memory.readout or register");
   simCmd->add_flag("--reference", simArgs.reference, "also render the high-quality reference and report the error");
   simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
 
@@ -75,9 +75,19 @@ int main(int argc, char** argv) {
   difftestCmd->add_option("--seed", difftest.seed, "first case's seed (case i uses SEED + i)")->capture_default_str();
   difftestCmd->add_option("--count", difftest.count, "number of cases")->capture_default_str()->check(CLI::Range(1, 100000000));
   difftestCmd->add_option("--jobs,-j", difftest.jobs, "cases run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
-  difftestCmd->add_option("--inject-fault", difftest.fault, "flip one bit in every case (the check must catch it): link|buffer[@CYCLE][:PE]");
+  difftestCmd->add_option("--inject-fault", difftest.fault, "flip one bit in every case (the check must catch it): SITE[@CYCLE][:PE][/BIT], as for ercube sim");
   difftestCmd->add_flag("--list", difftest.list, "print each case and the ercube sim command that runs it; run nothing");
   difftestCmd->add_option("--out", difftest.out, "output folder (summary.json, shrunk failing scenes)")->capture_default_str();
+
+  ercube::FaultsArgs faults;
+  auto* faultsCmd = app.add_subcommand(
+      "faults", "a fault campaign: N single-bit faults at random sites, cycles, PEs and bits, each classified; resumes where it stopped");
+  addSceneOptions(faultsCmd, faults.scene);
+  faultsCmd->add_option("--count", faults.count, "number of faults")->capture_default_str()->check(CLI::Range(1, 10000000));
+  faultsCmd->add_option("--seed", faults.seed, "the campaign's seed (fault i is drawn from SEED and i)")->capture_default_str();
+  faultsCmd->add_option("--jobs,-j", faults.jobs, "faults run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
+  faultsCmd->add_option("--sites", faults.sites, "comma-separated sites (default: every per-kind site, as for --inject-fault)");
+  faultsCmd->add_option("--out", faults.out, "output folder (faults/, faults.csv, summary.csv)")->capture_default_str();
 
   ercube::BenchArgs bench;
   auto* benchCmd = app.add_subcommand(
@@ -115,6 +125,7 @@ int main(int argc, char** argv) {
     if (*mergeCmd) return ercube::runSweepMerge(sweepMerge);
     if (*regressCmd) return ercube::runRegress(regress);
     if (*difftestCmd) return ercube::runDifftest(difftest);
+    if (*faultsCmd) return ercube::runFaults(faults);
     if (*benchCmd) {
       bench.sizes_given = benchCmd->count("--sizes") > 0;
       bench.pes_given = benchCmd->count("--pes") > 0;

@@ -285,6 +285,10 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const FrameSetup& frame = g.frame;
 
   const rtl::Program program = arrayProgram(frame);
+  if (options.fault && options.fault->bit >= rtl::faultFieldBits(options.fault->where, program.datapath))
+    throw Error(fmt::format("--inject-fault {}: BIT must be below the field's {} bits, got {}", rtl::faultSiteName(options.fault->where),
+                            rtl::faultFieldBits(options.fault->where, program.datapath), options.fault->bit),
+                kExitUsage);
   arch.entries = checkStorage(program, arch, scene.source);  // "auto" resolved once, here
   const auto memories = rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
   const bool tty = options.progress && isatty(fileno(stderr));
@@ -367,11 +371,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   if (!run.fault.empty()) report["fault_injected"] = run.fault;
   if (options.fault) {
     const rtl::FaultSpec& f = *options.fault;
-    const char* site = f.where == rtl::FaultSpec::Where::Link     ? "link"
-                       : f.where == rtl::FaultSpec::Where::Buffer ? "buffer"
-                       : f.where == rtl::FaultSpec::Where::DropRay ? "readout.drop"
-                       : f.where == rtl::FaultSpec::Where::DropMessage ? "link.drop"
-                                                                   : "readout.duplicate";
+    const char* site = rtl::faultSiteName(f.where);
     report["fault"] = {{"site", site},
                        {"pe", run.fault_pe >= 0 ? nlohmann::json(run.fault_pe) : nlohmann::json(f.pe >= 0 ? f.pe : -1)},
                        {"cycle", run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(run.fault_cycle)},

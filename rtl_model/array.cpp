@@ -58,67 +58,188 @@ uint64_t Array::hostLoadWords() const {
   return words;
 }
 
-ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
-                       Progress progress) {
-  ArrayResult result;
-  // Fault injection: one bit of one word, on a link or in the baseplane buffer.
-  bool injected = false;
-  int eligibleSeen = 0;
-  const int topBit = fault && fault->bit >= 0 ? fault->bit : program_.datapath.buffer_bits - 1;
-  const int targetLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
-  if (fault) {
-    for (auto& pe : pes_) {
-      if (fault->pe >= 0 && fault->pe != pe->index) continue;
-      if (fault->where == FaultSpec::Where::Link || fault->where == FaultSpec::Where::DropMessage) {
-        pe->link.on_send = [&, f = *fault](Message& m, int pe, sim::Cycle now) {
-          if (injected || now < f.cycle || m.kind != MsgKind::RayState || m.level != targetLevel) return true;
-          if (eligibleSeen++ < f.skip) return true;
-          if (f.where == FaultSpec::Where::DropMessage) {
-            injected = true;
-            result.fault_cycle = now;
-            result.fault_pe = pe;
+const std::vector<FaultSite>& faultSites() {
+  using W = FaultSpec::Where;
+  static const std::vector<FaultSite> sites = {
+      {W::Link, "link", "the red channel of a front-level ray state on a link, one that reaches the frame"},
+      {W::Buffer, "buffer", "the red channel of a baseplane word as it is written"},
+      {W::LinkVoxel, "link.voxel", "the density of a voxel sent to a neighbour for its gradient"},
+      {W::LinkRecord, "link.record", "the density of a record sent to a neighbour for its interpolation"},
+      {W::LinkRay, "link.ray", "the red channel of a ray state of any level on a link"},
+      {W::LinkContribution, "link.contribution", "the red channel of a merge or split contribution on a link"},
+      {W::LinkToken, "link.token", "the phase of a barrier token on a link"},
+      {W::Queue, "queue", "the red channel of a ray state in Composite's outboxes (loop or link)"},
+      {W::MemoryRecords, "memory.records", "the density of a record written into Interp's record buffer"},
+      {W::MemoryComposite, "memory.composite", "the red channel of a ray written into the compositing buffer"},
+      {W::MemoryAccumulators, "memory.accumulators", "the red channel of an accumulator as it is written"},
+      {W::MemoryReadout, "memory.readout", "the red channel of a baseplane word in the readout buffer"},
+      {W::Register, "register", "the red channel of a sample in Shade's output register"},
+  };
+  return sites;
+}
+
+const FaultSite* faultSiteNamed(const std::string& name) {
+  for (const FaultSite& s : faultSites())
+    if (name == s.name) return &s;
+  return nullptr;
+}
+
+const char* faultSiteName(FaultSpec::Where where) {
+  for (const FaultSite& s : faultSites())
+    if (s.where == where) return s.name;
+  switch (where) {
+    case FaultSpec::Where::DropRay: return "readout.drop";
+    case FaultSpec::Where::DuplicateRay: return "readout.duplicate";
+    case FaultSpec::Where::DropMessage: return "link.drop";
+    default: return "?";
+  }
+}
+
+int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp) {
+  using W = FaultSpec::Where;
+  switch (where) {
+    case W::LinkVoxel: case W::LinkRecord: case W::MemoryRecords: return dp.voxel_bits;
+    case W::LinkToken: return 8;  // the phase field of a token
+    default: return dp.buffer_bits;
+  }
+}
+
+// Hooks the fault's site on every PE. The fault strikes the (skip + 1)-th eligible word at or
+// after its cycle on its PE (any PE when none is given), once, and flips one bit of the site's
+// field; `result` says where and when, and what the word was.
+void Array::installFault(const FaultSpec& f, ArrayResult& result) {
+  using W = FaultSpec::Where;
+  auto state = std::make_shared<std::pair<bool, int>>(false, 0);  // struck, eligible words seen
+  const int bit = f.bit >= 0 ? f.bit : faultFieldBits(f.where, program_.datapath) - 1;
+  const int frontLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
+  const std::string site = faultSiteName(f.where);
+  // True for the one word the fault strikes; records when and where.
+  auto strikes = [state, f, &result](int pe, sim::Cycle now) {
+    if (state->first || now < f.cycle || (f.pe >= 0 && pe != f.pe)) return false;
+    if (state->second++ < f.skip) return false;
+    state->first = true;
+    result.fault_cycle = now;
+    result.fault_pe = pe;
+    return true;
+  };
+  auto flip = [bit, &result](int64_t& field) {
+    field ^= int64_t{1} << bit;
+    result.fault_bit = bit;
+  };
+  auto describe = [&result, site, bit](const std::string& word, sim::Cycle now) {
+    std::ostringstream os;
+    os << site << ": bit " << bit << " of " << word << " at cycle " << now;
+    result.fault = os.str();
+  };
+  for (auto& pe : pes_) {
+    const int idx = pe->index;
+    switch (f.where) {
+      case W::Link: case W::DropMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
+      case W::LinkContribution: case W::LinkToken:
+        pe->link.on_send = [=, &result](Message& m, int at, sim::Cycle now) {
+          const bool eligible = f.where == W::Link || f.where == W::DropMessage
+                                    ? m.kind == MsgKind::RayState && m.level == frontLevel
+                                    : m.kind == (f.where == W::LinkVoxel ? MsgKind::Density
+                                                 : f.where == W::LinkRecord ? MsgKind::Record
+                                                 : f.where == W::LinkRay ? MsgKind::RayState
+                                                 : f.where == W::LinkContribution ? MsgKind::Contribution
+                                                                                  : MsgKind::Token);
+          if (!eligible || !strikes(at, now)) return true;
+          std::ostringstream word;
+          if (m.kind == MsgKind::Density || m.kind == MsgKind::Record)
+            word << "the density of voxel (" << m.a << ", " << m.b << ") of slice " << m.t;
+          else if (m.kind == MsgKind::Token)
+            word << "the phase (" << m.level << ") of pe[" << m.src << "]'s token";
+          else
+            word << "the red channel of " << (m.kind == MsgKind::RayState ? "ray (" : "the contribution to ray (") << m.a << ", "
+                 << m.b << ") of " << (m.kind == MsgKind::RayState ? "level " : "phase ") << m.level;
+          if (m.kind == MsgKind::Token) word << " on pe[" << at << "]'s link";
+          else word << " sent by pe[" << at << "] to pe[" << m.dst << "]";
+          if (f.where == W::DropMessage) {
             std::ostringstream os;
-            os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << pe << "] to pe["
-               << m.dst << "] lost at cycle " << now;
+            os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << at << "] to pe[" << m.dst
+               << "] lost at cycle " << now;
             result.fault = os.str();
             return false;
           }
-          m.value[0] ^= int64_t{1} << topBit;
-          injected = true;
-          result.fault_cycle = now;
-          result.fault_pe = pe;
-          result.fault_bit = topBit;
-          std::ostringstream os;
-          os << "link: bit " << topBit << " of the red channel of ray (" << m.a << ", " << m.b << ") of level "
-             << m.level << " sent by pe[" << pe << "] to pe[" << m.dst << "] at cycle " << now;
-          result.fault = os.str();
+          if (m.kind == MsgKind::Token) {
+            m.level ^= 1 << bit;
+            result.fault_bit = bit;
+          } else {
+            flip(m.value[0]);
+          }
+          describe(word.str(), now);
           return true;
         };
-      } else {
-        pe->readout.on_write = [&, f = *fault, idx = pe->index](FinalWord& w, sim::Cycle now) {
-          if (injected || now < f.cycle) return 1;
+        break;
+      case W::Queue:
+        pe->composite.on_outbox = [=](Message& m, sim::Cycle now) {
+          if (!strikes(idx, now)) return;
+          flip(m.value[0]);
+          describe("the red channel of ray (" + std::to_string(m.a) + ", " + std::to_string(m.b) + ") of level " +
+                       std::to_string(m.level) + " in pe[" + std::to_string(idx) + "]'s outbox to pe[" + std::to_string(m.dst) + "]", now);
+        };
+        break;
+      case W::MemoryRecords:
+        pe->interp.on_record_write = [=](VoxelRecord& r, sim::Cycle now) {
+          if (!strikes(idx, now)) return;
+          int64_t d = r.density;
+          flip(d);
+          r.density = int32_t(d);
+          describe("the density of the record of voxel (" + std::to_string(r.u) + ", " + std::to_string(r.v) + ") of slice " +
+                       std::to_string(r.t) + " in pe[" + std::to_string(idx) + "]'s record buffer", now);
+        };
+        break;
+      case W::MemoryComposite:
+        pe->composite.on_buffer_write = [=](RayValue& v, int level, int m, int n, sim::Cycle now) {
+          if (!strikes(idx, now)) return;
+          flip(v[0]);
+          describe("the red channel of ray (" + std::to_string(m) + ", " + std::to_string(n) + ") of level " + std::to_string(level) +
+                       " in pe[" + std::to_string(idx) + "]'s compositing buffer", now);
+        };
+        break;
+      case W::MemoryAccumulators:
+        pe->merge.on_accumulate = [=](RayValue& v, int phase, int m, int n, sim::Cycle now) {
+          if (!strikes(idx, now)) return;
+          flip(v[0]);
+          describe("the red channel of the accumulator of ray (" + std::to_string(m) + ", " + std::to_string(n) + ") of phase " +
+                       std::to_string(phase) + " in pe[" + std::to_string(idx) + "]", now);
+        };
+        break;
+      case W::Register:
+        pe->shade.on_output = [=](SampleToken& s, sim::Cycle now) {
+          if (!strikes(idx, now)) return;
+          flip(s.colour[0]);
+          describe("the red channel of the sample of ray (" + std::to_string(s.m) + ", " + std::to_string(s.n) + ") of level " +
+                       std::to_string(s.level) + " in pe[" + std::to_string(idx) + "]'s Shade output register", now);
+        };
+        break;
+      case W::Buffer: case W::MemoryReadout: case W::DropRay: case W::DuplicateRay:
+        pe->readout.on_write = [=, &result](FinalWord& w, sim::Cycle now) {
           if (f.zero_rays_only && (w.value[0] | w.value[1] | w.value[2] | w.value[3]) != 0) return 1;
-          injected = true;
-          result.fault_cycle = now;
-          result.fault_pe = idx;
-          result.fault_bit = f.where == FaultSpec::Where::Buffer ? topBit : -1;
-          std::ostringstream os;
-          if (f.where == FaultSpec::Where::DropRay || f.where == FaultSpec::Where::DuplicateRay) {
-            const bool drop = f.where == FaultSpec::Where::DropRay;
-            os << "readout: baseplane ray (" << w.m << ", " << w.n << ") in pe[" << idx << "] " << (drop ? "dropped" : "written twice")
-               << " at cycle " << now;
+          if (!strikes(idx, now)) return 1;
+          if (f.where == W::DropRay || f.where == W::DuplicateRay) {
+            const bool drop = f.where == W::DropRay;
+            std::ostringstream os;
+            os << "readout: baseplane ray (" << w.m << ", " << w.n << ") in pe[" << idx << "] "
+               << (drop ? "dropped" : "written twice") << " at cycle " << now;
             result.fault = os.str();
             return drop ? 0 : 2;
           }
-          w.value[0] ^= int64_t{1} << topBit;
-          os << "buffer: bit " << topBit << " of the red channel of baseplane ray (" << w.m << ", " << w.n
-             << ") in pe[" << idx << "] at cycle " << now;
-          result.fault = os.str();
+          flip(w.value[0]);
+          describe("the red channel of baseplane ray (" + std::to_string(w.m) + ", " + std::to_string(w.n) + ") in pe[" +
+                       std::to_string(idx) + "]", now);
           return 1;
         };
-      }
+        break;
     }
   }
+}
+
+ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
+                       Progress progress) {
+  ArrayResult result;
+  if (fault) installFault(*fault, result);
   if (!wave.file.empty()) {
     sim_.traceVcd(wave.file, wave.begin, wave.end);
     for (auto& pe : pes_)
@@ -160,6 +281,8 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   const auto t0 = std::chrono::steady_clock::now();
   size_t firstUnfinished = 0;
   sim::Cycle nextProgress = 0;
+  std::string protocolError;  // with a fault: the model's own check that stopped the array
+  try {
   result.cycles_render = sim_.runUntil([&] {
     if (progress && sim_.now() >= nextProgress) {
       nextProgress = sim_.now() + 4096;
@@ -170,8 +293,21 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
     while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
     return firstUnfinished == pes_.size();
   }, maxCycles);
+  } catch (const sim::ModelError& e) {
+    // A corrupted word can break the protocol (a token for a phase that does not exist, a
+    // contribution after its barrier): with a fault injected that is an outcome, a hang that
+    // names the stage and PE that caught it; without one it is the model's bug.
+    if (!fault) throw;
+    protocolError = e.what();
+    result.cycles_render = sim_.now();
+  }
   result.sim_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sim_.closeVcd();
+  if (!protocolError.empty()) {
+    result.hang = "protocol error at cycle " + std::to_string(result.cycles_render) + ": " + protocolError;
+    result.stats = sim_.stats();
+    return result;
+  }
   if (firstUnfinished != pes_.size()) {
     std::ostringstream os;
     const auto& pe = *pes_[firstUnfinished];

@@ -19,20 +19,40 @@
 
 namespace ercube::rtl {
 
-// A deliberate single-bit error, to show that the bit-exact check can fail.
+// A deliberate single-bit error, to show that the bit-exact check can fail, and to measure what
+// the check catches (ercube faults).
 struct FaultSpec {
-  // Link, Buffer: flip one bit. DropRay, DuplicateRay: lose a baseplane ray, or write it twice
-  // (the readout check must catch both; they are not bit flips, so not in --inject-fault).
-  // DropMessage: lose one ray-state message on a link (the array must stop with a one-line
-  // deadlock naming the stuck stage, never hang).
-  enum class Where { Link, Buffer, DropRay, DuplicateRay, DropMessage } where = Where::Link;
+  // The bit-flip sites (faultSites() lists them with their names and fields): the two general
+  // ones, `link` (a front-level ray state on a link, chosen so that it reaches the frame) and
+  // `buffer` (a baseplane word as it is written), and one per kind of traffic and storage.
+  // DropRay, DuplicateRay: lose a baseplane ray, or write it twice (the readout check must catch
+  // both; they are not bit flips, so not in --inject-fault). DropMessage: lose one ray-state
+  // message on a link (the array must stop with a one-line deadlock naming the stuck stage).
+  enum class Where {
+    Link, Buffer,
+    LinkVoxel, LinkRecord, LinkRay, LinkContribution, LinkToken,
+    Queue, MemoryRecords, MemoryComposite, MemoryAccumulators, MemoryReadout, Register,
+    DropRay, DuplicateRay, DropMessage
+  } where = Where::Link;
   sim::Cycle cycle = 0;  // first cycle at which it may strike
   int pe = -1;           // -1: any PE
   bool zero_rays_only = false;  // DropRay, DuplicateRay: strike a ray whose value is zero
-  int bit = -1;          // the bit flipped in the red channel; -1: the top bit of the buffer format
-  int skip = 0;          // Link: strike the (skip + 1)-th eligible message, not the first
+  int bit = -1;          // the bit flipped in the site's field; -1: the field's top bit
+  int skip = 0;          // strike the (skip + 1)-th eligible word, not the first
   bool choose = false;   // the bare general site: the host retries until a word reaches the frame
 };
+
+// A bit-flip site: its name on the command line and in reports, the field it flips, and that
+// field's width for a frame's datapath (a BIT at or above it is refused).
+struct FaultSite {
+  FaultSpec::Where where;
+  const char* name;
+  const char* field;
+};
+const std::vector<FaultSite>& faultSites();
+const FaultSite* faultSiteNamed(const std::string& name);
+const char* faultSiteName(FaultSpec::Where where);
+int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp);
 
 struct Waveform {
   std::string file;                   // empty: no VCD
@@ -83,6 +103,7 @@ class Array {
 
  private:
   uint64_t hostLoadWords() const;
+  void installFault(const FaultSpec& fault, ArrayResult& result);
 
   const Program& program_;
   ArchParams arch_;

@@ -177,19 +177,24 @@ bool Composite::flushOutputs() {
   return moved;
 }
 
+void Composite::write(int level, int m, int n, RayValue value) {
+  if (on_buffer_write) on_buffer_write(value, level, m, n, now());
+  buffer_.put(control_.compositeAddress(level, m, n), uint8_t(level), value);
+}
+
 // Arriving rays and deposits are buffer writes: as many a cycle as the write ports allow, the
 // stage's own loop first. Deposit markers write nothing.
 void Composite::acceptInputs(bool& worked) {
   const sim::Cycle t = now();
   while (loop_in.canPop() && ports_.canWrite(t)) {
     const Message r = loop_in.pop();
-    buffer_.put(control_.compositeAddress(r.level, r.a, r.b), uint8_t(r.level), r.value);
+    write(r.level, r.a, r.b, r.value);
     ports_.write(t);
     worked = true;
   }
   while (rays.canPop() && ports_.canWrite(t)) {
     const Message r = rays.pop();
-    buffer_.put(control_.compositeAddress(r.level, r.a, r.b), uint8_t(r.level), r.value);
+    write(r.level, r.a, r.b, r.value);
     ports_.write(t);
     worked = true;
   }
@@ -199,7 +204,7 @@ void Composite::acceptInputs(bool& worked) {
       readyLevel_ = d.level;
     } else {
       if (!ports_.canWrite(t)) break;
-      buffer_.put(control_.compositeAddress(d.level, d.m, d.n), uint8_t(d.level), d.value);
+      write(d.level, d.m, d.n, d.value);
       ports_.write(t);
     }
     deposits.pop();
@@ -271,6 +276,7 @@ void Composite::evaluate(sim::Cycle) {
       st.a = s.m;
       st.b = s.n;
       st.value = ray;
+      if (on_outbox) on_outbox(st, now());
       box->push(st);
       if (dst != pe_) hops_.add();
     } else {

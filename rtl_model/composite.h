@@ -8,6 +8,7 @@
 // not arrived yet stalls (the read-modify-write hazard). At the end of a level the rays the
 // level never sampled are retired too, and this PE's barrier token follows them.
 #include <array>
+#include <functional>
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
@@ -38,6 +39,11 @@ class Composite : public sim::Module {
   sim::Out<Message> to_merge{*this, "to_merge"};
   sim::Out<FinalWord> to_readout{*this, "to_readout"};
 
+  // Fault injection: called on every ray value written into the compositing buffer, and on every
+  // ray state entering an outbox (the loop or the link's).
+  std::function<void(RayValue&, int level, int m, int n, sim::Cycle)> on_buffer_write;
+  std::function<void(Message&, sim::Cycle)> on_outbox;
+
   DirectMappedMemory<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   uint64_t samplesComposited() const { return composited_.value(); }
@@ -60,6 +66,7 @@ class Composite : public sim::Module {
     FinalWord word;
   };
   void acceptInputs(bool& worked);
+  void write(int level, int m, int n, RayValue value);  // a compositing-buffer write
   void retire(int level, int m, int n, const RayValue& value);
   void sendContribution(int phase, int level, int m, int n, const RayValue& value);
   bool drainRetirement();

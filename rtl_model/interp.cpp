@@ -64,7 +64,13 @@ void Interp::evaluate(sim::Cycle) {
       if (bankWritten[bank]) break;
       bankWritten[bank] = true;
       ++turn;
-      records_.put(r.t, r.u, r.v, r);
+      if (on_record_write) {
+        VoxelRecord written = r;
+        on_record_write(written, now());
+        records_.put(r.t, r.u, r.v, written);
+      } else {
+        records_.put(r.t, r.u, r.v, r);
+      }
       in->pop();
       worked = true;
     }

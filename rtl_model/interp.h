@@ -5,6 +5,7 @@
 // voxel (c+1, r), whose left and right neighbours hold the other corners (c, r) and (c+1, r+1)
 // and send their records over the links. Density and gradient are interpolated with the same
 // weights, along u first and then along v (docs/numerics.md). Emits a marker after each level.
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -27,6 +28,9 @@ class Interp : public sim::Module {
   sim::In<VoxelRecord> neighbours{*this, "neighbours"};
   sim::Out<SampleToken> out{*this, "out"};
   sim::Register<int> slice{*this, "slice", 0};  // slice t being sampled (for the gradient stage)
+
+  // Fault injection: called on every record as it is written into the record buffer.
+  std::function<void(VoxelRecord&, sim::Cycle)> on_record_write;
 
   bool done() const { return levelPos_ >= int(levelOrder_.size()); }
   void evaluate(sim::Cycle) override;

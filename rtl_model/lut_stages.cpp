@@ -12,7 +12,10 @@ void PipelineStage::evaluate(sim::Cycle) {
       return sleep("out_full");
     }
     SampleToken s = in.pop();
-    if (!s.marker) apply(s);
+    if (!s.marker) {
+      apply(s);
+      if (on_output) on_output(s, now());
+    }
     out.push(s);
     ++moved;
   }

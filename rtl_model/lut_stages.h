@@ -3,6 +3,8 @@
 // Classify maps the interpolated density to RGBA through the classification LUT; Shade addresses
 // the shading LUT with the gradient (a cube map of its direction), lights the colour and
 // premultiplies it by opacity at compositing-buffer precision.
+#include <functional>
+
 #include "rtl_model/messages.h"
 #include "rtl_model/numerics.h"
 #include "rtl_model/program.h"
@@ -17,6 +19,8 @@ class PipelineStage : public sim::Module {
       : sim::Module(parent, name), program_(program), throughput_(throughput) {}
   sim::In<SampleToken> in{*this, "in"};
   sim::Out<SampleToken> out{*this, "out"};
+  // Fault injection: called on every sample in the stage's output register.
+  std::function<void(SampleToken&, sim::Cycle)> on_output;
   void evaluate(sim::Cycle) override;
 
  protected:

@@ -19,6 +19,9 @@ Merge::Merge(sim::Module& parent, const std::string& name, const Control& contro
 // token only counts.
 bool Merge::accept(const Message& msg) {
   if (msg.kind == MsgKind::Token) {
+    if (msg.level < 0 || msg.level >= int(tokens_.size()))  // only a corrupted token can do this
+      throw sim::ModelError(path() + ": token from pe[" + std::to_string(msg.src) + "] for phase " + std::to_string(msg.level) +
+                            ", which the frame does not have");
     ++tokens_[msg.level];
     return true;
   }
@@ -31,12 +34,11 @@ bool Merge::accept(const Message& msg) {
   ports_.write(t);
   const uint64_t key = rayKey(msg.level, msg.a, msg.b);
   RayValue* acc = accumulators_.findMutable(key);
-  if (!acc) {
-    accumulators_.put(key, msg.value);
-    return true;
-  }
-  for (int k = 0; k < 4; ++k) (*acc)[k] += msg.value[k];
-  accumulators_.put(key, *acc);
+  RayValue sum = msg.value;
+  if (acc)
+    for (int k = 0; k < 4; ++k) sum[k] += (*acc)[k];
+  if (on_accumulate) on_accumulate(sum, msg.level, msg.a, msg.b, t);
+  accumulators_.put(key, sum);
   return true;
 }
 

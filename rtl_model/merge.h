@@ -8,6 +8,7 @@
 // a split child is the mean of its 1, 2 or 4 parents. After the last front-to-back level the
 // stage keeps merging, level by level, down to the baseplane.
 #include <array>
+#include <functional>
 #include <vector>
 
 #include "rtl_model/control.h"
@@ -33,6 +34,9 @@ class Merge : public sim::Module {
   sim::Out<Deposit> to_composite{*this, "to_composite"};
   sim::Out<Message> to_link{*this, "to_link"};
   sim::Out<FinalWord> to_readout{*this, "to_readout"};
+
+  // Fault injection: called on every accumulator value as it is written.
+  std::function<void(RayValue&, int phase, int m, int n, sim::Cycle)> on_accumulate;
 
   const std::vector<sim::Cycle>& phaseEndCycles() const { return phaseEnd_; }
   void evaluate(sim::Cycle now) override;
