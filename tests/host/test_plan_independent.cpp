@@ -7,11 +7,14 @@
 //   the Q47.16 position format;
 // * the front level's rays (the baseplane) cover every pixel whose ray meets the volume, where
 //   that ray crosses the front face, to within one ray spacing (the warp filter's support);
+// * each slice samples exactly the rays inside the volume and within two voxels of the view's
+//   frustum (its window: neither clamped short nor a margin too wide);
 // * ER's samples per slice lie between N² and 4N² when the whole volume is in view (§3.3,
 //   Eqs. 13 and 14).
 //
-// Each check is also run on a plan broken on purpose (windows clamped to a third, a level's
-// margin a quarter of the face short, an origin off by a few units of the format) and must fail.
+// Each check is also run on a plan broken on purpose (windows clamped to a third or by one ray,
+// a margin one ray too wide, a level's margin a quarter of the face short, an origin off by a
+// few units of the format) and must fail.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -140,6 +143,73 @@ int slicesOutsideTheBounds(const RayPlan& plan, glm::ivec3 dims) {
   int bad = 0;
   for (int64_t n : perSlice) bad += n < area || n > 4 * area;
   return bad;
+}
+
+// Disagreements with "a slice samples exactly the rays whose position lies inside the volume and
+// within two voxels of the view's frustum" (the margin keeps the rays whose merged tails reach
+// into the frustum, §2.3): for every slice, the rays just inside and just outside its window,
+// along u and along v. The frustum is the image's corner rays at the slice's depth, computed here.
+int windowDisagreements(const RayPlan& plan, const Geometry& g, const Camera& c) {
+  const glm::dvec3 forward = glm::normalize(c.look_at - c.eye);
+  const glm::dvec3 right = glm::normalize(glm::cross(c.up, forward));
+  const glm::dvec3 up = glm::cross(forward, right);
+  const double t = std::tan(glm::radians(c.fov_deg) / 2), aspect = double(c.image.x) / c.image.y;
+  const glm::dvec3 eye = eyeInSlices(g, c.eye);
+  const glm::dvec2 last(g.frame.dims.x - 1.0, g.frame.dims.y - 1.0);
+  int bad = 0;
+  for (const Level& l : plan.levels)
+    for (const SliceSetup& sl : l.slices) {
+      const double depth = sl.slice - eye.z;
+      glm::dvec2 lo(1e300), hi(-1e300);
+      for (double sx : {-1.0, 1.0})
+        for (double sy : {-1.0, 1.0}) {
+          const glm::dvec3 d = forward + sx * t * aspect * right + sy * t * up;
+          const glm::dvec3 ds = {d[g.frame.axis[0]], d[g.frame.axis[1]], g.frame.flip_s ? -d[g.frame.axis[2]] : d[g.frame.axis[2]]};
+          const glm::dvec2 p = glm::dvec2(eye) + depth * glm::dvec2(ds) / ds.z;
+          lo = glm::min(lo, p);
+          hi = glm::max(hi, p);
+        }
+      const glm::dvec2 a = glm::max(glm::dvec2(0), lo - 2.0), b = glm::min(last, hi + 2.0);
+      if (a.x > b.x || a.y > b.y) {
+        bad += !(sl.m_hi < sl.m_lo || sl.n_hi < sl.n_lo);  // nothing to sample: an empty window
+        continue;
+      }
+      for (int axis = 0; axis < 2; ++axis) {
+        const int64_t origin = axis == 0 ? sl.origin_u : sl.origin_v;
+        const int wlo = axis == 0 ? sl.m_lo : sl.n_lo, whi = axis == 0 ? sl.m_hi : sl.n_hi;
+        for (int i = wlo - 2; i <= whi + 2; ++i) {
+          const double p = toVoxels(origin + int64_t(i) * sl.step);
+          // Rays within the position format's rounding of a bound may fall either way.
+          if (std::abs(p - a[axis]) < 1e-4 || std::abs(p - b[axis]) < 1e-4) continue;
+          const bool inside = p >= a[axis] && p <= b[axis];
+          bad += inside != (i >= wlo && i <= whi);
+        }
+      }
+    }
+  return bad;
+}
+
+TEST(PlanIndependent, EachSliceSamplesExactlyTheRaysInsideTheVolumeNearTheFrustum) {
+  for (const View& v : views())
+    for (Method m : {Method::Er, Method::Under, Method::Over, Method::ErFrontToBack}) {
+      SCOPED_TRACE(v.name + " " + methodName(m));
+      const Camera c = cameraOf(v);
+      const Geometry g = computeGeometry(c, v.size, "test");
+      const RayPlan plan = planRays(g, c, m, 1);
+      EXPECT_EQ(windowDisagreements(plan, g, c), 0);
+      // Broken on purpose: a window clamped one ray short, and a margin one ray too wide, in one
+      // slice of the middle level.
+      for (int edit : {0, 1}) {
+        RayPlan broken = plan;
+        Level& l = broken.levels[broken.levels.size() / 2];
+        ASSERT_FALSE(l.slices.empty());
+        SliceSetup& sl = l.slices[l.slices.size() / 2];
+        if (sl.m_hi < sl.m_lo) continue;
+        if (edit == 0) sl.m_hi -= 1;
+        else sl.n_lo -= 1;
+        EXPECT_GT(windowDisagreements(broken, g, c), 0) << (edit == 0 ? "clamped" : "margin");
+      }
+    }
 }
 
 TEST(PlanIndependent, EveryRayLiesOnALineThroughTheEye) {
