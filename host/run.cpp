@@ -318,20 +318,32 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
       };
     return array.run(options.waveform, fault, watchdog, progress);
   };
-  s->run = runArray(options.fault);
-  // The bare general link site (`--inject-fault link`) must pick a word that reaches the frame:
-  // a ray state that later opaque samples cover is masked, so the host tries the next eligible
-  // message, up to kReachAttempts, and reports the ones it passed over.
+  // The bare general link site (`--inject-fault link`) must pick a word that reaches the frame.
+  // Back to front it strikes a front-level ray state, which later opaque samples may cover; front
+  // to back a contribution of the merges down to the baseplane, the last merge's first (the
+  // earlier a merge, the more its roundings can swallow), moving to the merge before when none
+  // of a merge's contributions crosses a link, and last to the rear level's ray states. A masked strike moves on to the next eligible
+  // word, up to kReachAttempts; the report lists the ones passed over.
   constexpr int kReachAttempts = 8;
-  if (options.fault && options.fault->choose && options.fault->where == rtl::FaultSpec::Where::Link)
-    for (int attempt = 1; attempt < kReachAttempts && s->run.hang.empty() && !s->run.fault.empty() &&
-                          compareBaseplanes(s->run, g.golden.baseplane, frame.plan.levels.front()).differing_rays == 0;
-         ++attempt) {
-      s->masked_attempts.push_back(s->run.fault);
-      rtl::FaultSpec next = *options.fault;
-      next.skip = attempt;
-      s->run = runArray(next);
+  const bool choosing = options.fault && options.fault->choose && options.fault->where == rtl::FaultSpec::Where::Link;
+  const int levels = program.levelCount();
+  const bool mergesDown = !program.backToFront() && levels > 1;
+  std::optional<rtl::FaultSpec> fault = options.fault;
+  if (choosing && mergesDown) fault->phase = 2 * (levels - 1) - 1;
+  s->run = runArray(fault);
+  for (int attempt = 1; choosing && attempt < kReachAttempts && s->run.hang.empty();) {
+    if (s->run.fault.empty()) {  // nothing eligible crossed a link: the merge before, then ray states
+      if (!mergesDown || fault->phase < 0) break;
+      fault->phase = fault->phase > levels - 1 ? fault->phase - 1 : -1;
+      fault->skip = 0;
+      s->run = runArray(fault);
+      continue;
     }
+    if (compareBaseplanes(s->run, g.golden.baseplane, frame.plan.levels.front()).differing_rays != 0) break;
+    s->masked_attempts.push_back(s->run.fault);
+    fault->skip = attempt++;
+    s->run = runArray(fault);
+  }
   const std::string hang = s->run.hang;  // names the stuck stage and PE
   if (!hang.empty()) {
     const Level& front = frame.plan.levels.front();

@@ -91,6 +91,7 @@ const char* faultSiteName(FaultSpec::Where where) {
     case FaultSpec::Where::DropRay: return "readout.drop";
     case FaultSpec::Where::DuplicateRay: return "readout.duplicate";
     case FaultSpec::Where::DropMessage: return "link.drop";
+    case FaultSpec::Where::MisrouteMessage: return "link.misroute";
     default: return "?";
   }
 }
@@ -111,7 +112,40 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
   using W = FaultSpec::Where;
   auto state = std::make_shared<std::pair<bool, int>>(false, 0);  // struck, eligible words seen
   const int bit = f.bit >= 0 ? f.bit : faultFieldBits(f.where, program_.datapath) - 1;
+  // The general `link` site strikes words that reach the frame: back to front, the front
+  // level's ray states (composited straight into the baseplane; the host retries when later
+  // opaque samples cover one); front to back the contributions of the merges down to the
+  // baseplane (compositing is over by then: nothing covers them), or the rear level's ray states
+  // (the host chooses, FaultSpec::phase), of rays that merge into a ray of the baseplane.
+  const bool frontToBack = !program_.backToFront() && program_.levelCount() > 1;
   const int frontLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
+  // Which rays of each level merge, level by level, into a ray of the baseplane (a ray outside
+  // its parents' lattice hands nothing on): only their contributions can reach the frame.
+  auto reaches = std::make_shared<std::vector<std::vector<char>>>();
+  if (f.where == W::Link && frontToBack) {
+    const auto& levels = program_.levels;
+    for (size_t k = 0; k < levels.size(); ++k) {
+      const LevelRegs& l = levels[k];
+      std::vector<char> r(size_t(std::max(0, l.m_hi - l.m_lo + 1)) * size_t(std::max(0, l.n_hi - l.n_lo + 1)), k == 0);
+      if (k > 0) {
+        const LevelRegs& down = levels[k - 1];
+        for (int n = l.n_lo; n <= l.n_hi; ++n)
+          for (int m = l.m_lo; m <= l.m_hi; ++m) {
+            bool any = false;
+            for (int pn = int(num::floorDiv(n - 1, 2)); pn <= int(num::floorDiv(n + 1, 2)); ++pn)
+              for (int pm = int(num::floorDiv(m - 1, 2)); pm <= int(num::floorDiv(m + 1, 2)); ++pm)
+                any = any || (down.holds(pm, pn) && (*reaches)[k - 1][size_t(pn - down.n_lo) * size_t(down.m_hi - down.m_lo + 1) +
+                                                                        size_t(pm - down.m_lo)]);
+            r[size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)] = any;
+          }
+      }
+      reaches->push_back(std::move(r));
+    }
+  }
+  auto reachesFrame = [reaches, this](int level, int m, int n) {
+    const LevelRegs& l = program_.levels[size_t(level)];
+    return l.holds(m, n) && (*reaches)[size_t(level)][size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)];
+  };
   const std::string site = faultSiteName(f.where);
   // True for the one word the fault strikes; records when and where.
   auto strikes = [state, f, &result](int pe, sim::Cycle now) {
@@ -134,10 +168,17 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
   for (auto& pe : pes_) {
     const int idx = pe->index;
     switch (f.where) {
-      case W::Link: case W::DropMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
+      case W::Link: case W::DropMessage: case W::MisrouteMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
       case W::LinkContribution: case W::LinkToken:
         pe->link.on_send = [=, &result](Message& m, int at, sim::Cycle now) {
-          const bool eligible = f.where == W::Link || f.where == W::DropMessage
+          // Front to back: a contribution of merge phase f.phase, or with f.phase < 0 a rear-level
+          // ray state, whose ray merges into the baseplane.
+          const bool eligible = f.where == W::Link && frontToBack
+                                    ? (f.phase >= 0 ? m.kind == MsgKind::Contribution && m.level == f.phase &&
+                                                          reachesFrame(control_.phase(m.level).to, m.a, m.b)
+                                                    : m.kind == MsgKind::RayState && m.level == frontLevel &&
+                                                          reachesFrame(m.level, m.a, m.b))
+                                : f.where == W::Link || f.where == W::DropMessage || f.where == W::MisrouteMessage
                                     ? m.kind == MsgKind::RayState && m.level == frontLevel
                                     : m.kind == (f.where == W::LinkVoxel ? MsgKind::Density
                                                  : f.where == W::LinkRecord ? MsgKind::Record
@@ -155,6 +196,15 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
                  << m.b << ") of " << (m.kind == MsgKind::RayState ? "level " : "phase ") << m.level;
           if (m.kind == MsgKind::Token) word << " on pe[" << at << "]'s link";
           else word << " sent by pe[" << at << "] to pe[" << m.dst << "]";
+          if (f.where == W::MisrouteMessage) {
+            std::ostringstream os;
+            const int to = (m.dst + 1) % int(pes_.size());
+            os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << at << "] to pe[" << to
+               << "] instead of pe[" << m.dst << "] at cycle " << now;
+            m.dst = int16_t(to);
+            result.fault = os.str();
+            return true;
+          }
           if (f.where == W::DropMessage) {
             std::ostringstream os;
             os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << at << "] to pe[" << m.dst

@@ -27,12 +27,13 @@ struct FaultSpec {
   // `buffer` (a baseplane word as it is written), and one per kind of traffic and storage.
   // DropRay, DuplicateRay: lose a baseplane ray, or write it twice (the readout check must catch
   // both; they are not bit flips, so not in --inject-fault). DropMessage: lose one ray-state
-  // message on a link (the array must stop with a one-line deadlock naming the stuck stage).
+  // message on a link, MisrouteMessage: send one to the PE after its destination (the array
+  // must stop within bounded cycles, as a deadlock or a protocol error naming the stage).
   enum class Where {
     Link, Buffer,
     LinkVoxel, LinkRecord, LinkRay, LinkContribution, LinkToken,
     Queue, MemoryRecords, MemoryComposite, MemoryAccumulators, MemoryReadout, Register,
-    DropRay, DuplicateRay, DropMessage
+    DropRay, DuplicateRay, DropMessage, MisrouteMessage
   } where = Where::Link;
   sim::Cycle cycle = 0;  // first cycle at which it may strike
   int pe = -1;           // -1: any PE
@@ -40,6 +41,7 @@ struct FaultSpec {
   int bit = -1;          // the bit flipped in the site's field; -1: the field's top bit
   int skip = 0;          // strike the (skip + 1)-th eligible word, not the first
   bool choose = false;   // the bare general site: the host retries until a word reaches the frame
+  int phase = -1;        // Link chosen front to back: contributions of this merge phase (-1: rear ray states)
 };
 
 // A bit-flip site: its name on the command line and in reports, the field it flips, and that

@@ -11,6 +11,8 @@
 namespace ercube {
 namespace {
 
+namespace fs = std::filesystem;
+
 // The case a new user tried: oversampling on 4 PEs, a 24^3 checker of 4^3 cubes, the eye 6
 // voxels in front, 127 degrees, a 32^2 image. The default link fault strikes a ray that later
 // opaque samples cover: masked.
@@ -68,6 +70,19 @@ TEST(FaultOutcome, ALostMessageEndsAsAHangNamingTheStage) {
   EXPECT_EQ(s->report["fault"]["outcome"], "hang");
 }
 
+// A message sent to the wrong PE: the PE it was meant for waits for the ray, the one it reached
+// holds a ray it never samples. Either way the run ends, as a hang naming a stage and a PE.
+TEST(FaultOutcome, AMisroutedMessageEndsAsAHangNamingTheStage) {
+  for (const Scene& scene : {maskingScene(), loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml", {})}) {
+    const auto s = withFault(scene, {rtl::FaultSpec::Where::MisrouteMessage, 0, -1});
+    EXPECT_EQ(s->fault_outcome, "hang") << s->run.fault;
+    EXPECT_NE(s->run.fault.find("instead of pe["), std::string::npos) << s->run.fault;
+    EXPECT_NE(s->first_difference.find("pe["), std::string::npos) << s->first_difference;
+    EXPECT_TRUE(s->first_difference.find("composite") != std::string::npos || s->first_difference.find("deadlocked") != std::string::npos)
+        << s->first_difference;
+  }
+}
+
 }  // namespace
 }  // namespace ercube
 
@@ -91,6 +106,17 @@ TEST(FaultOutcome, TheBareLinkSiteIsDetectedOnTheRegressionScenes) {
     ++scenes;
   }
   EXPECT_EQ(scenes, 8);
+  // The ninth, the sparse 37-PE front-to-back sphere, has an empty frame (every baseplane ray is
+  // zero, and a zero ray hands nothing on): no link word carries anything into it.
+  {
+    const Scene sparse = loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/sphere-f2b-sparse-p37.toml", {});
+    rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
+    f.choose = true;
+    const auto s = withFault(sparse, f);
+    ASSERT_FALSE(s->render->golden.baseplane.rays.empty());
+    for (const FixedRay& v : s->render->golden.baseplane.rays) ASSERT_EQ(v, (FixedRay{0, 0, 0, 0}));
+    EXPECT_EQ(s->fault_outcome, "did-not-strike");
+  }
   // The new user's case: the first ray struck is masked, a later one is not.
   rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
   f.choose = true;
