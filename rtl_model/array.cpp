@@ -61,7 +61,7 @@ uint64_t Array::hostLoadWords() const {
 const std::vector<FaultSite>& faultSites() {
   using W = FaultSpec::Where;
   static const std::vector<FaultSite> sites = {
-      {W::Link, "link", "the red channel of a front-level ray state on a link, one that reaches the frame"},
+      {W::Link, "link", "the red channel of a link word that reaches the frame (a front-level ray state; front to back a merge-down contribution)"},
       {W::Buffer, "buffer", "the red channel of a baseplane word as it is written"},
       {W::LinkVoxel, "link.voxel", "the density of a voxel sent to a neighbour for its gradient"},
       {W::LinkRecord, "link.record", "the density of a record sent to a neighbour for its interpolation"},

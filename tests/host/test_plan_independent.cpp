@@ -145,6 +145,18 @@ int slicesOutsideTheBounds(const RayPlan& plan, glm::ivec3 dims) {
   return bad;
 }
 
+// Runs `check` on the plan of every view of views() and every method.
+template <class Check>
+void forEveryPlan(Check check) {
+  for (const View& v : views())
+    for (Method m : {Method::Er, Method::Under, Method::Over, Method::ErFrontToBack}) {
+      SCOPED_TRACE(v.name + " " + methodName(m));
+      const Camera c = cameraOf(v);
+      const Geometry g = computeGeometry(c, v.size, "test");
+      check(c, g, planRays(g, c, m, 1));
+    }
+}
+
 // Disagreements with "a slice samples exactly the rays whose position lies inside the volume and
 // within two voxels of the view's frustum" (the margin keeps the rays whose merged tails reach
 // into the frustum, §2.3): for every slice, the rays just inside and just outside its window,
@@ -190,61 +202,46 @@ int windowDisagreements(const RayPlan& plan, const Geometry& g, const Camera& c)
 }
 
 TEST(PlanIndependent, EachSliceSamplesExactlyTheRaysInsideTheVolumeNearTheFrustum) {
-  for (const View& v : views())
-    for (Method m : {Method::Er, Method::Under, Method::Over, Method::ErFrontToBack}) {
-      SCOPED_TRACE(v.name + " " + methodName(m));
-      const Camera c = cameraOf(v);
-      const Geometry g = computeGeometry(c, v.size, "test");
-      const RayPlan plan = planRays(g, c, m, 1);
-      EXPECT_EQ(windowDisagreements(plan, g, c), 0);
-      // Broken on purpose: a window clamped one ray short, and a margin one ray too wide, in one
-      // slice of the middle level.
-      for (int edit : {0, 1}) {
-        RayPlan broken = plan;
-        Level& l = broken.levels[broken.levels.size() / 2];
-        ASSERT_FALSE(l.slices.empty());
-        SliceSetup& sl = l.slices[l.slices.size() / 2];
-        if (sl.m_hi < sl.m_lo) continue;
-        if (edit == 0) sl.m_hi -= 1;
-        else sl.n_lo -= 1;
-        EXPECT_GT(windowDisagreements(broken, g, c), 0) << (edit == 0 ? "clamped" : "margin");
-      }
+  forEveryPlan([](const Camera& c, const Geometry& g, const RayPlan& plan) {
+    EXPECT_EQ(windowDisagreements(plan, g, c), 0);
+    // Broken on purpose: a window clamped one ray short, and a margin one ray too wide, in one
+    // slice of the middle level.
+    for (int edit : {0, 1}) {
+      RayPlan broken = plan;
+      Level& l = broken.levels[broken.levels.size() / 2];
+      ASSERT_FALSE(l.slices.empty());
+      SliceSetup& sl = l.slices[l.slices.size() / 2];
+      if (sl.m_hi < sl.m_lo) continue;
+      if (edit == 0) sl.m_hi -= 1;
+      else sl.n_lo -= 1;
+      EXPECT_GT(windowDisagreements(broken, g, c), 0) << (edit == 0 ? "clamped" : "margin");
     }
+  });
 }
 
 TEST(PlanIndependent, EveryRayLiesOnALineThroughTheEye) {
-  for (const View& v : views())
-    for (Method m : {Method::Er, Method::Under, Method::Over, Method::ErFrontToBack}) {
-      SCOPED_TRACE(v.name + " " + methodName(m));
-      const Camera c = cameraOf(v);
-      const Geometry g = computeGeometry(c, v.size, "test");
-      EXPECT_NEAR(glm::length(eyeInSlices(g, c.eye) - g.eye_slice), 0, 1e-12);
-      const RayPlan plan = planRays(g, c, m, 1);
-      EXPECT_EQ(raysOffTheirLine(plan, eyeInSlices(g, c.eye)), 0);
-      // Broken on purpose: one slice's origin a few units of the format off.
-      RayPlan broken = plan;
-      for (Level& l : broken.levels)
-        if (l.slices.size() >= 2) {
-          l.slices[l.slices.size() / 2].origin_u += 40;
-          break;
-        }
-      EXPECT_GT(raysOffTheirLine(broken, eyeInSlices(g, c.eye)), 0);
-    }
+  forEveryPlan([](const Camera& c, const Geometry& g, const RayPlan& plan) {
+    EXPECT_NEAR(glm::length(eyeInSlices(g, c.eye) - g.eye_slice), 0, 1e-12);
+    EXPECT_EQ(raysOffTheirLine(plan, eyeInSlices(g, c.eye)), 0);
+    // Broken on purpose: one slice's origin a few units of the format off.
+    RayPlan broken = plan;
+    for (Level& l : broken.levels)
+      if (l.slices.size() >= 2) {
+        l.slices[l.slices.size() / 2].origin_u += 40;
+        break;
+      }
+    EXPECT_GT(raysOffTheirLine(broken, eyeInSlices(g, c.eye)), 0);
+  });
 }
 
 TEST(PlanIndependent, TheBaseplaneCoversEveryPixelThatSeesTheVolume) {
-  for (const View& v : views())
-    for (Method m : {Method::Er, Method::Under, Method::Over, Method::ErFrontToBack}) {
-      SCOPED_TRACE(v.name + " " + methodName(m));
-      const Camera c = cameraOf(v);
-      const Geometry g = computeGeometry(c, v.size, "test");
-      const RayPlan plan = planRays(g, c, m, 1);
-      EXPECT_EQ(pixelsOffTheBaseplane(plan, g, c), 0);
-      // Broken on purpose: the front level's margin a quarter of the face short on the right.
-      RayPlan broken = plan;
-      broken.levels.front().m_hi -= int(std::ceil(g.frame.dims.x / 4.0 / plan.baseplaneSpacing));
-      EXPECT_GT(pixelsOffTheBaseplane(broken, g, c), 0);
-    }
+  forEveryPlan([](const Camera& c, const Geometry& g, const RayPlan& plan) {
+    EXPECT_EQ(pixelsOffTheBaseplane(plan, g, c), 0);
+    // Broken on purpose: the front level's margin a quarter of the face short on the right.
+    RayPlan broken = plan;
+    broken.levels.front().m_hi -= int(std::ceil(g.frame.dims.x / 4.0 / plan.baseplaneSpacing));
+    EXPECT_GT(pixelsOffTheBaseplane(broken, g, c), 0);
+  });
 }
 
 TEST(PlanIndependent, ErSamplesPerSliceLieBetweenNSquaredAndFourNSquared) {
