@@ -29,6 +29,50 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
     return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? uint64_t(0) : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
   };
   for (const LevelRegs& l : p_.levels) compositeAddresses_ = std::max(compositeAddresses_, latticeSize(l));
+  for (int ph = 0; ph < phaseCount(); ++ph) phaseTarget_.push_back(phase(ph).to);
+  chooseAccumulatorGeometry();
+}
+
+// Tries every power-of-two number of sets from 1 to twice the largest target level's rays per
+// PE, counting per PE and set the rays of each phase anchored there (the fullest set gives the
+// ways), and keeps the fewest entries within kMaxAccumulatorWays ways (or, if no number of sets
+// gets there, the fewest ways).
+void Control::chooseAccumulatorGeometry() {
+  if (phaseTarget_.empty()) return;
+  std::vector<std::vector<int32_t>> anchors;  // per phase, in lattice-address order
+  uint64_t perPe = 1;
+  for (int level : phaseTarget_) {
+    const LevelRegs& l = p_.levels[size_t(level)];
+    std::vector<int32_t> a;
+    for (int m = l.m_lo; m <= l.m_hi; ++m)
+      for (int n = l.n_lo; n <= l.n_hi; ++n) a.push_back(int32_t(anchorPe(level, m, n)));
+    perPe = std::max(perPe, (uint64_t(a.size()) + uint64_t(pes_) - 1) / uint64_t(pes_));
+    anchors.push_back(std::move(a));
+  }
+  bool found = false;
+  std::vector<uint32_t> count;
+  for (int bits = 0; (uint64_t(1) << bits) <= 2 * perPe; ++bits) {
+    const uint64_t sets = uint64_t(1) << bits;
+    uint64_t ways = 1;
+    int busiest = 0;
+    for (const std::vector<int32_t>& a : anchors) {
+      count.assign(size_t(pes_) * size_t(sets), 0);
+      for (size_t addr = 0; addr < a.size(); ++addr) {
+        const uint32_t c = ++count[size_t(a[addr]) * size_t(sets) + size_t(hashedSet(addr, bits))];
+        if (c > ways) { ways = c; busiest = a[addr]; }
+      }
+    }
+    const bool fits = ways <= kMaxAccumulatorWays;
+    const bool better = !found || (fits && (accWays_ > kMaxAccumulatorWays || sets * ways < accSetsPerBank_ * accWays_)) ||
+                        (!fits && accWays_ > kMaxAccumulatorWays && ways < accWays_);
+    if (better) {
+      found = true;
+      accSetBits_ = bits;
+      accSetsPerBank_ = sets;
+      accWays_ = ways;
+      accBusiestPe_ = busiest;
+    }
+  }
 }
 
 bool Control::firstSample(int level, int index, int m, int n) const {

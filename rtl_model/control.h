@@ -78,6 +78,28 @@ class Control {
     n = l.n_lo + int(address % h);
   }
 
+  // The address generator of the accumulators (rtl_model/store.h, docs/architecture.md
+  // "Storage"): two banks, for the phase being summed and the next (whose contributions may
+  // arrive before this PE has finished the current one), of accumulatorSetsPerBank() sets of
+  // accumulatorWays() ways. A ray's set in its phase's bank is a hash of its lattice address in
+  // the phase's target level (the top bits of the address times 2^64/phi: a constant multiplier
+  // in hardware). The rays anchored at one PE follow no simple pattern in the lattice (a ray
+  // entering the volume through a side is anchored where it enters, and along a grazing side
+  // many neighbours enter at one PE), and the hash spreads them over the sets. The geometry is
+  // the one of fewest entries, with at most kMaxAccumulatorWays ways, that holds in every set of
+  // every PE the rays of a phase anchored there: those are the only keys the bank ever holds
+  // (every contribution goes to its ray's anchor), so it holds whatever the timing.
+  static constexpr uint64_t kMaxAccumulatorWays = 32;
+  uint64_t accumulatorSetsPerBank() const { return accSetsPerBank_; }
+  uint64_t accumulatorWays() const { return accWays_; }
+  int accumulatorBusiestPe() const { return accBusiestPe_; }
+  uint64_t accumulatorSet(int phase, int m, int n) const {
+    return uint64_t(phase & 1) * accSetsPerBank_ + hashedSet(compositeAddress(phaseTarget_[size_t(phase)], m, n), accSetBits_);
+  }
+  static uint64_t hashedSet(uint64_t address, int bits) {
+    return bits == 0 ? 0 : (address * 0x9E3779B97F4A7C15ull) >> (64 - bits);
+  }
+
   // Routing on the ring: a message from src to dst goes right when that is not longer.
   bool goesRight(int src, int dst) const { return floorMod(int64_t(dst) - src, pes_) <= pes_ / 2; }
   int right(int pe) const { return floorMod(pe + 1, pes_); }
@@ -99,6 +121,10 @@ class Control {
   const Program& p_;
   int pes_;
   uint64_t compositeAddresses_ = 1;
+  std::vector<int> phaseTarget_;  // per phase: the level its accumulators sum
+  uint64_t accSetsPerBank_ = 1, accWays_ = 1;
+  int accSetBits_ = 0, accBusiestPe_ = 0;
+  void chooseAccumulatorGeometry();
   std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
   mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
 };

@@ -8,7 +8,7 @@ namespace ercube::rtl {
 
 Merge::Merge(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
-      accumulators_(*this, "accumulators", 10, params.entries), ports_(params.buffer_ports, params.buffer_ports),
+      accumulators_(*this, "accumulators", 10, params.entries, 2 * control.accumulatorSetsPerBank()), ports_(params.buffer_ports, params.buffer_ports),
       toComposite_(*this, "to_composite", params.outbox_depth, 8), toLink_(*this, "to_link", params.outbox_depth, 8),
       toReadout_(*this, "to_readout", params.outbox_depth, 8), outStall_(stallCause("out_full")) {
   tokens_.assign(std::max(0, control.phaseCount()), 0);
@@ -32,13 +32,13 @@ bool Merge::accept(const Message& msg) {
   if (!ports_.canRead(t) || !ports_.canWrite(t)) return false;
   ports_.read(t);
   ports_.write(t);
-  const uint64_t key = rayKey(msg.level, msg.a, msg.b);
-  RayValue* acc = accumulators_.findMutable(key);
+  const uint64_t set = control_.accumulatorSet(msg.level, msg.a, msg.b), key = rayKey(msg.level, msg.a, msg.b);
+  RayValue* acc = accumulators_.find(set, key);
   RayValue sum = msg.value;
   if (acc)
     for (int k = 0; k < 4; ++k) sum[k] += (*acc)[k];
   if (on_accumulate) on_accumulate(sum, msg.level, msg.a, msg.b, t);
-  accumulators_.put(key, sum);
+  accumulators_.put(set, key, sum);
   return true;
 }
 
@@ -63,9 +63,9 @@ void Merge::startPhase(int phase) {
     for (const Control::RayRef& r : control_.anchoredRays(0, pe_)) pending_.push_back(rayKey(phase, r.m, r.n));
     return;
   }
-  accumulators_.forEach([&](uint64_t key, const RayValue&) {
-    if (rayKeyLevel(key) == phase) pending_.push_back(key);
-  });
+  // In coordinate order (the key order): the walk reads the valid entries of the phase's bank,
+  // and the sort stands for its order (the model abstracts how the walk finds the next one).
+  accumulators_.validKeys([phase](uint64_t key) { return rayKeyLevel(key) == phase; }, pending_);
   std::sort(pending_.begin(), pending_.end());
 }
 
@@ -192,8 +192,9 @@ void Merge::evaluate(sim::Cycle) {
     if (!ports_.canRead(now())) break;
     ports_.read(now());
     RayValue sum{0, 0, 0, 0};
-    accumulators_.take(pending_[pendingPos_++], sum);  // absent: no contribution, zero
-    finish(finishing_, pending_[pendingPos_ - 1], sum);
+    const uint64_t key = pending_[pendingPos_++];
+    accumulators_.take(control_.accumulatorSet(finishing_, rayKeyM(key), rayKeyN(key)), key, sum);  // absent: zero
+    finish(finishing_, key, sum);
     worked = true;
     if (!drainOutgoing()) blocked = true;
   }

@@ -65,7 +65,7 @@ class Merge : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
-  AssociativeMemory<RayValue> accumulators_;
+  SetAssociativeMemory<RayValue> accumulators_;
   Ports ports_;
   std::vector<int> tokens_;
   int nextPhase_ = 0;

@@ -36,28 +36,11 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
   // An entry per ray of the largest level (Control::compositeAddress).
   needs.push_back({"composite_buffer", c.compositeAddresses(), 0, compositeEntryBytes(p.datapath), "direct-mapped by lattice address"});
 
-  // Rays anchored at each PE, per target level of a phase.
-  const int phases = c.phaseCount();
-  std::vector<uint64_t> acc(size_t(P), 0);
-  if (phases > 0) {
-    std::vector<std::vector<uint64_t>> anchored(size_t(phases), std::vector<uint64_t>(size_t(P), 0));
-    for (int ph = 0; ph < phases; ++ph) {
-      // Phase ph sums the rays of its target level at their anchors (Composite::retire,
-      // Merge::finish for the merge-down phases).
-      const int level = c.phase(ph).to;
-      const LevelRegs& l = p.levels[size_t(level)];
-      for (int n = l.n_lo; n <= l.n_hi; ++n)
-        for (int m = l.m_lo; m <= l.m_hi; ++m) ++anchored[size_t(ph)][size_t(c.anchorPe(level, m, n))];
-    }
-    // While a PE finishes phase ph, contributions of phase ph + 1 may already arrive.
-    for (int ph = 0; ph < phases; ++ph)
-      for (int k = 0; k < P; ++k) {
-        const uint64_t next = ph + 1 < phases ? anchored[size_t(ph + 1)][size_t(k)] : 0;
-        acc[size_t(k)] = std::max(acc[size_t(k)], anchored[size_t(ph)][size_t(k)] + next);
-      }
-  }
-  needs.push_back(largest("accumulators", acc, 10));
-  needs.back().layout = "fully associative";
+  // Two banks (a phase and the next) of the geometry Control chose from the anchors.
+  const uint64_t banks = c.phaseCount() > 0 ? 2 : 1;
+  needs.push_back({"accumulators", banks * c.accumulatorSetsPerBank() * c.accumulatorWays(), c.accumulatorBusiestPe(), 10,
+                   std::to_string(banks) + " banks x " + std::to_string(c.accumulatorSetsPerBank()) + " sets x " +
+                       std::to_string(c.accumulatorWays()) + " ways, hashed"});
 
   std::vector<uint64_t> out(size_t(P), 0);
   const LevelRegs& front = p.levels.front();

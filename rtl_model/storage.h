@@ -24,8 +24,8 @@ struct StorageNeed {
 // Gradient stage's slice register, which lags by one) and their end markers.
 // composite_buffer: one entry per ray of the largest level (it is addressed by the ray's
 // lattice address, Control::compositeAddress); the report gives the peak the frame reached.
-// accumulators: the rays of a phase and of the phase after it anchored at the PE (contributions
-// of the next phase may arrive before this PE has finished the current one).
+// accumulators: two banks (a phase and the next) of Control::accumulatorSetsPerBank() sets of
+// Control::accumulatorWays() ways: the fullest set of the rays of a phase anchored at a PE.
 // readout: the front-level rays that finish at the PE.
 // A compositing-buffer entry: four channels of buffer_bits (the level tag is not counted, as no
 // other memory's valid bits are).

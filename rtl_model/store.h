@@ -1,9 +1,9 @@
 #pragma once
 // A PE's on-chip memories and what they report: the statistics every memory keeps (capacity,
 // reads, writes, peak entries and bytes), their ports per cycle, the baseplane FIFO, and the
-// memories that hold rays: the compositing buffer, addressed from the ray's coordinates
-// (DirectMappedMemory), and the fully associative accumulators (docs/architecture.md, "Storage"). Keys
-// pack the entry's coordinates; they are the tags.
+// memories that hold rays, addressed from the ray's coordinates: the direct-mapped compositing
+// buffer and the set-associative accumulators (docs/architecture.md, "Storage"). Keys pack the
+// entry's coordinates; they are the tags.
 #include <algorithm>
 #include <cassert>
 #include <cstdint>
@@ -271,55 +271,90 @@ class DirectMappedMemory {
   BufferStats stats_;
 };
 
-// A fully associative memory of a fixed number of entries: a tag compare over every entry (the
-// accumulators, docs/architecture.md "Storage", says why they are not indexed). The model finds
-// the matching entry through a hash table, which is how it simulates the compare, not a part of
-// the memory: the capacity is the memory's, and a new entry beyond it is an error.
+// A set-associative memory: the stage computes the set from the entry's coordinates
+// (Control::accumulatorSet), and a tag compare over the set's ways finds the entry. The tag is
+// the entry's key (phase and ray coordinates; a chip stores only the bits the set index does not
+// imply). `ways` = capacity / sets. The host sized the memory for the frame before the run, so a
+// full set is a fault of the model, reported as one (CapacityError names the set).
 template <class V>
-class AssociativeMemory {
+class SetAssociativeMemory {
  public:
-  // `capacity`: entries of the memory; a write of a new entry beyond it throws CapacityError.
-  AssociativeMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
-      : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
+  static constexpr uint64_t kInvalid = ~uint64_t{0};  // no key is all ones (rayKey)
+
+  SetAssociativeMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity, uint64_t sets)
+      : path_(owner.path() + "." + name), capacity_(capacity), sets_(std::max<uint64_t>(sets, 1)),
+        ways_(std::max<uint64_t>(capacity / sets_, 1)), stats_(owner, name, entryBytes, capacity) {}
 
   uint64_t capacity() const { return capacity_; }
-  FillProbe probe() const { return {path_, [this] { return uint64_t(map_.size()); }}; }
-  void put(uint64_t key, const V& v) {
-    if (map_.size() >= capacity_ && !map_.find(key)) throw CapacityError(path_, capacity_);
-    map_.put(key, v);
-    stats_.write();
-    stats_.occupancy(map_.size());
-  }
+  uint64_t sets() const { return sets_; }
+  uint64_t ways() const { return ways_; }
+  size_t size() const { return live_; }
+  FillProbe probe() const { return {path_, [this] { return uint64_t(live_); }}; }
+
   // Reads an entry; nullptr when absent (a miss costs no read).
-  const V* find(uint64_t key) {
-    const V* v = map_.find(key);
-    if (v) stats_.read();
-    return v;
+  V* find(uint64_t set, uint64_t key) {
+    Entry* e = lookup(set, key);
+    if (!e) return nullptr;
+    stats_.read();
+    return &e->value;
   }
-  V* findMutable(uint64_t key) {
-    V* v = map_.find(key);
-    if (v) stats_.read();
-    return v;
+  // Writes an entry, new or not.
+  void put(uint64_t set, uint64_t key, const V& v) {
+    Entry* e = lookup(set, key);
+    if (!e) {
+      e = freeWay(set);
+      e->key = key;
+      ++live_;
+      stats_.occupancy(live_);
+    }
+    e->value = v;
+    stats_.write();
   }
   // Reads and frees an entry.
-  bool take(uint64_t key, V& out) {
-    V* v = map_.find(key);
-    if (!v) return false;
+  bool take(uint64_t set, uint64_t key, V& out) {
+    Entry* e = lookup(set, key);
+    if (!e) return false;
     stats_.read();
-    out = *v;
-    map_.erase(key);
+    out = e->value;
+    e->key = kInvalid;
+    --live_;
     return true;
   }
-  void erase(uint64_t key) { map_.erase(key); }
-  template <class Fn>
-  void forEach(Fn fn) const { map_.forEach(fn); }
-  size_t size() const { return map_.size(); }
-  V* rawFind(uint64_t key) { return map_.find(key); }  // fault injection, host readout: not counted
+  // The keys of the valid entries that satisfy `select`, in address order (set, then way).
+  template <class Select>
+  void validKeys(Select select, std::vector<uint64_t>& out) const {
+    for (const Entry& e : entries_)
+      if (e.key != kInvalid && select(e.key)) out.push_back(e.key);
+  }
 
  private:
+  struct Entry {
+    uint64_t key = kInvalid;
+    V value{};
+  };
+  Entry* lookup(uint64_t set, uint64_t key) {
+    if (entries_.empty()) return nullptr;
+    Entry* s = &entries_[index(set)];
+    for (uint64_t w = 0; w < ways_; ++w)
+      if (s[w].key == key) return &s[w];
+    return nullptr;
+  }
+  Entry* freeWay(uint64_t set) {
+    if (entries_.empty()) entries_.resize(size_t(sets_ * ways_));  // on first use: idle PEs allocate nothing
+    Entry* s = &entries_[index(set)];
+    for (uint64_t w = 0; w < ways_; ++w)
+      if (s[w].key == kInvalid) return &s[w];
+    throw CapacityError(path_ + " (set " + std::to_string(set) + ")", capacity_);
+  }
+  size_t index(uint64_t set) const {
+    assert(set < sets_);
+    return size_t(set * ways_);
+  }
+
   std::string path_;
-  uint64_t capacity_;
-  FlatMap<V> map_;
+  uint64_t capacity_, sets_, ways_;
+  std::vector<Entry> entries_;
+  size_t live_ = 0;
   BufferStats stats_;
 };
 

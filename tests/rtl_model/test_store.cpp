@@ -1,5 +1,5 @@
-// The array's memories: the direct-mapped memory (against an array), the hash table that
-// simulates the associative one, the FIFO and the ports.
+// The array's memories: the direct-mapped and the set-associative memory (against an array and
+// a map), the hash table that holds the direct-mapped memory's live entries, the FIFO and the ports.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -106,28 +106,74 @@ TEST(FlatMap, PutOfAValueStoredInTheTableSurvivesARehash) {
   EXPECT_EQ(*flat.find(100), 42);
 }
 
-// A memory never grows: a new entry beyond its capacity is an error naming it, an overwrite is not.
-TEST(AssociativeMemory, ANewEntryBeyondTheCapacityIsAnErrorNamingTheMemory) {
+// A set-associative memory against a map of its keys: random puts, takes and finds over a few
+// sets, never more live keys in a set than its ways (which is what the host's sizing ensures).
+TEST(SetAssociativeMemory, MatchesAMapOfItsKeysWithinEachSetsWays) {
   sim::Simulator s;
   sim::Module m(s, "pe");
-  AssociativeMemory<int64_t> store(m, "buffer", 8, 2);
-  store.put(1, 10);
-  store.put(2, 20);
-  store.put(2, 21);  // overwrite: still two entries
+  const uint64_t sets = 8, ways = 3;
+  SetAssociativeMemory<int64_t> mem(m, "acc", 10, sets * ways, sets);
+  ASSERT_EQ(mem.ways(), ways);
+  std::map<uint64_t, int64_t> ref;
+  std::vector<int> live(sets, 0);
+  std::mt19937_64 rng(7);
+  for (int step = 0; step < 100000; ++step) {
+    const uint64_t key = rng() % 64, set = key % sets;
+    const bool present = ref.count(key) != 0;
+    switch (rng() % 3) {
+      case 0:
+        if (!present && live[set] == int(ways)) break;
+        mem.put(set, key, step);
+        live[set] += !present;
+        ref[key] = step;
+        break;
+      case 1: {
+        int64_t v = -1;
+        ASSERT_EQ(mem.take(set, key, v), present);
+        if (present) { EXPECT_EQ(v, ref[key]); ref.erase(key); --live[set]; }
+        break;
+      }
+      default: {
+        const int64_t* v = mem.find(set, key);
+        ASSERT_EQ(v != nullptr, present) << "key " << key << " at step " << step;
+        if (v) ASSERT_EQ(*v, ref[key]);
+      }
+    }
+    ASSERT_EQ(mem.size(), ref.size());
+  }
+  std::vector<uint64_t> keys;
+  mem.validKeys([](uint64_t) { return true; }, keys);
+  std::sort(keys.begin(), keys.end());
+  std::vector<uint64_t> expected;
+  for (const auto& [k, v] : ref) expected.push_back(k);
+  EXPECT_EQ(keys, expected);
+}
+
+// A memory never grows: a new key in a set whose ways are all taken is an error naming the
+// memory and the set; an overwrite is not, and a take makes room again.
+TEST(SetAssociativeMemory, ANewKeyInAFullSetIsAnErrorNamingTheMemoryAndTheSet) {
+  sim::Simulator s;
+  sim::Module m(s, "pe");
+  SetAssociativeMemory<int64_t> mem(m, "buffer", 8, 4, 2);  // two sets of two ways
+  mem.put(1, 10, 10);
+  mem.put(1, 11, 20);
+  mem.put(1, 11, 21);  // overwrite: still two entries
+  mem.put(0, 12, 30);  // the other set has room
   try {
-    store.put(3, 30);
+    mem.put(1, 13, 30);
     FAIL() << "no error";
   } catch (const CapacityError& e) {
-    EXPECT_EQ(e.memory(), "pe.buffer");
-    EXPECT_EQ(e.capacity(), 2u);
+    EXPECT_EQ(e.memory(), "pe.buffer (set 1)");
+    EXPECT_EQ(e.capacity(), 4u);
   }
   int64_t v = 0;
-  EXPECT_TRUE(store.take(1, v));
-  store.put(3, 30);  // room again
+  EXPECT_TRUE(mem.take(1, 10, v));
+  EXPECT_EQ(v, 10);
+  mem.put(1, 13, 30);  // room again
   const sim::Stats st = s.stats();
-  EXPECT_EQ(st.get("pe.buffer.capacity_entries"), 2u);
-  EXPECT_EQ(st.get("pe.buffer.peak_entries"), 2u);
-  EXPECT_EQ(st.get("pe.buffer.capacity_bytes"), 16u);
+  EXPECT_EQ(st.get("pe.buffer.capacity_entries"), 4u);
+  EXPECT_EQ(st.get("pe.buffer.peak_entries"), 3u);
+  EXPECT_EQ(st.get("pe.buffer.capacity_bytes"), 32u);
 }
 
 TEST(FifoMemory, KeepsArrivalOrderAndItsCapacity) {
