@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <map>
 #include <regex>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -35,28 +36,45 @@ std::vector<bool> halfMask(const ReferenceImage& ref, int slices, bool front) {
   return mask;
 }
 
+// Splits a per-PE counter's name "array.pe[k].<rest>" into k and <rest>; false for any other.
+// (A std::regex here cost a fifth of a small run: there are tens of thousands of counters.)
+bool perPeCounter(const std::string& name, int& pe, std::string_view& rest) {
+  static constexpr std::string_view kPrefix = "array.pe[";
+  if (name.compare(0, kPrefix.size(), kPrefix) != 0) return false;
+  size_t i = kPrefix.size();
+  pe = 0;
+  const size_t digits = i;
+  for (; i < name.size() && name[i] >= '0' && name[i] <= '9'; ++i) pe = 10 * pe + (name[i] - '0');
+  if (i == digits || i + 1 >= name.size() || name[i] != ']' || name[i + 1] != '.') return false;
+  rest = std::string_view(name).substr(i + 2);
+  return true;
+}
+
 // Sums a per-PE counter "array.pe[k].<name>" over all PEs, by <name>; peak buffer bytes by PE.
 std::map<std::string, uint64_t> sumOverPes(const sim::Stats& stats, std::map<int, uint64_t>& peakBytes) {
-  static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*))");
-  std::map<std::string, uint64_t> sums;
+  std::map<std::string, uint64_t, std::less<>> sums;
   for (const auto& [name, c] : stats.counters()) {
-    std::smatch m;
-    if (!std::regex_match(name, m, re)) continue;
-    const std::string rest = m[2];
-    sums[rest] += c.value();
-    if (rest.size() > 11 && rest.compare(rest.size() - 11, 11, ".peak_bytes") == 0) peakBytes[std::stoi(m[1])] += c.value();
+    int pe = 0;
+    std::string_view rest;
+    if (!perPeCounter(name, pe, rest)) continue;
+    auto it = sums.find(rest);
+    if (it == sums.end()) it = sums.emplace(std::string(rest), 0).first;
+    it->second += c.value();
+    if (rest.size() > 11 && rest.substr(rest.size() - 11) == ".peak_bytes") peakBytes[pe] += c.value();
   }
-  return sums;
+  return {sums.begin(), sums.end()};
 }
 
 // Every storage element of a PE ("<stage>.<name>", from its peak_bytes counter) with its peak
 // bytes on the busiest PE, and the two LUTs.
 nlohmann::json storagePerPe(const sim::Stats& stats, uint64_t lutBytes) {
-  static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*)\.peak_bytes)");
-  std::map<std::string, uint64_t> peak;
+  std::map<std::string, uint64_t, std::less<>> peak;
   for (const auto& [name, c] : stats.counters()) {
-    std::smatch m;
-    if (std::regex_match(name, m, re)) peak[m[2]] = std::max(peak[m[2]], c.value());
+    int pe = 0;
+    std::string_view rest;
+    if (!perPeCounter(name, pe, rest) || rest.size() <= 11 || rest.substr(rest.size() - 11) != ".peak_bytes") continue;
+    const std::string element(rest.substr(0, rest.size() - 11));
+    peak[element] = std::max(peak[element], c.value());
   }
   nlohmann::json j = nlohmann::json::object();
   for (const auto& [name, b] : peak) j[name] = b;
