@@ -36,20 +36,6 @@ std::vector<bool> halfMask(const ReferenceImage& ref, int slices, bool front) {
   return mask;
 }
 
-// Splits a per-PE counter's name "array.pe[k].<rest>" into k and <rest>; false for any other.
-// (A std::regex here cost a fifth of a small run: there are tens of thousands of counters.)
-bool perPeCounter(const std::string& name, int& pe, std::string_view& rest) {
-  static constexpr std::string_view kPrefix = "array.pe[";
-  if (name.compare(0, kPrefix.size(), kPrefix) != 0) return false;
-  size_t i = kPrefix.size();
-  pe = 0;
-  const size_t digits = i;
-  for (; i < name.size() && name[i] >= '0' && name[i] <= '9'; ++i) pe = 10 * pe + (name[i] - '0');
-  if (i == digits || i + 1 >= name.size() || name[i] != ']' || name[i + 1] != '.') return false;
-  rest = std::string_view(name).substr(i + 2);
-  return true;
-}
-
 // Sums a per-PE counter "array.pe[k].<name>" over all PEs, by <name>; peak buffer bytes by PE.
 std::map<std::string, uint64_t> sumOverPes(const sim::Stats& stats, std::map<int, uint64_t>& peakBytes) {
   std::map<std::string, uint64_t, std::less<>> sums;
@@ -105,6 +91,19 @@ nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& ar
 }
 
 }  // namespace
+
+bool perPeCounter(const std::string& name, int& pe, std::string_view& rest) {
+  static constexpr std::string_view kPrefix = "array.pe[";
+  if (name.compare(0, kPrefix.size(), kPrefix) != 0) return false;
+  size_t i = kPrefix.size();
+  pe = 0;
+  const size_t digits = i;
+  for (; i < name.size() && name[i] >= '0' && name[i] <= '9'; ++i) pe = 10 * pe + (name[i] - '0');
+  if (i == digits || i + 1 >= name.size() || name[i] != ']' || name[i + 1] != '.') return false;
+  rest = std::string_view(name).substr(i + 2);
+  return true;
+}
+
 
 // The array's baseplane against the golden model's: every ray of the front level read out
 // exactly once and nothing else (a ray the array lost would otherwise read as zero, which most

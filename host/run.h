@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -18,6 +19,11 @@
 #include "rtl_model/array.h"
 
 namespace ercube {
+
+// Splits a per-PE counter's name "array.pe[k].<rest>" into k and <rest>; false for any other
+// name. By hand, not with std::regex, which cost a fifth of a small run: a frame has tens of
+// thousands of counters.
+bool perPeCounter(const std::string& name, int& pe, std::string_view& rest);
 
 struct RenderOutcome {
   Scene scene;

@@ -154,11 +154,11 @@ double vecDistance(const toml::table& t, const char* a, const char* b) {
 // The VLSI figures and the energy estimate of one run (docs/exploration.md, "VLSI requirements").
 // What the busiest PE's storage elements hold at capacity (their declared entries), plus the LUTs.
 uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
-  static const std::regex re(R"(array\.pe\[(\d+)\]\..*\.capacity_bytes)");
   std::map<int, uint64_t> perPe;
   for (const auto& [name, c] : stats.counters()) {
-    std::smatch m;
-    if (std::regex_match(name, m, re)) perPe[std::stoi(m[1])] += c.value();
+    int pe = 0;
+    std::string_view rest;
+    if (perPeCounter(name, pe, rest) && rest.size() > 15 && rest.substr(rest.size() - 15) == ".capacity_bytes") perPe[pe] += c.value();
   }
   uint64_t most = 0;
   for (const auto& [pe, b] : perPe) most = std::max(most, b);
@@ -166,7 +166,6 @@ uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
 }
 
 void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec, nlohmann::json& row, nlohmann::json& detail) {
-  static const std::regex re(R"(array\.pe\[(\d+)\]\.(.*))");
   const auto& rep = s.report;
   const int P = rep["pes"].get<int>();
   // Bandwidths are per render cycle (the links and voxel memories work while the PEs render);
@@ -178,10 +177,10 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   std::map<std::string, Buf> bufs;                 // stage.buffer -> max over PEs / sums
   std::map<int, uint64_t> rightByPe, leftByPe;
   for (const auto& [name, c] : s.run.stats.counters()) {
-    std::smatch m;
-    if (!std::regex_match(name, m, re)) continue;
-    const int pe = std::stoi(m[1]);
-    const std::string rest = m[2];
+    int pe = 0;
+    std::string_view restView;
+    if (!perPeCounter(name, pe, restView)) continue;
+    const std::string rest(restView);
     const uint64_t v = c.value();
     auto suffix = [&](const char* sfx) {
       const std::string x(sfx);
