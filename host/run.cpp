@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
-#include <regex>
 #include <string_view>
 
 #include <fmt/format.h>

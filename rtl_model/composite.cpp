@@ -94,27 +94,24 @@ void Composite::beginLevelEnd(int level) {
   endingLevel_ = level;
   endingKeys_.clear();
   endingPos_ = 0;
-  if (control_.phaseAfterLevel(level) < 0) {
-    // The level retires into the readout: every unsampled ray anchored here, deposited or not.
-    for (const Control::RayRef& r : control_.anchoredRays(level, pe_))
-      if (!r.sampled) endingKeys_.push_back(rayKey(level, r.m, r.n));
-  } else {
-    // Into the next phase: a ray without a deposit would contribute zero, so only deposits.
-    std::vector<uint64_t> addresses;
-    buffer_.addressesOf(uint8_t(level), addresses);
-    for (uint64_t a : addresses) {
+  std::vector<uint64_t> resident;  // the level's entries, in address order
+  buffer_.addressesOf(uint8_t(level), resident);
+  if (control_.phaseAfterLevel(level) >= 0) {
+    // Into the next phase: a ray without a deposit would contribute zero, so only the resident.
+    for (uint64_t a : resident) {
       int m = 0, n = 0;
       control_.rayAt(level, a, m, n);
       endingKeys_.push_back(rayKey(level, m, n));
     }
+    return;
   }
-  // Nothing the level sampled may be left: every resident ray of the level is one of the walk's.
-  std::vector<uint64_t> resident;
-  buffer_.addressesOf(uint8_t(level), resident);
+  // Into the readout: every unsampled ray anchored here, deposited or not. Nothing the level
+  // sampled may be left: every resident ray of the level must be one of the walk's.
   size_t walked = 0;
-  for (uint64_t key : endingKeys_) {
-    const uint64_t a = control_.compositeAddress(level, rayKeyM(key), rayKeyN(key));
-    walked += std::binary_search(resident.begin(), resident.end(), a);
+  for (const Control::RayRef& r : control_.anchoredRays(level, pe_)) {
+    if (r.sampled) continue;
+    endingKeys_.push_back(rayKey(level, r.m, r.n));
+    walked += std::binary_search(resident.begin(), resident.end(), control_.compositeAddress(level, r.m, r.n));
   }
   if (resident.size() != walked)
     throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " + std::to_string(resident.size() - walked) +
