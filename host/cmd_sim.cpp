@@ -71,6 +71,7 @@ int runSim(const SimArgs& args) {
   options.waveform = parseWaveform(args);
   options.reference = args.reference;
   options.progress = true;
+  options.threads = args.threads;
   checkOutputFolder(args.out);  // before the work, not after it
   if (!args.vcd.empty()) {
     // The waveform is written as the array runs: check it can be, and drop it on Ctrl-C.
@@ -87,12 +88,13 @@ int runSim(const SimArgs& args) {
   writeSimOutputs(*s, args.out);
   const auto& rep = s->report;
   std::printf("%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s simulated "
-              "(%.0f cycles/s)\n",
+              "(%.0f cycles/s%s)\n",
               methodName(scene.render.method).c_str(), rep["pes"].get<int>(), static_cast<unsigned long long>(s->run.cycles),
               static_cast<unsigned long long>(s->run.cycles_load), static_cast<unsigned long long>(s->run.cycles_render),
               rep["cycles_over_samples_per_pe"].get<double>(), static_cast<unsigned long long>(s->run.cycles_readout),
               s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
-              rep["simulated_cycles_per_s"].get<double>());
+              rep["simulated_cycles_per_s"].get<double>(),
+              s->run.threads > 1 ? fmt::format(" on {} threads", s->run.threads).c_str() : "");
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
   if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
   std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",

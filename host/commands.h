@@ -37,6 +37,7 @@ struct SimArgs {
   std::string window;                 // --window A:B
   std::string fault;                  // --inject-fault SPEC
   bool reference = false;             // --reference
+  unsigned threads = 1;               // --threads (the array's PE groups on threads)
   std::filesystem::path out = "out/sim";
 };
 int runSim(const SimArgs& args);

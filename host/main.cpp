@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
   simCmd->add_option("--window", simArgs.window, "cycle window A:B of the waveform");
   simCmd->add_option("--inject-fault", simArgs.fault, "flip one bit: SITE[@CYCLE][:PE][/BIT]; SITE is link, buffer, link.voxel, link.record, link.ray, link.contribution, link.token, queue, memory.records, memory.composite, memory.accumulators, memory.readout or register");
   simCmd->add_flag("--reference", simArgs.reference, "also render the high-quality reference and report the error");
+  simCmd->add_option("--threads", simArgs.threads, "simulate the array on T threads (contiguous groups of PEs; the same cycles and frame for every T)")
+      ->capture_default_str()->check(CLI::Range(1, 1024));
   simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
 
   ercube::SweepArgs sweep;

@@ -317,6 +317,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const sim::Cycle watchdog = options.fault ? sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000 : sim::kNever;
   auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
     rtl::Array array(program, arch, memories);
+    array.setThreads(options.threads);
     // On a terminal: a bar of the samples composited against the plan's, the cycle and the time
     // left, redrawn at most four times a second.
     const auto start = std::chrono::steady_clock::now();
@@ -464,7 +465,8 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo}, {"composite_buffer", run.entries.composite_buffer},
                               {"accumulators", run.entries.accumulators}, {"readout", run.entries.readout}};
   report["sim_seconds"] = run.sim_seconds;
-  report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles_render) / run.sim_seconds : 0.0;  // the load and readout are counted, not simulated
+  report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles_render) / run.sim_seconds : 0.0;
+  report["sim_threads"] = run.threads;  // the load and readout are counted, not simulated
   report["golden_seconds"] = g.golden.counts.seconds;
   report["baseplane_checksum"] = baseplaneChecksum(run.baseplane);
   return s;

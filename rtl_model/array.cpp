@@ -328,6 +328,17 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
         });
         if (wanted) sim_.trace(name, 32, probe.fill);
       }
+  // Threads: contiguous groups of PEs, so that only the links at the groups' edges cross.
+  threadsUsed_ = fault ? 1u : std::min<unsigned>(threads_, unsigned(pes_.size()));
+  result.threads = threadsUsed_;
+  {
+    const unsigned groups = threadsUsed_, P = unsigned(pes_.size());
+    sim_.setPartitions(groups, [groups, P](const sim::Module& m) {
+      for (const sim::Module* p = &m; p; p = p->parent())
+        if (const auto* pe = dynamic_cast<const ProcessingElement*>(p)) return unsigned(pe->index) * groups / P;
+      return 0u;
+    });
+  }
   const auto t0 = std::chrono::steady_clock::now();
   size_t firstUnfinished = 0;
   sim::Cycle nextProgress = 0;

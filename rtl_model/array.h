@@ -4,6 +4,7 @@
 // the baseplane finished, and reads the baseplane out. PEs are connected in a ring by channels
 // to their left and right neighbours only.
 #include <cstdint>
+#include <algorithm>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -79,6 +80,7 @@ struct ArrayResult {
   MemoryEntries entries;               // the capacities the memories had ("auto" resolved)
   MessageFormat message_format;        // link message sizes of the frame
   double sim_seconds = 0;
+  unsigned threads = 1;               // threads the array was simulated on
   std::string fault;                  // what was flipped, if anything
   sim::Cycle fault_cycle = sim::kNever;  // when it struck (render cycles), kNever: it did not
   std::string hang;                   // with a fault: why the array stopped early (else empty)
@@ -99,6 +101,13 @@ class Array {
   ArrayResult run(const Waveform& waveform = {}, std::optional<FaultSpec> fault = std::nullopt,
                   sim::Cycle maxCycles = sim::kNever, Progress progress = {});
 
+  // Simulate on `threads` threads: the ring split into that many contiguous groups of PEs (at
+  // most one group per PE), run in lock step (sim::Simulator::setPartitions). The cycles, the
+  // frame and every counter are the same for every count. A run with a fault injected runs on
+  // one thread: the fault's trigger is shared by every PE.
+  void setThreads(unsigned threads) { threads_ = std::max(1u, threads); }
+  unsigned threadsUsed() const { return threadsUsed_; }
+
   int pes() const { return int(pes_.size()); }
   const ArchParams& arch() const { return arch_; }  // with the memories' entries resolved
   sim::Simulator& simulator() { return sim_; }
@@ -114,6 +123,7 @@ class Array {
   std::unique_ptr<sim::Module> top_;
   std::vector<std::unique_ptr<ProcessingElement>> pes_;
   std::vector<std::unique_ptr<sim::Channel<Message>>> ring_;
+  unsigned threads_ = 1, threadsUsed_ = 1;
 };
 
 // Host-side helper: the skewed memory images of a volume stored x fastest, then y, then z.

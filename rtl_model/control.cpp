@@ -25,6 +25,7 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
     first_.push_back(std::move(first));
   }
   anchored_.resize(p_.levels.size());
+  anchoredOnce_ = std::make_unique<std::once_flag[]>(p_.levels.size());
   const auto latticeSize = [](const LevelRegs& l) {
     return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? uint64_t(0) : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
   };
@@ -82,7 +83,7 @@ bool Control::firstSample(int level, int index, int m, int n) const {
 
 const std::vector<Control::RayRef>& Control::anchoredRays(int level, int pe) const {
   auto& perPe = anchored_[size_t(level)];
-  if (perPe.empty()) {
+  std::call_once(anchoredOnce_[size_t(level)], [&] {
     perPe.resize(size_t(pes_));
     const LevelRegs& l = p_.levels[size_t(level)];
     for (int n = l.n_lo; n <= l.n_hi; ++n)
@@ -90,7 +91,7 @@ const std::vector<Control::RayRef>& Control::anchoredRays(int level, int pe) con
         const bool sampled = firstSampleIndex(level, m, n) >= 0;
         perPe[size_t(anchorPe(level, m, n))].push_back({m, n, sampled});
       }
-  }
+  });
   return perPe[size_t(pe)];
 }
 

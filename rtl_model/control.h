@@ -3,6 +3,8 @@
 // merge (or split) phase follows a level. These are pure functions of the register file and P,
 // the same in every PE, like address generators in hardware.
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "rtl_model/numerics.h"
@@ -127,6 +129,7 @@ class Control {
   void chooseAccumulatorGeometry();
   std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
   mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
+  mutable std::unique_ptr<std::once_flag[]> anchoredOnce_;          // per level: PEs on threads share it
 };
 
 }  // namespace ercube::rtl

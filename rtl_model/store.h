@@ -161,7 +161,15 @@ class FlatMap {
     uint64_t key = kEmptyKey;
     V value{};
   };
-  size_t slot(uint64_t key) const { return size_t((key * 0x9E3779B97F4A7C15ull) >> 20) & mask_; }
+  // Runs of kRun consecutive keys share a run of consecutive slots, and the runs are scattered
+  // by a Fibonacci hash: a stage that walks its rays in address order (the compositing buffer's
+  // next row is the next address) then touches the same cache lines again instead of a new
+  // random line per access, which on a 256^3 frame is a miss to DRAM (docs/performance.md).
+  static constexpr unsigned kRunBits = 3;
+  size_t slot(uint64_t key) const {
+    const uint64_t run = ((key >> kRunBits) * 0x9E3779B97F4A7C15ull) >> 20;
+    return size_t((run << kRunBits) | (key & ((1u << kRunBits) - 1))) & mask_;
+  }
   void rehash(size_t capacity) {
     std::vector<Slot> old(capacity);
     old.swap(slots_);

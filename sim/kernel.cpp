@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <thread>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 #include "sim/vcd.h"
 
@@ -23,7 +27,8 @@ Module::Module(Simulator& sim, std::string name)
   if (sim.find(path_)) throw ModelError("two modules named '" + path_ + "'");
   sim.modules_.push_back(this);
   sim.byPath_[path_] = this;
-  sim.active_.push_back(this);
+  sim.parts_[0].active.push_back(this);
+  sim.partitioned_ = false;
   sim.elaborated_ = false;
 }
 
@@ -35,7 +40,8 @@ Module::Module(Module& parent, std::string name)
   parent.children_.push_back(this);
   sim_->modules_.push_back(this);
   sim_->byPath_[path_] = this;
-  sim_->active_.push_back(this);
+  sim_->parts_[0].active.push_back(this);
+  sim_->partitioned_ = false;
   sim_->elaborated_ = false;
 }
 
@@ -154,7 +160,59 @@ Module* Simulator::find(std::string_view path) const {
 
 void Simulator::setEvaluationOrderSeed(std::uint64_t seed) {
   shuffle_ = true;
-  rng_.seed(seed);
+  shuffleSeed_ = seed;
+  for (std::size_t i = 0; i < parts_.size(); ++i) parts_[i].rng.seed(seed + i);
+}
+
+void Simulator::setPartitions(unsigned count, std::function<unsigned(const Module&)> partitionOf) {
+  if (current_) throw ModelError("setPartitions() called during evaluate of '" + current_->path() + "'");
+  if (count < 1) throw ModelError("setPartitions(): at least one partition");
+  if (count > 1 && !partitionOf) throw ModelError("setPartitions(): no partition function");
+  // Gather every module's schedule, then deal it out again.
+  std::vector<Module*> active;
+  std::vector<Wake> heap;
+  for (Partition& p : parts_) {
+    active.insert(active.end(), p.active.begin(), p.active.end());
+    heap.insert(heap.end(), p.heap.begin(), p.heap.end());
+    evaluations_ += p.evaluations;
+  }
+  parts_.clear();
+  parts_.resize(count);
+  for (std::size_t i = 0; i < parts_.size(); ++i) parts_[i].rng.seed(shuffleSeed_ + i);
+  partitionOf_ = count > 1 ? std::move(partitionOf) : nullptr;
+  parts_[0].active = std::move(active);
+  parts_[0].heap = std::move(heap);
+  partitioned_ = false;
+}
+
+void Simulator::applyPartitions() {
+  const std::size_t count = parts_.size();
+  for (Module* m : modules_) {
+    const unsigned p = partitionOf_ ? partitionOf_(*m) : 0;
+    if (p >= count)
+      throw ModelError("module '" + m->path() + "' put in partition " + std::to_string(p) + " of " + std::to_string(count));
+    m->partition_ = int(p);
+  }
+  std::vector<Module*> active;
+  std::vector<Wake> heap;
+  for (Partition& p : parts_) {
+    active.insert(active.end(), p.active.begin(), p.active.end());
+    heap.insert(heap.end(), p.heap.begin(), p.heap.end());
+    p.active.clear();
+    p.heap.clear();
+  }
+  for (Module* m : active) parts_[std::size_t(m->partition_)].active.push_back(m);
+  for (const Wake& w : heap) {
+    std::vector<Wake>& h = parts_[std::size_t(w.m->partition_)].heap;
+    h.push_back(w);
+    std::push_heap(h.begin(), h.end(), [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
+  }
+  for (detail::ChannelBase* c : channels_) {
+    c->cross_ = c->writer_->partition_ != c->reader_->partition_;
+    c->headSnap_ = c->head_;
+    c->tailSnap_ = c->tail_;
+  }
+  partitioned_ = true;
 }
 
 void Simulator::elaborate() {
@@ -169,9 +227,9 @@ void Simulator::elaborate() {
 }
 
 void Simulator::pushWake(Cycle c, Module* m) {
-  wakeHeap_.push_back({c, m});
-  std::push_heap(wakeHeap_.begin(), wakeHeap_.end(),
-                 [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
+  std::vector<Wake>& heap = parts_[std::size_t(m->partition_)].heap;
+  heap.push_back({c, m});
+  std::push_heap(heap.begin(), heap.end(), [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
 }
 
 void Simulator::wakeUp(Module* m) {
@@ -179,7 +237,33 @@ void Simulator::wakeUp(Module* m) {
   m->sleepCause_ = -1;
   m->asleep_ = false;
   m->wake_ = kNever;
-  active_.push_back(m);
+  parts_[std::size_t(m->partition_)].active.push_back(m);
+}
+
+void Simulator::wakeDue(Partition& p) {
+  auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
+  while (!p.heap.empty() && p.heap.front().cycle <= now_) {
+    Wake w = p.heap.front();
+    std::pop_heap(p.heap.begin(), p.heap.end(), later);
+    p.heap.pop_back();
+    if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
+  }
+}
+
+void Simulator::evaluateActive(Partition& p) {
+  if (shuffle_) std::shuffle(p.active.begin(), p.active.end(), p.rng);
+  // The active list does not change during the evaluate phase (sleep() and wake-ups are
+  // applied after it), and evaluate() cannot move the clock: hoist both out of the loop.
+  const Cycle now = now_;
+  Module* const* it = p.active.data();
+  Module* const* const last = it + p.active.size();
+  for (; it != last; ++it) {
+    Module* m = *it;
+    current_ = m;
+    m->evaluate(now);
+  }
+  current_ = nullptr;
+  p.evaluations += std::uint64_t(last - p.active.data());
 }
 
 void Simulator::run(Cycle cycles) {
@@ -194,9 +278,9 @@ Cycle Simulator::runUntil(const std::function<bool()>& done, Cycle maxCycles) {
   return now_ - start;
 }
 
-void Simulator::processSleepers() {
+void Simulator::processSleepers(Partition& p) {
   bool removed = false;
-  for (Module* m : sleepers_) {
+  for (Module* m : p.sleepers) {
     m->sleepRequested_ = false;
     Cycle limit = m->sleepLimit_;
     m->sleepLimit_ = kNever;
@@ -212,60 +296,214 @@ void Simulator::processSleepers() {
     removed = true;
     if (w != kNever) schedule(m, w);
   }
-  sleepers_.clear();
+  p.sleepers.clear();
   if (removed)
-    active_.erase(std::remove_if(active_.begin(), active_.end(), [](Module* m) { return m->asleep_; }),
-                  active_.end());
+    p.active.erase(std::remove_if(p.active.begin(), p.active.end(), [](Module* m) { return m->asleep_; }),
+                   p.active.end());
 }
 
 void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
   if (!elaborated_) elaborate();
+  if (!partitioned_) applyPartitions();
+  // current_ is per thread, not per simulator: leave it clear when a model error escapes.
+  struct ClearCurrent {
+    ~ClearCurrent() { current_ = nullptr; }
+  } clearCurrent;
   auto t0 = std::chrono::steady_clock::now();
-  auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
   if (!skipping_) {
     // Forced mode: everybody evaluates, including modules that were asleep.
     for (Module* m : modules_)
       if (m->asleep_) wakeUp(m);
-    wakeHeap_.clear();
+    for (Partition& p : parts_) p.heap.clear();
   }
-  while (now_ < end) {
-    while (!wakeHeap_.empty() && wakeHeap_.front().cycle <= now_) {
-      Wake w = wakeHeap_.front();
-      std::pop_heap(wakeHeap_.begin(), wakeHeap_.end(), later);
-      wakeHeap_.pop_back();
-      if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
-    }
-    if (active_.empty()) {
-      // Nothing can happen before the next wake-up: skip the stretch in one step.
-      Cycle next = wakeHeap_.empty() ? end : std::min(end, wakeHeap_.front().cycle);
-      if (vcd_) vcdCover(now_, next);
-      skipped_ += next - now_;
-      now_ = next;
+  if (parts_.size() > 1) {
+    runParallel(end, done);
+  } else {
+    Partition& p = parts_[0];
+    while (now_ < end) {
+      wakeDue(p);
+      if (p.active.empty()) {
+        // Nothing can happen before the next wake-up: skip the stretch in one step.
+        Cycle next = p.heap.empty() ? end : std::min(end, p.heap.front().cycle);
+        if (vcd_) vcdCover(now_, next);
+        skipped_ += next - now_;
+        now_ = next;
+        if (done && (*done)()) break;
+        continue;
+      }
+      if (vcd_) vcdCover(now_, now_ + 1);
+      evaluateActive(p);
+      for (detail::Updatable* u : p.dirty) u->commit();
+      p.dirty.clear();
+      if (!p.sleepers.empty()) processSleepers(p);
+      ++now_;
       if (done && (*done)()) break;
-      continue;
     }
-    if (shuffle_) std::shuffle(active_.begin(), active_.end(), rng_);
-    if (vcd_) vcdCover(now_, now_ + 1);
-    // The active list does not change during the evaluate phase (sleep() and wake-ups are
-    // applied after it), and evaluate() cannot move the clock: hoist both out of the loop.
-    const Cycle now = now_;
-    Module* const* it = active_.data();
-    Module* const* const last = it + active_.size();
-    for (; it != last; ++it) {
-      Module* m = *it;
-      current_ = m;
-      m->evaluate(now);
-    }
-    current_ = nullptr;
-    evaluations_ += std::uint64_t(last - active_.data());
-    for (detail::Updatable* u : dirty_) u->commit();
-    dirty_.clear();
-    if (!sleepers_.empty()) processSleepers();
-    ++now_;
-    if (done && (*done)()) break;
   }
   current_ = nullptr;
   wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+namespace {
+// The lock step of the partitions' threads: partition 0 runs on the calling thread and is the
+// master: it waits for the others to arrive, does the serial work between phases, and releases
+// them. Waiting spins briefly and then yields, so that an oversubscribed machine still
+// progresses.
+class LockStep {
+ public:
+  explicit LockStep(unsigned workers) : workers_(workers) {}
+  // A worker: arrive and wait for the master's release.
+  void arriveAndWait() {
+    const std::uint64_t g = generation_.load(std::memory_order_relaxed);
+    arrived_.fetch_add(1, std::memory_order_acq_rel);
+    for (unsigned spin = 0; generation_.load(std::memory_order_acquire) == g; ++spin) pause(spin);
+  }
+  // The master: wait until every worker has arrived, then (after the serial work) release.
+  void waitForWorkers() {
+    for (unsigned spin = 0; arrived_.load(std::memory_order_acquire) < workers_; ++spin) pause(spin);
+    arrived_.store(0, std::memory_order_relaxed);
+  }
+  void release() { generation_.fetch_add(1, std::memory_order_release); }
+
+ private:
+  // Spins before yielding: a partition's phase of a cycle lasts microseconds, so a short spin
+  // catches the other threads on a machine with a core each; beyond it, yielding lets a thread
+  // that shares a core with us run (more threads than cores).
+  static constexpr unsigned kSpins = 128;
+  static void pause(unsigned spin) {
+    if (spin < kSpins) {
+#if defined(__x86_64__) || defined(__i386__)
+      _mm_pause();
+#endif
+    } else {
+      std::this_thread::yield();
+    }
+  }
+  const unsigned workers_;
+  alignas(64) std::atomic<unsigned> arrived_{0};
+  alignas(64) std::atomic<std::uint64_t> generation_{0};
+};
+}  // namespace
+
+// Every cycle, in every partition at once: wake the modules due, evaluate the active ones
+// (barrier), commit the dirty registers and put the sleepers to sleep (barrier). Between the
+// barriers the master delivers the wake-ups sent across partitions, advances the clock (over a
+// stretch in which nothing is active anywhere, in one step, as runTo does), snapshots the
+// channels between partitions and asks `done`. A partition's exception stops every thread at
+// the next barrier; the lowest partition's is rethrown.
+void Simulator::runParallel(Cycle end, const std::function<bool()>* done) {
+  const unsigned count = unsigned(parts_.size());
+  std::vector<detail::ChannelBase*> cross;
+  for (detail::ChannelBase* c : channels_)
+    if (c->cross_) cross.push_back(c);
+  LockStep step(count - 1);
+  bool stop = false;  // written by the master between barriers only
+  auto guarded = [](Partition& p, auto&& work) {
+    if (p.error) return;
+    try {
+      work();
+    } catch (...) {
+      current_ = nullptr;
+      p.error = std::current_exception();
+    }
+  };
+  auto evaluatePhase = [&](Partition& p) { guarded(p, [&] { wakeDue(p); evaluateActive(p); }); };
+  auto updatePhase = [&](Partition& p) {
+    guarded(p, [&] {
+      for (detail::Updatable* u : p.dirty) u->commit();
+      p.dirty.clear();
+      if (!p.sleepers.empty()) processSleepers(p);
+    });
+  };
+  auto failed = [&] {
+    for (Partition& p : parts_)
+      if (p.error) return true;
+    return false;
+  };
+  // Serial: is anything due in this cycle in any partition? (Stale wake-ups are dropped here,
+  // so that a stretch is skipped exactly when one thread would skip it.)
+  auto anythingDue = [&] {
+    auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
+    bool due = false;
+    for (Partition& p : parts_) {
+      while (!p.heap.empty() && p.heap.front().cycle <= now_) {
+        const Wake& w = p.heap.front();
+        if (w.m->asleep_ && w.m->wake_ == w.cycle) break;
+        std::pop_heap(p.heap.begin(), p.heap.end(), later);
+        p.heap.pop_back();
+      }
+      due = due || !p.active.empty() || (!p.heap.empty() && p.heap.front().cycle <= now_);
+    }
+    return due;
+  };
+  // Serial: from the state after a cycle (or at the start) to the next cycle that executes.
+  auto advance = [&](bool executed) {
+    try {
+      for (Partition& p : parts_) {
+        for (const Wake& w : p.remote) schedule(w.m, w.cycle);
+        p.remote.clear();
+      }
+      if (executed) {
+        ++now_;
+        if (done && (*done)()) return true;
+      }
+      while (now_ < end && !anythingDue()) {
+        Cycle next = end;
+        for (const Partition& p : parts_)
+          if (!p.heap.empty()) next = std::min(next, p.heap.front().cycle);
+        if (vcd_) vcdCover(now_, next);
+        skipped_ += next - now_;
+        now_ = next;
+        if (done && (*done)()) return true;
+      }
+      if (now_ >= end) return true;
+      for (detail::ChannelBase* c : cross) {
+        c->headSnap_ = c->head_;
+        c->tailSnap_ = c->tail_;
+      }
+      if (vcd_) vcdCover(now_, now_ + 1);
+      return false;
+    } catch (...) {
+      if (!parts_[0].error) parts_[0].error = std::current_exception();
+      return true;
+    }
+  };
+  stop = advance(false);
+  std::vector<std::thread> workers;
+  workers.reserve(count - 1);
+  for (unsigned i = 1; i < count; ++i)
+    workers.emplace_back([&, i] {
+      Partition& p = parts_[i];
+      for (;;) {
+        step.arriveAndWait();  // released into a cycle, or told to stop
+        if (stop) return;
+        evaluatePhase(p);
+        step.arriveAndWait();
+        if (stop) return;
+        updatePhase(p);
+      }
+    });
+  step.waitForWorkers();
+  for (;;) {
+    step.release();  // into the cycle (or out, with stop set)
+    if (stop) break;
+    evaluatePhase(parts_[0]);
+    step.waitForWorkers();
+    stop = failed();
+    step.release();
+    if (stop) break;
+    updatePhase(parts_[0]);
+    step.waitForWorkers();
+    stop = failed() || advance(true);
+  }
+  for (std::thread& t : workers) t.join();
+  current_ = nullptr;
+  for (Partition& p : parts_)
+    if (p.error) {
+      std::exception_ptr e = p.error;
+      for (Partition& q : parts_) q.error = nullptr;
+      std::rethrow_exception(e);
+    }
 }
 
 // ---------------------------------------------------------------------------------------- VCD --
@@ -349,12 +587,12 @@ Stats Simulator::stats() const {
   for (const Module* m : modules_) evaluating += m->evaluates_ ? 1 : 0;
   s.counter("kernel.cycles").set(now_);
   s.counter("kernel.modules").set(evaluating);
-  s.counter("kernel.evaluations").set(evaluations_);
+  s.counter("kernel.evaluations").set(evaluations());
   s.counter("kernel.skipped_cycles").set(skipped_);
   s.setValue("kernel.wall_seconds", wall_);
   s.setValue("kernel.cycles_per_second", wall_ > 0 ? double(now_) / wall_ : 0.0);
   s.setValue("kernel.module_cycles_per_second", wall_ > 0 ? double(now_) * double(evaluating) / wall_ : 0.0);
-  s.setValue("kernel.evaluations_per_second", wall_ > 0 ? double(evaluations_) / wall_ : 0.0);
+  s.setValue("kernel.evaluations_per_second", wall_ > 0 ? double(evaluations()) / wall_ : 0.0);
   return s;
 }
 

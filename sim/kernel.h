@@ -29,8 +29,10 @@
 //   s.stats().writeJson("stats.json");             // top.a.busy, top.ab.words, kernel.cycles...
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -149,6 +151,7 @@ private:
   Simulator* sim_;
   Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
   int markKind_ = 0;           // (not next to busy_: GCC would pair the stores in SSE)
+  int partition_ = 0;          // the thread group it is evaluated in (Simulator::setPartitions)
   bool asleep_ = false;
   bool sleepRequested_ = false;
   bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
@@ -197,6 +200,18 @@ public:
 
   // Shuffle the evaluation order every cycle with this seed (for order-independence tests).
   void setEvaluationOrderSeed(std::uint64_t seed);
+
+  // Threads: evaluate the modules in `count` partitions, one thread each, in lock step (every
+  // cycle: evaluate phase, barrier, update phase, barrier). `partitionOf` gives a module's
+  // partition, 0 .. count-1. Channels may join partitions; registers may not (a register watched
+  // from another partition is a ModelError). Results, statistics and the evaluation count are
+  // identical for every count: each partition keeps its own active list, wake heap, dirty list
+  // and sleepers, a channel between partitions lets its writer see the occupancy as of the
+  // start of the cycle (which is what it sees in one thread too), and the wake-ups it sends
+  // across are delivered at the barrier. count = 1 is the single-threaded kernel.
+  // docs/sim-kernel.md, "Threads".
+  void setPartitions(unsigned count, std::function<unsigned(const Module&)> partitionOf);
+  unsigned partitions() const { return unsigned(parts_.size()); }
   // Off: every module is evaluated every cycle, sleep() is ignored and no stretch is skipped.
   // Statistics of a correct model are identical either way.
   void setSkipping(bool on) { skipping_ = on; }
@@ -217,14 +232,18 @@ public:
   Stats stats() const;
 
   double wallSeconds() const { return wall_; }
-  std::uint64_t evaluations() const { return evaluations_; }
+  std::uint64_t evaluations() const {
+    std::uint64_t n = evaluations_;
+    for (const Partition& p : parts_) n += p.evaluations;
+    return n;
+  }
   std::uint64_t skippedCycles() const { return skipped_; }
   const std::vector<Module*>& modules() const { return modules_; }
   // Every channel, in construction order (read-only: for structural checks of a model).
   const std::vector<detail::ChannelBase*>& channels() const { return channels_; }
   Module* find(std::string_view path) const;
 
-  // The module whose evaluate() is running (nullptr outside the evaluate phase).
+  // The module whose evaluate() is running on this thread (nullptr outside the evaluate phase).
   Module* current() const { return current_; }
 
 private:
@@ -234,36 +253,52 @@ private:
   template <class T> friend class Register;
   template <class T> friend class Channel;
 
+  struct Wake {
+    Cycle cycle;
+    Module* m;
+  };
+  // What one thread owns: its modules' schedule and the updates of their cycle.
+  struct Partition {
+    std::vector<Module*> active;         // awake modules that evaluate
+    std::vector<Module*> sleepers;       // asked to sleep this cycle
+    std::vector<detail::Updatable*> dirty;
+    std::vector<Wake> heap;              // min-heap on cycle; stale entries skipped
+    std::vector<Wake> remote;            // wake-ups for other partitions' modules (delivered at the barrier)
+    std::uint64_t evaluations = 0;
+    std::mt19937_64 rng;                 // evaluation-order shuffling
+    std::exception_ptr error;            // what stopped this partition's thread
+  };
+
   void runTo(Cycle end, const std::function<bool()>* done);
+  void runParallel(Cycle end, const std::function<bool()>* done);
+  void applyPartitions();
   void schedule(Module* m, Cycle c) {
     if (c < m->wake_) {
       m->wake_ = c;
       pushWake(c, m);
     }
   }
+  // A wake-up of a module in another partition, sent from partition `from`.
+  void deferWake(int from, Module* m, Cycle c) { parts_[std::size_t(from)].remote.push_back({c, m}); }
   void pushWake(Cycle c, Module* m);
-  void processSleepers();
+  void wakeDue(Partition& p);          // moves the modules due this cycle into the active list
+  void evaluateActive(Partition& p);
+  void processSleepers(Partition& p);
   void vcdCover(Cycle from, Cycle to);
   void closeVcdAt(Cycle t);
   void wakeUp(Module* m);
-  void markDirty(detail::Updatable* u) { dirty_.push_back(u); }
 
   Cycle now_ = 0;
-  Module* current_ = nullptr;
+  static inline thread_local Module* current_ = nullptr;
   bool elaborated_ = false;
   bool skipping_ = true;
   bool shuffle_ = false;
-  std::mt19937_64 rng_;
+  std::uint64_t shuffleSeed_ = 0;
   std::vector<Module*> modules_;       // all, in construction order
   std::unordered_map<std::string, Module*> byPath_;
-  std::vector<Module*> active_;        // awake modules that evaluate
-  std::vector<Module*> sleepers_;      // asked to sleep this cycle
-  std::vector<detail::Updatable*> dirty_;
-  struct Wake {
-    Cycle cycle;
-    Module* m;
-  };
-  std::vector<Wake> wakeHeap_;         // min-heap on cycle; stale entries skipped
+  std::vector<Partition> parts_{1};
+  std::function<unsigned(const Module&)> partitionOf_;
+  bool partitioned_ = true;            // modules are in the partitions partitionOf_ gives
   std::vector<detail::PortBase*> ports_;
   std::vector<detail::ChannelBase*> channels_;
   std::vector<std::unique_ptr<Module>> owned_;
@@ -296,7 +331,7 @@ public:
     if (w != writer_ || !w) writerMismatch(w);
     if (stamp_ != s.now_) {
       stamp_ = s.now_;
-      s.markDirty(this);
+      s.parts_[std::size_t(w->partition_)].dirty.push_back(this);
     }
     next_ = v;
   }
@@ -320,8 +355,10 @@ public:
       bool changed = true;
       if constexpr (std::equality_comparable<T>) changed = !(cur_ == next_);
       if (changed) {
-        for (Module* m : watchers_)
+        for (Module* m : watchers_) {
+          if (m->partition_ != writer_->partition_) watchedAcross(*m);
           if (m->asleep_) sim_->schedule(m, sim_->now_ + 1);
+        }
       } else {
         stamp_ = kNever;  // no change: not an event for nextEventAfter
       }
@@ -332,6 +369,10 @@ public:
   Cycle nextEventAfter(Cycle now) const override { return stamp_ == now ? now + 1 : kNever; }
 
 private:
+  [[noreturn]] void watchedAcross(const Module& m) const {
+    throw ModelError("register '" + path_ + "' (written by '" + writer_->path() + "') is watched by '" + m.path() +
+                     "' in another partition: registers may not join partitions");
+  }
   void writerMismatch(Module* w) {
     if (!w)
       throw ModelError("register '" + path_ + "' written outside the evaluate phase (use reset())");
@@ -394,6 +435,7 @@ public:
   std::size_t occupancy() const { return std::size_t(tail_ - head_); }  // in flight + waiting
 
 protected:
+  friend class sim::Simulator;  // partitions: marks the channels between them, takes the snapshots
   void bind(PortBase& from, PortBase& to);
   [[noreturn]] void failPush() const;
   [[noreturn]] void failPop() const;
@@ -415,6 +457,12 @@ protected:
   Module* writer_ = nullptr;
   Module* reader_ = nullptr;
   std::uint64_t transfers_ = 0;
+  // Between partitions (writer and reader on different threads): the writer counts the words
+  // against the head as of the start of the cycle, and the reader scans up to the tail as of the
+  // start of the cycle (words pushed in this cycle are not visible yet anyway). The kernel takes
+  // both snapshots at the barrier before each cycle.
+  bool cross_ = false;
+  std::uint64_t headSnap_ = 0, tailSnap_ = 0;
   // Cold: names and wiring.
   std::uint64_t preloaded_ = 0;
   std::size_t capacity_;
@@ -476,8 +524,13 @@ private:
   Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[i & mask_]; }
   // Words in the channel as the writer sees them in cycle `now` (this cycle's pops not freed).
   std::uint32_t writerOccupancy(Cycle now) const {
+    if (cross_) return std::uint32_t(tail_ - headSnap_);
     return std::uint32_t(tail_) - (popStamp_ == now ? popBase_ : std::uint32_t(head_));
   }
+  // A slot's arrival is the one word both sides touch in a cycle (an empty channel's head slot,
+  // which the writer may fill while the reader tests it): a relaxed atomic, a plain move on x86.
+  static Cycle arrivalOf(const Slot& s) { return std::atomic_ref<const Cycle>(s.arrival).load(std::memory_order_relaxed); }
+  static void setArrival(Slot& s, Cycle c) { std::atomic_ref<Cycle>(s.arrival).store(c, std::memory_order_relaxed); }
 
   // Writer side.
   bool canPush() const {
@@ -497,18 +550,21 @@ private:
       failPush();
     }
     Slot& s = slot(tail_);
-    s.arrival = now + latency_;
     s.value = v;
+    setArrival(s, now + latency_);
     ++tail_;
     // Occupancy as the writer sees it (pops of this cycle still count): order-independent.
     if (occ + 1 > maxOcc_) maxOcc_ = occ + 1;
     Module* r = reader_;
-    if (r->asleep_) sim_->schedule(r, now + latency_);
+    if (r->asleep_) {
+      if (cross_) sim_->deferWake(writer_->partition_, r, now + latency_);
+      else sim_->schedule(r, now + latency_);
+    }
   }
   // Reader side.
   bool canPop() const {
     const Cycle now = sim_->now_;
-    if (slot(head_).arrival > now) return false;  // also when empty (free slot: kNever)
+    if (arrivalOf(slot(head_)) > now) return false;  // also when empty (free slot: kNever)
     return popStamp_ != now || std::uint32_t(head_) - popBase_ < width_;
   }
   const T& peek() const {
@@ -523,8 +579,13 @@ private:
       popBase_ = std::uint32_t(head_);
     }
     // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
-    // (Cheap test first: the channel is rarely full.)
-    if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) sim_->schedule(writer_, now + 1);
+    // (Cheap test first: the channel is rarely full. Across partitions the writer's flag goes
+    // first: an awake writer may be pushing, and only a sleeping one leaves the tail still.)
+    if (cross_) {
+      if (writer_->asleep_ && std::uint32_t(tail_) - popBase_ == cap_) sim_->deferWake(reader_->partition_, writer_, now + 1);
+    } else if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) {
+      sim_->schedule(writer_, now + 1);
+    }
     Slot& s = slot(head_);
     s.arrival = kNever;
     T v = std::move(s.value);
@@ -534,8 +595,9 @@ private:
   // Words the reader can see now (ignoring the per-cycle width limit).
   std::size_t visible() const {
     const Cycle now = sim_->now_;
+    const std::uint64_t end = cross_ ? tailSnap_ : tail_;
     std::uint64_t i = head_;
-    while (i != tail_ && slot(i).arrival <= now) ++i;
+    while (i != end && slot(i).arrival <= now) ++i;
     return std::size_t(i - head_);
   }
   Cycle nextArrivalAfter(Cycle now) const {
@@ -639,7 +701,7 @@ inline void Module::stall(std::string_view cause) { stall(stallCause(cause)); }
 inline void Module::sleep() {
   if (!sleepRequested_) {
     sleepRequested_ = true;
-    sim_->sleepers_.push_back(this);
+    sim_->parts_[std::size_t(partition_)].sleepers.push_back(this);
   }
 }
 

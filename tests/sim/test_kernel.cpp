@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "sim/kernel.h"
@@ -558,4 +559,131 @@ TEST(Stats, JsonAndCsvExport) {
   EXPECT_EQ(rows.at("top.mem.stall"), "0");
   EXPECT_EQ(rows.at("top.cpu.lat.bin[3]"), "1");
   EXPECT_EQ(rows.at("kernel.cycles"), "1000");
+}
+
+// --- Threads (setPartitions) -------------------------------------------------------------------
+
+namespace {
+struct Producer : sim::Module {
+  sim::Out<int> out{*this, "out"};
+  sim::Register<int> level{*this, "level", 0};
+  int sent = 0;
+  bool overrun = false;  // push without asking (a model error)
+  using Module::Module;
+  void evaluate(Cycle now) override {
+    if (overrun && now == 5) {  // two words in one cycle on a channel of width 1
+      out.push(-1);
+      out.push(-2);
+    }
+    if (out.canPush()) {
+      out.push(sent++);
+      level.write(sent);
+      busy();
+    } else {
+      sleep("out_full");
+    }
+  }
+};
+struct Consumer : sim::Module {
+  sim::In<int> in{*this, "in"};
+  long sum = 0;
+  using Module::Module;
+  void evaluate(Cycle now) override {
+    if (now % 3 == 0 || !in.canPop()) return in.canPop() ? stall("slow") : sleep();
+    sum += in.pop();
+    busy();
+  }
+};
+}  // namespace
+
+TEST(Threads, ProducerAndConsumerOnTwoThreadsAgreeWithOne) {
+  auto runIt = [](unsigned parts) {
+    sim::Simulator s;
+    sim::Module top(s, "top");
+    Producer p(top, "p");
+    Consumer c(top, "c");
+    sim::Fifo<int> f(top, "f", 2);
+    f.connect(p.out, c.in);
+    s.setPartitions(parts, [&](const sim::Module& m) { return parts > 1 && &m == &c ? 1u : 0u; });
+    s.run(500);
+    return std::make_tuple(c.sum, p.sent, s.stats().counters().at("top.p.stall.out_full").value(),
+                           s.stats().counters().at("top.c.stall.slow").value(), s.evaluations(), f.maxOccupancy());
+  };
+  const auto one = runIt(1);
+  EXPECT_GT(std::get<0>(one), 0);
+  EXPECT_GT(std::get<2>(one), 0u);  // back-pressure across the partitions
+  EXPECT_EQ(runIt(2), one);
+}
+
+TEST(Threads, RegisterWatchedFromAnotherPartitionIsAModelError) {
+  struct Watcher : sim::Module {
+    using Module::Module;
+    void evaluate(Cycle) override { sleep(); }
+  };
+  sim::Simulator s;
+  sim::Module top(s, "top");
+  Producer p(top, "p");
+  Consumer c(top, "c");
+  Watcher w(top, "w");
+  sim::Fifo<int> f(top, "f", 2);
+  f.connect(p.out, c.in);
+  p.level.watch(w);
+  s.setPartitions(2, [&](const sim::Module& m) { return &m == &w ? 1u : 0u; });
+  try {
+    s.run(50);
+    FAIL() << "no error";
+  } catch (const sim::ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("top.p.level"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another partition"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Threads, AnErrorOnAWorkerThreadReachesTheCaller) {
+  sim::Simulator s;
+  sim::Module top(s, "top");
+  Producer p(top, "p");
+  Consumer c(top, "c");
+  sim::Fifo<int> f(top, "f", 2);
+  f.connect(p.out, c.in);
+  p.overrun = true;
+  s.setPartitions(2, [&](const sim::Module& m) { return &m == &p ? 1u : 0u; });
+  try {
+    s.run(50);
+    FAIL() << "no error";
+  } catch (const sim::ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("'top.p' pushed to channel 'top.f'"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(s.now(), 5u);  // stopped in the cycle of the error
+}
+
+TEST(Threads, PartitionOutOfRangeIsAModelError) {
+  sim::Simulator s;
+  Producer p(s, "p");
+  Consumer c(s, "c");
+  sim::Fifo<int> f(s, "f", 2);
+  f.connect(p.out, c.in);
+  s.setPartitions(2, [](const sim::Module&) { return 2u; });
+  EXPECT_THROW(s.run(10), sim::ModelError);
+}
+
+// The module being evaluated is tracked per thread: a model error must not leave it set for the
+// next simulator on the same thread.
+TEST(Threads, AModelErrorLeavesNoModuleCurrent) {
+  {
+    sim::Simulator s;
+    Producer p(s, "p");
+    Consumer c(s, "c");
+    sim::Fifo<int> f(s, "f", 2);
+    f.connect(p.out, c.in);
+    p.overrun = true;
+    EXPECT_THROW(s.run(10), sim::ModelError);
+    EXPECT_EQ(s.current(), nullptr);
+  }
+  sim::Simulator s;
+  Producer p(s, "p");
+  Consumer c(s, "c");
+  sim::Fifo<int> f(s, "f", 2);
+  f.connect(p.out, c.in);
+  EXPECT_NO_THROW(f.preload(1));
+  EXPECT_NO_THROW(s.setPartitions(1, nullptr));
 }

@@ -199,3 +199,35 @@ TEST(RandomModel, OrderDependenceIsDetectable) {
   }
   EXPECT_GT(outcomes.size(), 1u);
 }
+
+// Threads: the same model split into partitions, each on its own thread, must give exactly the
+// single-threaded results, work counters included: contiguous blocks of nodes (few channels
+// between partitions, as the array's PE groups) and a scatter (most channels cross).
+TEST(RandomModel, IdenticalResultsOnEveryPartitioning) {
+  constexpr Cycle kCycles = 3000;
+  for (std::uint64_t topo : {11u, 13u}) {
+    Model ref(topo);
+    ref.s.run(kCycles);
+    auto expect = ref.result();
+    const std::uint64_t evaluations = ref.s.evaluations();
+    for (unsigned parts : {2u, 3u, 7u})
+      for (bool scatter : {false, true}) {
+        Model m(topo);
+        const unsigned n = unsigned(m.nodes.size());
+        m.s.setPartitions(parts, [&](const sim::Module& mod) -> unsigned {
+          for (unsigned i = 0; i < n; ++i)
+            if (&mod == m.nodes[i].get()) return scatter ? (i * 7) % parts : i * parts / n;
+          return 0;  // the hierarchy node
+        });
+        m.s.run(kCycles / 3);
+        m.s.run(kCycles - kCycles / 3);  // two runs = one run, across the barriers too
+        auto got = m.result();
+        ASSERT_EQ(got.size(), expect.size());
+        for (auto& [k, v] : expect)
+          ASSERT_EQ(got.at(k), v) << k << " differs: topology " << topo << ", " << parts << " partitions"
+                                  << (scatter ? " (scattered)" : "");
+        EXPECT_EQ(m.s.evaluations(), evaluations) << parts << " partitions";
+        EXPECT_EQ(m.s.partitions(), parts);
+      }
+  }
+}
