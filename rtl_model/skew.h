@@ -12,7 +12,17 @@
 
 namespace ercube::rtl {
 
-constexpr int floorMod(int64_t a, int p) { return static_cast<int>(((a % p) + p) % p); }
+// a mod p in [0, p) for p > 0. One division, and a 32-bit one when a fits (the model's
+// coordinates always do): this sits under every buffer address and every owner lookup, and a
+// 64-bit division costs several times a 32-bit one.
+constexpr int floorMod(int64_t a, int p) {
+  if (a >= INT32_MIN && a <= INT32_MAX) {
+    const int r = int32_t(a) % p;
+    return r < 0 ? r + p : r;
+  }
+  const int64_t r = a % p;
+  return static_cast<int>(r < 0 ? r + p : r);
+}
 
 // The memory module (and PE) holding volume voxel (x, y, z).
 constexpr int skewedModule(int x, int y, int z, int pes) { return floorMod(int64_t(x) + y + z, pes); }

@@ -82,8 +82,13 @@ class SliceBuffer {
     return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + r;
   }
 
+  // (owner - pe + 1) mod P, without a division: the owner is in [0, P).
   int residue(int t, int u, int v) const {
-    return int(floorMod(int64_t(control_.owner(u, v, control_.sliceAt(t))) - pe_ + 1, control_.pes()));
+    const int P = control_.pes();
+    int r = control_.owner(u, v, control_.sliceAt(t)) - pe_ + 1;
+    if (r < 0) r += P;
+    else if (r >= P) r -= P;
+    return r;
   }
 
   sim::Module& owner_;

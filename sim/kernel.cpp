@@ -440,7 +440,8 @@ void Simulator::runParallel(Cycle end, const std::function<bool()>* done) {
   auto advance = [&](bool executed) {
     try {
       for (Partition& p : parts_) {
-        for (const Wake& w : p.remote) schedule(w.m, w.cycle);
+        for (const Wake& w : p.remote)
+          if (w.m->asleep_) schedule(w.m, w.cycle);
         p.remote.clear();
       }
       if (executed) {

@@ -278,7 +278,9 @@ private:
       pushWake(c, m);
     }
   }
-  // A wake-up of a module in another partition, sent from partition `from`.
+  // A wake-up of a module in another partition, sent from partition `from`: delivered at the
+  // barrier if the module is asleep then (an awake module going to sleep in this cycle has
+  // already seen the event among its wake sources, so the wake-up would not change it).
   void deferWake(int from, Module* m, Cycle c) { parts_[std::size_t(from)].remote.push_back({c, m}); }
   void pushWake(Cycle c, Module* m);
   void wakeDue(Partition& p);          // moves the modules due this cycle into the active list
@@ -555,11 +557,10 @@ private:
     ++tail_;
     // Occupancy as the writer sees it (pops of this cycle still count): order-independent.
     if (occ + 1 > maxOcc_) maxOcc_ = occ + 1;
-    Module* r = reader_;
-    if (r->asleep_) {
-      if (cross_) sim_->deferWake(writer_->partition_, r, now + latency_);
-      else sim_->schedule(r, now + latency_);
-    }
+    // Across partitions the reader's asleep_ flag is its thread's (it may be waking up right
+    // now): the wake-up goes to the barrier, which delivers it if the reader is asleep then.
+    if (cross_) sim_->deferWake(writer_->partition_, reader_, now + latency_);
+    else if (reader_->asleep_) sim_->schedule(reader_, now + latency_);
   }
   // Reader side.
   bool canPop() const {
@@ -579,10 +580,11 @@ private:
       popBase_ = std::uint32_t(head_);
     }
     // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
-    // (Cheap test first: the channel is rarely full. Across partitions the writer's flag goes
-    // first: an awake writer may be pushing, and only a sleeping one leaves the tail still.)
+    // (Cheap test first: the channel is rarely full. Across partitions the writer's state is
+    // its thread's: the test is on the tail as of the start of the cycle, and the barrier
+    // delivers the wake-up if the writer is asleep then.)
     if (cross_) {
-      if (writer_->asleep_ && std::uint32_t(tail_) - popBase_ == cap_) sim_->deferWake(reader_->partition_, writer_, now + 1);
+      if (std::uint32_t(tailSnap_) - popBase_ == cap_) sim_->deferWake(reader_->partition_, writer_, now + 1);
     } else if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) {
       sim_->schedule(writer_, now + 1);
     }
@@ -599,6 +601,14 @@ private:
     std::uint64_t i = head_;
     while (i != end && slot(i).arrival <= now) ++i;
     return std::size_t(i - head_);
+  }
+  // The k-th word in the channel from the head, visible or still on its way (nullptr if fewer
+  // are in). For prefetch hints only: acting on a word before it is visible would break the
+  // model's timing. Only the reader may ask, and only for words of earlier cycles across
+  // partitions (the tail as of the start of the cycle).
+  const T* upcoming(std::size_t k) const {
+    const std::uint64_t end = cross_ ? tailSnap_ : tail_;
+    return head_ + k < end ? &slot(head_ + k).value : nullptr;
   }
   Cycle nextArrivalAfter(Cycle now) const {
     for (std::uint64_t i = head_; i != tail_; ++i) {
@@ -644,6 +654,8 @@ public:
   const T& peek() const { return ch()->peek(); }
   T pop() { return ch()->pop(); }
   std::size_t visible() const { return ch()->visible(); }
+  // For prefetching only: the k-th word from the head, visible or not (Channel::upcoming).
+  const T* upcoming(std::size_t k) const { return ch()->upcoming(k); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
 
 private:

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "rtl_model/numerics.h"
+#include "rtl_model/skew.h"
 
 namespace num = ercube::num;
 
@@ -118,4 +119,15 @@ TEST(ShadingIndex, MatchesTheCubeMapRule) {
       ASSERT_EQ(num::shadingIndex(g[0], g[1], g[2], nb), rule(g[0], g[1], g[2], nb)) << g[0] << " " << g[1] << " " << g[2];
     }
   EXPECT_EQ(num::shadingIndex(0, 0, 0, 5), 0);
+}
+
+// floorMod (rtl_model/skew.h) takes one 32-bit division where it can: it must agree with the
+// two-division definition ((a % p) + p) % p everywhere, 64-bit operands included.
+TEST(FloorMod, AgreesWithTheDefinition) {
+  auto reference = [](int64_t a, int p) { return int(((a % p) + p) % p); };
+  for (int p : {1, 2, 3, 7, 16, 64, 1024})
+    for (int64_t a = -3000; a <= 3000; ++a) ASSERT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
+  for (int64_t a : {int64_t(INT32_MAX), int64_t(INT32_MAX) + 1, int64_t(INT32_MIN), int64_t(INT32_MIN) - 1, int64_t(1) << 40,
+                    -(int64_t(1) << 40) - 5})
+    for (int p : {1, 3, 64, 1000}) EXPECT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
 }
