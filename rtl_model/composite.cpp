@@ -224,16 +224,6 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
   }
 }
 
-// The simulator's, not the model's: the compositing buffer's table lives in host memory that a
-// large frame does not keep in cache, so start loading the entries of the next sample and of
-// the next rays to arrive a cycle ahead (docs/performance.md).
-void Composite::prefetchNext() const {
-  if (const SampleToken* s = samples.upcoming(0); s && !s->marker)
-    buffer_.prefetch(control_.compositeAddress(s->level, s->m, s->n));
-  for (size_t k = 0; k < 2; ++k)
-    if (const Message* r = rays.upcoming(k)) buffer_.prefetch(control_.compositeAddress(r->level, r->a, r->b));
-}
-
 void Composite::evaluate(sim::Cycle) {
   bool worked = false;
   acceptInputs(worked);
@@ -296,7 +286,6 @@ void Composite::evaluate(sim::Cycle) {
   }
   flushed |= flushOutputs();
   worked |= flushed;
-  prefetchNext();
   if (worked) busy();
   // Sleep only when nothing can change before an input arrives or a full output drains: with
   // inputs behind a used port, a level end in progress, or an output that moved this cycle (an

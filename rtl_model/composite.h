@@ -75,7 +75,6 @@ class Composite : public sim::Module {
   bool stepLevelEnd(int& blocked);
   void finishLevel(int level);
   void composite(const SampleToken& s, RayValue& ray) const;
-  void prefetchNext() const;
 
   const Control& control_;
   int pe_;

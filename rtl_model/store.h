@@ -120,8 +120,6 @@ class FlatMap {
       if (s.key == kEmptyKey) return nullptr;
     }
   }
-  // Starts loading the line a lookup of `key` would touch first (a hint; no effect on contents).
-  void prefetch(uint64_t key) const { __builtin_prefetch(&slots_[slot(key)]); }
   // Inserts or overwrites.
   void put(uint64_t key, const V& value) {
     assert(key != kEmptyKey);
@@ -237,9 +235,6 @@ class DirectMappedMemory {
   size_t size() const { return live_.size(); }
   FillProbe probe() const { return {path_, [this] { return uint64_t(live_.size()); }}; }
 
-  // A hint from a stage that knows its next access: the simulator starts loading the entry's
-  // line (the table's, in host memory). It changes nothing the model computes.
-  void prefetch(uint64_t address) const { live_.prefetch(address); }
   // Writes the entry at `address`, new or not.
   void put(uint64_t address, uint8_t tag, const V& v) {
     if (address >= capacity_) throw CapacityError(path_ + " (address " + std::to_string(address) + ")", capacity_);

@@ -602,14 +602,6 @@ private:
     while (i != end && slot(i).arrival <= now) ++i;
     return std::size_t(i - head_);
   }
-  // The k-th word in the channel from the head, visible or still on its way (nullptr if fewer
-  // are in). For prefetch hints only: acting on a word before it is visible would break the
-  // model's timing. Only the reader may ask, and only for words of earlier cycles across
-  // partitions (the tail as of the start of the cycle).
-  const T* upcoming(std::size_t k) const {
-    const std::uint64_t end = cross_ ? tailSnap_ : tail_;
-    return head_ + k < end ? &slot(head_ + k).value : nullptr;
-  }
   Cycle nextArrivalAfter(Cycle now) const {
     for (std::uint64_t i = head_; i != tail_; ++i) {
       Cycle a = slot(i).arrival;
@@ -654,8 +646,6 @@ public:
   const T& peek() const { return ch()->peek(); }
   T pop() { return ch()->pop(); }
   std::size_t visible() const { return ch()->visible(); }
-  // For prefetching only: the k-th word from the head, visible or not (Channel::upcoming).
-  const T* upcoming(std::size_t k) const { return ch()->upcoming(k); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
 
 private:
