@@ -169,6 +169,24 @@ TEST_F(Cli, RenderWritesImagesSceneAndReport) {
   EXPECT_NEAR(double(sum), info["predicted_samples_total"].get<double>(), 0.1 * info["predicted_samples_total"].get<double>());
 }
 
+// `ercube sim --threads 2`: the same cycles, frame and counters as one thread, said at the end.
+TEST_F(Cli, SimOnTwoThreadsGivesTheSameRun) {
+  const fs::path one = dir / "t1", two = dir / "t2";
+  const RunResult a = ercube("sim --pes 5" + kSmall + " --out '" + one.string() + "'");
+  const RunResult b = ercube("sim --pes 5 --threads 2" + kSmall + " --out '" + two.string() + "'");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(a.out.find("threads"), std::string::npos) << a.out;
+  EXPECT_NE(b.out.find("cycles/s on 2 threads)"), std::string::npos) << b.out;
+  const json ja = report(one), jb = report(two);
+  EXPECT_EQ(ja["sim_threads"], 1);
+  EXPECT_EQ(jb["sim_threads"], 2);
+  for (const char* k : {"cycles", "cycles_render", "samples", "bit_exact"}) EXPECT_EQ(ja[k], jb[k]) << k;
+  EXPECT_EQ(slurp(one / "baseplane.png"), slurp(two / "baseplane.png"));
+  json sa = json::parse(slurp(one / "stats.json"))["counters"], sb = json::parse(slurp(two / "stats.json"))["counters"];
+  EXPECT_EQ(sa, sb);
+}
+
 TEST_F(Cli, ReferenceAddsErrorMeasures) {
   const fs::path out = dir / "ref";
   const RunResult r = ercube("render --reference" + kSmall + " --out '" + out.string() + "'");
@@ -378,6 +396,10 @@ TEST_F(BadInput, ProcessorCountInRange) {
     expectError(std::string("sim -p arch.pes=") + p + kSmall, kDataErr, {"arch.pes: expected an integer in [1, 1024], got " + std::string(p)});
   const fs::path f = write("p0.toml", "[arch]\npes = 0\n");
   expectError("render " + q(f), kDataErr, {f.string(), "arch.pes"});
+}
+
+TEST_F(BadInput, ThreadCountInRange) {
+  for (const char* t : {"0", "-2", "1025", "two"}) expectError(std::string("sim --threads ") + t + kSmall, kUsage, {"--threads"});
 }
 
 TEST_F(BadInput, DatapathWidthsInRange) {
