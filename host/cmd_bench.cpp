@@ -46,12 +46,13 @@ struct Case {
   int size = 0;         // N of an N³ scene (the MRI head: its largest edge)
   int threads = 1;      // render.threads (render cases; 0 = all cores)
   int pes = 0;          // arch.pes (sim cases)
+  unsigned simThreads = 1;  // the array's threads (sim cases, ercube sim --threads)
   fs::path file;        // scene file, empty for the embedded default
   std::vector<std::string> overrides;
   std::string label() const {
     std::string s = fmt::format("{} {} {}³", kind, volume, size);
     if (kind == "render") s += threads == 0 ? " threads=all" : fmt::format(" threads={}", threads);
-    else s += fmt::format(" P={}", pes);
+    else s += fmt::format(" P={}", pes) + (simThreads > 1 ? fmt::format(" T={}", simThreads) : "");
     if (group == "miss" || group == "empty") s += " (" + group + ")";
     return s;
   }
@@ -117,6 +118,7 @@ json runCase(const Case& c) {
     j["checksum"] = baseplaneChecksum(r->golden.baseplane.rays);
   } else {
     SimOptions options;
+    options.threads = c.simThreads;
     auto s = simulateScene(scene, options);
     j["frame_s"] = std::chrono::duration<double>(Clock::now() - t0).count();
     j["golden_s"] = s->render->golden.counts.seconds;
@@ -232,6 +234,7 @@ json record(const Case& c, const json& m, int allThreads, double floorMib) {
     if (num(m, "golden_s") > 0) r["samples_per_s"] = num(m, "samples") / num(m, "golden_s");
   } else {
     r["pes"] = c.pes;
+    r["sim_threads"] = c.simThreads;
     const double s = num(m, "sim_s"), cyc = num(m, "cycles"), samples = num(m, "samples");
     if (s > 0) {
       r["cycles_per_s"] = cyc / s;
@@ -366,6 +369,7 @@ std::vector<Case> defaultCases(const BenchArgs& a, bool haveMri) {
       if (n <= simMax && v != "checker-shaded") {  // the array's cost does not depend on the transfer function
         Case c = makeCase("sim", "size", v, n);
         c.pes = a.pes;
+        c.simThreads = a.sim_threads;
         cases.push_back(c);
       }
     }
@@ -381,11 +385,13 @@ std::vector<Case> scalingCases(const BenchArgs& a) {
   for (int n : sizes) {
     Case c = makeCase("sim", "N", "checker", n);
     c.pes = a.scaling_pes;
+    c.simThreads = a.sim_threads;
     cases.push_back(c);
   }
   for (int p : a.scaling_p) {
     Case c = makeCase("sim", "P", "checker", a.scaling_n);
     c.pes = p;
+    c.simThreads = a.sim_threads;
     cases.push_back(c);
   }
   const int n = a.scaling_n;
@@ -395,6 +401,7 @@ std::vector<Case> scalingCases(const BenchArgs& a) {
   for (int p : {a.scaling_pes}) {
     Case c = makeCase("sim", "miss", "checker", n);
     c.pes = p;
+    c.simThreads = a.sim_threads;
     c.overrides.push_back("camera.eye=" + vec3(c0, c0, -3.0 * n));
     c.overrides.push_back("camera.look_at=" + vec3(1.05 * n, 1.05 * n, 0));
     c.overrides.push_back("camera.fov_deg=10.0");
@@ -404,6 +411,7 @@ std::vector<Case> scalingCases(const BenchArgs& a) {
   {
     Case c = makeCase("sim", "empty", "impulse", n);
     c.pes = a.scaling_pes;
+    c.simThreads = a.sim_threads;
     c.overrides[0] = "volume.generator=\"impulse\"";
     cases.push_back(c);
   }

@@ -96,6 +96,7 @@ struct BenchArgs {
   bool sim = false;                   // --sim: the array at every size, not only <= sim_max_size
   int sim_max_size = 64;              // --sim-max-size
   int pes = 64;                       // --pes: P of the array cases
+  unsigned sim_threads = 1;           // --sim-threads: the array cases' threads (ercube sim --threads)
   bool pes_given = false;
   bool scaling = false;               // --scaling: cost against N, P, missing rays, an empty volume
   int scaling_pes = 16;               // --scaling-pes: P of the N table and the two light scenes

@@ -100,6 +100,7 @@ int main(int argc, char** argv) {
   benchCmd->add_flag("--sim", bench.sim, "run the array at every size (256³ on 64 PEs: about a minute)");
   benchCmd->add_option("--sim-max-size", bench.sim_max_size, "without --sim, run the array only up to this N (0: never)")->capture_default_str();
   benchCmd->add_option("--pes", bench.pes, "P of the array cases")->capture_default_str()->check(CLI::Range(1, 1024));
+  benchCmd->add_option("--sim-threads", bench.sim_threads, "threads of the array cases (ercube sim --threads)")->capture_default_str()->check(CLI::Range(1, 1024));
   benchCmd->add_flag("--scaling", bench.scaling, "the array's cost against N (--sizes, default 32..256) and P, a missing view and an empty volume");
   benchCmd->add_option("--scaling-pes", bench.scaling_pes, "P of the N table and the light scenes")->capture_default_str()->check(CLI::Range(1, 1024));
   benchCmd->add_option("--scaling-n", bench.scaling_n, "N of the P table and the light scenes")->capture_default_str()->check(CLI::Range(4, 1024));

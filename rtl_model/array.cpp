@@ -170,7 +170,7 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
     switch (f.where) {
       case W::Link: case W::DropMessage: case W::MisrouteMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
       case W::LinkContribution: case W::LinkToken:
-        pe->link.on_send = [=, &result](Message& m, int at, sim::Cycle now) {
+        pe->link.on_send = [=, this, &result](Message& m, int at, sim::Cycle now) {
           // Front to back: a contribution of merge phase f.phase, or with f.phase < 0 a rear-level
           // ray state, whose ray merges into the baseplane.
           const bool eligible = f.where == W::Link && frontToBack

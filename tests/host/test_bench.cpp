@@ -77,6 +77,24 @@ TEST_F(Bench, QuickRunPrintsTablesAndRecords) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5) << csv;  // header and four rows
 }
 
+// --sim-threads: the array cases on threads, with the same cycles and baseplane as one thread.
+TEST_F(Bench, SimThreadsKeepTheCycles) {
+  const fs::path one = dir / "one.json", two = dir / "two.json";
+  ASSERT_EQ(run("--sizes 16 --quick --volumes checker --json '" + one.string() + "'"), 0) << err;
+  ASSERT_EQ(run("--sizes 16 --quick --volumes checker --sim-threads 2 --json '" + two.string() + "'"), 0) << err;
+  EXPECT_NE(out.find("P=4 T=2"), std::string::npos) << out;
+  const json a = json::parse(slurp(one)), b = json::parse(slurp(two));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i]["kind"] == "sim") {
+      EXPECT_EQ(a[i]["sim_threads"], 1);
+      EXPECT_EQ(b[i]["sim_threads"], 2);
+      EXPECT_EQ(a[i]["cycles"], b[i]["cycles"]);
+      EXPECT_EQ(a[i]["checksum"], b[i]["checksum"]);
+      EXPECT_TRUE(b[i]["bit_exact"].get<bool>());
+    }
+}
+
 TEST_F(Bench, BadSizeIsAUsageError) {
   EXPECT_EQ(run("--sizes 2"), 64) << err;
   EXPECT_EQ(run("--volumes teapot --sizes 16"), 64) << err;
