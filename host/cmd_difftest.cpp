@@ -95,7 +95,7 @@ int runDifftest(const DifftestArgs& args) {
   std::mutex progressMutex;
   auto worker = [&] {
     for (size_t i; (i = next++) < cases.size();) {
-      verdicts[i] = runCase(cases[i], fault);
+      verdicts[i] = runCase(cases[i], fault, args.sim_threads);
       failed += verdicts[i].kind != DiffVerdict::Kind::Match;
       const size_t n = ++done;
       if (n % 25 == 0 || n == cases.size()) {
@@ -129,10 +129,11 @@ int runDifftest(const DifftestArgs& args) {
     std::printf("difftest: case %s: %s: %s\n", describeCase(c).c_str(), kindName(v.kind), v.detail.c_str());
     if (v.kind != DiffVerdict::Kind::Invalid && shrunk++ < kShrinkAtMost) {
       std::fprintf(stderr, "difftest: shrinking seed %llu...\n", static_cast<unsigned long long>(c.seed));
-      const DiffCase small = shrinkCase(c, [&](const DiffCase& s) { return runCase(s, fault).failed(); });
+      const DiffCase small = shrinkCase(c, [&](const DiffCase& s) { return runCase(s, fault, args.sim_threads).failed(); });
       const fs::path file = args.out / fmt::format("case-{}.toml", c.seed);
       writeTextFile(toToml(loadScene("", caseOverrides(small))), file);
-      const std::string rerun = fmt::format("ercube sim {}{}", file.string(), args.fault.empty() ? "" : " --inject-fault " + args.fault);
+      const std::string rerun = fmt::format("ercube sim {}{}{}", file.string(), args.fault.empty() ? "" : " --inject-fault " + args.fault,
+                                            args.sim_threads > 1 ? fmt::format(" --threads {}", args.sim_threads) : "");
       std::printf("  shrunk to %s\n  wrote %s; rerun: %s\n", describeCase(small).c_str(), file.string().c_str(), rerun.c_str());
       f["shrunk"] = describeCase(small);
       f["scene_file"] = file.string();

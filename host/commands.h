@@ -69,6 +69,7 @@ struct DifftestArgs {
   int jobs = 0;                       // --jobs (0: all cores)
   std::string fault;                  // --inject-fault SPEC (every case should then fail)
   bool list = false;                  // --list: print the cases as ercube sim commands, run nothing
+  unsigned sim_threads = 1;           // --sim-threads: also run each case on T threads, compare
   std::filesystem::path out = "out/difftest";
 };
 int runDifftest(const DifftestArgs& args);  // host/cmd_difftest.cpp

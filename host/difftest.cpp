@@ -185,7 +185,7 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
   return o;
 }
 
-DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault) {
+DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault, unsigned simThreads) {
   DiffVerdict v;
   try {
     const Scene scene = loadScene("", caseOverrides(c));
@@ -197,6 +197,22 @@ DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& faul
     if (!s->bit_exact) {
       v.kind = DiffVerdict::Kind::Mismatch;
       v.detail = fmt::format("{} ({} rays differ)", s->first_difference, s->differing_rays);
+    } else if (simThreads > 1 && !fault) {
+      options.threads = simThreads;
+      const auto t = simulateScene(scene, options);
+      std::string differs;
+      if (t->run.cycles != s->run.cycles) differs = fmt::format("{} cycles against {}", t->run.cycles, s->run.cycles);
+      else if (t->run.baseplane != s->run.baseplane) differs = "another baseplane";
+      else
+        for (const auto& [name, counter] : s->run.stats.counters())
+          if (t->run.stats.counters().at(name).value() != counter.value()) {
+            differs = fmt::format("{} = {} against {}", name, t->run.stats.counters().at(name).value(), counter.value());
+            break;
+          }
+      if (!differs.empty()) {
+        v.kind = DiffVerdict::Kind::Mismatch;
+        v.detail = fmt::format("on {} threads: {}", simThreads, differs);
+      }
     }
   } catch (const Error& e) {
     v.kind = DiffVerdict::Kind::Invalid;

@@ -74,7 +74,9 @@ struct DiffVerdict {
 
 // Runs the case through the array and the golden model. Invalid: the scene was refused (an
 // ercube::Error while loading); Failure: anything else thrown (a deadlock, an internal error).
-DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault = std::nullopt);
+// With simThreads > 1 the array also runs on that many threads, and a difference from the
+// single-threaded run (cycles, counters or baseplane) is a mismatch.
+DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault = std::nullopt, unsigned simThreads = 1);
 
 // Greedy shrinking: tries simpler variants (fewer PEs, smaller volume and image, default
 // transfer function, widths, light and arch keys) and keeps each one for which `stillFails`

@@ -79,6 +79,8 @@ int main(int argc, char** argv) {
   difftestCmd->add_option("--jobs,-j", difftest.jobs, "cases run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
   difftestCmd->add_option("--inject-fault", difftest.fault, "flip one bit in every case (the check must catch it): SITE[@CYCLE][:PE][/BIT], as for ercube sim");
   difftestCmd->add_flag("--list", difftest.list, "print each case and the ercube sim command that runs it; run nothing");
+  difftestCmd->add_option("--sim-threads", difftest.sim_threads, "also run each case's array on T threads: any difference from one thread (cycles, counters, baseplane) is a mismatch")
+      ->capture_default_str()->check(CLI::Range(1, 64));
   difftestCmd->add_option("--out", difftest.out, "output folder (summary.json, shrunk failing scenes)")->capture_default_str();
 
   ercube::FaultsArgs faults;

@@ -13,3 +13,8 @@ add_test(NAME difftest.injected_faults_are_caught_and_shrunk
          COMMAND ${CMAKE_COMMAND} -DERCUBE=$<TARGET_FILE:ercube> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/faults
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/injected_faults.cmake)
 set_tests_properties(difftest.injected_faults_are_caught_and_shrunk PROPERTIES TIMEOUT 600)
+# The array on two threads against one thread, over random scenes (cycles, every counter, the
+# baseplane): long, since every case runs three times (golden, one thread, two threads).
+add_test(NAME difftest.threads
+         COMMAND ercube difftest --seed 5001 --count 300 --jobs 1 --sim-threads 2 --out ${CMAKE_CURRENT_BINARY_DIR}/threads)
+set_tests_properties(difftest.threads PROPERTIES LABELS long TIMEOUT 3600)
