@@ -171,11 +171,8 @@ void Simulator::setPartitions(unsigned count, std::function<unsigned(const Modul
   // Gather every module's schedule, then deal it out again.
   std::vector<Module*> active;
   std::vector<Wake> heap;
-  for (Partition& p : parts_) {
-    active.insert(active.end(), p.active.begin(), p.active.end());
-    heap.insert(heap.end(), p.heap.begin(), p.heap.end());
-    evaluations_ += p.evaluations;
-  }
+  gatherSchedule(active, heap);
+  for (const Partition& p : parts_) evaluations_ += p.evaluations;
   parts_.clear();
   parts_.resize(count);
   for (std::size_t i = 0; i < parts_.size(); ++i) parts_[i].rng.seed(shuffleSeed_ + i);
@@ -183,6 +180,16 @@ void Simulator::setPartitions(unsigned count, std::function<unsigned(const Modul
   parts_[0].active = std::move(active);
   parts_[0].heap = std::move(heap);
   partitioned_ = false;
+}
+
+// Every partition's active modules and pending wake-ups, taken out of the partitions.
+void Simulator::gatherSchedule(std::vector<Module*>& active, std::vector<Wake>& heap) {
+  for (Partition& p : parts_) {
+    active.insert(active.end(), p.active.begin(), p.active.end());
+    heap.insert(heap.end(), p.heap.begin(), p.heap.end());
+    p.active.clear();
+    p.heap.clear();
+  }
 }
 
 void Simulator::applyPartitions() {
@@ -195,17 +202,12 @@ void Simulator::applyPartitions() {
   }
   std::vector<Module*> active;
   std::vector<Wake> heap;
-  for (Partition& p : parts_) {
-    active.insert(active.end(), p.active.begin(), p.active.end());
-    heap.insert(heap.end(), p.heap.begin(), p.heap.end());
-    p.active.clear();
-    p.heap.clear();
-  }
+  gatherSchedule(active, heap);
   for (Module* m : active) parts_[std::size_t(m->partition_)].active.push_back(m);
   for (const Wake& w : heap) {
     std::vector<Wake>& h = parts_[std::size_t(w.m->partition_)].heap;
     h.push_back(w);
-    std::push_heap(h.begin(), h.end(), [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
+    std::push_heap(h.begin(), h.end(), laterWake);
   }
   for (detail::ChannelBase* c : channels_) {
     c->cross_ = c->writer_->partition_ != c->reader_->partition_;
@@ -229,7 +231,7 @@ void Simulator::elaborate() {
 void Simulator::pushWake(Cycle c, Module* m) {
   std::vector<Wake>& heap = parts_[std::size_t(m->partition_)].heap;
   heap.push_back({c, m});
-  std::push_heap(heap.begin(), heap.end(), [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; });
+  std::push_heap(heap.begin(), heap.end(), laterWake);
 }
 
 void Simulator::wakeUp(Module* m) {
@@ -241,10 +243,9 @@ void Simulator::wakeUp(Module* m) {
 }
 
 void Simulator::wakeDue(Partition& p) {
-  auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
   while (!p.heap.empty() && p.heap.front().cycle <= now_) {
     Wake w = p.heap.front();
-    std::pop_heap(p.heap.begin(), p.heap.end(), later);
+    std::pop_heap(p.heap.begin(), p.heap.end(), laterWake);
     p.heap.pop_back();
     if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
   }
@@ -423,13 +424,12 @@ void Simulator::runParallel(Cycle end, const std::function<bool()>* done) {
   // Serial: is anything due in this cycle in any partition? (Stale wake-ups are dropped here,
   // so that a stretch is skipped exactly when one thread would skip it.)
   auto anythingDue = [&] {
-    auto later = [](const Wake& a, const Wake& b) { return a.cycle > b.cycle; };
-    bool due = false;
+      bool due = false;
     for (Partition& p : parts_) {
       while (!p.heap.empty() && p.heap.front().cycle <= now_) {
         const Wake& w = p.heap.front();
         if (w.m->asleep_ && w.m->wake_ == w.cycle) break;
-        std::pop_heap(p.heap.begin(), p.heap.end(), later);
+        std::pop_heap(p.heap.begin(), p.heap.end(), laterWake);
         p.heap.pop_back();
       }
       due = due || !p.active.empty() || (!p.heap.empty() && p.heap.front().cycle <= now_);

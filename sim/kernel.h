@@ -269,6 +269,8 @@ private:
     std::exception_ptr error;            // what stopped this partition's thread
   };
 
+  static bool laterWake(const Wake& a, const Wake& b) { return a.cycle > b.cycle; }  // min-heap order
+  void gatherSchedule(std::vector<Module*>& active, std::vector<Wake>& heap);
   void runTo(Cycle end, const std::function<bool()>* done);
   void runParallel(Cycle end, const std::function<bool()>* done);
   void applyPartitions();

@@ -594,16 +594,21 @@ struct Consumer : sim::Module {
     busy();
   }
 };
+// A producer feeding a consumer through a FIFO of two words, under one hierarchy node.
+struct Pipe {
+  sim::Simulator s;
+  sim::Module top{s, "top"};
+  Producer p{top, "p"};
+  Consumer c{top, "c"};
+  sim::Fifo<int> f{top, "f", 2};
+  Pipe() { f.connect(p.out, c.in); }
+};
 }  // namespace
 
 TEST(Threads, ProducerAndConsumerOnTwoThreadsAgreeWithOne) {
   auto runIt = [](unsigned parts) {
-    sim::Simulator s;
-    sim::Module top(s, "top");
-    Producer p(top, "p");
-    Consumer c(top, "c");
-    sim::Fifo<int> f(top, "f", 2);
-    f.connect(p.out, c.in);
+    Pipe pipe;
+    auto& [s, top, p, c, f] = pipe;
     s.setPartitions(parts, [&](const sim::Module& m) { return parts > 1 && &m == &c ? 1u : 0u; });
     s.run(500);
     return std::make_tuple(c.sum, p.sent, s.stats().counters().at("top.p.stall.out_full").value(),
@@ -620,13 +625,9 @@ TEST(Threads, RegisterWatchedFromAnotherPartitionIsAModelError) {
     using Module::Module;
     void evaluate(Cycle) override { sleep(); }
   };
-  sim::Simulator s;
-  sim::Module top(s, "top");
-  Producer p(top, "p");
-  Consumer c(top, "c");
+  Pipe pipe;
+  auto& [s, top, p, c, f] = pipe;
   Watcher w(top, "w");
-  sim::Fifo<int> f(top, "f", 2);
-  f.connect(p.out, c.in);
   p.level.watch(w);
   s.setPartitions(2, [&](const sim::Module& m) { return &m == &w ? 1u : 0u; });
   try {
@@ -639,12 +640,8 @@ TEST(Threads, RegisterWatchedFromAnotherPartitionIsAModelError) {
 }
 
 TEST(Threads, AnErrorOnAWorkerThreadReachesTheCaller) {
-  sim::Simulator s;
-  sim::Module top(s, "top");
-  Producer p(top, "p");
-  Consumer c(top, "c");
-  sim::Fifo<int> f(top, "f", 2);
-  f.connect(p.out, c.in);
+  Pipe pipe;
+  auto& [s, top, p, c, f] = pipe;
   p.overrun = true;
   s.setPartitions(2, [&](const sim::Module& m) { return &m == &p ? 1u : 0u; });
   try {
