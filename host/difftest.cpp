@@ -138,6 +138,8 @@ DiffCase randomCase(uint64_t seed) {
     c.link_word_bits = d.chance(0.5) ? 8 : 8 << d.integer(0, 3);
     c.buffer_ports = d.integer(1, 2);
   }
+  // Drawn last, so that every earlier draw of a seed stays what it was.
+  if (d.chance(0.25)) c.preint_bits = d.integer(2, 8);
   return c;
 }
 
@@ -168,6 +170,10 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
                                                 {"buffer_bits", c.buffer_bits}, {"normal_bits", c.normal_bits}};
   for (const auto& [key, bits] : widths)
     if (bits) o.push_back(fmt::format("datapath.{}={}", key, bits));
+  if (c.preint_bits) {
+    o.push_back("render.classification=\"preintegrated\"");
+    o.push_back(fmt::format("datapath.preint_bits={}", c.preint_bits));
+  }
   if (c.custom_light) {
     o.push_back("light.direction=" + vec3(c.light_direction));
     o.push_back("light.ambient=" + real(c.ambient));
@@ -290,6 +296,7 @@ std::string describeCase(const DiffCase& c) {
                               c.ez, c.positive ? '+' : '-', axes[c.axis], c.fov_deg, c.image.x, c.image.y);
   if (c.early_termination != 0) s += fmt::format(", early termination {}", c.early_termination);
   if (c.base_rate != 1) s += fmt::format(", base rate {}", c.base_rate);
+  if (c.preint_bits) s += fmt::format(", pre-integrated ({} bits)", c.preint_bits);
   if (c.weight_bits) s += fmt::format(", widths v{} w{} c{} a{} b{} n{}", c.voxel_bits, c.weight_bits, c.color_bits,
                                       c.alpha_bits, c.buffer_bits, c.normal_bits);
   if (c.link_width)

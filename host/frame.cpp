@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 #include "host/error.h"
 
 namespace ercube {
@@ -34,7 +36,9 @@ FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method)
   checkLevels(scene, f.plan);
   f.datapath = scene.datapath;
   f.datapath.voxel_bits = volume.bits;
+  if (f.datapath.preint_bits > 0) f.datapath.preint_bits = std::min(f.datapath.preint_bits, volume.bits);
   f.classification = buildClassificationLut(scene.transfer, f.datapath);
+  if (f.datapath.preint_bits > 0) f.preintegrated = buildPreintegratedLut(scene.transfer, f.datapath);
   f.phong = phongModel(scene, f.geometry);
   f.shading = buildShadingLut(f.phong, f.datapath);
   f.transfer = scene.transfer;

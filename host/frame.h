@@ -15,6 +15,7 @@ struct FrameSetup {
   Geometry geometry;
   RayPlan plan;
   ClassificationLut classification;
+  PreintegratedLut preintegrated;  // built when datapath.preint_bits > 0
   ShadingLut shading;
   PhongModel phong;
   num::Datapath datapath;

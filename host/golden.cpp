@@ -214,11 +214,12 @@ RayBuffer<Ray> bilinearSplit(const RayBuffer<Ray>& parent, const Level& child, c
 
 // Fixed-point datapath arithmetic (docs/numerics.md).
 struct FixedArith {
-  using Ray = std::array<int64_t, 4>;
-  struct Sample { Ray c; int64_t alpha; };
+  using Ray = std::array<int64_t, num::kRayChannels>;
+  struct Sample { std::array<int64_t, 4> c; int64_t alpha; int64_t index = 0; };
 
   const FrameSetup& f;
-  int wbits, wshift, nbits;
+  int wbits, wshift, nbits, vbits, pbits;
+  bool frontToBack;
   int64_t mb, mc, ma, opaqueCode;
   // The per-sample divisions by the format maxima, as multiply-and-shift (num::Divisor: the same
   // integers; the 64-bit divisions were half the time of a shaded sample, docs/performance.md).
@@ -226,12 +227,13 @@ struct FixedArith {
 
   explicit FixedArith(const FrameSetup& frame)
       : f(frame), wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
-        nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
+        nbits(frame.datapath.normal_bits), vbits(frame.datapath.voxel_bits), pbits(frame.datapath.preint_bits),
+        frontToBack(frame.plan.method == Method::ErFrontToBack), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
         opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0),
         byC(mc), byCA(mc * ma), byA(ma), byB(mb) {}
 
-  Ray zero() const { return {0, 0, 0, 0}; }
+  Ray zero() const { return Ray{}; }
 
   // Bilinear interpolation in the slice (§2.4): along u in rows v and v+1, then along v.
   template <class Get>
@@ -241,19 +243,20 @@ struct FixedArith {
     return num::lerpRound(r0, r1, fv, wbits);
   }
 
-  // Returns false when the sample is transparent: compositing it would change nothing.
-  bool sample(const Slab& slab, const Level&, const SliceSetup& ss, int m, int n, Sample& out) const {
+  // Returns false when the sample is transparent: compositing it would change nothing but the
+  // ray's last index (carry). `ray` is the ray before the sample: pre-integration reads the index
+  // of its last sample.
+  bool sample(const Slab& slab, const Level&, const SliceSetup& ss, int m, int n, const Ray& ray, Sample& out) const {
     const int64_t u = ss.origin_u + m * ss.step, v = ss.origin_v + n * ss.step;
     const int64_t fracMask = num::kPositionOne - 1;
     const int i00 = slab.index(int(u >> num::kPositionFracBits), int(v >> num::kPositionFracBits));
     const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
     const int64_t density = bilinear([&](int i) { return slab.density[i]; }, i00, slab.pitch, fu, fv);
+    if (pbits > 0) return preintegratedSample(slab, i00, fu, fv, density, ray, out);
     const auto& rgba = f.classification.rgba[density];
     const int64_t a = rgba[3];
     if (a == 0) return false;
-    int64_t g[3];
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
-    const auto& shade = f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
+    const auto& shade = shadeOf(slab, i00, fu, fv);
     for (int k = 0; k < 3; ++k) {
       const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], byC) + shade[1], 0, mc);
       out.c[k] = num::scaleRound(lit, a * mb, byCA);  // premultiplied, buffer precision
@@ -262,44 +265,81 @@ struct FixedArith {
     out.alpha = a;
     return true;
   }
+  // The shading LUT entry (diffuse, specular) of the interpolated gradient.
+  const std::array<uint16_t, 2>& shadeOf(const Slab& slab, int i00, int64_t fu, int64_t fv) const {
+    int64_t g[3];
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
+    return f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
+  }
+  // The segment between the ray's last sample and this one (front nearer the eye): its entry
+  // holds premultiplied colour and opacity; lit as colour x (ambient + diffuse) + specular x
+  // opacity, at most the opacity (docs/numerics.md).
+  bool preintegratedSample(const Slab& slab, int i00, int64_t fu, int64_t fv, int64_t density, const Ray& ray, Sample& out) const {
+    out.index = num::preintIndex(density, vbits, pbits);
+    const int64_t last = ray[num::kDensityChannel];
+    const int64_t front = frontToBack ? last : out.index, back = frontToBack ? out.index : last;
+    const auto& e = f.preintegrated.rgba[size_t(front) * size_t(f.preintegrated.size) + size_t(back)];
+    const int64_t a = e[3];
+    if (a == 0) return false;
+    const auto& shade = shadeOf(slab, i00, fu, fv);
+    const int64_t aInC = num::scaleRound(a, mc, byA), specular = num::scaleRound(shade[1], a, byA);
+    for (int k = 0; k < 3; ++k) {
+      const int64_t lit = num::clampTo(num::scaleRound(e[k], shade[0], byC) + specular, 0, aInC);
+      out.c[k] = num::scaleRound(lit, mb, byC);
+    }
+    out.c[3] = num::scaleRound(a, mb, byA);
+    out.alpha = a;
+    return true;
+  }
+  // A transparent sample still moves the ray's last index on.
+  void carry(Ray& r, const Sample& s) const { r[num::kDensityChannel] = s.index; }
   // Back to front: ray = sample + (1 - alpha) ray.
   void over(Ray& r, const Sample& s) const {
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, s.c[k] + num::scaleRound(r[k], ma - s.alpha, byA));
+    carry(r, s);
   }
   // Front to back: ray = ray + (1 - ray alpha) sample.
   void under(Ray& r, const Sample& s) const {
     const int64_t transparency = mb - r[3];
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
+    carry(r, s);
   }
   bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
-  void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < 4; ++k) acc[k] += w * x[k]; }
+  // Merges and splits treat the last index as one more channel (docs/numerics.md).
+  void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
   Ray finishMerge(const Ray& sum) const {
     Ray r;
-    for (int k = 0; k < 4; ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
+    for (int k = 0; k < num::kRayChannels; ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
     return r;
   }
   Ray mid2(const Ray& a, const Ray& b) const {
     Ray r;
-    for (int k = 0; k < 4; ++k) r[k] = num::midpoint2(a[k], b[k]);
+    for (int k = 0; k < num::kRayChannels; ++k) r[k] = num::midpoint2(a[k], b[k]);
     return r;
   }
   Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
     Ray r;
-    for (int k = 0; k < 4; ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
+    for (int k = 0; k < num::kRayChannels; ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
     return r;
   }
 };
 
 // The same method in double precision: exact ray positions, weights, transfer function and Phong.
 struct DoubleArith {
-  using Ray = glm::dvec4;
-  struct Sample { Ray c; double alpha; };
+  // Colour and opacity, and the normalised density of the ray's last sample (pre-integration).
+  struct Ray {
+    glm::dvec4 c{0.0};
+    double d = 0;
+  };
+  struct Sample { glm::dvec4 c; double alpha; double density = 0; };
 
   const FrameSetup& f;
   double vmax;
+  bool frontToBack;
 
-  explicit DoubleArith(const FrameSetup& frame) : f(frame), vmax(double(num::unormMax(frame.volume->bits))) {}
-  Ray zero() const { return Ray(0.0); }
+  explicit DoubleArith(const FrameSetup& frame)
+      : f(frame), vmax(double(num::unormMax(frame.volume->bits))), frontToBack(frame.plan.method == Method::ErFrontToBack) {}
+  Ray zero() const { return Ray{}; }
 
   template <class Get>
   static double bilinear(Get get, int i00, int pitch, double fu, double fv) {
@@ -308,7 +348,7 @@ struct DoubleArith {
     return r0 + (r1 - r0) * fv;
   }
 
-  bool sample(const Slab& slab, const Level& l, const SliceSetup& ss, int m, int n, Sample& out) const {
+  bool sample(const Slab& slab, const Level& l, const SliceSetup& ss, int m, int n, const Ray& ray, Sample& out) const {
     const double d = f.geometry.e_z + ss.slice, rate = f.plan.rate;
     const double u = f.geometry.eye_slice.x + (m / rate + l.phase.x) * d / l.lattice_depth;
     const double v = f.geometry.eye_slice.y + (n / rate + l.phase.y) * d / l.lattice_depth;
@@ -316,24 +356,38 @@ struct DoubleArith {
     const double fu = u - iu, fv = v - iv;
     const int i00 = slab.index(iu, iv);
     const double density = bilinear([&](int i) { return double(slab.density[i]); }, i00, slab.pitch, fu, fv) / vmax;
-    const glm::dvec4 rgba = evalTransfer(f.transfer, density);
-    if (rgba.a <= 0) return false;
+    out.density = density;
+    // Post: the transfer function at the sample; pre-integrated: the exact segment table between
+    // the ray's last sample and this one, bilinear between its entries.
+    glm::dvec4 premultiplied;
+    if (f.datapath.preint_bits > 0) {
+      const double scale = f.preintegrated.size - 1;
+      premultiplied = frontToBack ? f.preintegrated.at(ray.d * scale, density * scale) : f.preintegrated.at(density * scale, ray.d * scale);
+    } else {
+      const glm::dvec4 rgba = evalTransfer(f.transfer, density);
+      premultiplied = glm::dvec4(glm::dvec3(rgba) * rgba.a, rgba.a);
+    }
+    const double a = premultiplied.a;
+    if (a <= 0) return false;
     glm::dvec3 g;
     for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient[i][k]); }, i00, slab.pitch, fu, fv);
     const double len = glm::length(g);
     const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
-    const glm::dvec3 lit = glm::min(glm::dvec3(rgba) * shade.x + shade.y, 1.0);
-    out.c = glm::dvec4(lit * rgba.a, rgba.a);
-    out.alpha = rgba.a;
+    const glm::dvec3 lit = glm::min(glm::dvec3(premultiplied) * shade.x + a * shade.y, a);
+    out.c = glm::dvec4(lit, a);
+    out.alpha = a;
     return true;
   }
-  void over(Ray& r, const Sample& s) const { r = s.c + r * (1 - s.alpha); }
-  void under(Ray& r, const Sample& s) const { r += s.c * (1 - r.a); }
-  bool opaque(const Ray& r) const { return f.early_termination > 0 && r.a >= f.early_termination; }
-  void addWeighted(Ray& acc, const Ray& x, int w) const { acc += double(w) * x; }
-  Ray finishMerge(const Ray& sum) const { return sum / 16.0; }
-  Ray mid2(const Ray& a, const Ray& b) const { return (a + b) * 0.5; }
-  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const { return (a + b + c + d) * 0.25; }
+  void carry(Ray& r, const Sample& s) const { if (f.datapath.preint_bits > 0) r.d = s.density; }
+  void over(Ray& r, const Sample& s) const { r.c = s.c + r.c * (1 - s.alpha); carry(r, s); }
+  void under(Ray& r, const Sample& s) const { r.c += s.c * (1 - r.c.a); carry(r, s); }
+  bool opaque(const Ray& r) const { return f.early_termination > 0 && r.c.a >= f.early_termination; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const { acc.c += double(w) * x.c; acc.d += w * x.d; }
+  Ray finishMerge(const Ray& sum) const { return {sum.c / 16.0, sum.d / 16.0}; }
+  Ray mid2(const Ray& a, const Ray& b) const { return {(a.c + b.c) * 0.5, (a.d + b.d) * 0.5}; }
+  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
+    return {(a.c + b.c + c.c + d.c) * 0.25, (a.d + b.d + c.d + d.d) * 0.25};
+  }
 };
 
 // Algorithm 1 (back to front, merging) and its front-to-back form (splitting); under- and
@@ -359,7 +413,10 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
         Ray& ray = buf.at(m, n);
         if (frontToBack && A.opaque(ray)) continue;  // early ray termination
         ++count;
-        if (!A.sample(slab, level, ss, m, n, s)) continue;
+        if (!A.sample(slab, level, ss, m, n, ray, s)) {
+          A.carry(ray, s);
+          continue;
+        }
         if (frontToBack) A.under(ray, s); else A.over(ray, s);
       }
     });
@@ -409,7 +466,8 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
   const auto buf = runSliceOrder(frame, arith, threads, result.counts);
   result.baseplane.width = buf.width;
   result.baseplane.height = buf.height;
-  result.baseplane.rays = buf.rays;
+  result.baseplane.rays.resize(buf.rays.size());
+  for (size_t i = 0; i < buf.rays.size(); ++i) result.baseplane.rays[i] = buf.rays[i].c;
   return result;
 }
 

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
 #include <glm/geometric.hpp>
@@ -15,6 +16,7 @@ struct Tracer {
   const FrameSetup& f;
   SliceView vol;
   double vmax;
+  const SegmentIntegrator* segments;  // null: point samples
 
   double voxel(int u, int v, int s) const { return vol.at(u, v, s); }
 
@@ -56,24 +58,35 @@ struct Tracer {
     if (t0 >= t1 || dir.z <= 1e-12) return glm::dvec3(0);
     const double dt = step / dir.z;  // `step` voxels along the major axis per sample
     glm::dvec3 colour(0);
-    double alpha = 0;
+    double alpha = 0, previous = -1;  // the density at the sample before (none yet)
     for (double t = t0 + 0.5 * dt; t <= t1 && alpha < 0.9995; t += dt) {
       const glm::dvec3 p = origin + t * dir;
       ++samples;
       const double density = trilinear(p, [&](int u, int v, int s) { return voxel(u, v, s); }) / vmax;
-      const glm::dvec4 rgba = evalTransfer(f.transfer, density);
-      if (rgba.a <= 0) continue;
+      // Opacity per unit length along the major axis, as the slice-order methods assume: over a
+      // step, from the sample itself (points, or the first sample) or from the segment the density
+      // runs along since the sample before (segments).
+      glm::dvec4 step_rgba;  // premultiplied unlit colour and opacity of this step
+      if (segments && previous >= 0) {
+        step_rgba = segments->integrate(previous, density, step);
+      } else {
+        const glm::dvec4 rgba = evalTransfer(f.transfer, density);
+        const double a = rgba.a <= 0 ? 0 : 1 - std::pow(1 - std::min(rgba.a, 1.0), step);
+        step_rgba = glm::dvec4(glm::dvec3(rgba) * a, a);
+      }
+      previous = density;
+      const double a = step_rgba.a;
+      if (a <= 0) continue;
       const glm::dvec3 g = trilinear(p, [&](int u, int v, int s) { return gradientAt(u, v, s); });
       const double len = glm::length(g);
       const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
-      const glm::dvec3 lit = glm::min(glm::dvec3(rgba) * shade.x + shade.y, 1.0);
-      // Opacity per unit length along the major axis, as the slice-order methods assume.
-      const double a = 1 - std::pow(1 - rgba.a, step);
-      const double w = (1 - alpha) * a;
+      // Lit as in the datapath: colour x (ambient + diffuse) + specular, at most 1, premultiplied.
+      const glm::dvec3 lit = glm::min(glm::dvec3(step_rgba) * shade.x + a * shade.y, a);
+      const double w = 1 - alpha;
       colour += w * lit;
-      alpha += w;
-      depthSum += w * p.z;
-      weightSum += w;
+      alpha += w * a;
+      depthSum += w * a * p.z;
+      weightSum += w * a;
     }
     return colour;
   }
@@ -83,7 +96,10 @@ struct Tracer {
 
 ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const ReferenceSettings& settings, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
-  const Tracer tracer{f, SliceView(*f.volume, f.geometry.frame), double(num::unormMax(f.volume->bits))};
+  std::optional<SegmentIntegrator> integrator;
+  if (settings.segments) integrator.emplace(f.transfer);
+  const Tracer tracer{f, SliceView(*f.volume, f.geometry.frame), double(num::unormMax(f.volume->bits)),
+                      integrator ? &*integrator : nullptr};
   const CameraBasis basis = cameraBasis(camera, "");
   const int W = camera.image.x, H = camera.image.y, ss = settings.supersample;
   std::vector<glm::dvec3> pixels(size_t(W) * H);

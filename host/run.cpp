@@ -457,7 +457,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["host_io_words"] = run.host_words_load + run.host_words_readout;
   report["host_io"] = {{"words_load", run.host_words_load}, {"words_readout", run.host_words_readout},
                        {"words_per_cycle", arch.host_words_per_cycle}};
-  const uint64_t lutWords = 4 * program.classification.size() + 2 * program.shading.size();
+  const uint64_t lutWords = 4 * (program.classification.size() + program.preintegrated.size()) + 2 * program.shading.size();
   report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
   uint64_t peak = 0;
   for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();

@@ -85,15 +85,17 @@ void writeSimOutputs(const SimOutcome& s, const std::filesystem::path& out);
 nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImage& ref, int slices);
 
 // FNV-1a over the baseplane's codes: the regression records' checksum.
-// FNV-1a over the low four bytes of every channel code, taken by shifts: independent of byte order
-// and of the integer type holding the codes, so the golden model's rays (FixedRay) and the
-// array's (rtl::RayValue) give the same checksum for the same codes.
+// FNV-1a over the low four bytes of every colour and opacity code (the first four channels),
+// taken by shifts: independent of byte order and of the integer type holding the codes, so the
+// golden model's rays (FixedRay) and the array's (rtl::RayValue, which has a fifth channel the
+// readout leaves zero) give the same checksum for the same codes.
 template <class Ray>
 std::string baseplaneChecksum(const std::vector<Ray>& rays) {
   uint64_t h = 1469598103934665603ull;
   for (const auto& r : rays)
-    for (const auto code : r)
+    for (int k = 0; k < 4; ++k)
       for (int b = 0; b < 4; ++b) {
+        const auto code = r[size_t(k)];
         h ^= uint64_t(int64_t(code) >> (8 * b)) & 0xFF;
         h *= 1099511628211ull;
       }

@@ -20,7 +20,7 @@ namespace {
 // the array model, which checks its own keys.
 constexpr const char* kDefaultScene = R"toml(# ercube embedded default scene: the paper's antialiasing test volume (§3.2) as in Fig 6, left
 [volume]
-generator = "checker"     # checker | neuron | impulse | sphere, or give file = "..."
+generator = "checker"     # checker | neuron | impulse | sphere | ramp, or give file = "..."
 size = [256, 256, 256]    # generator size, or the dimensions of a raw file
 cube = 5                  # checker subcube edge, voxels
 type = "u8"               # raw files: u8 | u12 | u16 | f32
@@ -38,6 +38,7 @@ image = [256, 256]
 method = "er"             # under | over | er | er-f2b | novins | er-box
 base_rate = 1.0           # rays per voxel at region rears
 early_termination = 0.0   # er-f2b: stop rays at this opacity (0 = off)
+classification = "post"   # post: a LUT entry per sample | preintegrated: per segment between samples
 threads = 0               # 0 = all cores
 
 [transfer]
@@ -65,11 +66,13 @@ color_bits = 8
 alpha_bits = 8
 buffer_bits = 16
 normal_bits = 5
+preint_bits = 8           # render.classification = "preintegrated": LUT index width (at most voxel_bits)
 
 [reference]
 supersample = 2
 step = 0.25
 filter = "box"   # box: the s x s rays inside the pixel, equal weights; gaussian: sigma 0.5 pixel over 2 x 2 pixels
+integration = "segments"  # segments: exact along each step, density linear between samples | points
 )toml";
 
 // Every number in an array key (coordinates, directions, sizes) is finite and at most this in
@@ -337,6 +340,13 @@ void validate(Scene& s) {
   s.render.base_rate = r.number("render.base_rate", 0.125, 8);
   s.render.early_termination = r.number("render.early_termination", 0, 1);
   s.render.threads = r.integer("render.threads", 0, 256);
+  const std::string classification = r.string("render.classification");
+  if (classification == "post") s.render.classification = Classification::Post;
+  else if (classification == "preintegrated") s.render.classification = Classification::Preintegrated;
+  else fail(s.source, "render.classification", fmt::format("expected \"post\" or \"preintegrated\", got \"{}\"", classification));
+  if (s.render.classification == Classification::Preintegrated && s.render.method == Method::Novins)
+    fail(s.source, "render.classification",
+         "\"preintegrated\" is built for the slice-order methods (under, over, er, er-f2b, er-box), not novins");
   // [transfer]
   const auto* pts = s.resolved.at_path("transfer.points").as_array();
   if (!pts || pts->size() < 2) fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");
@@ -371,6 +381,9 @@ void validate(Scene& s) {
   s.datapath.normal_bits = r.integer("datapath.normal_bits", 1, 8);
   if (s.datapath.buffer_bits < s.datapath.color_bits || s.datapath.buffer_bits < s.datapath.alpha_bits)
     fail(s.source, "datapath.buffer_bits", "expected at least color_bits and alpha_bits");
+  // 0 means post-classification everywhere downstream; the frame caps it at the volume's width.
+  const int preintBits = r.integer("datapath.preint_bits", 2, 10);  // 10: a 1 M-entry LUT, built in seconds
+  s.datapath.preint_bits = s.render.classification == Classification::Preintegrated ? preintBits : 0;
   // [reference]
   s.reference.supersample = r.integer("reference.supersample", 1, 8);
   s.reference.step = r.number("reference.step", 0.01, 1);
@@ -378,6 +391,10 @@ void validate(Scene& s) {
   if (filter == "box") s.reference.filter = ReferenceFilter::Box;
   else if (filter == "gaussian") s.reference.filter = ReferenceFilter::Gaussian;
   else fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
+  const std::string integration = r.string("reference.integration");
+  if (integration == "segments") s.reference.segments = true;
+  else if (integration == "points") s.reference.segments = false;
+  else fail(s.source, "reference.integration", fmt::format("expected \"segments\" or \"points\", got \"{}\"", integration));
   // [arch]: the array model's parameters, checked here too so that a typo fails every command.
   if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
   // archParams names the scene's source; name the layer (file or -p) that set the [arch] key.

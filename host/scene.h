@@ -36,8 +36,13 @@ struct Camera {
   glm::ivec2 image{256, 256};   // final image width, height in pixels
 };
 
+// Post-classification looks each sample's density up; pre-integrated classification looks up
+// the segment between a ray's consecutive samples (docs/numerics.md).
+enum class Classification { Post, Preintegrated };
+
 struct RenderSettings {
   Method method = Method::Er;
+  Classification classification = Classification::Post;
   double base_rate = 1;          // rays per voxel at region rears (ER), or at the front / rear
   double early_termination = 0;  // front-to-back: stop a ray at this opacity (0 = never)
   int threads = 0;               // golden and reference renderers (0 = all cores)
@@ -60,6 +65,10 @@ struct ReferenceSettings {
   int supersample = 2;   // rays per pixel along each image axis
   double step = 0.25;    // sample spacing along the major axis, voxels
   ReferenceFilter filter = ReferenceFilter::Box;
+  // Points: the transfer function at each sample, over one step. Segments: the density linear
+  // between consecutive samples and integrated exactly along each step (SegmentIntegrator), so
+  // that features thinner than a step are not missed.
+  bool segments = true;
 };
 
 struct Scene {

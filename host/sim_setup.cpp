@@ -35,7 +35,9 @@ rtl::Program arrayProgram(const FrameSetup& f) {
     p.levels.push_back(std::move(lr));
   }
   p.datapath = f.datapath;
-  p.classification = f.classification.rgba;
+  // One classification LUT: per sample (post) or per segment (pre-integrated).
+  if (f.datapath.preint_bits > 0) p.preintegrated = f.preintegrated.rgba;
+  else p.classification = f.classification.rgba;
   p.shading = f.shading.entries;
   p.opaque_code = f.early_termination > 0 ? std::llround(f.early_termination * num::unormMax(f.datapath.buffer_bits)) : 0;
   return p;

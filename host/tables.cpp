@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include <glm/geometric.hpp>
 
@@ -104,6 +105,92 @@ std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& d
     w.push_back(fmt::format("{}: the transfer function exceeds 1 on {:.1f} % of the visible density entries; the LUT clamps "
                             "them", source, 100 * loss.saturated_fraction));
   return w;
+}
+
+namespace {
+
+// Opacity 1 has no finite extinction; this one leaves 1e-9 of the light through a slice.
+constexpr double kMaxOpacity = 1 - 1e-9;
+
+double extinction(double opacity) { return -std::log1p(-std::min(opacity, kMaxOpacity)); }
+
+}  // namespace
+
+SegmentIntegrator::SegmentIntegrator(const std::vector<TransferPoint>& tf) : tf_(tf) {
+  std::vector<double> cuts;
+  for (int k = 0; k <= kPieces; ++k) cuts.push_back(double(k) / kPieces);
+  for (const TransferPoint& p : tf) cuts.push_back(p.density);
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+    const glm::dvec4 c = evalTransfer(tf, 0.5 * (cuts[i] + cuts[i + 1]));
+    pieces_.push_back({cuts[i], cuts[i + 1], extinction(c.a), glm::min(glm::dvec3(c), 1.0)});
+  }
+}
+
+glm::dvec4 SegmentIntegrator::constant(double density, double length) const {
+  const glm::dvec4 c = evalTransfer(tf_, density);
+  const double a = 1 - std::exp(-extinction(c.a) * length);
+  return {glm::min(glm::dvec3(c), 1.0) * a, a};
+}
+
+glm::dvec4 SegmentIntegrator::integrate(double front, double back, double length) const {
+  const double span = std::abs(back - front);
+  if (span < 1e-12) return constant(front, length);
+  const double lo = std::min(front, back), hi = std::max(front, back);
+  // The pieces the segment crosses, in the order it crosses them (front to back).
+  auto first = std::upper_bound(pieces_.begin(), pieces_.end(), lo, [](double x, const Piece& p) { return x < p.hi; });
+  auto last = std::upper_bound(first, pieces_.end(), hi, [](double x, const Piece& p) { return x <= p.lo; });
+  glm::dvec3 colour(0);
+  double transparency = 1;
+  auto cross = [&](const Piece& p) {
+    if (p.tau == 0) return;
+    const double share = (std::min(p.hi, hi) - std::max(p.lo, lo)) / span;
+    const double a = 1 - std::exp(-p.tau * share * length);
+    colour += transparency * a * p.rgb;
+    transparency *= 1 - a;
+  };
+  if (back >= front)
+    for (auto it = first; it != last; ++it) cross(*it);
+  else
+    for (auto it = last; it != first;) cross(*--it);
+  return {colour, 1 - transparency};
+}
+
+glm::dvec4 PreintegratedLut::at(double front, double back) const {
+  auto corner = [&](int f, int b) { return exact[size_t(f) * size + size_t(b)]; };
+  const double fc = std::clamp(front, 0.0, double(size - 1)), bc = std::clamp(back, 0.0, double(size - 1));
+  const int f0 = std::min(int(fc), size - 2), b0 = std::min(int(bc), size - 2);
+  const double tf = fc - f0, tb = bc - b0;
+  return glm::mix(glm::mix(corner(f0, b0), corner(f0, b0 + 1), tb), glm::mix(corner(f0 + 1, b0), corner(f0 + 1, b0 + 1), tb), tf);
+}
+
+PreintegratedLut buildPreintegratedLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp) {
+  PreintegratedLut lut;
+  lut.bits = dp.preint_bits;
+  lut.size = 1 << dp.preint_bits;
+  const size_t entries = size_t(lut.size) * size_t(lut.size);
+  lut.exact.resize(entries);
+  lut.rgba.resize(entries);
+  const SegmentIntegrator integrator(tf);
+  const int64_t cmax = num::unormMax(dp.color_bits), amax = num::unormMax(dp.alpha_bits);
+  const double imax = double(lut.size - 1);
+  // Rows of front indices on every core: the table is the same whatever the split.
+  const int threads = int(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+  std::vector<std::thread> team;
+  for (int k = 0; k < threads; ++k)
+    team.emplace_back([&, k] {
+      for (int f = k; f < lut.size; f += threads)
+        for (int b = 0; b < lut.size; ++b) {
+          const size_t i = size_t(f) * lut.size + size_t(b);
+          const glm::dvec4 e = integrator.integrate(f / imax, b / imax, 1.0);
+          lut.exact[i] = e;
+          for (int c = 0; c < 3; ++c) lut.rgba[i][c] = static_cast<uint16_t>(std::lround(e[c] * cmax));
+          lut.rgba[i][3] = static_cast<uint16_t>(std::lround(e[3] * amax));
+        }
+    });
+  for (auto& t : team) t.join();
+  return lut;
 }
 
 glm::dvec3 shadingCellNormal(int index, int normal_bits) {

@@ -54,6 +54,46 @@ LutLoss classificationLoss(const std::vector<TransferPoint>& tf, const num::Data
 // naming the key to change.
 std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& dp, const std::string& source);
 
+// Pre-integrated classification (Engel, Kraus and Ertl 2001): the colour and opacity of a ray
+// segment one slice long (the unit of the transfer function's opacity, docs/numerics.md) along
+// which the density runs linearly from `front` (nearer the eye) to `back`, for every pair of the
+// 2^preint_bits density indices. exact[front * size + back] is (premultiplied unlit r, g, b,
+// opacity) in 0..1, the integral of the extinction tau = -ln(1 - a) and the colour along the
+// segment with its self-attenuation; rgba rounds it to color_bits and alpha_bits. A segment of one
+// density is exactly that density's post-classification entry: opacity a, colour rgb a.
+struct PreintegratedLut {
+  int bits = 0;
+  int size = 0;                                 // 2^bits
+  std::vector<glm::dvec4> exact;                // [size * size]
+  std::vector<std::array<uint16_t, 4>> rgba;    // [size * size]
+  // The exact entry at continuous indices (0 .. size - 1), bilinear between entries: the
+  // double-precision model's lookup.
+  glm::dvec4 at(double front, double back) const;
+};
+// The segment integral, the one integrator of the LUT and of the reference's segments. The
+// density axis is cut into pieces at the transfer function's control points and at every
+// 1/kPieces, each with the extinction and colour at its midpoint; a segment from `front` to `back`
+// (normalised densities) crosses the pieces between them, each for the share of its `length`
+// (slices) that its density span takes, front to back.
+class SegmentIntegrator {
+ public:
+  static constexpr int kPieces = 1024;
+  explicit SegmentIntegrator(const std::vector<TransferPoint>& tf);
+  // (premultiplied unlit r, g, b, opacity) of the segment.
+  glm::dvec4 integrate(double front, double back, double length) const;
+
+ private:
+  struct Piece {
+    double lo, hi;      // density span
+    double tau;         // extinction per slice, -ln(1 - a)
+    glm::dvec3 rgb;
+  };
+  glm::dvec4 constant(double density, double length) const;
+  std::vector<TransferPoint> tf_;
+  std::vector<Piece> pieces_;  // in density order, covering 0..1
+};
+PreintegratedLut buildPreintegratedLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp);
+
 struct ShadingLut {
   std::vector<std::array<uint16_t, 2>> entries;  // [shadingLutSize]: diffuse, specular in color_bits
 };

@@ -42,6 +42,7 @@ Volume makeChecker(glm::ivec3 size, int cube, int bits);
 Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits);
 Volume makeImpulse(glm::ivec3 size, int bits);  // one full-density voxel at size/2
 Volume makeSphere(glm::ivec3 size, int bits);   // a solid sphere, soft edge, radius 0.4*min(size)
+Volume makeRamp(glm::ivec3 size, int bits);     // radial: 1 at the centre to 0 at half the smallest edge
 
 // Readers. Each returns the data quantised to `bits` (integer data scaled by its full range of
 // its stored type or, for NIfTI/float data, by the file's min..max). Throw ercube::Error naming
@@ -66,6 +67,6 @@ uint16_t quantise(double v, double lo, double hi, int bits);
 inline constexpr uint64_t kMaxVolumeVoxels = uint64_t{1} << 30;
 
 // Names accepted as VolumeSpec::generator, in the order error messages list them.
-inline constexpr const char* kVolumeGenerators[] = {"checker", "neuron", "impulse", "sphere"};
+inline constexpr const char* kVolumeGenerators[] = {"checker", "neuron", "impulse", "sphere", "ramp"};
 
 }  // namespace ercube

@@ -207,4 +207,20 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
   return v;
 }
 
+// The thin-shell case of docs/numerics.md: density 1 at the centre falling linearly to 0 at half
+// the smallest edge, so a transfer function opaque over a narrow density band draws a thin
+// spherical shell (0.004 of the range is 0.13 voxel on 64^3).
+Volume makeRamp(glm::ivec3 size, int bits) {
+  Volume v = blankVolume("ramp", size, bits);
+  const glm::dvec3 c = (glm::dvec3(size) - 1.0) / 2.0;
+  const double radius = 0.5 * std::min({size.x, size.y, size.z});
+  for (int z = 0; z < size.z; ++z)
+    for (int y = 0; y < size.y; ++y)
+      for (int x = 0; x < size.x; ++x) {
+        const glm::dvec3 q = glm::dvec3(x, y, z) - c;
+        v.voxels[v.index(x, y, z)] = quantise(std::max(0.0, 1.0 - std::sqrt(glm::dot(q, q)) / radius), 0.0, 1.0, bits);
+      }
+  return v;
+}
+
 }  // namespace ercube

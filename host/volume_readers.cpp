@@ -411,6 +411,7 @@ Volume loadVolume(const VolumeSpec& spec, int bits) {
     if (g == "neuron") return makeNeuron(spec.size, spec.seed, bits);
     if (g == "impulse") return makeImpulse(spec.size, bits);
     if (g == "sphere") return makeSphere(spec.size, bits);
+    if (g == "ramp") return makeRamp(spec.size, bits);
     std::string names;
     for (const char* n : kVolumeGenerators) names += (names.empty() ? "" : ", ") + std::string(n);
     throw Error(fmt::format("unknown volume generator '{}' (expected one of: {})", g, names));

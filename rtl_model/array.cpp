@@ -52,7 +52,7 @@ Array::~Array() = default;
 uint64_t Array::hostLoadWords() const {
   uint64_t words = 0;
   for (const auto& pe : pes_) words += pe->memory.words.size();
-  words += 4 * uint64_t(program_.classification.size()) + 2 * uint64_t(program_.shading.size());
+  words += 4 * uint64_t(program_.classification.size() + program_.preintegrated.size()) + 2 * uint64_t(program_.shading.size());
   words += 8;
   for (const LevelRegs& l : program_.levels) words += 4 + 17 * uint64_t(l.slices.size());
   return words;
@@ -266,7 +266,7 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
         break;
       case W::Buffer: case W::MemoryReadout: case W::DropRay: case W::DuplicateRay:
         pe->readout.on_write = [=, &result](FinalWord& w, sim::Cycle now) {
-          if (f.zero_rays_only && (w.value[0] | w.value[1] | w.value[2] | w.value[3]) != 0) return 1;
+          if (f.zero_rays_only && !isZeroRay(w.value)) return 1;
           if (!strikes(idx, now)) return 1;
           if (f.where == W::DropRay || f.where == W::DuplicateRay) {
             const bool drop = f.where == W::DropRay;
@@ -394,7 +394,7 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
   const LevelRegs& front = program_.levels.front();
   result.width = std::max(0, front.m_hi - front.m_lo + 1);
   result.height = std::max(0, front.n_hi - front.n_lo + 1);
-  result.baseplane.assign(size_t(result.width) * result.height, RayValue{0, 0, 0, 0});
+  result.baseplane.assign(size_t(result.width) * result.height, RayValue{});
   result.baseplane_pe.assign(result.baseplane.size(), -1);
   result.baseplane_reads.assign(result.baseplane.size(), 0);
   for (auto& pe : pes_)

@@ -10,6 +10,7 @@ namespace ercube::rtl {
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
+      byC_(num::unormMax(control.program().datapath.color_bits)),
       buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
       toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
       loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
@@ -18,6 +19,7 @@ Composite::Composite(sim::Module& parent, const std::string& name, const Control
   const int L = control.program().levelCount();
   firstLevel_ = currentLevel_ = control.program().backToFront() ? L - 1 : 0;
   levelEnd_.assign(L, 0);
+  if (control.program().datapath.preint_bits > 0) preintReads_ = &counter("preint_lut_reads");
 }
 
 void Composite::sendContribution(int phase, int level, int m, int n, const RayValue& value) {
@@ -43,12 +45,12 @@ void Composite::retire(int level, int m, int n, const RayValue& value) {
   if (phase < 0) {
     Outgoing& o = retiring_[retiringCount_++];
     o.final = true;
-    o.word = {false, m, n, value};
+    o.word = {false, m, n, colourOnly(value)};
     return;
   }
   // A zero ray hands nothing on: its parents' (children's) sums and first samples are the same
   // without it. Rays that never meet the volume are zero, and on a wide view there are many.
-  if ((value[0] | value[1] | value[2] | value[3]) == 0) return;
+  if (isZeroRay(value)) return;
   const Control::Phase ph = control_.phase(phase);
   const LevelRegs& target = control_.program().levels[ph.to];
   if (ph.split) {
@@ -63,7 +65,7 @@ void Composite::retire(int level, int m, int n, const RayValue& value) {
       if (a < -1 || a > 1 || b < -1 || b > 1 || !target.holds(pm, pn)) continue;
       const int w = num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1];
       RayValue weighted;
-      for (int k = 0; k < 4; ++k) weighted[k] = w * value[k];
+      for (int k = 0; k < num::kRayChannels; ++k) weighted[k] = w * value[k];
       sendContribution(phase, ph.to, pm, pn, weighted);
     }
 }
@@ -124,7 +126,7 @@ bool Composite::stepLevelEnd(int& blocked) {
   if (endingPos_ < endingKeys_.size()) {
     if (!ports_.canRead(now())) return false;
     ports_.read(now());
-    RayValue taken{0, 0, 0, 0};
+    RayValue taken{};
     const uint64_t key = endingKeys_[endingPos_++];
     const int m = rayKeyM(key), n = rayKeyN(key);
     buffer_.take(control_.compositeAddress(endingLevel_, m, n), uint8_t(endingLevel_), taken);  // absent: never deposited, zero
@@ -159,7 +161,7 @@ void Composite::finishLevel(int level) {
   const int next = control_.program().backToFront() ? level - 1 : level + 1;
   if (next < 0 || next >= L) {
     finished_ = true;
-    toReadout_.push({true, 0, 0, {0, 0, 0, 0}});
+    toReadout_.push({true, 0, 0, {}});
   }
   currentLevel_ = next;
   endingLevel_ = -1;
@@ -215,13 +217,38 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
   const Program& p = control_.program();
   const num::Datapath& dp = p.datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
+  if (!p.backToFront() && p.opaque_code > 0 && ray[3] >= p.opaque_code) return;  // terminated
+  int64_t a = s.rgba[3];
+  std::array<int64_t, 4> colour = s.colour;
+  if (dp.preint_bits > 0) a = classifySegment(s, ray, colour);
   if (p.backToFront()) {
-    const int64_t a = s.rgba[3];
-    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, s.colour[k] + num::scaleRound(ray[k], ma - a, byA_));
-  } else if (!(p.opaque_code > 0 && ray[3] >= p.opaque_code)) {
+    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, colour[k] + num::scaleRound(ray[k], ma - a, byA_));
+  } else {
     const int64_t transparency = mb - ray[3];
-    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(s.colour[k], transparency, byB_));
+    for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(colour[k], transparency, byB_));
   }
+  ray[num::kDensityChannel] = s.preint_index;
+}
+
+// Pre-integrated classification: the LUT entry of the segment from the ray's last sample to this
+// one (front nearer the eye), lit as colour x (ambient + diffuse) + specular x opacity and at
+// most the opacity, at buffer precision (docs/numerics.md). Returns the opacity.
+int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour) const {
+  const Program& p = control_.program();
+  const num::Datapath& dp = p.datapath;
+  const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits);
+  const int64_t last = ray[num::kDensityChannel];
+  const int64_t front = p.backToFront() ? s.preint_index : last, back = p.backToFront() ? last : s.preint_index;
+  const auto& e = p.preintegrated[size_t((front << dp.preint_bits) + back)];
+  preintReads_->add();
+  const int64_t a = e[3];
+  const int64_t aInC = num::scaleRound(a, mc, byA_), specular = num::scaleRound(s.shade[1], a, byA_);
+  for (int k = 0; k < 3; ++k) {
+    const int64_t lit = num::clampTo(num::scaleRound(e[k], s.shade[0], byC_) + specular, 0, aInC);
+    colour[k] = num::scaleRound(lit, mb, byC_);
+  }
+  colour[3] = num::scaleRound(a, mb, byA_);
+  return a;
 }
 
 void Composite::evaluate(sim::Cycle) {
@@ -256,7 +283,7 @@ void Composite::evaluate(sim::Cycle) {
     sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
     if (box && box->full()) { blocked = box->fullCause(); break; }
     if (!ports_.canRead(now())) break;
-    RayValue ray{0, 0, 0, 0};
+    RayValue ray{};
     if (!buffer_.take(control_.compositeAddress(s.level, s.m, s.n), uint8_t(s.level), ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
       blocked = hazardStall_;  // the ray's previous update is still on its way
       break;

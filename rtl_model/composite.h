@@ -75,11 +75,13 @@ class Composite : public sim::Module {
   bool stepLevelEnd(int& blocked);
   void finishLevel(int level);
   void composite(const SampleToken& s, RayValue& ray) const;
+  int64_t classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour) const;
 
   const Control& control_;
   int pe_;
   Params params_;
   num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
+  num::Divisor byC_;        // and by the colour maximum (pre-integrated lighting)
   DirectMappedMemory<RayValue> buffer_;
   Ports ports_;
   sim::Queue<Message> toLink_, toMerge_, loop_;
@@ -98,6 +100,7 @@ class Composite : public sim::Module {
   bool finished_ = false;
   std::vector<sim::Cycle> levelEnd_;
   int hazardStall_, barrierStall_, outStall_;
+  sim::Counter* preintReads_ = nullptr;  // pre-integrated LUT reads (only then)
   sim::Counter& composited_;
   sim::Counter& hops_;
 };

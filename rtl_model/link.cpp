@@ -27,8 +27,10 @@ MessageFormat messageFormat(const Program& p, int pes) {
   f.header_bits = kind + pe + level + ray;
   f.bits[size_t(MsgKind::Density)] = kind + pe + voxel + vb;
   f.bits[size_t(MsgKind::Record)] = kind + pe + voxel + vb + 3 * (vb + 1);  // central differences: one bit more
-  f.bits[size_t(MsgKind::RayState)] = kind + pe + level + ray + 4 * bb;
-  f.bits[size_t(MsgKind::Contribution)] = kind + pe + level + ray + 4 * (bb + 2);  // Bartlett taps up to 4
+  // With pre-integration a ray also carries its last sample's index (pb bits, 0 without).
+  const unsigned pb = unsigned(dp.preint_bits), pbWeighted = pb > 0 ? pb + 2 : 0;
+  f.bits[size_t(MsgKind::RayState)] = kind + pe + level + ray + 4 * bb + pb;
+  f.bits[size_t(MsgKind::Contribution)] = kind + pe + level + ray + 4 * (bb + 2) + pbWeighted;  // Bartlett taps up to 4
   f.bits[size_t(MsgKind::Token)] = kind + pe + level;  // source and phase; every PE is a destination
   return f;
 }
@@ -164,7 +166,7 @@ Message Link::neighbourMessage(MsgKind kind, int t, int u, int v, std::array<int
   m.t = t;
   m.a = u;
   m.b = v;
-  m.value = value;
+  for (size_t k = 0; k < value.size(); ++k) m.value[k] = value[k];
   return m;
 }
 

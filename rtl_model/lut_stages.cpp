@@ -23,6 +23,11 @@ void PipelineStage::evaluate(sim::Cycle) {
 }
 
 void Classify::apply(SampleToken& s) const {
+  const num::Datapath& dp = program_.datapath;
+  if (dp.preint_bits > 0) {  // the segment is classified where the ray is (Composite)
+    s.preint_index = num::preintIndex(s.density, dp.voxel_bits, dp.preint_bits);
+    return;
+  }
   const auto& e = program_.classification[size_t(s.density)];
   for (int k = 0; k < 4; ++k) s.rgba[k] = e[k];
 }
@@ -36,6 +41,10 @@ void Shade::apply(SampleToken& s) const {
   const num::Datapath& dp = program_.datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits);
   const auto& lut = program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
+  if (dp.preint_bits > 0) {  // lit in the compositing stage, once the segment's entry is known
+    s.shade = {lut[0], lut[1]};
+    return;
+  }
   const int64_t a = s.rgba[3];
   for (int k = 0; k < 3; ++k) {
     const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], byC_) + lut[1], 0, mc);

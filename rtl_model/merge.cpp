@@ -3,12 +3,13 @@
 #include <algorithm>
 
 #include "rtl_model/numerics.h"
+#include "rtl_model/storage.h"
 
 namespace ercube::rtl {
 
 Merge::Merge(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
-      accumulators_(*this, "accumulators", 10, params.entries, 2 * control.accumulatorSetsPerBank()), ports_(params.buffer_ports, params.buffer_ports),
+      accumulators_(*this, "accumulators", accumulatorEntryBytes(control.program().datapath), params.entries, 2 * control.accumulatorSetsPerBank()), ports_(params.buffer_ports, params.buffer_ports),
       toComposite_(*this, "to_composite", params.outbox_depth, 8), toLink_(*this, "to_link", params.outbox_depth, 8),
       toReadout_(*this, "to_readout", params.outbox_depth, 8), outStall_(stallCause("out_full")) {
   tokens_.assign(std::max(0, control.phaseCount()), 0);
@@ -36,7 +37,7 @@ bool Merge::accept(const Message& msg) {
   RayValue* acc = accumulators_.find(set, key);
   RayValue sum = msg.value;
   if (acc)
-    for (int k = 0; k < 4; ++k) sum[k] += (*acc)[k];
+    for (int k = 0; k < num::kRayChannels; ++k) sum[k] += (*acc)[k];
   if (on_accumulate) on_accumulate(sum, msg.level, msg.a, msg.b, t);
   accumulators_.put(set, key, sum);
   return true;
@@ -76,9 +77,9 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   const Control::Phase ph = control_.phase(phase);
   const int shift = ph.split ? (m & 1) + (n & 1) : num::kBartlettShift;
   RayValue v;
-  for (int k = 0; k < 4; ++k) v[k] = num::roundShift(sum[k], shift);
+  for (int k = 0; k < num::kRayChannels; ++k) v[k] = num::roundShift(sum[k], shift);
   const bool mergeDown = !control_.program().backToFront() && !ph.split;
-  const bool zero = (v[0] | v[1] | v[2] | v[3]) == 0;
+  const bool zero = isZeroRay(v);
   if (zero && !(mergeDown && ph.to == 0)) return;  // nothing to hand on (the readout takes every ray)
   if (!mergeDown) {
     Outgoing& o = outgoing_[outCount_++];
@@ -89,7 +90,7 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   if (ph.to == 0) {
     Outgoing& o = outgoing_[outCount_++];
     o.kind = Outgoing::ToReadout;
-    o.word = {false, m, n, v};
+    o.word = {false, m, n, colourOnly(v)};
     return;
   }
   // Merging down to the baseplane: straight on into the next phase's accumulators.
@@ -106,7 +107,7 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
       c.a = pm;
       c.b = pn;
       const int w = num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1];
-      for (int k = 0; k < 4; ++k) c.value[k] = w * v[k];
+      for (int k = 0; k < num::kRayChannels; ++k) c.value[k] = w * v[k];
       Outgoing& o = outgoing_[outCount_++];
       o.kind = c.dst == pe_ ? Outgoing::Local : Outgoing::ToLink;
       o.msg = c;
@@ -146,10 +147,10 @@ bool Merge::endPhase() {
   const bool mergeDown = !control_.program().backToFront() && !ph.split;
   if (!mergeDown) {
     if (toComposite_.full()) return false;
-    toComposite_.push({true, ph.to, 0, 0, {0, 0, 0, 0}});
+    toComposite_.push({true, ph.to, 0, 0, {}});
   } else if (ph.to == 0) {
     if (toReadout_.full()) return false;
-    toReadout_.push({true, 0, 0, {0, 0, 0, 0}});
+    toReadout_.push({true, 0, 0, {}});
   } else {
     if (control_.pes() > 1 && toLink_.full()) return false;
     Message token;
@@ -191,7 +192,7 @@ void Merge::evaluate(sim::Cycle) {
     }
     if (!ports_.canRead(now())) break;
     ports_.read(now());
-    RayValue sum{0, 0, 0, 0};
+    RayValue sum{};
     const uint64_t key = pending_[pendingPos_++];
     accumulators_.take(control_.accumulatorSet(finishing_, rayKeyM(key), rayKeyN(key)), key, sum);  // absent: zero
     finish(finishing_, key, sum);

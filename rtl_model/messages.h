@@ -6,6 +6,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "rtl_model/numerics.h"
+
 namespace ercube::rtl {
 
 // A voxel read from memory: its slice-coordinate position and density.
@@ -32,24 +34,43 @@ struct SampleToken {
   std::array<int64_t, 3> gradient{0, 0, 0};
   std::array<int64_t, 4> rgba{0, 0, 0, 0};    // after classification
   std::array<int64_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
+  // Pre-integrated classification: the density's LUT index (Classify) and the shading LUT's
+  // (diffuse, specular) factors (Shade); the compositing stage classifies the segment, since
+  // only the ray knows the index of its last sample.
+  int64_t preint_index = 0;
+  std::array<int64_t, 2> shade{0, 0};
 };
 
-// A ray's compositing state: premultiplied RGBA at buffer precision.
-using RayValue = std::array<int64_t, 4>;
+// A ray's compositing state: premultiplied RGBA at buffer precision, and the pre-integration
+// index of its last sample (num::kDensityChannel; 0 with post-classification).
+using RayValue = std::array<int64_t, num::kRayChannels>;
+
+// What the readout keeps of a finished ray: its colour and opacity (the baseplane has no use for
+// the last index).
+inline RayValue colourOnly(RayValue v) {
+  v[num::kDensityChannel] = 0;
+  return v;
+}
+
+inline bool isZeroRay(const RayValue& v) {
+  int64_t any = 0;
+  for (int64_t x : v) any |= x;
+  return any == 0;
+}
 
 // From the merge stage to the compositing buffer: a finished merged (or split) ray, or, as a
 // marker, "every ray of this level has been delivered".
 struct Deposit {
   bool marker = false;
   int level = 0, m = 0, n = 0;
-  RayValue value{0, 0, 0, 0};
+  RayValue value{};
 };
 
 // To the baseplane readout buffer: a finished front-level ray, or, as a marker, "no more".
 struct FinalWord {
   bool done = false;
   int m = 0, n = 0;
-  RayValue value{0, 0, 0, 0};
+  RayValue value{};
 };
 
 enum class MsgKind : uint8_t {
@@ -66,7 +87,7 @@ struct Message {
   int level = 0;             // RayState: level; Contribution, Token: phase
   int a = 0, b = 0;          // u, v (voxels) or m, n (rays)
   int t = 0;                 // Density, Record: processing slice
-  std::array<int64_t, 4> value{0, 0, 0, 0};  // density / record (d, g0, g1, g2) / RGBA
+  RayValue value{};  // density / record (d, g0, g1, g2) / ray state or contribution
 };
 
 // The size of each kind of link message in bits, at the widths the frame needs: a header (kind,

@@ -17,7 +17,17 @@ struct Datapath {
   int alpha_bits = 8;    // unorm opacity of a sample: 2^a - 1 means 1.0
   int buffer_bits = 16;  // unorm colour and opacity of a ray in the compositing buffer
   int normal_bits = 5;   // the shading LUT has 2^n x 2^n cells per cube-map face
+  // Classification: 0 is post-classification (one LUT entry per sample density); p > 0 is
+  // pre-integrated classification, a 2^p x 2^p LUT indexed by the densities at the front and back
+  // of each ray segment, each rescaled to p bits (preintIndex). A ray then carries its last
+  // sample's index as a fifth channel (docs/numerics.md, "Pre-integrated classification").
+  int preint_bits = 0;
 };
+
+// A ray's compositing state has this many channels: premultiplied R, G, B, A at buffer precision,
+// and the pre-integration index of its last sample (always 0 with post-classification).
+inline constexpr int kRayChannels = 5;
+inline constexpr int kDensityChannel = 4;
 
 // Ray positions in the slice plane: signed Q47.16 in an int64. The host computes each slice's
 // origin and ray step in this format; a ray's position is origin + index * step, exactly.
@@ -76,6 +86,12 @@ class Divisor {
 // scaleRound with a Divisor: the same rounding, for the hot loops (x * num + den / 2 < 2^63).
 constexpr int64_t scaleRound(int64_t x, int64_t num, const Divisor& den) {
   return den.divide(x * num + den.value() / 2);
+}
+
+// A density of `voxel_bits` rescaled to the pre-integrated LUT's index of `preint_bits`, rounded:
+// round(d (2^p - 1) / (2^v - 1)), so 0 and the maximum map to 0 and the maximum.
+constexpr int64_t preintIndex(int64_t density, int voxel_bits, int preint_bits) {
+  return preint_bits == voxel_bits ? density : scaleRound(density, unormMax(preint_bits), unormMax(voxel_bits));
 }
 
 constexpr int64_t clampTo(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : (x > hi ? hi : x); }

@@ -46,6 +46,9 @@ struct Program {
   num::Datapath datapath;
   std::vector<std::array<uint16_t, 4>> classification;  // [2^voxel_bits]
   std::vector<std::array<uint16_t, 2>> shading;         // [shadingLutSize(normal_bits)]
+  // Pre-integrated classification (datapath.preint_bits = p > 0): [front * 2^p + back], the
+  // premultiplied colour (color_bits) and opacity (alpha_bits) of a segment one slice long.
+  std::vector<std::array<uint16_t, 4>> preintegrated;
   int64_t opaque_code = 0;                              // front to back: early ray termination
 
   int levelCount() const { return static_cast<int>(levels.size()); }

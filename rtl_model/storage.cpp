@@ -38,7 +38,7 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
 
   // Two banks (a phase and the next) of the geometry Control chose from the anchors.
   const uint64_t banks = c.phaseCount() > 0 ? 2 : 1;
-  needs.push_back({"accumulators", banks * c.accumulatorSetsPerBank() * c.accumulatorWays(), c.accumulatorBusiestPe(), 10,
+  needs.push_back({"accumulators", banks * c.accumulatorSetsPerBank() * c.accumulatorWays(), c.accumulatorBusiestPe(), accumulatorEntryBytes(p.datapath),
                    std::to_string(banks) + " banks x " + std::to_string(c.accumulatorSetsPerBank()) + " sets x " +
                        std::to_string(c.accumulatorWays()) + " ways, hashed"});
 

@@ -27,9 +27,14 @@ struct StorageNeed {
 // accumulators: two banks (a phase and the next) of Control::accumulatorSetsPerBank() sets of
 // Control::accumulatorWays() ways: the fullest set of the rays of a phase anchored at a PE.
 // readout: the front-level rays that finish at the PE.
-// A compositing-buffer entry: four channels of buffer_bits (the level tag is not counted, as no
-// other memory's valid bits are).
-inline unsigned compositeEntryBytes(const num::Datapath& dp) { return unsigned(4 * dp.buffer_bits + 7) / 8; }
+// A compositing-buffer entry: four channels of buffer_bits, and with pre-integration the last
+// sample's index (the level tag is not counted, as no other memory's valid bits are).
+inline unsigned compositeEntryBytes(const num::Datapath& dp) { return unsigned(4 * dp.buffer_bits + dp.preint_bits + 7) / 8; }
+// An accumulator entry: four weighted sums (80 bits), and with pre-integration the index's sum
+// (four bits more than the index, as the sums' Bartlett weights total 16).
+inline unsigned accumulatorEntryBytes(const num::Datapath& dp) {
+  return 10 + (dp.preint_bits > 0 ? unsigned(dp.preint_bits + 4 + 7) / 8 : 0);
+}
 
 std::vector<StorageNeed> storageNeeds(const Control& control, unsigned sliceLead);
 

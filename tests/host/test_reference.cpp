@@ -76,11 +76,12 @@ double highFrequencyShare(const std::vector<float>& g, int n) {
 }
 
 TEST(Reference, BoxIsUnchanged) {
-  // The checksum of the box reference as host/reference.cpp rendered it before the filter key (this
-  // compiler and libm; a different toolchain may round the transfer or pow differently).
-  const auto def = ercube::renderScene(ercube::loadScene({}, fig6Small({"reference.supersample=4"})), true);
+  // The checksum of the box reference with point samples as host/reference.cpp rendered it before
+  // the filter and integration keys (this compiler and libm; a different toolchain may round the
+  // transfer or pow differently).
+  const auto def = ercube::renderScene(ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""})), true);
   const auto box = ercube::renderScene(
-      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\""})), true);
+      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""})), true);
   EXPECT_EQ(fnv(*def->reference), fnv(*box->reference));
   EXPECT_EQ(fnv(*box->reference), 0x2a623a32654b086dull) << std::hex << fnv(*box->reference);
 }
