@@ -38,19 +38,23 @@ struct PlannedFault {
   rtl::FaultSpec spec;
 };
 
-std::vector<const rtl::FaultSite*> campaignSites(const std::string& list) {
+std::vector<const rtl::FaultSite*> campaignSites(const std::string& list, const num::Datapath& dp) {
   std::vector<const rtl::FaultSite*> sites;
   if (list.empty()) {
-    // The per-kind sites; the general `link` and `buffer` choose their word, which a random
-    // campaign should not.
+    // The per-kind sites the frame has; the general `link` and `buffer` choose their word, which
+    // a random campaign should not.
     for (const rtl::FaultSite& s : rtl::faultSites())
-      if (std::string(s.name) != "link" && std::string(s.name) != "buffer") sites.push_back(&s);
+      if (std::string(s.name) != "link" && std::string(s.name) != "buffer" && rtl::faultFieldBits(s.where, dp) > 0)
+        sites.push_back(&s);
     return sites;
   }
   std::stringstream ss(list);
   for (std::string name; std::getline(ss, name, ',');) {
     const rtl::FaultSite* s = rtl::faultSiteNamed(name);
     if (!s) throw Error(fmt::format("--sites: unknown site '{}' (ercube sim --help lists them)", name), kExitUsage);
+    if (rtl::faultFieldBits(s->where, dp) == 0)
+      throw Error(fmt::format("--sites: this frame has no field for site '{}' (it needs render.classification = \"preintegrated\")", name),
+                  kExitUsage);
     sites.push_back(s);
   }
   if (sites.empty()) throw Error("--sites: expected at least one site", kExitUsage);
@@ -98,7 +102,7 @@ std::string csvField(const std::string& s) {
 
 int runFaults(const FaultsArgs& args) {
   const Scene scene = sceneFrom(args.scene, {});
-  const auto sites = campaignSites(args.sites);
+  const auto sites = campaignSites(args.sites, scene.datapath);
   checkOutputFolder(args.out);
   const fs::path dir = args.out / "faults";
   fs::create_directories(dir);

@@ -301,6 +301,10 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const FrameSetup& frame = g.frame;
 
   const rtl::Program program = arrayProgram(frame);
+  if (options.fault && rtl::faultFieldBits(options.fault->where, program.datapath) == 0)
+    throw Error(fmt::format("--inject-fault {}: this frame has no such field (it needs render.classification = \"preintegrated\")",
+                            rtl::faultSiteName(options.fault->where)),
+                kExitUsage);
   if (options.fault && options.fault->bit >= rtl::faultFieldBits(options.fault->where, program.datapath))
     throw Error(fmt::format("--inject-fault {}: BIT must be below the field's {} bits, got {}", rtl::faultSiteName(options.fault->where),
                             rtl::faultFieldBits(options.fault->where, program.datapath), options.fault->bit),

@@ -66,6 +66,7 @@ const std::vector<FaultSite>& faultSites() {
       {W::LinkVoxel, "link.voxel", "the density of a voxel sent to a neighbour for its gradient"},
       {W::LinkRecord, "link.record", "the density of a record sent to a neighbour for its interpolation"},
       {W::LinkRay, "link.ray", "the red channel of a ray state of any level on a link"},
+      {W::LinkIndex, "link.index", "the last sample's index in a ray state on a link (pre-integrated classification only)"},
       {W::LinkContribution, "link.contribution", "the red channel of a merge or split contribution on a link"},
       {W::LinkToken, "link.token", "the phase of a barrier token on a link"},
       {W::Queue, "queue", "the red channel of a ray state in Composite's outboxes (loop or link)"},
@@ -101,6 +102,7 @@ int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp) {
   switch (where) {
     case W::LinkVoxel: case W::LinkRecord: case W::MemoryRecords: return dp.voxel_bits;
     case W::LinkToken: return 8;  // the phase field of a token
+    case W::LinkIndex: return std::min(dp.preint_bits, dp.voxel_bits);  // 0: the frame has no such field
     default: return dp.buffer_bits;
   }
 }
@@ -169,7 +171,7 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
     const int idx = pe->index;
     switch (f.where) {
       case W::Link: case W::DropMessage: case W::MisrouteMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
-      case W::LinkContribution: case W::LinkToken:
+      case W::LinkIndex: case W::LinkContribution: case W::LinkToken:
         pe->link.on_send = [=, this, &result](Message& m, int at, sim::Cycle now) {
           // Front to back: a contribution of merge phase f.phase, or with f.phase < 0 a rear-level
           // ray state, whose ray merges into the baseplane.
@@ -182,7 +184,7 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
                                     ? m.kind == MsgKind::RayState && m.level == frontLevel
                                     : m.kind == (f.where == W::LinkVoxel ? MsgKind::Density
                                                  : f.where == W::LinkRecord ? MsgKind::Record
-                                                 : f.where == W::LinkRay ? MsgKind::RayState
+                                                 : f.where == W::LinkRay || f.where == W::LinkIndex ? MsgKind::RayState
                                                  : f.where == W::LinkContribution ? MsgKind::Contribution
                                                                                   : MsgKind::Token);
           if (!eligible || !strikes(at, now)) return true;
@@ -191,6 +193,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
             word << "the density of voxel (" << m.a << ", " << m.b << ") of slice " << m.t;
           else if (m.kind == MsgKind::Token)
             word << "the phase (" << m.level << ") of pe[" << m.src << "]'s token";
+          else if (f.where == W::LinkIndex)
+            word << "the last index of ray (" << m.a << ", " << m.b << ") of level " << m.level;
           else
             word << "the red channel of " << (m.kind == MsgKind::RayState ? "ray (" : "the contribution to ray (") << m.a << ", "
                  << m.b << ") of " << (m.kind == MsgKind::RayState ? "level " : "phase ") << m.level;
@@ -215,6 +219,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           if (m.kind == MsgKind::Token) {
             m.level ^= 1 << bit;
             result.fault_bit = bit;
+          } else if (f.where == W::LinkIndex) {
+            flip(m.value[num::kDensityChannel]);
           } else {
             flip(m.value[0]);
           }

@@ -32,7 +32,7 @@ struct FaultSpec {
   // must stop within bounded cycles, as a deadlock or a protocol error naming the stage).
   enum class Where {
     Link, Buffer,
-    LinkVoxel, LinkRecord, LinkRay, LinkContribution, LinkToken,
+    LinkVoxel, LinkRecord, LinkRay, LinkIndex, LinkContribution, LinkToken,
     Queue, MemoryRecords, MemoryComposite, MemoryAccumulators, MemoryReadout, Register,
     DropRay, DuplicateRay, DropMessage, MisrouteMessage
   } where = Where::Link;

@@ -41,6 +41,7 @@ TEST(FaultSites, EverySiteStrikesAndSaysWhatItHit) {
   const Scene scene = checkerScene();
   for (const rtl::FaultSite& site : rtl::faultSites()) {
     SCOPED_TRACE(site.name);
+    if (rtl::faultFieldBits(site.where, scene.datapath) == 0) continue;  // link.index: pre-integration only (test_preintegrated)
     const auto s = withFault(scene, {site.where, 0, -1});
     EXPECT_NE(s->fault_outcome, "did-not-strike");
     EXPECT_TRUE(s->fault_outcome == "detected" || s->fault_outcome == "masked" || s->fault_outcome == "hang") << s->fault_outcome;
@@ -56,6 +57,7 @@ TEST(FaultSites, EveryDataSiteReachesTheFrameAndATokenFaultIsAHang) {
   const Scene scene = checkerScene();
   for (const rtl::FaultSite& site : rtl::faultSites()) {
     SCOPED_TRACE(site.name);
+    if (rtl::faultFieldBits(site.where, scene.datapath) == 0) continue;  // link.index: pre-integration only (test_preintegrated)
     if (site.where == rtl::FaultSpec::Where::LinkToken) {
       const auto s = withFault(scene, {site.where, 0, -1});
       EXPECT_EQ(s->fault_outcome, "hang");
