@@ -2,8 +2,10 @@
 // The high-quality reference for measuring error: image-order rays through every pixel of the
 // final image (supersampled on a regular grid, box or Gaussian pixel filter), trilinear interpolation, exact transfer function
 // and Phong shading, a fine step along the major axis with opacity corrected for the step, all in
-// double precision. It shares only the scene's definitions (camera, transfer, light) with the
-// slice-order renderers.
+// double precision, with the density linear between samples and each step integrated exactly
+// (reference.integration = "segments", the default) or the transfer function at each sample
+// ("points"). It shares only the scene's definitions (camera, transfer, light) with the
+// slice-order renderers, and renderScene hands it the volume at kReferenceVoxelBits.
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
@@ -11,6 +13,10 @@
 #include "host/frame.h"
 
 namespace ercube {
+
+// The volume precision the reference renders from (the widest the readers and generators give):
+// the datapath's voxel_bits are part of the error it measures.
+inline constexpr int kReferenceVoxelBits = 16;
 
 struct ReferenceImage {
   OIIO::ImageBuf image;            // RGB, black background

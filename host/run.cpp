@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <string_view>
 
 #include <fmt/format.h>
@@ -240,11 +241,21 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   report["baseplane_size"] = {r->golden.baseplane.width, r->golden.baseplane.height};
   report["image_size"] = {scene.camera.image.x, scene.camera.image.y};
   if (reference) {
-    r->reference = renderReference(r->frame, scene.camera, scene.reference, scene.render.threads);
+    // The reference sees the volume at its source's precision (16 bits), not at the datapath's
+    // voxel_bits: rounding the voxels is an error of the datapath, and the reference measures it.
+    std::optional<Volume> fine;
+    FrameSetup truth = r->frame;
+    if (r->volume.bits < kReferenceVoxelBits) {
+      fine = loadVolume(scene.volume, kReferenceVoxelBits);
+      truth.volume = &*fine;
+    }
+    r->reference = renderReference(truth, scene.camera, scene.reference, scene.render.threads);
     report["error"] = imageErrorReport(r->image, *r->reference, r->frame.geometry.slices());
     report["reference"] = {{"seconds", r->reference->seconds}, {"samples", r->reference->samples},
                            {"supersample", scene.reference.supersample}, {"step", scene.reference.step},
-                           {"filter", scene.reference.filter == ReferenceFilter::Box ? "box" : "gaussian"}};
+                           {"filter", scene.reference.filter == ReferenceFilter::Box ? "box" : "gaussian"},
+                           {"integration", scene.reference.segments ? "segments" : "points"},
+                           {"voxel_bits", std::max(r->volume.bits, kReferenceVoxelBits)}};
   }
   return r;
 }

@@ -76,14 +76,18 @@ double highFrequencyShare(const std::vector<float>& g, int n) {
 }
 
 TEST(Reference, BoxIsUnchanged) {
-  // The checksum of the box reference with point samples as host/reference.cpp rendered it before
-  // the filter and integration keys (this compiler and libm; a different toolchain may round the
-  // transfer or pow differently).
-  const auto def = ercube::renderScene(ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""})), true);
-  const auto box = ercube::renderScene(
-      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""})), true);
-  EXPECT_EQ(fnv(*def->reference), fnv(*box->reference));
-  EXPECT_EQ(fnv(*box->reference), 0x2a623a32654b086dull) << std::hex << fnv(*box->reference);
+  // The checksum of the box reference with point samples on the 8-bit volume, as
+  // host/reference.cpp rendered it before the filter and integration keys and the 16-bit volume
+  // (this compiler and libm; a different toolchain may round the transfer or pow differently).
+  // renderReference is called on the frame itself, whose volume has the datapath's 8 bits.
+  const ercube::Scene scene = ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""}));
+  const auto r = ercube::renderScene(scene, false);
+  const auto def = ercube::renderReference(r->frame, scene.camera, scene.reference, 0);
+  const ercube::Scene boxScene =
+      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""}));
+  const auto box = ercube::renderReference(r->frame, boxScene.camera, boxScene.reference, 0);
+  EXPECT_EQ(fnv(def), fnv(box));
+  EXPECT_EQ(fnv(box), 0x2a623a32654b086dull) << std::hex << fnv(box);
 }
 
 TEST(Reference, GaussianHasLessEnergyNearNyquist) {
@@ -113,6 +117,22 @@ TEST(Reference, GaussianOddSupersampleAndScene) {
   }
   EXPECT_THROW(ercube::loadScene({}, {"reference.filter=\"lanczos\""}), std::exception);
   EXPECT_THROW(ercube::loadScene({}, {"reference.supersample=9"}), std::exception);
+}
+
+}  // namespace
+
+namespace {
+
+// The datapath's voxel_bits round the voxels the golden model and the array see; the reference
+// sees the volume at 16 bits whatever they are, so that their rounding is part of the error.
+TEST(Reference, SeesTheVolumeAtSixteenBitsWhateverTheDatapath) {
+  const auto at8 = ercube::renderScene(ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=8"})), true);
+  const auto at12 = ercube::renderScene(ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=12"})), true);
+  EXPECT_EQ(fnv(*at8->reference), fnv(*at12->reference));
+  EXPECT_EQ(at8->report["reference"]["voxel_bits"].get<int>(), 16);
+  EXPECT_NE(fnv(*at8->reference), 0u);
+  // ... while the golden model's images differ with the voxels it was given.
+  EXPECT_NE(at8->report["error"]["rmse"].get<double>(), at12->report["error"]["rmse"].get<double>());
 }
 
 }  // namespace
