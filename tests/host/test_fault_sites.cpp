@@ -97,7 +97,7 @@ TEST(FaultSites, TheBareBufferSiteIsDetectedOnEveryRegressionScene) {
     EXPECT_EQ(withFault(loadScene(file, {}), f)->fault_outcome, "detected");
     ++scenes;
   }
-  EXPECT_EQ(scenes, 9);
+  EXPECT_EQ(scenes, 12);
 }
 
 FaultsArgs campaign(const fs::path& out, int jobs) {
