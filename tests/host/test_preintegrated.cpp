@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "host/error.h"
+#include "host/golden.h"
 #include "host/run.h"
 #include "host/scene.h"
 #include "host/tables.h"
@@ -209,6 +210,39 @@ TEST(Preintegrated, BadKeysAreRefused) {
     loadScene("", {"render.classification=\"pre\""});
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("render.classification"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace ercube
+
+namespace ercube {
+namespace {
+
+// The double-precision model runs the same pre-integrated method with the exact table: the fixed
+// point stays close to it (the rounding of the table, the index and the ray's carried index).
+TEST(Preintegrated, TheFixedPointFollowsTheDoublePrecisionModel) {
+  for (const std::string method : {"er", "er-f2b", "over"}) {
+    SCOPED_TRACE(method);
+    const Scene scene = loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/ramp-preint-er-shell-p8.toml",
+                                  {"render.method=\"" + method + "\""});
+    const auto r = renderScene(scene, false);
+    const DoubleResult exact = renderDouble(r->frame, 1);
+    const auto& fixed = r->golden.baseplane;
+    ASSERT_EQ(exact.baseplane.rays.size(), fixed.rays.size());
+    const double B = double(num::unormMax(r->golden.bits));
+    double worst = 0, sum = 0, visible = 0;
+    for (size_t i = 0; i < fixed.rays.size(); ++i)
+      for (int k = 0; k < 4; ++k) {
+        const double d = std::abs(fixed.rays[i][size_t(k)] / B - exact.baseplane.rays[i][k]);
+        worst = std::max(worst, d);
+        sum += d;
+        visible += exact.baseplane.rays[i][k] > 0.01;
+      }
+    RecordProperty("max_abs_" + method, std::to_string(worst));
+    EXPECT_GT(visible, 100);  // the shell is there
+    EXPECT_LT(worst, 0.06);
+    EXPECT_LT(sum / double(4 * fixed.rays.size()), 0.005);
   }
 }
 
