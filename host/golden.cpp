@@ -256,14 +256,18 @@ struct FixedArith {
     const auto& rgba = f.classification.rgba[density];
     const int64_t a = rgba[3];
     if (a == 0) return false;
-    const auto& shade = shadeOf(slab, i00, fu, fv);
+    light(rgba, shadeOf(slab, i00, fu, fv), out);
+    return true;
+  }
+  // Lit, premultiplied at buffer precision (docs/numerics.md, section 6).
+  void light(const std::array<uint16_t, 4>& rgba, const std::array<uint16_t, 2>& shade, Sample& out) const {
+    const int64_t a = rgba[3];
     for (int k = 0; k < 3; ++k) {
       const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], byC) + shade[1], 0, mc);
-      out.c[k] = num::scaleRound(lit, a * mb, byCA);  // premultiplied, buffer precision
+      out.c[k] = num::scaleRound(lit, a * mb, byCA);
     }
     out.c[3] = num::scaleRound(a, mb, byA);
     out.alpha = a;
-    return true;
   }
   // The shading LUT entry (diffuse, specular) of the interpolated gradient.
   const std::array<uint16_t, 2>& shadeOf(const Slab& slab, int i00, int64_t fu, int64_t fv) const {
@@ -271,24 +275,15 @@ struct FixedArith {
     for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
     return f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
   }
-  // The segment between the ray's last sample and this one (front nearer the eye): its entry
-  // holds premultiplied colour and opacity; lit as colour x (ambient + diffuse) + specular x
-  // opacity, at most the opacity (docs/numerics.md).
+  // The segment between the ray's last sample and this one (front nearer the eye): its entry is
+  // lit and premultiplied as a sample's (docs/numerics.md, section 5.1).
   bool preintegratedSample(const Slab& slab, int i00, int64_t fu, int64_t fv, int64_t density, const Ray& ray, Sample& out) const {
     out.index = num::preintIndex(density, vbits, pbits);
     const int64_t last = ray[num::kDensityChannel];
     const int64_t front = frontToBack ? last : out.index, back = frontToBack ? out.index : last;
     const auto& e = f.preintegrated.rgba[size_t(front) * size_t(f.preintegrated.size) + size_t(back)];
-    const int64_t a = e[3];
-    if (a == 0) return false;
-    const auto& shade = shadeOf(slab, i00, fu, fv);
-    const int64_t aInC = num::scaleRound(a, mc, byA), specular = num::scaleRound(shade[1], a, byA);
-    for (int k = 0; k < 3; ++k) {
-      const int64_t lit = num::clampTo(num::scaleRound(e[k], shade[0], byC) + specular, 0, aInC);
-      out.c[k] = num::scaleRound(lit, mb, byC);
-    }
-    out.c[3] = num::scaleRound(a, mb, byA);
-    out.alpha = a;
+    if (e[3] == 0) return false;
+    light(e, shadeOf(slab, i00, fu, fv), out);
     return true;
   }
   // A transparent sample still moves the ray's last index on.

@@ -185,7 +185,10 @@ PreintegratedLut buildPreintegratedLut(const std::vector<TransferPoint>& tf, con
           const size_t i = size_t(f) * lut.size + size_t(b);
           const glm::dvec4 e = integrator.integrate(f / imax, b / imax, 1.0);
           lut.exact[i] = e;
-          for (int c = 0; c < 3; ++c) lut.rgba[i][c] = static_cast<uint16_t>(std::lround(e[c] * cmax));
+          // The colour is stored divided by the opacity, as post-classification's is: a faint
+          // segment's premultiplied colour would keep a code or two of colour precision.
+          for (int c = 0; c < 3; ++c)
+            lut.rgba[i][c] = e.a > 0 ? static_cast<uint16_t>(std::lround(std::min(1.0, e[c] / e.a) * cmax)) : 0;
           lut.rgba[i][3] = static_cast<uint16_t>(std::lround(e[3] * amax));
         }
     });

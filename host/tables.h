@@ -59,8 +59,10 @@ std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& d
 // which the density runs linearly from `front` (nearer the eye) to `back`, for every pair of the
 // 2^preint_bits density indices. exact[front * size + back] is (premultiplied unlit r, g, b,
 // opacity) in 0..1, the integral of the extinction tau = -ln(1 - a) and the colour along the
-// segment with its self-attenuation; rgba rounds it to color_bits and alpha_bits. A segment of one
-// density is exactly that density's post-classification entry: opacity a, colour rgb a.
+// segment with its self-attenuation; rgba holds the colour divided by the opacity (the segment's
+// mean colour, as the classification LUT's colour is not premultiplied either) in color_bits and
+// the opacity in alpha_bits. A segment of one density is exactly that density's
+// post-classification entry: opacity a, colour rgb a (rgba: rgb, a).
 struct PreintegratedLut {
   int bits = 0;
   int size = 0;                                 // 2^bits

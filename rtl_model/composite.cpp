@@ -11,6 +11,7 @@ Composite::Composite(sim::Module& parent, const std::string& name, const Control
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
       byC_(num::unormMax(control.program().datapath.color_bits)),
+      byCA_(num::unormMax(control.program().datapath.color_bits) * num::unormMax(control.program().datapath.alpha_bits)),
       buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
       toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
       loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
@@ -231,8 +232,8 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
 }
 
 // Pre-integrated classification: the LUT entry of the segment from the ray's last sample to this
-// one (front nearer the eye), lit as colour x (ambient + diffuse) + specular x opacity and at
-// most the opacity, at buffer precision (docs/numerics.md). Returns the opacity.
+// one (front nearer the eye), lit and premultiplied at buffer precision as Shade lights a sample
+// (docs/numerics.md, 5.1). Returns the opacity.
 int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour) const {
   const Program& p = control_.program();
   const num::Datapath& dp = p.datapath;
@@ -242,10 +243,9 @@ int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, st
   const auto& e = p.preintegrated[size_t((front << dp.preint_bits) + back)];
   preintReads_->add();
   const int64_t a = e[3];
-  const int64_t aInC = num::scaleRound(a, mc, byA_), specular = num::scaleRound(s.shade[1], a, byA_);
   for (int k = 0; k < 3; ++k) {
-    const int64_t lit = num::clampTo(num::scaleRound(e[k], s.shade[0], byC_) + specular, 0, aInC);
-    colour[k] = num::scaleRound(lit, mb, byC_);
+    const int64_t lit = num::clampTo(num::scaleRound(e[k], s.shade[0], byC_) + s.shade[1], 0, mc);
+    colour[k] = num::scaleRound(lit, a * mb, byCA_);
   }
   colour[3] = num::scaleRound(a, mb, byA_);
   return a;

@@ -81,7 +81,7 @@ class Composite : public sim::Module {
   int pe_;
   Params params_;
   num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
-  num::Divisor byC_;        // and by the colour maximum (pre-integrated lighting)
+  num::Divisor byC_, byCA_;  // and by the colour maximum and its product with alpha's (pre-integrated lighting)
   DirectMappedMemory<RayValue> buffer_;
   Ports ports_;
   sim::Queue<Message> toLink_, toMerge_, loop_;

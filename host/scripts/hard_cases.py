@@ -34,7 +34,7 @@ PROFILES["v12 a12 c12 b20"] = ["datapath.voxel_bits=12", "datapath.alpha_bits=12
                                "datapath.buffer_bits=20"]
 for p in [6, 8, 10]:
     PROFILES[f"preint {p}"] = ['render.classification="preintegrated"', f"datapath.preint_bits={p}"]
-PROFILES["preint 8, a12 c10"] = ['render.classification="preintegrated"', "datapath.alpha_bits=12", "datapath.color_bits=10"]
+PROFILES["preint 8 a12 c10"] = ['render.classification="preintegrated"', "datapath.alpha_bits=12", "datapath.color_bits=10"]
 
 
 def run(ercube, case, profile, out):

@@ -21,9 +21,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Opacities chosen so that no entry lands on a rounding tie (x.5 codes).
+// Knots chosen so that no entry of the 8-bit tables lands on a rounding tie (an x.5 code).
 const std::vector<TransferPoint> kRamps = {
-    {0.0, {0, 0, 0, 0}}, {0.2, {1, 0, 0, 0.0537}}, {0.5, {0, 1, 0, 0.6137}}, {0.7, {0, 0, 1, 1.0}}, {1.0, {1, 1, 1, 0.3137}}};
+    {0.0, {0, 0, 0, 0}}, {0.2037, {1, 0, 0, 0.0537}}, {0.5011, {0, 1, 0, 0.6137}}, {0.7019, {0, 0, 1, 1.0}}, {1.0, {1, 1, 1, 0.3137}}};
 
 // The segment integral by a plain Riemann sum of a million steps straight from the transfer
 // function: what SegmentIntegrator must agree with.
@@ -62,7 +62,7 @@ TEST(Preintegrated, ADensityOnItsOwnIsItsPostClassification) {
     const glm::dvec4 e = pre.exact[size_t(d) * 256 + size_t(d)];
     EXPECT_NEAR(e.a, std::min(tf.a, 1 - 1e-9), 1e-12) << d;
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(e[k], tf[k] * e.a, 1e-12) << d;
-    EXPECT_EQ(pre.rgba[size_t(d) * 256 + size_t(d)][3], post.rgba[size_t(d)][3]) << d;
+    EXPECT_EQ(pre.rgba[size_t(d) * 256 + size_t(d)], post.rgba[size_t(d)]) << d;  // colour and opacity
   }
 }
 
