@@ -63,7 +63,7 @@ shininess = 24.0
 voxel_bits = 8
 weight_bits = 8
 color_bits = 8
-alpha_bits = 8
+alpha_bits = 12
 buffer_bits = 16
 normal_bits = 5
 preint_bits = 8           # render.classification = "preintegrated": LUT index width (at most voxel_bits)

@@ -14,7 +14,7 @@ struct Datapath {
   int voxel_bits = 8;    // U<voxel_bits> density, 0 .. 2^v - 1
   int weight_bits = 8;   // U0.<weight_bits> interpolation weight, 1.0 = 2^w (never reached)
   int color_bits = 8;    // unorm colour of a sample: 2^c - 1 means 1.0
-  int alpha_bits = 8;    // unorm opacity of a sample: 2^a - 1 means 1.0
+  int alpha_bits = 12;   // unorm opacity of a sample: 2^a - 1 means 1.0 (12: docs/numerics.md, section 1)
   int buffer_bits = 16;  // unorm colour and opacity of a ray in the compositing buffer
   int normal_bits = 5;   // the shading LUT has 2^n x 2^n cells per cube-map face
   // Classification: 0 is post-classification (one LUT entry per sample density); p > 0 is

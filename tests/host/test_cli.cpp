@@ -518,9 +518,10 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
 // A transfer function too faint for the opacity width: render, sim and info warn on stderr with
 // one line, and the run still succeeds (exit 0) with the figures in the report.
 TEST_F(Cli, FaintFogWarnsButSucceeds) {
-  const std::string fog = kSmall + " -p 'transfer.points=[[0,1,1,1,0.0015],[1,1,1,1,0.0015]]'";
-  const std::string expected = "ercube: warning: <default>: datapath.alpha_bits = 8 rounds the opacity of 100.0 % of the "
-                               "visible density entries to zero: those samples vanish; datapath.alpha_bits = 9 keeps them\n";
+  // 0.0001 x 4095 = 0.41 rounds to zero at the default 12 bits; 0.0001 x 8191 = 0.82 does not.
+  const std::string fog = kSmall + " -p 'transfer.points=[[0,1,1,1,0.0001],[1,1,1,1,0.0001]]'";
+  const std::string expected = "ercube: warning: <default>: datapath.alpha_bits = 12 rounds the opacity of 100.0 % of the "
+                               "visible density entries to zero: those samples vanish; datapath.alpha_bits = 13 keeps them\n";
   for (const std::string cmd : {"info", "render", "sim --pes 2"}) {
     SCOPED_TRACE(cmd);
     const fs::path out = dir / ("out-" + cmd.substr(0, 4));

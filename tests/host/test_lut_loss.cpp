@@ -36,7 +36,8 @@ TEST(LutLoss, AgreesWithTheLutItDescribes) {
 }
 
 TEST(LutLoss, FaintFogWarnsWithTheKeyAndTheWidthThatKeepsIt) {
-  num::Datapath dp;  // alpha_bits 8
+  num::Datapath dp;
+  dp.alpha_bits = 8;  // the default before docs/numerics.md's hard-case sweep
   const LutLoss loss = classificationLoss(constantOpacity(0.0015), dp);
   EXPECT_DOUBLE_EQ(loss.lost_opacity_fraction, 1.0);
   EXPECT_EQ(loss.alpha_bits_needed, 9);  // 0.0015 x 511 = 0.77 rounds to 1

@@ -81,7 +81,7 @@ TEST(Preintegrated, TheFrontOfASegmentHidesItsBack) {
   EXPECT_NEAR(redFront.a, blueFront.a, 1e-9);  // opacity does not depend on the order
 }
 
-// The thin shell of docs/numerics.md ("Hard cases"), at half size for the suite's time.
+// The thin shell of docs/numerics.md ("Hard cases"): 64^3, a 64 x 64 image, under a second.
 Scene thinShell(const std::string& classification) {
   return loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/hard/thin-shell.toml",
                    {"render.classification=\"" + classification + "\"", "render.threads=2"});

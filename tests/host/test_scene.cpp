@@ -71,7 +71,7 @@ TEST(Scene, DefaultsLoad) {
   EXPECT_EQ(s.datapath.voxel_bits, 8);
   EXPECT_EQ(s.datapath.weight_bits, 8);
   EXPECT_EQ(s.datapath.color_bits, 8);
-  EXPECT_EQ(s.datapath.alpha_bits, 8);
+  EXPECT_EQ(s.datapath.alpha_bits, 12);
   EXPECT_EQ(s.datapath.buffer_bits, 16);
   EXPECT_EQ(s.datapath.normal_bits, 5);
   EXPECT_EQ(s.reference.supersample, 2);
@@ -90,7 +90,7 @@ TEST(Scene, Overrides) {
   EXPECT_EQ(s.camera.eye, glm::dvec3(1, 2, -3));
   EXPECT_EQ(s.render.method, Method::Under);  // later overrides win
   EXPECT_EQ(s.datapath.color_bits, 6);
-  EXPECT_EQ(s.datapath.alpha_bits, 8);        // siblings untouched
+  EXPECT_EQ(s.datapath.alpha_bits, 12);        // siblings untouched
   EXPECT_EQ(s.volume.size, glm::ivec3(16, 24, 32));
   EXPECT_DOUBLE_EQ(s.camera.fov_deg, 45);
   EXPECT_EQ(s.light.direction, glm::dvec3(0, 0, -1));
