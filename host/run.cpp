@@ -135,7 +135,9 @@ FrameComparison compareBaseplanes(const rtl::ArrayResult& run, const FixedBasepl
       }
       const auto& a = run.baseplane[i];
       const auto& b = golden.at(x, y);
-      if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3]) continue;
+      bool same = true;
+      for (size_t k = 0; k < 4; ++k) same = same && int64_t(a[k]) == int64_t(b[k]);
+      if (same) continue;
       note(fmt::format("first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
                        "golden ({}, {}, {}, {}); read from pe[{}]",
                        x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]));

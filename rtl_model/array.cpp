@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <sstream>
+#include <type_traits>
 #include <stdexcept>
 
 #include "rtl_model/skew.h"
@@ -158,8 +159,9 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
     result.fault_pe = pe;
     return true;
   };
-  auto flip = [bit, &result](int64_t& field) {
-    field ^= int64_t{1} << bit;
+  auto flip = [bit, &result](auto& field) {  // an int32 (ray words, records) or int64 (samples) field
+    using Field = std::remove_reference_t<decltype(field)>;
+    field = Field(field ^ (Field{1} << bit));
     result.fault_bit = bit;
   };
   auto describe = [&result, site, bit](const std::string& word, sim::Cycle now) {

@@ -4,6 +4,7 @@
 // (computed from the frame's widths, link.h), and a link moves it in words of link_word_bits.
 #include <array>
 #include <cstddef>
+#include <climits>
 #include <cstdint>
 
 #include "rtl_model/numerics.h"
@@ -42,8 +43,13 @@ struct SampleToken {
 };
 
 // A ray's compositing state: premultiplied RGBA at buffer precision, and the pre-integration
-// index of its last sample (num::kDensityChannel; 0 with post-classification).
-using RayValue = std::array<int64_t, num::kRayChannels>;
+// index of its last sample (num::kDensityChannel; 0 with post-classification). 32 bits a channel
+// hold every value a ray, a contribution or an accumulator takes (at most 16 x (2^24 - 1)), and
+// keep the words the stages copy small: with 64-bit channels the fifth one cost a single-thread
+// run about 20 % (docs/performance.md).
+using RayValue = std::array<int32_t, num::kRayChannels>;
+// The widest buffer (24 bits, the scene's limit) times the Bartlett weights' total.
+static_assert(16 * ((int64_t{1} << 24) - 1) <= INT32_MAX, "RayValue channels must hold a merge's sum");
 
 // What the readout keeps of a finished ray: its colour and opacity (the baseplane has no use for
 // the last index).
