@@ -382,7 +382,7 @@ void validate(Scene& s) {
   if (s.datapath.buffer_bits < s.datapath.color_bits || s.datapath.buffer_bits < s.datapath.alpha_bits)
     fail(s.source, "datapath.buffer_bits", "expected at least color_bits and alpha_bits");
   // 0 means post-classification everywhere downstream; the frame caps it at the volume's width.
-  const int preintBits = r.integer("datapath.preint_bits", 2, 10);  // 10: a 1 M-entry LUT, built in seconds
+  const int preintBits = r.integer("datapath.preint_bits", 2, 10);  // 10: a 1 M-entry LUT, built in about 10 s
   s.datapath.preint_bits = s.render.classification == Classification::Preintegrated ? preintBits : 0;
   // [reference]
   s.reference.supersample = r.integer("reference.supersample", 1, 8);
