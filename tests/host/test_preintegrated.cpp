@@ -101,11 +101,10 @@ TEST(Preintegrated, TheThinShellIsDrawnWhereSamplesMissIt) {
 TEST(Preintegrated, TheReferenceConvergesOnTheThinShell) {
   // Segments converge as the step shrinks; point samples at the default step do not.
   auto withStep = [](const char* integration, double step) {
-    Scene s = thinShell("post");
-    s = loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/hard/thin-shell.toml",
-                  {std::string("reference.integration=\"") + integration + "\"", fmt::format("reference.step={}", step),
-                   "reference.supersample=1", "render.threads=2"});
-    return renderScene(s, true);
+    return renderScene(loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/hard/thin-shell.toml",
+                                 {std::string("reference.integration=\"") + integration + "\"",
+                                  fmt::format("reference.step={}", step), "reference.supersample=1", "render.threads=2"}),
+                       true);
   };
   auto grey = [](const ReferenceImage& r) {
     std::vector<float> v(size_t(r.image.spec().width) * r.image.spec().height * 3);
