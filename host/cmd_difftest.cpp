@@ -32,6 +32,7 @@ constexpr int kShrinkAtMost = 3;
 struct Tally {
   std::map<std::string, int> by_method, by_side, by_pes;
   int close_eyes = 0, far_eyes = 0, wide_fov = 0, custom_widths = 0, custom_arch = 0, early_termination = 0;
+  int inside_eyes = 0, image_levels = 0;
   int64_t samples = 0;
   uint64_t cycles = 0;
 
@@ -39,8 +40,10 @@ struct Tally {
     ++by_method[c.method];
     ++by_side[fmt::format("{}{}", c.positive ? '+' : '-', "xyz"[c.axis])];
     ++by_pes[c.pes == 1 ? "1" : c.pes <= 4 ? "2-4" : c.pes <= 16 ? "5-16" : "17-64"];
-    close_eyes += c.ez < 1;
-    far_eyes += c.ez > 4 * c.size[c.axis];
+    close_eyes += !c.inside && c.ez < 1;
+    far_eyes += !c.inside && c.ez > 4 * c.size[c.axis];
+    inside_eyes += c.inside;
+    image_levels += v.image_level;
     wide_fov += c.fov_deg >= 120;
     custom_widths += c.weight_bits != 0;
     custom_arch += c.link_width != 0;
@@ -53,7 +56,7 @@ struct Tally {
     return {{"by_method", by_method}, {"by_side", by_side}, {"by_pes", by_pes}, {"eye_closer_than_1_voxel", close_eyes},
             {"eye_farther_than_4N", far_eyes}, {"fov_at_least_120", wide_fov}, {"random_widths", custom_widths},
             {"random_arch", custom_arch}, {"early_termination", early_termination}, {"samples", samples},
-            {"cycles", cycles}};
+            {"eye_inside", inside_eyes}, {"image_density_front_level", image_levels}, {"cycles", cycles}};
   }
 };
 

@@ -62,12 +62,15 @@ int runInfo(const InfoArgs& args) {
     size = v.size;
     voxelBits = v.bits;
   }
-  const Geometry g = computeGeometry(scene.camera, size, scene.source);
-  nlohmann::json j = geometryReport(g, scene.render.method, scene.render.base_rate);
+  const Geometry g = computeGeometry(scene.camera, size, scene.source, scene.render.method);
+  const RayPlan plan = planRays(g, scene.camera, scene.render.method, scene.render.base_rate);
+  nlohmann::json j = geometryReport(g, plan);
   j["predicted_samples_by_method"] = predictionsByMethod(g, scene.render.base_rate);
   nlohmann::json planned;
-  for (Method m : {Method::Under, Method::Over, Method::Er})
-    planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
+  // The paper's three methods for comparison (not when the eye is inside: they cannot render it).
+  std::vector<Method> compared;
+  if (!g.eye_inside) compared = {Method::Under, Method::Over, Method::Er};
+  for (Method m : compared) planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
   j["planned_samples_by_method"] = planned;
   // Precision the classification LUT loses (the volume's width when a file was read).
   num::Datapath dp = scene.datapath;
@@ -77,8 +80,7 @@ int runInfo(const InfoArgs& args) {
   const std::vector<std::string> warnings = lutWarnings(loss, dp, scene.source);
   // What the array's memories need for this frame (rtl_model/storage.h), without rendering.
   const Method method = scene.render.method;
-  const bool arrayMethod = method == Method::Under || method == Method::Over || method == Method::Er ||
-                           method == Method::ErFrontToBack;
+  const bool arrayMethod = method != Method::Novins && method != Method::ErBox && method != Method::OverBartlett;
   std::vector<rtl::StorageNeed> needs;
   const rtl::ArchParams arch = archParams(scene);
   if (arrayMethod) {
@@ -87,7 +89,7 @@ int runInfo(const InfoArgs& args) {
     FrameSetup f;
     f.volume = &shape;
     f.geometry = g;
-    f.plan = planRays(g, scene.camera, method, scene.render.base_rate);
+    f.plan = plan;
     f.datapath = scene.datapath;
     const rtl::Program program = arrayProgram(f);
     needs = rtl::storageNeeds(rtl::Control(program, arch.pes), arch.slice_lead);
@@ -107,9 +109,13 @@ int runInfo(const InfoArgs& args) {
             << fmt::format("e_z          {}\n", g.e_z) << fmt::format("regions      {}:", g.regions.size());
   for (const Region& r : g.regions) std::cout << fmt::format(" [{}, {}]", r.first_slice, r.last_slice);
   std::cout << "\nsamples      predicted (Eqs. 10-12)   planned\n";
-  for (Method m : {Method::Under, Method::Over, Method::Er})
+  for (Method m : compared)
     std::cout << fmt::format("  {:<6}     {:>20.0f}   {:>10}\n", methodName(m),
                              j["predicted_samples_by_method"][methodName(m)].get<double>(), planned[methodName(m)].get<int64_t>());
+  if (followsImage(method))
+    std::cout << fmt::format("  {:<12} {:>14.0f}   {:>10}   (regions from depth {:.4g}{})\n", methodName(method),
+                             j["predicted_samples_total"].get<double>(), plan.samples(), plan.region_start,
+                             plan.image_level ? ", rays at the image's density in front" : ": the paper's ER");
   if (arrayMethod) {
     std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
                              methodName(method), arch.pes);

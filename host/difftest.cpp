@@ -49,6 +49,7 @@ glm::dvec3 extent(const DiffCase& c) { return glm::dvec3(c.size - 1); }
 
 glm::dvec3 eyeOf(const DiffCase& c) {
   const glm::dvec3 ext = extent(c);
+  if (c.inside) return ext * c.inside_at;
   const int a = c.axis, b = (a + 1) % 3, d = (a + 2) % 3;
   glm::dvec3 eye;
   eye[a] = c.positive ? ext[a] + c.ez : -c.ez;
@@ -57,7 +58,10 @@ glm::dvec3 eyeOf(const DiffCase& c) {
   return eye;
 }
 
-glm::dvec3 lookAtOf(const DiffCase& c) { return extent(c) * (0.5 + c.look_jitter); }
+glm::dvec3 lookAtOf(const DiffCase& c) {
+  if (c.inside) return eyeOf(c) + c.inside_view;
+  return extent(c) * (0.5 + c.look_jitter);
+}
 
 glm::dvec3 unitVector(Draw& d) {
   for (;;) {
@@ -140,6 +144,24 @@ DiffCase randomCase(uint64_t seed) {
   }
   // Drawn last, so that every earlier draw of a seed stays what it was.
   if (d.chance(0.25)) c.preint_bits = d.integer(2, 8);
+  // A third of the ER cases at the image's resolution, and a third of those from inside the
+  // volume, looking within about 25 degrees of an axis with a field of view that keeps every
+  // pixel's ray going forward along it (slice order needs that).
+  if ((c.method == "er" || c.method == "er-f2b") && d.chance(1.0 / 3)) {
+    c.method = c.method == "er" ? "er-image" : "er-image-f2b";
+    if (d.chance(1.0 / 3)) {
+      c.inside = true;
+      c.inside_at = {d.real(0.1, 0.9), d.real(0.1, 0.9), d.real(0.1, 0.9)};
+      glm::dvec3 view{d.real(-0.3, 0.3), d.real(-0.3, 0.3), d.real(-0.3, 0.3)};
+      // Toward the farther face, so that at least half the extent (1.5 voxels) lies past the eye.
+      c.positive = c.inside_at[c.axis] <= 0.5;
+      view[c.axis] = c.positive ? 1 : -1;
+      c.inside_view = view;
+      c.fov_deg = d.real(10, 60);
+      const glm::dvec3 forward = glm::normalize(view);
+      while (glm::length(glm::cross(glm::normalize(c.up), forward)) < 0.3) c.up = unitVector(d);
+    }
+  }
   return c;
 }
 
@@ -200,6 +222,7 @@ DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& faul
     const auto s = simulateScene(scene, options);
     v.samples = s->report["samples"].get<int64_t>();
     v.cycles = s->run.cycles;
+    v.image_level = s->report.value("image_level", false);
     if (!s->bit_exact) {
       v.kind = DiffVerdict::Kind::Mismatch;
       v.detail = fmt::format("{} ({} rays differ)", s->first_difference, s->differing_rays);
@@ -264,6 +287,7 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
   for (glm::dvec3 up : {glm::dvec3(0, 1, 0), glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0)})
     if (c.up != up) with([&](DiffCase& s) { s.up = up; });
   if (c.fov_deg != 90) with([](DiffCase& s) { s.fov_deg = 90; });
+  if (c.inside) with([](DiffCase& s) { s.inside_view = glm::dvec3(0); s.inside_view[s.axis] = s.positive ? 1 : -1; });
   if (c.ez != std::round(c.ez) && c.ez > 1) with([](DiffCase& s) { s.ez = std::round(s.ez); });
   if (c.generator != "impulse") with([](DiffCase& s) { s.generator = "impulse"; });
   if (c.generator == "checker" && c.cube > 1) with([](DiffCase& s) { s.cube = 1; });
@@ -291,9 +315,13 @@ DiffCase shrinkCase(const DiffCase& failing, const std::function<bool(const Diff
 
 std::string describeCase(const DiffCase& c) {
   static const char* axes = "xyz";
-  std::string s = fmt::format("seed {}: {}x{}x{} {}, {} on {} PE{}, eye {} voxel outside {}{}, fov {}, image {}x{}",
-                              c.seed, c.size.x, c.size.y, c.size.z, c.generator, c.method, c.pes, c.pes == 1 ? "" : "s",
-                              c.ez, c.positive ? '+' : '-', axes[c.axis], c.fov_deg, c.image.x, c.image.y);
+  const std::string eye =
+      c.inside ? fmt::format("eye inside at ({:.3g}, {:.3g}, {:.3g}) looking ({:.2g}, {:.2g}, {:.2g})", c.inside_at.x,
+                             c.inside_at.y, c.inside_at.z, c.inside_view.x, c.inside_view.y, c.inside_view.z)
+               : fmt::format("eye {} voxel outside {}{}", c.ez, c.positive ? '+' : '-', axes[c.axis]);
+  std::string s = fmt::format("seed {}: {}x{}x{} {}, {} on {} PE{}, {}, fov {}, image {}x{}", c.seed, c.size.x, c.size.y,
+                              c.size.z, c.generator, c.method, c.pes, c.pes == 1 ? "" : "s", eye, c.fov_deg, c.image.x,
+                              c.image.y);
   if (c.early_termination != 0) s += fmt::format(", early termination {}", c.early_termination);
   if (c.base_rate != 1) s += fmt::format(", base rate {}", c.base_rate);
   if (c.preint_bits) s += fmt::format(", pre-integrated ({} bits)", c.preint_bits);

@@ -33,10 +33,15 @@ struct DiffCase {
   glm::dvec2 across{0.5, 0.5};
   glm::dvec3 look_jitter{0, 0, 0};
   glm::dvec3 up{0, 1, 0};
+  // er-image only: the eye inside the volume at `inside_at` (fractions of the extent), looking
+  // along `inside_view`; axis, positive, ez, across and look_jitter are then unused.
+  bool inside = false;
+  glm::dvec3 inside_at{0.5, 0.5, 0.5};
+  glm::dvec3 inside_view{0, 0, 1};
   double fov_deg = 90;
   glm::ivec2 image{16, 16};
   // [render]
-  std::string method = "er";          // under | over | er | er-f2b
+  std::string method = "er";          // under | over | er | er-f2b | er-image | er-image-f2b
   double early_termination = 0;
   double base_rate = 1;
   // [transfer]: empty keeps the default
@@ -70,6 +75,7 @@ struct DiffVerdict {
   std::string detail;  // first difference, the failure's message, or why the scene is invalid
   int64_t samples = 0;
   uint64_t cycles = 0;
+  bool image_level = false;  // er-image whose front level ran at the image's density
   bool failed() const { return kind == Kind::Mismatch || kind == Kind::Failure; }
 };
 

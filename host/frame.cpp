@@ -24,14 +24,14 @@ void checkLevels(const Scene& scene, const RayPlan& plan) {
 }  // namespace
 
 void checkFrame(const Scene& scene, glm::ivec3 size, Method method) {
-  const Geometry g = computeGeometry(scene.camera, size, scene.source);
+  const Geometry g = computeGeometry(scene.camera, size, scene.source, method);
   checkLevels(scene, planRays(g, scene.camera, method, scene.render.base_rate));
 }
 
 FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method) {
   FrameSetup f;
   f.volume = &volume;
-  f.geometry = computeGeometry(scene.camera, volume.size, scene.source);
+  f.geometry = computeGeometry(scene.camera, volume.size, scene.source, method);
   f.plan = planRays(f.geometry, scene.camera, method, scene.render.base_rate);
   checkLevels(scene, f.plan);
   f.datapath = scene.datapath;
@@ -42,7 +42,7 @@ FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method)
   f.phong = phongModel(scene, f.geometry);
   f.shading = buildShadingLut(f.phong, f.datapath);
   f.transfer = scene.transfer;
-  f.early_termination = method == Method::ErFrontToBack ? scene.render.early_termination : 0;
+  f.early_termination = isFrontToBack(method) ? scene.render.early_termination : 0;
   return f;
 }
 

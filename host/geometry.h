@@ -11,6 +11,13 @@
 // so at depth D neighbouring rays are 1/rate voxels apart. ER has one level per exponential
 // region (D = e_z 2^(i+1), the region's rear); undersampling one level with D = e_z (the front
 // face), oversampling one with D = e_z + N - 1 (the rear slice).
+//
+// ER at the image's resolution (er-image, er-image-f2b) finds the depth d* = 1 / (t rate) where
+// a pixel's footprint, t d on the slice plane at depth d, reaches 1/rate voxel. In front of it
+// one level with D = d* has rays t d apart (at least one per pixel: t is the smallest footprint
+// over the image); behind it the paper's regions begin, [d* 2^(i-1), d* 2^i) with D = d* 2^i, so
+// that level 0's rays are the Bartlett merges of level 1's as between any two regions (§2.3).
+// Where ER's own front rays are already at least one per pixel (d* <= 2 e_z), it is ER.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -46,19 +53,32 @@ struct Geometry {
   SliceFrame frame;
   glm::ivec3 volume_size{0};  // x, y, z
   int major_axis = 2;        // 0 = x, 1 = y, 2 = z
-  double e_z = 0;            // eye to front face along the major axis, voxels
+  double e_z = 0;            // eye to front face along the major axis, voxels (negative: inside)
   glm::dvec3 eye_slice{0};   // the eye in slice coordinates (eye_slice.z = -e_z)
-  std::vector<Region> regions;  // front to back, enclosing the whole volume
+  double near = 1;           // camera.near: slices at depth e_z + s < near are clipped
+  bool eye_inside = false;   // e_z < 0.25: only the image-following methods get here
+  std::vector<Region> regions;  // ER's regions (§2.2), front to back, enclosing the whole volume
   int slices() const { return frame.dims.z; }
+  // The depth the first regions and the baseplane are measured from: the front face, or the
+  // near plane when the eye is inside.
+  double frontDepth() const { return eye_inside ? near : e_z; }
+  bool clipped(int s) const { return e_z + s < near; }
 };
 
 // Region boundaries for an eye e_z in front of a volume `slices` deep: as many regions as needed
 // to enclose slice slices-1, each e_z 2^i slices thick (§2.2).
 std::vector<Region> regionBoundaries(double e_z, int slices);
+// The same with regions starting at depth `start` (>= e_z) instead of e_z: region i holds depths
+// [start 2^i, start 2^(i+1)); region 0 also takes every slice in front of `start`.
+std::vector<Region> regionBoundaries(double e_z, int slices, double start);
 
 // Chooses the major axis (the axis most parallel to the view direction among those the eye is
-// outside of), the flip and e_z. Throws Error when the eye is inside the volume.
-Geometry computeGeometry(const Camera& camera, glm::ivec3 volume_size, const std::string& source);
+// outside of), the flip and e_z. An eye inside the volume (or nearer to it than 0.25 voxel along
+// every axis it looks along) is refused, unless the method follows the image (followsImage): then
+// the major axis is the view's largest component and e_z is negative or small, and the slices
+// nearer to the eye than camera.near are clipped.
+Geometry computeGeometry(const Camera& camera, glm::ivec3 volume_size, const std::string& source,
+                         Method method = Method::Er);
 
 // One slice's work for one level: the lattice origin and step in Q47.16, and the window of ray
 // indices whose sample lies inside the slice (and inside the camera frustum).
@@ -86,19 +106,35 @@ struct RayPlan {
   Method method = Method::Er;
   double rate = 1;
   std::vector<Level> levels;
+  // er-image: the depth d* / 2 where its regions start (e_z, or near with the eye inside, when
+  // it is ER), and whether levels[0] is at the image's density (rays t d apart, d* > 2 e_z).
+  double region_start = 0;
+  bool image_level = false;
+  // over-bartlett: levels = {ER's front lattice, no samples; ER's rear lattice, every slice}, and
+  // the one filter between them is a Bartlett filter of width 2^wide_k (wide_k = ER's merges).
+  int wide_k = 0;
   int64_t samples() const;
   std::vector<int64_t> samplesPerSlice(int slices) const;  // front to back
-  // Baseplane lattice at the front face (s = 0): position of ray (m_lo, n_lo) and spacing.
+  // Baseplane lattice at depth baseplaneDepth (the front face s = 0, or the near plane when the
+  // eye is inside): position of ray (m_lo, n_lo) and spacing.
   glm::dvec2 baseplaneOrigin{0};
   double baseplaneSpacing = 1;
+  double baseplaneDepth = 1;
 };
 
 RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double rate);
 
 // Predicted sample totals from Eqs. 10 (over), 11 (under) and 12 (ER, per slice in region i:
 // (N * e_z 2^(i+1) / (e_z + s))^2), summed over the slices s = 0 .. N-1 that exist.
-double predictedSamples(Method method, double e_z, int n, double rate = 1);
-std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, double rate = 1);
+// er-image: regions start at depth region_start (0: e_z, as ER), with level 0's rays
+// region_start / (2 e_z) times denser than ER's in front of it.
+// Slices nearer than `near` to the eye are clipped (0 in the vector).
+double predictedSamples(Method method, double e_z, int n, double rate = 1, double region_start = 0, double near = 0);
+std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, double rate = 1, double region_start = 0,
+                                             double near = 0);
+// The smallest distance between neighbouring pixels' rays on the slice plane one voxel in front
+// of the eye (t above): a pixel's footprint at depth d is at least t d.
+double pixelFootprintSlope(const Geometry& g, const Camera& camera);
 
 // The homography taking final-image pixel coordinates (x, y, 1) (pixel centres at +0.5) to
 // baseplane pixel coordinates (index relative to ray (m_lo, n_lo), times w).

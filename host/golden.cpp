@@ -178,6 +178,33 @@ RayBuffer<Ray> weightedMerge(const RayBuffer<Ray>& child, const Level& parent, c
   return out;
 }
 
+// §3.1's comparator: one Bartlett filter of width W = 2^k, decimated by W: parent (m, n) = sum of
+// w(a) w(b) child(W m + a, W n + b), w(a) = W - |a| for |a| < W (total 16^k), rounded once. k
+// cascaded merges give the same weights (Eq. 7) but round after each merge. Separable: rows
+// first, into unrounded sums, then columns.
+template <class Ray, class Arith>
+RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int k) {
+  const int W = 1 << k;
+  Level rows = parent;  // parent columns, child rows
+  rows.n_lo = child.n_lo;
+  rows.n_hi = child.n_lo + child.height - 1;
+  RayBuffer<Ray> partial(rows, child.zero);
+  for (int n = rows.n_lo; n <= rows.n_hi; ++n)
+    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
+      Ray sum = child.zero;
+      for (int a = 1 - W; a < W; ++a) A.addWeighted(sum, child.get(W * m + a, n), W - std::abs(a));
+      partial.at(m, n) = sum;
+    }
+  RayBuffer<Ray> out(parent, child.zero);
+  for (int n = parent.n_lo; n <= parent.n_hi; ++n)
+    for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
+      Ray sum = child.zero;
+      for (int b = 1 - W; b < W; ++b) A.addWeighted(sum, partial.get(m, W * n + b), W - std::abs(b));
+      out.at(m, n) = A.finishWide(sum, 4 * k);
+    }
+  return out;
+}
+
 // §2.3: parent ray (m, n) is the 3x3 Bartlett-weighted sum of children (2m + a, 2n + b), a, b in
 // {-1, 0, 1}, with weights (1, 2, 1) x (1, 2, 1) / 16. The centre child is the parent's own
 // continuation, so every merge keeps the ray lattice exact.
@@ -228,7 +255,7 @@ struct FixedArith {
   explicit FixedArith(const FrameSetup& frame)
       : f(frame), wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
         nbits(frame.datapath.normal_bits), vbits(frame.datapath.voxel_bits), pbits(frame.datapath.preint_bits),
-        frontToBack(frame.plan.method == Method::ErFrontToBack), mb(num::unormMax(frame.datapath.buffer_bits)),
+        frontToBack(isFrontToBack(frame.plan.method)), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
         opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0),
         byC(mc), byCA(mc * ma), byA(ma), byB(mb) {}
@@ -302,9 +329,10 @@ struct FixedArith {
   bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
   // Merges and splits treat the last index as one more channel (docs/numerics.md).
   void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
-  Ray finishMerge(const Ray& sum) const {
+  Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
+  Ray finishWide(const Ray& sum, int shift) const {
     Ray r;
-    for (int k = 0; k < num::kRayChannels; ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
+    for (int k = 0; k < num::kRayChannels; ++k) r[k] = num::roundShift(sum[k], shift);
     return r;
   }
   Ray mid2(const Ray& a, const Ray& b) const {
@@ -333,7 +361,7 @@ struct DoubleArith {
   bool frontToBack;
 
   explicit DoubleArith(const FrameSetup& frame)
-      : f(frame), vmax(double(num::unormMax(frame.volume->bits))), frontToBack(frame.plan.method == Method::ErFrontToBack) {}
+      : f(frame), vmax(double(num::unormMax(frame.volume->bits))), frontToBack(isFrontToBack(frame.plan.method)) {}
   Ray zero() const { return Ray{}; }
 
   template <class Get>
@@ -378,7 +406,8 @@ struct DoubleArith {
   void under(Ray& r, const Sample& s) const { r.c += s.c * (1 - r.c.a); carry(r, s); }
   bool opaque(const Ray& r) const { return f.early_termination > 0 && r.c.a >= f.early_termination; }
   void addWeighted(Ray& acc, const Ray& x, int w) const { acc.c += double(w) * x.c; acc.d += w * x.d; }
-  Ray finishMerge(const Ray& sum) const { return {sum.c / 16.0, sum.d / 16.0}; }
+  Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
+  Ray finishWide(const Ray& sum, int shift) const { const double s = std::ldexp(1.0, -shift); return {sum.c * s, sum.d * s}; }
   Ray mid2(const Ray& a, const Ray& b) const { return {(a.c + b.c) * 0.5, (a.d + b.d) * 0.5}; }
   Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
     return {(a.c + b.c + c.c + d.c) * 0.25, (a.d + b.d + c.d + d.d) * 0.25};
@@ -419,12 +448,15 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
     counts.samples += taken;
   };
 
-  RayBuffer<Ray> buf(levels[f.plan.method == Method::ErFrontToBack ? 0 : L - 1], A.zero());
-  if (f.plan.method != Method::ErFrontToBack) {
+  const bool frontToBack = isFrontToBack(f.plan.method);
+  RayBuffer<Ray> buf(levels[frontToBack ? 0 : L - 1], A.zero());
+  if (!frontToBack) {
     for (int i = L - 1; i >= 0; --i) {
       for (const SliceSetup& ss : levels[i].slices) compositeSlice(levels[i], ss, buf, false);
       if (i > 0)
-        buf = f.plan.method == Method::ErBox ? boxMergeBuffer(buf, levels[i - 1], A) : bartlettMergeBuffer(buf, levels[i - 1], A);
+        buf = f.plan.method == Method::ErBox ? boxMergeBuffer(buf, levels[i - 1], A)
+              : f.plan.wide_k > 0            ? wideBartlettBuffer(buf, levels[i - 1], A, f.plan.wide_k)
+                                             : bartlettMergeBuffer(buf, levels[i - 1], A);
     }
   } else {
     for (int i = 0; i < L; ++i) {

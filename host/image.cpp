@@ -152,8 +152,12 @@ std::vector<uint8_t> pixelsSeeingBaseplane(const glm::dmat3& imageToBase, glm::i
 
 OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, const Camera& camera, const RayPlan& plan) {
   OIIO::ImageBuf source = baseplane;
-  if (plan.method == Method::Er || plan.method == Method::ErFrontToBack) {
-    // The last merge (§2.4): region 0 ends with two rays per voxel at the front face.
+  if (plan.method == Method::Er || plan.method == Method::ErFrontToBack || followsImage(plan.method) ||
+      plan.method == Method::OverBartlett) {
+    // The last merge (§2.4): region 0 ends with two rays per voxel at the front face. On er-image's
+    // image-density front level (rays a pixel apart) the same filter is a pixel-wide footprint:
+    // measured against dropping it there, the 40^3 neuron magnified 11.06 against 11.59 rmse, the
+    // 64^3 ramp 0.960 against 0.961 (docs/exploration.md).
     OIIO::ImageSpec ks(3, 3, 1, OIIO::TypeDesc::FLOAT);
     ks.x = ks.y = ks.full_x = ks.full_y = -1;
     ks.full_width = ks.full_height = 3;

@@ -55,7 +55,9 @@ struct Tracer {
       t0 = std::max(t0, a);
       t1 = std::min(t1, b);
     }
-    if (t0 >= t1 || dir.z <= 1e-12) return glm::dvec3(0);
+    if (dir.z <= 1e-12) return glm::dvec3(0);
+    t0 = std::max(t0, f.geometry.near / dir.z);  // camera.near, along the major axis
+    if (t0 >= t1) return glm::dvec3(0);
     const double dt = step / dir.z;  // `step` voxels along the major axis per sample
     glm::dvec3 colour(0);
     double alpha = 0, previous = -1;  // the density at the sample before (none yet)

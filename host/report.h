@@ -14,7 +14,7 @@ std::string axisName(int axis);
 
 // method, volume_size, major_axis, e_z, regions, predicted_samples_total (and, for info, the
 // prediction of every method).
-nlohmann::json geometryReport(const Geometry& g, Method method, double rate);
+nlohmann::json geometryReport(const Geometry& g, const RayPlan& plan);
 nlohmann::json predictionsByMethod(const Geometry& g, double rate);
 
 nlohmann::json errorReport(const ImageError& whole, const ImageError& front, const ImageError& rear);

@@ -229,7 +229,7 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   }
 
   nlohmann::json& report = r->report;
-  report = geometryReport(r->frame.geometry, method, scene.render.base_rate);
+  report = geometryReport(r->frame.geometry, r->frame.plan);
   const LutLoss loss = classificationLoss(scene.transfer, r->frame.datapath);
   addLutReport(report, loss);
   r->warnings = lutWarnings(loss, r->frame.datapath, scene.source);
@@ -302,9 +302,10 @@ void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out
 }
 
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
-  if (scene.render.method == Method::Novins || scene.render.method == Method::ErBox)
-    throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er and "
-                            "er-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
+  if (scene.render.method == Method::Novins || scene.render.method == Method::ErBox ||
+      scene.render.method == Method::OverBartlett)
+    throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er, "
+                            "er-f2b, er-image and er-image-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
   rtl::ArchParams arch = archParams(scene);
   if (options.fault && options.fault->pe >= arch.pes)
     throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes), kExitUsage);

@@ -33,11 +33,12 @@ look_at = [128.0, 128.0, 128.0]
 up = [0.0, 1.0, 0.0]
 fov_deg = 127.0           # full vertical field of view
 image = [256, 256]
+near = 1.0                # slices nearer to the eye than this (voxels, along the major axis) are clipped
 
 [render]
-method = "er"             # under | over | er | er-f2b | novins | er-box
+method = "er"             # under | over | er | er-f2b | er-image | er-image-f2b | novins | er-box | over-bartlett
 base_rate = 1.0           # rays per voxel at region rears
-early_termination = 0.0   # er-f2b: stop rays at this opacity (0 = off)
+early_termination = 0.0   # er-f2b, er-image-f2b: stop rays at this opacity (0 = off)
 classification = "post"   # post: a LUT entry per sample | preintegrated: per segment between samples
 threads = 0               # 0 = all cores
 
@@ -325,6 +326,7 @@ void validate(Scene& s) {
          fmt::format("expected a vector not parallel to the view direction look_at - eye = [{}, {}, {}], got [{}, {}, {}]",
                      view.x, view.y, view.z, s.camera.up.x, s.camera.up.y, s.camera.up.z));
   s.camera.fov_deg = r.number("camera.fov_deg", 0, 179, true);
+  s.camera.near = r.number("camera.near", 0.25, 1e6);
   const auto img = r.numbers("camera.image", 2);
   for (int i = 0; i < 2; ++i) {
     if (img[i] < 1 || img[i] > 16384 || img[i] != std::floor(img[i]))
@@ -426,14 +428,24 @@ std::string methodName(Method m) {
     case Method::ErFrontToBack: return "er-f2b";
     case Method::Novins: return "novins";
     case Method::ErBox: return "er-box";
+    case Method::ErImage: return "er-image";
+    case Method::ErImageFrontToBack: return "er-image-f2b";
+    case Method::OverBartlett: return "over-bartlett";
   }
   return "?";
 }
 
+bool isFrontToBack(Method m) { return m == Method::ErFrontToBack || m == Method::ErImageFrontToBack; }
+
+bool followsImage(Method m) { return m == Method::ErImage || m == Method::ErImageFrontToBack; }
+
 Method parseMethod(const std::string& name, const std::string& where) {
-  for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox})
+  for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox,
+                   Method::ErImage, Method::ErImageFrontToBack, Method::OverBartlett})
     if (methodName(m) == name) return m;
-  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, got \"{}\"", where, oneLine(name)));
+  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, er-image, er-image-f2b, "
+                          "over-bartlett, got \"{}\"",
+                          where, oneLine(name)));
 }
 
 const char* defaultSceneToml() { return kDefaultScene; }

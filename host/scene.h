@@ -19,9 +19,18 @@ namespace ercube {
 
 // Novins and ErBox are baselines of the golden model only (docs/paper-reproduction.md): novins is
 // image-order adaptive splitting (host/novins.h), er-box ER with a 2x2 box merge; the array refuses both.
-enum class Method { Under, Over, Er, ErFrontToBack, Novins, ErBox };
+// ErImage and ErImageFrontToBack are ER at the image's resolution (host/geometry.h): rays at least
+// one per pixel in front of the depth where a pixel covers a voxel, the paper's regions behind it.
+// OverBartlett is §3.1's comparator, also golden-only: every slice sampled on ER's rear lattice,
+// then one Bartlett filter as wide as ER's cascade of merges (2^k for k merges).
+enum class Method { Under, Over, Er, ErFrontToBack, Novins, ErBox, ErImage, ErImageFrontToBack, OverBartlett };
 std::string methodName(Method m);
 Method parseMethod(const std::string& name, const std::string& where);  // throws Error
+// Front to back: rays split between levels and may terminate early (er-f2b, er-image-f2b).
+bool isFrontToBack(Method m);
+// The methods whose lattices follow the image as well as the voxels, and may so have the eye
+// inside the volume (every other slice-order method needs it outside).
+bool followsImage(Method m);
 
 struct TransferPoint {
   double density;    // normalised density, 0..1
@@ -34,6 +43,9 @@ struct Camera {
   glm::dvec3 up{0, 1, 0};
   double fov_deg = 90;          // full vertical field of view
   glm::ivec2 image{256, 256};   // final image width, height in pixels
+  // Slices nearer to the eye than this, along the major axis, are clipped (voxels). Only matters
+  // when the eye is that close to (or inside) the volume.
+  double near = 1;
 };
 
 // Post-classification looks each sample's density up; pre-integrated classification looks up

@@ -21,7 +21,7 @@ rtl::Program arrayProgram(const FrameSetup& f) {
   p.flip_s = fr.flip_s;
   p.axis = fr.axis;
   p.volume_size = {f.volume->size.x, f.volume->size.y, f.volume->size.z};
-  const bool b2f = f.plan.method != Method::ErFrontToBack;
+  const bool b2f = !isFrontToBack(f.plan.method);
   p.order = b2f ? rtl::Order::BackToFront : rtl::Order::FrontToBack;
   p.slice_has_samples.assign(size_t(p.ns), false);
   for (const Level& l : f.plan.levels) {

@@ -58,7 +58,7 @@ class BoundTracker {
   RayBounds run() {
     const auto& levels = f_.plan.levels;
     const int L = int(levels.size());
-    const bool f2b = f_.plan.method == Method::ErFrontToBack;
+    const bool f2b = isFrontToBack(f_.plan.method);
     Buf buf(levels[f2b ? 0 : L - 1]);
     if (!f2b) {
       for (int i = L - 1; i >= 0; --i) {

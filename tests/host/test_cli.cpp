@@ -380,13 +380,21 @@ TEST_F(BadInput, CameraMustHaveAViewDirectionAndAnUp) {
               {"camera.look_at: expected a point other than camera.eye"});
 }
 
-// The eye must be outside the volume and look toward it: an eye inside is refused (nothing is
-// rendered behind a near plane), before any output.
+// The paper's methods need the eye outside the volume and looking toward it: an eye inside is
+// refused before any output, with the methods that can render it named; er-image renders it.
 TEST_F(BadInput, EyeInsideTheVolumeIsRefused) {
   const std::string inside = kSmall + " -p camera.eye=[16,16,10] -p camera.look_at=[16,16,40]";
   for (const char* cmd : {"render", "sim", "info"})
-    expectError(cmd + inside, kDataErr, {"camera.eye: expected a point at least 0.25 voxel outside the volume", "[16, 16, 10]"});
+    expectError(cmd + inside, kDataErr, {"camera.eye: expected a point at least 0.25 voxel outside the volume", "[16, 16, 10]",
+                                         "render.method \"er\" cannot render from inside the volume: \"er-image\""});
   expectError("render" + kSmall + " -p camera.look_at=[16,16,-40]", kDataErr, {"camera.eye", "looking toward it"});
+  for (const std::string cmd : {"render --out " + q(dir / "r"), "sim --out " + q(dir / "s"), std::string("info")}) {
+    const auto r = ercube(cmd + inside + " -p render.method=\"er-image\"");
+    EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
+  }
+  expectError("render" + inside + " -p render.method=\"er-image\" -p camera.near=40", kDataErr,
+              {"camera.near: the volume lies behind the near plane"});
+  expectError("render" + kSmall + " -p camera.near=0.1", kDataErr, {"camera.near: expected a number in [0.25"});
 }
 
 TEST_F(BadInput, ProcessorCountInRange) {

@@ -25,14 +25,15 @@ TEST(Difftest, SameSeedSameCase) {
 // reported by ercube difftest as a generator defect), within the promised ranges.
 TEST(Difftest, CasesAreValidScenesOverTheWholeRange) {
   std::set<std::string> methods, sides, generators;
-  int closeEyes = 0, wideFov = 0, manyPes = 0, randomWidths = 0;
+  int closeEyes = 0, wideFov = 0, manyPes = 0, randomWidths = 0, insideEyes = 0;
   for (uint64_t seed = 1; seed <= 2000; ++seed) {
     const DiffCase c = randomCase(seed);
     SCOPED_TRACE(describeCase(c));
     Scene scene;
     ASSERT_NO_THROW(scene = loadScene("", caseOverrides(c)));
     Geometry g;
-    ASSERT_NO_THROW(g = computeGeometry(scene.camera, scene.volume.size, "difftest"));
+    ASSERT_NO_THROW(g = computeGeometry(scene.camera, scene.volume.size, "difftest", scene.render.method));
+    EXPECT_EQ(g.eye_inside, c.inside);
     for (int a = 0; a < 3; ++a) {
       EXPECT_GE(c.size[a], 4);
       EXPECT_LE(c.size[a], 48);
@@ -40,17 +41,20 @@ TEST(Difftest, CasesAreValidScenesOverTheWholeRange) {
     EXPECT_LE(c.fov_deg, 150);
     EXPECT_GE(c.pes, 1);
     EXPECT_LE(c.pes, 64);
-    EXPECT_LE(predictedSamples(scene.render.method, c.ez, std::max({c.size.x, c.size.y, c.size.z}), c.base_rate),
-              kCaseSampleBudget);
+    if (!c.inside)
+      EXPECT_LE(predictedSamples(scene.render.method, c.ez, std::max({c.size.x, c.size.y, c.size.z}), c.base_rate),
+                kCaseSampleBudget);
     methods.insert(c.method);
     sides.insert(std::string(c.positive ? "+" : "-") + "xyz"[c.axis]);
     generators.insert(c.generator);
-    closeEyes += c.ez < 1;
+    closeEyes += !c.inside && c.ez < 1;
+    insideEyes += c.inside;
     wideFov += c.fov_deg >= 140;
     manyPes += c.pes >= 48;
     randomWidths += c.weight_bits != 0;
   }
-  EXPECT_EQ(methods.size(), 4u);
+  EXPECT_EQ(methods.size(), 6u);  // under, over, er, er-f2b, er-image, er-image-f2b
+  EXPECT_GT(insideEyes, 50);
   EXPECT_EQ(sides.size(), 6u);
   EXPECT_EQ(generators.size(), 4u);
   EXPECT_GT(closeEyes, 100);

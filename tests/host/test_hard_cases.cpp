@@ -423,8 +423,9 @@ TEST(HardCases, LargestLutValuesAtWidestFormats) {
 TEST(HardCases, EightMergesInNarrowestWidths) {
   const int N = 66;
   const Volume vol = ercube::makeSphere({N, N, N}, 8);
+  // camera.near = 0.25 keeps slice 0, a quarter voxel from the eye (the default near plane at 1 clips it).
   const Scene sc = scene({"volume.size=[66,66,66]", "camera.eye=[30.8,34.1,-0.25]", "camera.look_at=[32.5,32.5,32.5]",
-                          "camera.fov_deg=60", "camera.image=[32,32]", "datapath.color_bits=4", "datapath.alpha_bits=4",
+                          "camera.near=0.25", "camera.fov_deg=60", "camera.image=[32,32]", "datapath.color_bits=4", "datapath.alpha_bits=4",
                           "datapath.buffer_bits=8", "datapath.weight_bits=1"});
   for (Method m : {Method::Er, Method::ErFrontToBack}) {
     const FrameSetup f = ercube::prepareFrame(sc, vol, m);
