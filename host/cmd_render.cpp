@@ -80,7 +80,7 @@ int runInfo(const InfoArgs& args) {
   const std::vector<std::string> warnings = lutWarnings(loss, dp, scene.source);
   // What the array's memories need for this frame (rtl_model/storage.h), without rendering.
   const Method method = scene.render.method;
-  const bool arrayMethod = method != Method::Novins && method != Method::ErBox && method != Method::OverBartlett;
+  const bool arrayMethod = !goldenOnly(method);
   std::vector<rtl::StorageNeed> needs;
   const rtl::ArchParams arch = archParams(scene);
   if (arrayMethod) {

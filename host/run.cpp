@@ -302,8 +302,7 @@ void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out
 }
 
 std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
-  if (scene.render.method == Method::Novins || scene.render.method == Method::ErBox ||
-      scene.render.method == Method::OverBartlett)
+  if (goldenOnly(scene.render.method))
     throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er, "
                             "er-f2b, er-image and er-image-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
   rtl::ArchParams arch = archParams(scene);

@@ -184,7 +184,12 @@ toml::table overrideTable(const std::string& spec) {
   const auto eq = spec.find('=');
   if (eq == std::string::npos || eq == 0)
     throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", oneLine(spec)), kExitUsage);
-  const std::string key = spec.substr(0, eq), text = spec.substr(eq + 1);
+  // Spaces around the key are the shell's quoting, not part of it ("-p ' camera.fov_deg=60'").
+  std::string key = spec.substr(0, eq);
+  const std::string text = spec.substr(eq + 1);
+  key.erase(0, key.find_first_not_of(" \t"));
+  key.erase(key.find_last_not_of(" \t") + 1);
+  if (key.empty()) throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", oneLine(spec)), kExitUsage);
   toml::table value;
   try {
     value = toml::parse(std::string_view("v = " + text));
@@ -434,6 +439,8 @@ std::string methodName(Method m) {
   }
   return "?";
 }
+
+bool goldenOnly(Method m) { return m == Method::Novins || m == Method::ErBox || m == Method::OverBartlett; }
 
 bool isFrontToBack(Method m) { return m == Method::ErFrontToBack || m == Method::ErImageFrontToBack; }
 

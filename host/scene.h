@@ -26,6 +26,8 @@ namespace ercube {
 enum class Method { Under, Over, Er, ErFrontToBack, Novins, ErBox, ErImage, ErImageFrontToBack, OverBartlett };
 std::string methodName(Method m);
 Method parseMethod(const std::string& name, const std::string& where);  // throws Error
+// The golden model's baselines, which the array does not implement (novins, er-box, over-bartlett).
+bool goldenOnly(Method m);
 // Front to back: rays split between levels and may terminate early (er-f2b, er-image-f2b).
 bool isFrontToBack(Method m);
 // The methods whose lattices follow the image as well as the voxels, and may so have the eye

@@ -273,6 +273,26 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     const Scene scene = loadScene(spec.base, p.overrides);
     j["scene_toml"] = toToml(scene);
     writeAtomically(pointsDir / (p.id + ".scene.toml"), toToml(scene));
+    if (goldenOnly(scene.render.method)) {
+      // The baselines the array does not implement: the golden model's figures only (the array's
+      // columns stay empty), so that a map of speed against error can hold every method.
+      const auto r = renderScene(scene, spec.reference);
+      const auto& rep = r->report;
+      row["method"] = rep["method"];
+      row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
+      row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
+      row["samples"] = rep["samples_total"];
+      if (rep.contains("error")) {
+        row["rmse"] = rep["error"]["rmse"];
+        row["psnr_db"] = rep["error"]["psnr_db"];
+        row["max_abs"] = rep["error"]["max_abs"];
+      }
+      j["report"] = rep;
+      row["golden_seconds"] = rep["seconds"];
+      row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      j["row"] = row;
+      return j;
+    }
     SimOptions options;
     options.reference = spec.reference;
     auto s = simulateScene(scene, options);
@@ -309,6 +329,7 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     j["vlsi"] = detail;
     j["report"] = rep;
     row["sim_seconds"] = rep["sim_seconds"];
+    row["golden_seconds"] = rep["golden_seconds"];
   } catch (const Error& e) {
     j["error"] = e.what();
   } catch (const std::exception& e) {
@@ -491,7 +512,7 @@ EnergyTable loadEnergyTable(const fs::path& file) {
 }
 
 const std::vector<std::string>& timingColumns() {
-  static const std::vector<std::string> cols = {"sim_seconds", "wall_seconds"};
+  static const std::vector<std::string> cols = {"golden_seconds", "sim_seconds", "wall_seconds"};
   return cols;
 }
 

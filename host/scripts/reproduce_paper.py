@@ -104,7 +104,9 @@ W("```\n" + machine + "\n```\n")
 W("The volumes are the repository's generated stand-ins (docs/volumes.md): the LGN neuron is a synthetic "
   "neuron-like volume (soma and thin dendrites), not the confocal scan; the test volumes are the paper's "
   "checkerboard walls. The slice-order renderers sample once per slice with opacity not corrected for the "
-  "oblique step length, so they all carry a common error against the reference that is not aliasing.\n")
+  "oblique step length, and the reference follows the same convention (opacity per unit length along the major "
+  "axis, host/reference.cpp `trace`), so this convention is not a source of error against the reference: the errors "
+  "below come from sampling, filtering and quantisation.\n")
 
 W("## Baselines\n")
 W("* **novins** (`host/novins.cpp`): Novins, Sillion and Greenberg's adaptive splitting, image order. One ray per "
@@ -197,8 +199,13 @@ W(claims([("ER visually matches the much slower oversampling", f"rmse ER {e_['rm
 
 # ---------------------------------------------------------------- Fig 8
 W("## 4. Fig 8: ER minus oversampling, Fig 7's test volume\n")
+W("Two comparators. *over*: ercube's oversampling (one level, rays 1/base_rate apart at the rear slice, no filter). "
+  "*over-bartlett*: the paper's (§3.1), every slice sampled on ER's rear-region lattice and then one Bartlett filter "
+  "of width 2^k (k = ER's merges) onto ER's front lattice, rounded once (`render.method = \"over-bartlett\"`, "
+  "golden model only; tests/host/test_fig8.cpp).\n")
 a, b = png(f"{out}/fig7-left-er/image.png"), png(f"{out}/fig7-left-over/image.png")
 grey = np.abs(a - b).mean(axis=2)
+greyB = np.abs(a - png(f"{out}/fig7-left-over-bartlett/image.png")).mean(axis=2)
 gmax = grey.max()
 depth = exr(f"{out}/fig7-left-er/reference_depth.exr")
 N7 = rep("fig7-left-er")["slice_extent"][2]
@@ -212,8 +219,8 @@ W(montage([labelled(np.repeat(disp[..., None], 3, 2), f"|ER-over| x{255/gmax:.0f
            labelled(maskimg, "grey: front half, white: rear half")], "fig8.png") + "\n")
 
 
-def stats(m):
-    g = grey[m]
+def stats(m, g=None):
+    g = (grey if g is None else g)[m]
     return (f"{m.sum():,} px: max {g.max():.2f}, mean {g.mean():.3f}, identical {100*np.mean(g == 0):.1f} %, "
             f"within 1 grey level {100*np.mean(g <= 1):.1f} %")
 
@@ -221,13 +228,27 @@ def stats(m):
 W(f"Grey = mean over R, G, B of |ER - over| of the 8-bit images. Whole image: max {gmax:.2f} of 255 grey levels "
   f"(99.9th percentile {np.percentile(grey, 99.9):.2f}). Front half: {stats(front)}. Rear half: {stats(rear)}. "
   "The halves come from the reference's mean depth (`reference_depth.exr`).\n")
-W(claims([("The difference spans 5 of 256 grey levels", f"max {gmax:.2f} of 255 (99.9 % of pixels within "
+gmaxB = greyB.max()
+W(f"Against over-bartlett: whole image max {gmaxB:.2f} (99.9th percentile {np.percentile(greyB, 99.9):.2f}). "
+  f"Front half: {stats(front, greyB)}. Rear half: {stats(rear, greyB)}.\n")
+W(montage([labelled(np.repeat((greyB / max(gmaxB, 1e-9) * 255)[..., None], 3, 2), f"|ER-over-bartlett| x{255/max(gmaxB, 1e-9):.0f}")],
+          "fig8-bartlett.png") + "\n")
+
+
+def verdict_rear(g):
+    return "reproduced" if np.mean(g[rear] == 0) >= 0.95 else ("partly" if g[rear].mean() < g[front].mean() else "not reproduced")
+
+
+W(claims([("The difference spans 5 of 256 grey levels (against over)", f"max {gmax:.2f} of 255 (99.9 % of pixels within "
            f"{np.percentile(grey, 99.9):.2f})", "reproduced" if gmax <= 6 else ("partly" if np.percentile(grey, 99.9) <= 6 else "not reproduced")),
-          ("The rear halves of ER and oversampling are identical", stats(rear),
-           "reproduced" if grey[rear].max() == 0 else ("partly" if grey[rear].mean() < grey[front].mean() else "not reproduced"))]) + "\n")
-W("The rear halves cannot be bit-identical here: oversampling's rays are one per voxel at the rear slice only and "
-  "never merge, while ER's rear rays are merged by the cascaded Bartlett filter; the paper's 'identical' is read "
-  "as equal after display quantisation.\n")
+          ("The difference spans 5 of 256 grey levels (against over-bartlett)", f"max {gmaxB:.2f} of 255 (99.9 % of pixels within "
+           f"{np.percentile(greyB, 99.9):.2f})", "reproduced" if gmaxB <= 6 else ("partly" if np.percentile(greyB, 99.9) <= 6 else "not reproduced")),
+          ("The rear halves are identical (against over)", stats(rear), verdict_rear(grey)),
+          ("The rear halves are identical (against over-bartlett, the paper's comparator)", stats(rear, greyB), verdict_rear(greyB))]) + "\n")
+W("Against plain oversampling the rear halves cannot be identical: its rays are one per voxel at the rear slice and "
+  "never merge, while ER's rear rays pass the cascaded Bartlett filter. Against the paper's comparator they are, up "
+  "to the roundings of the cascade (one per merge against one in all) and the front regions' few samples in front "
+  "of rear content.\n")
 
 # ---------------------------------------------------------------- Fig 9 and Eqs 10-14
 fr = [0.0625, 0.125, 0.25, 0.5, 1, 2, 4]
@@ -420,21 +441,25 @@ W("An impulse voxel in the last slice of region k (e_z = 4), j voxels right of r
   "child j's cascaded weight. Eq. 7: the weights are the Bartlett filter of width 2^k, w(j) / w(0) = 1 - j / 2^k. "
   "'Predicted' adds the exact sample positions: ray i sits at i h voxels, h = (e_z + z) / (e_z 2^(k+1)) < 1, so the "
   "bilinear tent also reaches the impulse from rays i = j +- 1.\n")
-t = ["| k (region) | slice z | j | measured w(j)/w(0) | Bartlett 1 - j/2^k | predicted (tent + cascade) |", "|---|---:|---:|---:|---:|---:|"]
-worst_b, worst_p = 0, 0
+t = ["| k (region) | slice z | j | measured w(j)/w(0), cascade | one filter (over-bartlett) | Bartlett 1 - j/2^k | predicted (tent + cascade) |",
+     "|---|---:|---:|---:|---:|---:|---:|"]
+worst_b, worst_p, worst_one = 0, 0, 0
 fig, ax = plt.subplots(figsize=(6, 3.5))
 for k, z in [(0, 3), (1, 11), (2, 27), (3, 59)]:
     n = 1 << k
     a0 = exr(f"{out}/impulse-k{k}-j0/baseplane.exr", "A")
     y0_, x0_ = np.unravel_index(np.argmax(a0), a0.shape)
     meas = [exr(f"{out}/impulse-k{k}-j{j}/baseplane.exr", "A")[y0_, x0_] for j in range(n + 1)]
+    b0 = exr(f"{out}/impulse-ob-k{k}-j0/baseplane.exr", "A")
+    yb_, xb_ = np.unravel_index(np.argmax(b0), b0.shape)
+    one = [exr(f"{out}/impulse-ob-k{k}-j{j}/baseplane.exr", "A")[yb_, xb_] for j in range(n + 1)]
     h = (4 + z) / (4 * 2 ** (k + 1))
     wB = lambda i: max(0.0, (n - abs(i)) / n ** 2)
     pred = [sum(wB(i) * max(0.0, 1 - abs(j - i * h)) for i in range(-n - 2, 2 * n + 3)) for j in range(n + 1)]
     for j in range(n + 1):
-        mb, bb, pp = meas[j] / meas[0], 1 - j / n, pred[j] / pred[0]
-        worst_b, worst_p = max(worst_b, abs(mb - bb)), max(worst_p, abs(mb - pp))
-        t.append(f"| {k} | {z} | {j} | {mb:.4f} | {bb:.4f} | {pp:.4f} |")
+        mb, bb, pp, ob = meas[j] / meas[0], 1 - j / n, pred[j] / pred[0], one[j] / one[0]
+        worst_b, worst_p, worst_one = max(worst_b, abs(mb - bb)), max(worst_p, abs(mb - pp)), max(worst_one, abs(mb - ob))
+        t.append(f"| {k} | {z} | {j} | {mb:.4f} | {ob:.4f} | {bb:.4f} | {pp:.4f} |")
     ax.plot(range(n + 1), [m / meas[0] for m in meas], "o-", label=f"k={k} measured")
     ax.plot(range(n + 1), [1 - j / n for j in range(n + 1)], "k:", lw=0.8)
 ax.set(xlabel="child j", ylabel="weight / weight of child 0", title="cascaded merge weights (dotted: Bartlett 2^k)")
@@ -444,8 +469,14 @@ W("\n".join(t) + "\n")
 W("![eq7](img/repro/eq7.png)\n")
 W(cmd("impulse-k1"))
 W(claims([("Cascaded local Bartlett filters equal one Bartlett filter of width 2^k (Eq. 7)",
-           f"largest |measured - Bartlett| {worst_b:.4f}; |measured - predicted with the exact sample positions| {worst_p:.4f}",
+           f"largest |measured - Bartlett| {worst_b:.4f}; |measured - predicted with the exact sample positions| {worst_p:.4f}; "
+           f"|cascade - one Bartlett filter (over-bartlett)| {worst_one:.4f}",
            "reproduced" if worst_p < 0.01 else "partly")]) + "\n")
+W("The one-filter column is over-bartlett on the same volume: every slice on the lattice of the volume's rear "
+  "region (one region deeper than the impulse's, since the volume runs to slice 2z - 1, so its rays are half as far "
+  "apart there) and one Bartlett filter of 2^(k+1) of those rays, the same width in voxels. Its remaining difference "
+  "from the cascade is that lattice's sample positions, not the filter: on the same rays the cascade and the one "
+  "filter agree to rounding (tests/host/test_fig8.cpp, Fig8.CascadeOfMergesIsOneWideBartlettFilter).\n")
 W("The measured-vs-Bartlett gap is the bilinear tent (sample rays are h < 1 voxel apart inside a region), not the "
   "cascade: with the exact sample positions the cascade matches to fixed-point rounding. test_golden "
   "(Bartlett.TwoMergesGiveEquationSeven) checks the merge weights themselves exactly.\n")

@@ -27,6 +27,8 @@ for m in under er over; do
   run fig7-left-$m render "$sc/fig7-left.toml" --method $m --reference
   run mri-head-$m render "$sc/mri-head.toml" --method $m --reference
 done
+# Fig 8's comparator (§3.1): ER's rear lattice on every slice, one Bartlett filter as wide as the cascade.
+run fig7-left-over-bartlett render "$sc/fig7-left.toml" --method over-bartlett --reference
 for m in er-box novins; do  # Fig 10 and the §4 comparison
   run fig6-left-$m render "$sc/fig6-left.toml" --method $m --reference
   run fig7-left-$m render "$sc/fig7-left.toml" --method $m --reference
@@ -51,6 +53,11 @@ for zk in 3:0 11:1 27:2 59:3; do
       -p 'camera.eye=[16,16,-4]' -p 'camera.look_at=[16,16,16]' -p camera.fov_deg=160 -p 'camera.image=[64,64]' \
       -p 'transfer.points=[[0,1,1,1,0],[1,1,1,1,0.25]]' -p light.ambient=1 -p light.diffuse=0 -p light.specular=0 \
       -p datapath.color_bits=12 -p datapath.alpha_bits=12 -p datapath.buffer_bits=20 --method er
+    # The same impulse through one Bartlett filter of width 2^k (over-bartlett), for the comparison.
+    run impulse-ob-k$k-j$j render -p 'volume.generator="impulse"' -p "volume.size=[$((32 + 2 * j)),32,$((2 * z))]" \
+      -p 'camera.eye=[16,16,-4]' -p 'camera.look_at=[16,16,16]' -p camera.fov_deg=160 -p 'camera.image=[64,64]' \
+      -p 'transfer.points=[[0,1,1,1,0],[1,1,1,1,0.25]]' -p light.ambient=1 -p light.diffuse=0 -p light.specular=0 \
+      -p datapath.color_bits=12 -p datapath.alpha_bits=12 -p datapath.buffer_bits=20 --method over-bartlett
   done
 done
 

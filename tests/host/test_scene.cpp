@@ -94,6 +94,9 @@ TEST(Scene, Overrides) {
   EXPECT_EQ(s.volume.size, glm::ivec3(16, 24, 32));
   EXPECT_DOUBLE_EQ(s.camera.fov_deg, 45);
   EXPECT_EQ(s.light.direction, glm::dvec3(0, 0, -1));
+  // Spaces around the key (a shell quoting slip) are not part of it.
+  EXPECT_DOUBLE_EQ(ercube::loadScene({}, {" camera.fov_deg =30"}).camera.fov_deg, 30);
+  EXPECT_THROW(ercube::loadScene({}, {"  =30"}), ercube::Error);
   // [arch] is passed through unchecked for the array model.
   ASSERT_NE(s.arch.get("pes"), nullptr);
   EXPECT_EQ(s.arch.get("pes")->value<int64_t>().value_or(-1), 4);

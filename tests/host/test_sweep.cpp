@@ -1,4 +1,5 @@
 // ercube sweep: grid expansion, stable point ids, resume, shards and merge, sweep-file errors.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -140,6 +141,42 @@ TEST(Sweep, ShardsMergeIntoTheUnshardedResults) {
   EXPECT_THROW(parseShard("2/2"), Error);
   EXPECT_THROW(parseShard("a/b"), Error);
   EXPECT_EQ(parseShard("1/8"), (std::pair<int, int>{1, 8}));
+  fs::remove_all(d);
+}
+
+// The golden model's baselines (novins, er-box, over-bartlett) run in a sweep too: samples, error
+// and golden seconds, with the array's columns empty, so one map can hold every method.
+TEST(Sweep, GoldenOnlyMethodsFillTheGoldenColumns) {
+  const fs::path d = tempDir("golden");
+  const SweepSpec s = loadSweep(writeSweep(d, R"(
+reference = true
+[set]
+volume.size = [16, 16, 16]
+camera.eye = [8.0, 8.0, -8.0]
+camera.look_at = [8.0, 8.0, 8.0]
+camera.image = [16, 16]
+[grid]
+render.method = ["er", "novins", "er-box", "over-bartlett"]
+)"));
+  const auto r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.failed, 0);
+  std::stringstream in(readText(d / "out" / "results.csv"));
+  std::string line;
+  std::getline(in, line);
+  const auto head = splitCsv(line);
+  auto col = [&](const std::string& name) { return size_t(std::find(head.begin(), head.end(), name) - head.begin()); };
+  int rows = 0;
+  while (std::getline(in, line)) {
+    const auto c = splitCsv(line);
+    ++rows;
+    SCOPED_TRACE(c[col("method")]);
+    EXPECT_GT(std::stoll(c[col("samples")]), 0);
+    EXPECT_GT(std::stod(c[col("rmse")]), 0);
+    EXPECT_GE(std::stod(c[col("golden_seconds")]), 0);
+    EXPECT_TRUE(c[col("error")].empty());
+    EXPECT_EQ(c[col("cycles")].empty(), c[col("method")] != "er");  // the array ran er only
+  }
+  EXPECT_EQ(rows, 4);
   fs::remove_all(d);
 }
 
