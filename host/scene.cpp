@@ -36,7 +36,7 @@ image = [256, 256]
 near = 1.0                # slices nearer to the eye than this (voxels, along the major axis) are clipped
 
 [render]
-method = "er"             # under | over | er | er-f2b | er-image | er-image-f2b | novins | er-box | over-bartlett
+method = "er-image"       # under | over | er | er-f2b | er-image | er-image-f2b | novins | er-box | over-bartlett
 base_rate = 1.0           # rays per voxel at region rears
 early_termination = 0.0   # er-f2b, er-image-f2b: stop rays at this opacity (0 = off)
 classification = "post"   # post: a LUT entry per sample | preintegrated: per segment between samples

@@ -55,7 +55,7 @@ struct Camera {
 enum class Classification { Post, Preintegrated };
 
 struct RenderSettings {
-  Method method = Method::Er;
+  Method method = Method::ErImage;  // the paper's ER wherever ER has a ray a pixel (docs/exploration.md)
   Classification classification = Classification::Post;
   double base_rate = 1;          // rays per voxel at region rears (ER), or at the front / rear
   double early_termination = 0;  // front-to-back: stop a ray at this opacity (0 = never)

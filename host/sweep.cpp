@@ -256,6 +256,18 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
 
 void writeAtomically(const fs::path& file, const std::string& text);
 
+// The columns of the frame itself, array or not: method, volume, eye distance, error.
+void frameColumns(nlohmann::json& row, const nlohmann::json& rep, const Scene& scene) {
+  row["method"] = rep["method"];
+  row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
+  row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
+  if (rep.contains("error")) {
+    row["rmse"] = rep["error"]["rmse"];
+    row["psnr_db"] = rep["error"]["psnr_db"];
+    row["max_abs"] = rep["error"]["max_abs"];
+  }
+}
+
 nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::path& pointsDir) {
   nlohmann::json j;
   j["index"] = p.index;
@@ -278,15 +290,8 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
       // columns stay empty), so that a map of speed against error can hold every method.
       const auto r = renderScene(scene, spec.reference);
       const auto& rep = r->report;
-      row["method"] = rep["method"];
-      row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
-      row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
+      frameColumns(row, rep, scene);
       row["samples"] = rep["samples_total"];
-      if (rep.contains("error")) {
-        row["rmse"] = rep["error"]["rmse"];
-        row["psnr_db"] = rep["error"]["psnr_db"];
-        row["max_abs"] = rep["error"]["max_abs"];
-      }
       j["report"] = rep;
       row["golden_seconds"] = rep["seconds"];
       row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -297,10 +302,8 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     options.reference = spec.reference;
     auto s = simulateScene(scene, options);
     const auto& rep = s->report;
-    row["method"] = rep["method"];
+    frameColumns(row, rep, scene);
     row["pes"] = rep["pes"];
-    row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
-    row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
     row["cycles"] = rep["cycles"];
     row["cycles_load"] = rep["cycles_load"];
     row["cycles_render"] = rep["cycles_render"];
@@ -311,11 +314,6 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     row["samples"] = rep["samples"];
     row["samples_per_pe_cycle"] = rep["samples_per_pe_cycle"];
     row["bit_exact"] = rep["bit_exact"];
-    if (rep.contains("error")) {
-      row["rmse"] = rep["error"]["rmse"];
-      row["psnr_db"] = rep["error"]["psnr_db"];
-      row["max_abs"] = rep["error"]["max_abs"];
-    }
     row["voxel_reads"] = rep["voxel_reads"];
     row["link_words_right"] = rep["link_words"]["right"];
     row["link_words_left"] = rep["link_words"]["left"];
@@ -696,8 +694,10 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
                    durationText(eta).c_str());
       if (j.contains("error")) std::fprintf(stderr, "\npoint %d failed: %s\n", p.index, j["error"].get<std::string>().c_str());
     } else {
-      std::string what = j.contains("error") ? "FAILED: " + j["error"].get<std::string>()
-                                             : fmt::format("{} cycles", j["row"].value("cycles", uint64_t{0}));
+      std::string what = j.contains("error")          ? "FAILED: " + j["error"].get<std::string>()
+                         : j["row"].contains("cycles") ? fmt::format("{} cycles", j["row"]["cycles"].get<uint64_t>())
+                                                       : fmt::format("{} samples, golden model only",
+                                                                     j["row"].value("samples", int64_t{0}));
       std::string vals;
       for (const auto& [k, v] : p.values) vals += " " + k + "=" + v;
       std::fprintf(stderr, "ercube sweep: [%d/%zu] point %d (%s)%s: %s, %.1f s\n", res.skipped + done, mine.size(), p.index,

@@ -128,6 +128,12 @@ W("* **er-box** (golden fixed point and double): ER's regions, lattice and sampl
   "region j stays displaced by (1 - 2^-j)/2 of a baseplane ray (at most 1/4 voxel at the front face at base rate "
   "1), a systematic shift that is part of what the box merge costs. Re-centring (parent lattice at the children's "
   "centroid) would remove it but move every sample relative to ER. `ercube sim` refuses er-box.\n")
+W("* **over-bartlett** (golden fixed point and double, `host/geometry.cpp` and `wideBartlettBuffer` in "
+  "`host/golden.cpp`): the paper's comparator for Fig 8 (§3.1). Every slice is sampled on ER's rear-region lattice "
+  "(oversampling at ER's rear rate, so the rear region's samples are ER's own), and the composite passes one Bartlett "
+  "filter of width W = 2^k (k = ER's merges; weights (W - |a|)(W - |b|), rounded once) onto ER's front lattice, then "
+  "the same last 3x3 merge and warp as ER. On the same rays it equals ER's cascade of k merges to rounding "
+  "(tests/host/test_fig8.cpp). `ercube sim` refuses it.\n")
 
 # ---------------------------------------------------------------- Fig 1
 W("## 1. Fig 1: the neuron, undersampling vs ER, a region blown up 4x\n")
@@ -257,6 +263,7 @@ W("## 5. Fig 9: time against eye distance, 125^3 neuron, full Phong shading\n")
 secs = {m: [rep(f"fig9-n125-f{f}-{m}")["seconds"] for f in fr] for m in M3}
 samp = {m: [rep(f"fig9-n125-f{f}-{m}")["samples_total"] for f in fr] for m in M3}
 cyc = {m: [rep(f"sim9-n125-f{f}-{m}")["cycles"] for f in fr] for m in M3}
+cyc_render = {m: [rep(f"sim9-n125-f{f}-{m}")["cycles_render"] for f in fr] for m in M3}
 simsec = {m: [rep(f"sim9-n125-f{f}-{m}")["sim_seconds"] for f in fr] for m in M3}
 exact = all(rep(f"sim9-n125-f{f}-{m}")["bit_exact"] for f in fr for m in M3)
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -277,7 +284,7 @@ for i, f in enumerate(fr):
 W("\n".join(t) + "\n")
 W(f"The image plane is the front face (fov = 2 atan(N / 2 e_z)). Array runs are bit-exact with the golden model: "
   f"{'all' if exact else 'NOT all'}.\n")
-W(f"Cycles / (samples / 16): " + ", ".join(f"{m} {min(c / (s_ / 16) for c, s_ in zip(cyc[m], samp[m])):.2f}..{max(c / (s_ / 16) for c, s_ in zip(cyc[m], samp[m])):.2f}" for m in M3) + f"; the floor of every method is about N^3 / 16 = {125**3 // 16:,} cycles (each voxel is read once). Wall time of the 21 array simulations: {sum(map(sum, simsec.values())):.0f} s ({sum(map(sum, samp.values())) / sum(map(sum, simsec.values())) / 1e6:.2f} M samples per wall second); all seven eye distances are simulated, none dropped.\n")
+W(f"Render cycles / (samples / 16): " + ", ".join(f"{m} {min(c / (s_ / 16) for c, s_ in zip(cyc_render[m], samp[m])):.2f}..{max(c / (s_ / 16) for c, s_ in zip(cyc_render[m], samp[m])):.2f}" for m in M3) + f"; the floor of every method's render is about N^3 / 16 = {125**3 // 16:,} cycles (each voxel is read once), and the cycles in the table add the host interface's volume load and the readout. Wall time of the 21 array simulations: {sum(map(sum, simsec.values())):.0f} s ({sum(map(sum, samp.values())) / sum(map(sum, simsec.values())) / 1e6:.2f} M samples per wall second); all seven eye distances are simulated, none dropped.\n")
 W(cmd("fig9-n125-f0.0625") + "\n" + cmd("sim9-n125-f0.0625"))
 err = max(secs["er"]) / min(secs["er"])
 W(claims([("Oversampling time grows rapidly as the eye approaches", f"over {secs['over'][0]:.3f} s at e_z = N/16 vs "

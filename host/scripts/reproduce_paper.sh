@@ -3,7 +3,7 @@
 # (golden model, with the high-quality reference), array simulations for the cycle figures,
 # `ercube info` for the sample-count formulas, then host/scripts/reproduce_paper.py for the
 # tables, plots, montages and the document itself (images into docs/img/repro/).
-# Usage: host/scripts/reproduce_paper.sh [ERCUBE] [OUT]     (about 6-8 minutes on 2 cores)
+# Usage: host/scripts/reproduce_paper.sh [ERCUBE] [OUT]     (30 minutes on a busy 2-vCPU VM, 2026-12-17)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 ercube="$(realpath "${1:-$root/build/host/ercube}")"

@@ -125,7 +125,7 @@ TEST_F(Cli, InfoJsonIsOneObject) {
   ASSERT_TRUE(j.is_object());
   for (const char* k : {"method", "volume_size", "major_axis", "e_z", "regions", "predicted_samples_total"})
     EXPECT_TRUE(j.contains(k)) << k;
-  EXPECT_EQ(j["method"], "er");
+  EXPECT_EQ(j["method"], "er-image");  // the default, ER itself on this minified view
   EXPECT_EQ(j["volume_size"], json::array({32, 32, 32}));
   EXPECT_EQ(j["major_axis"], "z");
   EXPECT_DOUBLE_EQ(j["e_z"].get<double>(), 8);
@@ -385,11 +385,15 @@ TEST_F(BadInput, CameraMustHaveAViewDirectionAndAnUp) {
 TEST_F(BadInput, EyeInsideTheVolumeIsRefused) {
   const std::string inside = kSmall + " -p camera.eye=[16,16,10] -p camera.look_at=[16,16,40]";
   for (const char* cmd : {"render", "sim", "info"})
-    expectError(cmd + inside, kDataErr, {"camera.eye: expected a point at least 0.25 voxel outside the volume", "[16, 16, 10]",
-                                         "render.method \"er\" cannot render from inside the volume: \"er-image\""});
-  expectError("render" + kSmall + " -p camera.look_at=[16,16,-40]", kDataErr, {"camera.eye", "looking toward it"});
+    for (const char* m : {"er", "under", "over", "er-f2b"})
+      expectError(cmd + inside + " -p render.method=" + m, kDataErr,
+                  {"camera.eye: expected a point at least 0.25 voxel outside the volume", "[16, 16, 10]",
+                   fmt::format("render.method \"{}\" cannot render from inside the volume: \"er-image\"", m)});
+  expectError("render" + kSmall + " -p render.method=er -p camera.look_at=[16,16,-40]", kDataErr,
+              {"camera.eye", "looking toward it"});
+  // The default method, er-image, renders it.
   for (const std::string cmd : {"render --out " + q(dir / "r"), "sim --out " + q(dir / "s"), std::string("info")}) {
-    const auto r = ercube(cmd + inside + " -p render.method=\"er-image\"");
+    const auto r = ercube(cmd + inside);
     EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
   }
   expectError("render" + inside + " -p render.method=\"er-image\" -p camera.near=40", kDataErr,

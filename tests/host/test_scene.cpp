@@ -61,7 +61,7 @@ TEST(Scene, DefaultsLoad) {
   EXPECT_EQ(s.camera.up, glm::dvec3(0, 1, 0));
   EXPECT_DOUBLE_EQ(s.camera.fov_deg, 127);
   EXPECT_EQ(s.camera.image, glm::ivec2(256, 256));
-  EXPECT_EQ(s.render.method, Method::Er);
+  EXPECT_EQ(s.render.method, Method::ErImage);
   EXPECT_DOUBLE_EQ(s.render.base_rate, 1);
   EXPECT_DOUBLE_EQ(s.render.early_termination, 0);
   ASSERT_EQ(s.transfer.size(), 6u);
