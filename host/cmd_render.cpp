@@ -113,7 +113,7 @@ int runInfo(const InfoArgs& args) {
     std::cout << fmt::format("  {:<6}     {:>20.0f}   {:>10}\n", methodName(m),
                              j["predicted_samples_by_method"][methodName(m)].get<double>(), planned[methodName(m)].get<int64_t>());
   if (followsImage(method))
-    std::cout << fmt::format("  {:<12} {:>14.0f}   {:>10}   (regions from depth {:.4g}{})\n", methodName(method),
+    std::cout << fmt::format("  {:<12}{:>19.0f}   {:>10}   (regions from depth {:.4g}{})\n", methodName(method),
                              j["predicted_samples_total"].get<double>(), plan.samples(), plan.region_start,
                              plan.image_level ? ", rays at the image's density in front" : ": the paper's ER");
   if (arrayMethod) {
