@@ -16,6 +16,7 @@ packages=(
   libbenchmark-dev                        # kernel benchmark
   libsystemc-dev                          # SystemC 2.3, only as the benchmark peer
   python3-matplotlib                      # plots of sweeps and reproductions
+  openimageio-tools                       # oiiotool: reproduce_paper.py reads the EXR outputs with it
   mricron-data                            # real data: MRI head ch2.nii.gz
   libvolpack1-dev                         # real data: brainsmall.den
   gtkwave                                 # vcd2fst: tests that the --vcd waveforms are readable
