@@ -490,6 +490,14 @@ TEST_F(BadInput, UsageErrorsAreOneLine) {
 
 // Ctrl-C during a run that takes several seconds: exit code 130, "ercube: interrupted", and no
 // output folder, half-written file or temporary left.
+// Whether process `pid` has a handler for SIGINT (the SigCgt mask of /proc/<pid>/status).
+static bool catchesSigint(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (SIGINT - 1)) & 1;
+  return false;
+}
+
 TEST_F(BadInput, InterruptedRunLeavesNothing) {
   extern char** environ;
   const struct { std::vector<std::string> args; } runs[] = {
@@ -513,6 +521,12 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
     pid_t pid = 0;
     ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
     posix_spawn_file_actions_destroy(&fa);
+    // Interrupt it mid-work: once it catches SIGINT (its handler is installed; /proc shows the
+    // caught-signal mask), plus the time it takes to get into the work. A fixed wait alone lost
+    // the race on a loaded machine under the sanitizers, whose start-up takes seconds.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (!catchesSigint(pid) && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     kill(pid, SIGINT);
     int status = 0;
