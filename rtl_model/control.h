@@ -24,6 +24,14 @@ class Control {
   int sliceOrder(int s) const { return p_.backToFront() ? p_.ns - 1 - s : s; }
   int sliceAt(int t) const { return p_.backToFront() ? p_.ns - 1 - t : t; }
 
+  // Whether processing slice t is fetched at all: it, or a slice beside it, holds samples (the
+  // others are skipped, and nothing of them is ever stored).
+  bool sliceNeeded(int t) const {
+    const auto& has = p_.slice_has_samples;
+    const int s = sliceAt(t);
+    return has[size_t(s)] || (s > 0 && has[size_t(s - 1)]) || (s + 1 < int(has.size()) && has[size_t(s + 1)]);
+  }
+
   // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v.
   int owner(int u, int v, int s) const {
     return floorMod(int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s), pes_);

@@ -10,11 +10,7 @@ Fetch::Fetch(sim::Module& parent, const std::string& name, const Control& contro
   startRow();
 }
 
-bool Fetch::needed(int t) const {
-  const auto& has = control_.program().slice_has_samples;
-  const int s = control_.sliceAt(t);
-  return has[s] || (s > 0 && has[s - 1]) || (s + 1 < int(has.size()) && has[s + 1]);
-}
+bool Fetch::needed(int t) const { return control_.sliceNeeded(t); }
 
 // Skipped slices are announced with one end marker for the last of them: the gradient stage's
 // slice register, which bounds how far fetch may run ahead, must pass them too, or a run of more

@@ -23,11 +23,21 @@ class SliceBuffer {
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
         perRow_((control.program().nu + control.pes() - 1) / control.pes()),
         data_(size_t(slots) * control.program().nv * perRow_ * 3),
-        live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {}
+        live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {
+    // A slice's slot counts only the slices that are fetched: across a run of skipped slices a
+    // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
+    // 1312), and "slice mod slots" would then land it on a slice still live.
+    slotOf_.resize(size_t(control.program().ns));
+    int ordinal = 0;
+    for (int t = 0; t < control.program().ns; ++t) {
+      slotOf_[size_t(t)] = ordinal % slots;
+      if (control.sliceNeeded(t)) ++ordinal;
+    }
+  }
 
   void put(int t, int u, int v, const V& value) {
     Entry& e = data_[index(t, u, v)];
-    const size_t slot = size_t(t % slots_);
+    const size_t slot = size_t(slotOf_[size_t(t)]);
     if (e.t != t) {
       if (e.t >= expired_)
         throw sim::ModelError(owner_.path() + "." + name_ + ": slice " + std::to_string(t) +
@@ -79,7 +89,7 @@ class SliceBuffer {
     const int P = control_.pes();
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    return ((size_t(t % slots_) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + r;
+    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + r;
   }
 
   // (owner - pe + 1) mod P, without a division: the owner is in [0, P).
@@ -99,6 +109,7 @@ class SliceBuffer {
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
   std::vector<int> slotTag_;
+  std::vector<int> slotOf_;  // [t]: the slot of processing slice t
   BufferStats stats_;
 };
 

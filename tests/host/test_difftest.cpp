@@ -90,5 +90,15 @@ TEST(Difftest, ShrinkingStopsAtTheTryBudget) {
   EXPECT_EQ(calls, 7);
 }
 
+// ercube difftest seed 1312 (an `under` case on 56 PEs whose fetched slices have a run of skipped
+// ones between them): a neighbour's fetch ran more slices ahead than the gradient's neighbour
+// buffer has slots, and "slice mod slots" put it on a slice still live. The slices' slots now
+// count fetched slices only (rtl_model/slice_buffer.h); this would fail with the model error again.
+TEST(Difftest, SkippedSlicesDoNotWrapTheNeighbourBuffer) {
+  const DiffVerdict v = runCase(randomCase(1312));
+  EXPECT_EQ(v.kind, DiffVerdict::Kind::Match) << v.detail;
+  EXPECT_GT(v.samples, 0);
+}
+
 }  // namespace
 }  // namespace ercube
