@@ -29,14 +29,16 @@ fs::path writeSweep(const fs::path& dir, const std::string& body) {
   return f;
 }
 
-const char* kTiny = R"(
-reference = false
+// The tiny scene every sweep here runs on.
+const std::string kTinySet = R"(
 [set]
 volume.size = [16, 16, 16]
 camera.eye = [8.0, 8.0, -8.0]
 camera.look_at = [8.0, 8.0, 8.0]
 camera.image = [16, 16]
-[grid]
+)";
+
+const std::string kTiny = "reference = false\n" + kTinySet + R"([grid]
 render.method = ["under", "er"]
 arch.pes = [2, 4]
 )";
@@ -148,14 +150,7 @@ TEST(Sweep, ShardsMergeIntoTheUnshardedResults) {
 // and golden seconds, with the array's columns empty, so one map can hold every method.
 TEST(Sweep, GoldenOnlyMethodsFillTheGoldenColumns) {
   const fs::path d = tempDir("golden");
-  const SweepSpec s = loadSweep(writeSweep(d, R"(
-reference = true
-[set]
-volume.size = [16, 16, 16]
-camera.eye = [8.0, 8.0, -8.0]
-camera.look_at = [8.0, 8.0, 8.0]
-camera.image = [16, 16]
-[grid]
+  const SweepSpec s = loadSweep(writeSweep(d, "reference = true\n" + kTinySet + R"([grid]
 render.method = ["er", "novins", "er-box", "over-bartlett"]
 )"));
   const auto r = runSweep(s, quiet(d / "out"));
