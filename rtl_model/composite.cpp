@@ -220,7 +220,7 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
   const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
   if (!p.backToFront() && p.opaque_code > 0 && ray[3] >= p.opaque_code) return;  // terminated
   int64_t a = s.rgba[3];
-  std::array<int64_t, 4> colour = s.colour;
+  std::array<int64_t, 4> colour{s.colour[0], s.colour[1], s.colour[2], s.colour[3]};
   if (dp.preint_bits > 0) a = classifySegment(s, ray, colour);
   if (p.backToFront()) {
     for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, colour[k] + num::scaleRound(ray[k], ma - a, byA_));
@@ -319,7 +319,7 @@ void Composite::evaluate(sim::Cycle) {
   // outbox with room again, or one that merely reached its channel's width), stay awake.
   const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
   const bool pendingOut = retiringPos_ < retiringCount_;
-  const bool inputsWaiting = loop_in.visible() > 0 || rays.visible() > 0 || deposits.visible() > 0;
+  const bool inputsWaiting = loop_in.anyVisible() || rays.anyVisible() || deposits.anyVisible();
   const bool walking = endingLevel_ >= 0 && blocked < 0;
   if (inputsWaiting || walking || (flushed && (pendingOut || !outputsEmpty || blocked >= 0))) {
     if (blocked >= 0) stall(blocked);

@@ -32,9 +32,13 @@ class Control {
     return has[size_t(s)] || (s > 0 && has[size_t(s - 1)]) || (s + 1 < int(has.size()) && has[size_t(s + 1)]);
   }
 
-  // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v.
+  // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v. A table over the
+  // diagonal u + v + s of the volume and a margin around it stands in for the division (the
+  // stages ask several times a sample); farther out, the division.
   int owner(int u, int v, int s) const {
-    return floorMod(int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s), pes_);
+    const int64_t d = int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s);
+    const uint64_t i = uint64_t(d + kOwnerMargin);
+    return i < ownerOf_.size() ? ownerOf_[i] : floorMod(d, pes_);
   }
 
   // A sample at column c, row r (the voxel at or below-left of its position) is computed by the
@@ -130,6 +134,8 @@ class Control {
  private:
   const Program& p_;
   int pes_;
+  static constexpr int kOwnerMargin = 64;
+  std::vector<int16_t> ownerOf_;  // [d + kOwnerMargin]: d mod P, for d in [-margin, nu + nv + ns + margin)
   uint64_t compositeAddresses_ = 1;
   std::vector<int> phaseTarget_;  // per phase: the level its accumulators sum
   uint64_t accSetsPerBank_ = 1, accWays_ = 1;

@@ -102,7 +102,7 @@ void Gradient::evaluate(sim::Cycle) {
   }
   if (worked) busy();
   // Words still waiting behind a used write port: stay awake (no input event would wake us).
-  const bool inputsWaiting = neighbours.visible() > 0 || (own.visible() > 0 && !voxelFifo_.full());
+  const bool inputsWaiting = neighbours.anyVisible() || (own.anyVisible() && !voxelFifo_.full());
   if (blocked >= 0) {
     if (inputsWaiting) stall(blocked);
     else sleepStalled(blocked);

@@ -41,10 +41,10 @@ void Interp::enterSlice() {
   }
 }
 
-const VoxelRecord* Interp::corner(int t, int u, int v, bool& missing, int& reads) {
+const RecordWord* Interp::corner(int t, int u, int v, bool& missing, int& reads) {
   const Program& p = control_.program();
   if (u >= p.nu || v >= p.nv) return &zero_;  // outside the volume: empty, no read
-  const VoxelRecord* r = records_.peek(t, u, v);
+  const RecordWord* r = records_.peek(t, u, v);
   if (!r) missing = true;
   ++reads;
   return r;
@@ -67,14 +67,14 @@ void Interp::evaluate(sim::Cycle) {
       if (on_record_write) {
         VoxelRecord written = r;
         on_record_write(written, now());
-        records_.put(r.t, r.u, r.v, written);
+        records_.put(r.t, r.u, r.v, {written.density, written.gradient});
       } else {
-        records_.put(r.t, r.u, r.v, r);
+        records_.put(r.t, r.u, r.v, {r.density, r.gradient});
       }
       in->pop();
       worked = true;
     }
-  const bool inputsWaiting = own.visible() > 0 || neighbours.visible() > 0;
+  const bool inputsWaiting = own.anyVisible() || neighbours.anyVisible();
   if (!started_) {
     started_ = true;
     enterSlice();
@@ -109,7 +109,7 @@ void Interp::evaluate(sim::Cycle) {
     const int t = control_.sliceOrder(sr.slice);
     bool missing = false;
     int reads = 0;
-    const VoxelRecord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
+    const RecordWord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
                                corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
     if (missing) { blocked = operandStall_; break; }
     if (!out.canPush()) { blocked = outStall_; break; }
@@ -125,8 +125,8 @@ void Interp::evaluate(sim::Cycle) {
     s.index = index_;
     s.m = m;
     s.n = n;
-    s.density = bilinear([](const VoxelRecord& x) { return int64_t(x.density); });
-    for (int k = 0; k < 3; ++k) s.gradient[k] = bilinear([k](const VoxelRecord& x) { return int64_t(x.gradient[k]); });
+    s.density = int32_t(bilinear([](const RecordWord& x) { return int64_t(x.density); }));
+    for (int k = 0; k < 3; ++k) s.gradient[k] = int32_t(bilinear([k](const RecordWord& x) { return int64_t(x.gradient[k]); }));
     out.push(s);
     sampleCount_.add();
     ++next_;

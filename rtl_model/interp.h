@@ -41,12 +41,12 @@ class Interp : public sim::Module {
 
  private:
   void enterSlice();
-  const VoxelRecord* corner(int t, int u, int v, bool& missing, int& reads);
+  const RecordWord* corner(int t, int u, int v, bool& missing, int& reads);
 
   const Control& control_;
   int pe_;
   Params params_;
-  SliceBuffer<VoxelRecord> records_;
+  SliceBuffer<RecordWord> records_;
   std::vector<int> levelOrder_;
   int levelPos_ = 0, index_ = -1;  // level (position in levelOrder_) and slice position in it
   bool markerPending_ = false;
@@ -55,7 +55,7 @@ class Interp : public sim::Module {
   size_t next_ = 0;
   int operandStall_, outStall_;
   sim::Counter& sampleCount_;
-  VoxelRecord zero_{};
+  RecordWord zero_{};
 };
 
 }  // namespace ercube::rtl

@@ -25,7 +25,7 @@ void PipelineStage::evaluate(sim::Cycle) {
 void Classify::apply(SampleToken& s) const {
   const num::Datapath& dp = program_.datapath;
   if (dp.preint_bits > 0) {  // the segment is classified where the ray is (Composite)
-    s.preint_index = num::preintIndex(s.density, dp.voxel_bits, dp.preint_bits);
+    s.preint_index = int32_t(num::preintIndex(s.density, dp.voxel_bits, dp.preint_bits));
     return;
   }
   const auto& e = program_.classification[size_t(s.density)];
@@ -48,9 +48,9 @@ void Shade::apply(SampleToken& s) const {
   const int64_t a = s.rgba[3];
   for (int k = 0; k < 3; ++k) {
     const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], byC_) + lut[1], 0, mc);
-    s.colour[k] = num::scaleRound(lit, a * mb, byCA_);
+    s.colour[k] = int32_t(num::scaleRound(lit, a * mb, byCA_));
   }
-  s.colour[3] = num::scaleRound(a, mb, byA_);
+  s.colour[3] = int32_t(num::scaleRound(a, mb, byA_));
 }
 
 }  // namespace ercube::rtl

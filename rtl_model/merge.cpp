@@ -201,7 +201,7 @@ void Merge::evaluate(sim::Cycle) {
   }
   worked |= flushOutputs();
   if (worked) busy();
-  const bool inputsWaiting = from_composite.visible() > 0 || from_link.visible() > 0;
+  const bool inputsWaiting = from_composite.anyVisible() || from_link.anyVisible();
   const bool outputsEmpty = toComposite_.empty() && toLink_.empty() && toReadout_.empty();
   const bool walking = finishing_ >= 0 && !blocked;
   if (inputsWaiting || walking || outCount_ > 0) {

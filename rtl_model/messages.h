@@ -26,20 +26,28 @@ struct VoxelRecord {
   std::array<int32_t, 3> gradient{0, 0, 0};
 };
 
-// A sample flowing down the pipeline. A marker (end of a level) carries no sample.
+// What Interp's record buffer keeps of a record: its position is the entry's address and tag.
+struct RecordWord {
+  int32_t density = 0;
+  std::array<int32_t, 3> gradient{0, 0, 0};
+};
+
+// A sample flowing down the pipeline. A marker (end of a level) carries no sample. Every field
+// fits 32 bits (densities and LUT entries 16, gradients 17, colours the buffer's 24): the token
+// is copied through four stages a sample, and at 64 bits a field it was 144 bytes, not 80.
 struct SampleToken {
   bool marker = false;
   int level = 0, index = 0;  // level and the slice's position in the level's processing order
   int m = 0, n = 0;
-  int64_t density = 0;
-  std::array<int64_t, 3> gradient{0, 0, 0};
-  std::array<int64_t, 4> rgba{0, 0, 0, 0};    // after classification
-  std::array<int64_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
+  int32_t density = 0;
+  std::array<int32_t, 3> gradient{0, 0, 0};
+  std::array<int32_t, 4> rgba{0, 0, 0, 0};    // after classification
+  std::array<int32_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
   // Pre-integrated classification: the density's LUT index (Classify) and the shading LUT's
   // (diffuse, specular) factors (Shade); the compositing stage classifies the segment, since
   // only the ray knows the index of its last sample.
-  int64_t preint_index = 0;
-  std::array<int64_t, 2> shade{0, 0};
+  int32_t preint_index = 0;
+  std::array<int32_t, 2> shade{0, 0};
 };
 
 // A ray's compositing state: premultiplied RGBA at buffer precision, and the pre-integration

@@ -42,7 +42,7 @@ class Readout : public sim::Module {
         const int copies = on_write ? on_write(w, now) : 1;
         for (int c = 0; c < copies; ++c) buffer_.push(w);
       }
-    const bool waiting = from_composite.visible() > 0 || from_merge.visible() > 0;
+    const bool waiting = from_composite.anyVisible() || from_merge.anyVisible();
     if (worked) busy();
     if (!waiting) sleep();
   }

@@ -604,6 +604,11 @@ private:
     while (i != end && slot(i).arrival <= now) ++i;
     return std::size_t(i - head_);
   }
+  // visible() > 0 in one test: arrivals are in push order (one latency), so the head tells.
+  bool anyVisible() const {
+    const std::uint64_t end = cross_ ? tailSnap_ : tail_;
+    return head_ != end && slot(head_).arrival <= sim_->now_;
+  }
   Cycle nextArrivalAfter(Cycle now) const {
     for (std::uint64_t i = head_; i != tail_; ++i) {
       Cycle a = slot(i).arrival;
@@ -648,6 +653,7 @@ public:
   const T& peek() const { return ch()->peek(); }
   T pop() { return ch()->pop(); }
   std::size_t visible() const { return ch()->visible(); }
+  bool anyVisible() const { return ch()->anyVisible(); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
 
 private:

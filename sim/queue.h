@@ -58,7 +58,9 @@ public:
     if (size_ == capacity_)
       throw ModelError(owner_.path() + "." + name_ + ": push into a full queue (" + std::to_string(capacity_) +
                        " entries); the producer must check full() and stall");
-    ring_[(head_ + size_) % capacity_] = v;
+    std::size_t tail = head_ + size_;  // (head + size) mod capacity, without a division
+    if (tail >= capacity_) tail -= capacity_;
+    ring_[tail] = v;
     ++size_;
     writes_.add();
     if (size_ > peak_.value()) {
@@ -71,7 +73,7 @@ public:
     if (size_ == 0) throw ModelError(owner_.path() + "." + name_ + ": pop from an empty queue");
     if (size_ == capacity_) closeFull(owner_.now());
     T v = std::move(ring_[head_]);
-    head_ = (head_ + 1) % capacity_;
+    if (++head_ == capacity_) head_ = 0;
     --size_;
     reads_.add();
     return v;
