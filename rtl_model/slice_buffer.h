@@ -21,13 +21,14 @@ class SliceBuffer {
  public:
   SliceBuffer(sim::Module& owner, const std::string& name, const Control& control, int pe, int slots, unsigned entryBytes)
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
-        perRow_((control.program().nu + control.pes() - 1) / control.pes()),
+        perRow_((control.program().nu + control.pes() - 1) / control.pes()), columnOf_(size_t(control.program().nu)),
         data_(size_t(slots) * control.program().nv * perRow_ * 3),
         live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {
     // A slice's slot counts only the slices that are fetched: across a run of skipped slices a
     // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
     // 1312), and "slice mod slots" would then land it on a slice still live.
     slotOf_.resize(size_t(control.program().ns));
+    for (size_t u = 0; u < columnOf_.size(); ++u) columnOf_[u] = int(u) / control.pes();
     int ordinal = 0;
     for (int t = 0; t < control.program().ns; ++t) {
       slotOf_[size_t(t)] = ordinal % slots;
@@ -43,11 +44,13 @@ class SliceBuffer {
         throw sim::ModelError(owner_.path() + "." + name_ + ": slice " + std::to_string(t) +
                               " overwrites live slice " + std::to_string(e.t) + " (too few slots)");
       if (slotTag_.size() != live_.size()) slotTag_.assign(live_.size(), -1);
-      if (slotTag_[slot] != t) { slotTag_[slot] = t; live_[slot] = 0; }
+      if (slotTag_[slot] != t) {
+        slotTag_[slot] = t;
+        liveTotal_ -= live_[slot];
+        live_[slot] = 0;
+      }
       ++live_[slot];
-      uint64_t total = 0;
-      for (uint64_t l : live_) total += l;
-      stats_.occupancy(total);
+      stats_.occupancy(++liveTotal_);
     }
     e.t = t;
     e.value = value;
@@ -89,7 +92,8 @@ class SliceBuffer {
     const int P = control_.pes();
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + size_t(u / P)) * 3 + r;
+    const size_t column = size_t(u) < columnOf_.size() ? size_t(columnOf_[size_t(u)]) : size_t(u / P);
+    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + column) * 3 + r;
   }
 
   // (owner - pe + 1) mod P, without a division: the owner is in [0, P).
@@ -108,6 +112,8 @@ class SliceBuffer {
   int expired_ = 0;
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
+  uint64_t liveTotal_ = 0;    // the sum of live_
+  std::vector<int> columnOf_;  // [u]: u / P (the entry's column among this PE's residue's)
   std::vector<int> slotTag_;
   std::vector<int> slotOf_;  // [t]: the slot of processing slice t
   BufferStats stats_;

@@ -533,8 +533,10 @@ private:
   }
   // A slot's arrival is the one word both sides touch in a cycle (an empty channel's head slot,
   // which the writer may fill while the reader tests it): a relaxed atomic, a plain move on x86.
-  static Cycle arrivalOf(const Slot& s) { return std::atomic_ref<const Cycle>(s.arrival).load(std::memory_order_relaxed); }
-  static void setArrival(Slot& s, Cycle c) { std::atomic_ref<Cycle>(s.arrival).store(c, std::memory_order_relaxed); }
+  // (The builtins, not std::atomic_ref<const Cycle>: GCC 12 compiles that one's load through a
+  // temporary on the stack, a few instructions on every canPop.)
+  static Cycle arrivalOf(const Slot& s) { return __atomic_load_n(&s.arrival, __ATOMIC_RELAXED); }
+  static void setArrival(Slot& s, Cycle c) { __atomic_store_n(&s.arrival, c, __ATOMIC_RELAXED); }
 
   // Writer side.
   bool canPush() const {
