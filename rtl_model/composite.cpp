@@ -7,12 +7,20 @@
 
 namespace ercube::rtl {
 
+// The levels' lattices, for the buffer's placement of its entries (rows, not addresses).
+static std::vector<DirectMappedMemory<RayValue>::Lattice> bufferLayout(const Program& p) {
+  std::vector<DirectMappedMemory<RayValue>::Lattice> layout;
+  for (const LevelRegs& l : p.levels)
+    layout.push_back({uint64_t(std::max(1, l.m_hi - l.m_lo + 1)), uint64_t(std::max(1, l.n_hi - l.n_lo + 1))});
+  return layout;
+}
+
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
       byC_(num::unormMax(control.program().datapath.color_bits)),
       byCA_(num::unormMax(control.program().datapath.color_bits) * num::unormMax(control.program().datapath.alpha_bits)),
-      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries), ports_(params.buffer_ports, params.buffer_ports),
+      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries, bufferLayout(control.program())), ports_(params.buffer_ports, params.buffer_ports),
       toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
       loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
       hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),

@@ -9,7 +9,10 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "rtl_model/numerics.h"
 
 #include "sim/kernel.h"
 
@@ -101,47 +104,59 @@ class Ports {
 
 // An open-addressing hash table (linear probing, backward-shift deletion): the model's buffers
 // insert and erase an entry per sample, which node-based maps make slow. Key and value share one
-// slot, and an empty slot holds kEmptyKey, so a lookup touches one cache line, not three (the
-// compositing buffer's lookups are the array's largest hot spot; the change measured within
-// noise, docs/performance.md).
-template <class V>
+// slot, and an empty slot holds kEmptyKey, so a lookup touches one cache line, not three.
+//
+// Where a key lives is decided by its home, a number the caller gives with the key (by default
+// the key itself; HomeOf recomputes it from a stored key and value when entries move). Keys with
+// consecutive homes share runs of consecutive slots, so a stage that visits its keys in home
+// order touches the same cache lines again instead of a new random line per access, which on a
+// large frame is a miss to DRAM (docs/performance.md).
+struct KeyIsHome {
+  template <class V>
+  uint64_t operator()(uint64_t key, const V&) const { return key; }
+};
+
+template <class V, class HomeOf = KeyIsHome>
 class FlatMap {
  public:
   // No buffer key is all ones: rayKey and voxelKey leave their top bits zero for any level or
   // slice the model can have.
   static constexpr uint64_t kEmptyKey = ~uint64_t{0};
 
-  FlatMap() { rehash(16); }
+  explicit FlatMap(HomeOf homeOf = {}) : homeOf_(std::move(homeOf)) { rehash(16); }
   size_t size() const { return size_; }
-  V* find(uint64_t key) {
-    for (size_t i = slot(key);; i = (i + 1) & mask_) {
+  V* find(uint64_t key) { return find(key, key); }
+  V* find(uint64_t key, uint64_t home) {
+    for (size_t i = slot(home);; i = (i + 1) & mask_) {
       Slot& s = slots_[i];
       if (s.key == key) return &s.value;
       if (s.key == kEmptyKey) return nullptr;
     }
   }
   // Inserts or overwrites.
-  void put(uint64_t key, const V& value) {
+  void put(uint64_t key, const V& value) { put(key, key, value); }
+  void put(uint64_t key, uint64_t home, const V& value) {
     assert(key != kEmptyKey);
     const V v = value;  // `value` may live in this table, which a rehash moves
     if ((size_ + 1) * 4 > slots_.size() * 3) rehash(slots_.size() * 2);
-    size_t i = slot(key);
+    size_t i = slot(home);
     for (; slots_[i].key != kEmptyKey; i = (i + 1) & mask_)
       if (slots_[i].key == key) { slots_[i].value = v; return; }
     slots_[i].key = key;
     slots_[i].value = v;
     ++size_;
   }
-  bool erase(uint64_t key) {
-    size_t i = slot(key);
+  bool erase(uint64_t key) { return erase(key, key); }
+  bool erase(uint64_t key, uint64_t home) {
+    size_t i = slot(home);
     for (;; i = (i + 1) & mask_) {
       if (slots_[i].key == kEmptyKey) return false;
       if (slots_[i].key == key) break;
     }
     // Backward-shift the entries that follow so that no probe sequence is broken.
     for (size_t j = (i + 1) & mask_; slots_[j].key != kEmptyKey; j = (j + 1) & mask_) {
-      const size_t home = slot(slots_[j].key);
-      if (((j - home) & mask_) >= ((j - i) & mask_)) {
+      const size_t at = slot(homeOf_(slots_[j].key, slots_[j].value));
+      if (((j - at) & mask_) >= ((j - i) & mask_)) {
         slots_[i] = slots_[j];
         i = j;
       }
@@ -161,14 +176,12 @@ class FlatMap {
     uint64_t key = kEmptyKey;
     V value{};
   };
-  // Runs of kRun consecutive keys share a run of consecutive slots, and the runs are scattered
-  // by a Fibonacci hash: a stage that walks its rays in address order (the compositing buffer's
-  // next row is the next address) then touches the same cache lines again instead of a new
-  // random line per access, which on a 256^3 frame is a miss to DRAM (docs/performance.md).
+  // Runs of kRun consecutive homes share a run of consecutive slots, and the runs are scattered
+  // by a Fibonacci hash.
   static constexpr unsigned kRunBits = 3;
-  size_t slot(uint64_t key) const {
-    const uint64_t run = ((key >> kRunBits) * 0x9E3779B97F4A7C15ull) >> 20;
-    return size_t((run << kRunBits) | (key & ((1u << kRunBits) - 1))) & mask_;
+  size_t slot(uint64_t home) const {
+    const uint64_t run = ((home >> kRunBits) * 0x9E3779B97F4A7C15ull) >> 20;
+    return size_t((run << kRunBits) | (home & ((1u << kRunBits) - 1))) & mask_;
   }
   void rehash(size_t capacity) {
     std::vector<Slot> old(capacity);
@@ -176,8 +189,9 @@ class FlatMap {
     mask_ = capacity - 1;
     size_ = 0;
     for (const Slot& s : old)
-      if (s.key != kEmptyKey) put(s.key, s.value);
+      if (s.key != kEmptyKey) put(s.key, homeOf_(s.key, s.value), s.value);
   }
+  HomeOf homeOf_;
   std::vector<Slot> slots_;
   size_t mask_ = 0, size_ = 0;
 };
@@ -225,11 +239,23 @@ class FifoMemory {
 // every address on every PE would take P times a level's rays of host memory and miss the cache
 // on every access (measured 8-10 % slower on the 128^3 frame on 64 PEs, with 60 MB more
 // resident). What the model computes is the same: the address, the capacity, the tag check.
+// Given the levels' lattice shapes (Layout), the table places an entry by its ray's position in
+// row order, not by its address (column order): the stage walks a level's rays along rows, so
+// consecutive samples then find their entries in the same cache lines (docs/performance.md).
 template <class V>
 class DirectMappedMemory {
  public:
-  DirectMappedMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity)
-      : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
+  // Per tag: a lattice of `columns` x `rows` rays whose address is column x rows + row.
+  struct Lattice {
+    uint64_t columns = 1, rows = 1;
+  };
+  DirectMappedMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity,
+                     std::vector<Lattice> layout = {})
+      : path_(owner.path() + "." + name), capacity_(capacity), live_(Placement{this}), stats_(owner, name, entryBytes, capacity) {
+    for (const Lattice& l : layout) layout_.push_back({l.columns, l.rows, num::Divisor(int64_t(std::max<uint64_t>(l.rows, 1)))});
+  }
+  DirectMappedMemory(const DirectMappedMemory&) = delete;
+  DirectMappedMemory& operator=(const DirectMappedMemory&) = delete;
 
   uint64_t capacity() const { return capacity_; }
   size_t size() const { return live_.size(); }
@@ -238,25 +264,28 @@ class DirectMappedMemory {
   // Writes the entry at `address`, new or not.
   void put(uint64_t address, uint8_t tag, const V& v) {
     if (address >= capacity_) throw CapacityError(path_ + " (address " + std::to_string(address) + ")", capacity_);
-    Entry* e = live_.find(address);
-    if (e && e->tag != tag)
-      throw sim::ModelError(path_ + ": address " + std::to_string(address) + " holds a level " + std::to_string(e->tag) +
-                            " entry when level " + std::to_string(tag) + " writes it");
+    const uint64_t home = homeOf(address, tag);
+    Entry* e = live_.find(address, home);
+    if (e && e->tag != tag) tagMismatch(address, e->tag, tag);
     if (e) {
       e->value = v;
     } else {
-      live_.put(address, Entry{tag, v});
+      if (othersLive(tag)) checkNoOtherLevelAt(address, tag);
+      live_.put(address, home, Entry{tag, v});
+      ++count(tag);
       stats_.occupancy(live_.size());
     }
     stats_.write();
   }
   // Reads and frees the entry at `address` if it holds `tag`.
   bool take(uint64_t address, uint8_t tag, V& out) {
-    Entry* e = live_.find(address);
+    const uint64_t home = homeOf(address, tag);
+    Entry* e = live_.find(address, home);
     if (!e || e->tag != tag) return false;
     stats_.read();
     out = e->value;
-    live_.erase(address);
+    live_.erase(address, home);
+    --count(tag);
     return true;
   }
   // The addresses holding `tag`, in address order: what a walk over the tags visits.
@@ -273,9 +302,48 @@ class DirectMappedMemory {
     uint8_t tag = 0;
     V value{};
   };
+  struct Shape {
+    uint64_t columns, rows;
+    num::Divisor byRows;
+  };
+  struct Placement {
+    const DirectMappedMemory* mem;
+    uint64_t operator()(uint64_t address, const Entry& e) const { return mem->homeOf(address, e.tag); }
+  };
+  // The ray's row-order position in its level's lattice (column + row x columns); without a
+  // layout, the address.
+  uint64_t homeOf(uint64_t address, uint8_t tag) const {
+    if (tag >= layout_.size()) return address;
+    const Shape& s = layout_[tag];
+    const uint64_t column = uint64_t(s.byRows.divide(int64_t(address)));
+    return (address - column * s.rows) * s.columns + column;
+  }
+  uint64_t& count(uint8_t tag) {
+    if (tag >= counts_.size()) counts_.resize(size_t(tag) + 1, 0);
+    return counts_[tag];
+  }
+  bool othersLive(uint8_t tag) const {
+    const uint64_t mine = tag < counts_.size() ? counts_[tag] : 0;
+    return live_.size() > mine;
+  }
+  // With entries of other levels live, an entry of one of them could sit at this address under
+  // its own placement: look for it there.
+  void checkNoOtherLevelAt(uint64_t address, uint8_t tag) {
+    for (size_t other = 0; other < counts_.size(); ++other) {
+      if (other == tag || counts_[other] == 0) continue;
+      const Entry* e = live_.find(address, homeOf(address, uint8_t(other)));
+      if (e && e->tag != tag) tagMismatch(address, e->tag, tag);
+    }
+  }
+  [[noreturn]] void tagMismatch(uint64_t address, uint8_t held, uint8_t tag) const {
+    throw sim::ModelError(path_ + ": address " + std::to_string(address) + " holds a level " + std::to_string(held) +
+                          " entry when level " + std::to_string(tag) + " writes it");
+  }
   std::string path_;
   uint64_t capacity_;
-  FlatMap<Entry> live_;
+  std::vector<Shape> layout_;     // per tag
+  std::vector<uint64_t> counts_;  // live entries per tag
+  FlatMap<Entry, Placement> live_;
   BufferStats stats_;
 };
 

@@ -78,7 +78,15 @@ std::uint64_t Module::stallCycles(std::string_view cause) const {
 
 std::uint64_t Module::idleCycles() const { return sim_->now_ - busy_ - stallCycles(); }
 
-Counter& Module::counter(const std::string& name) { return sim_->registry_.counter(path_ + "." + name); }
+Counter& Module::counter(const std::string& name) {
+  std::string path = path_ + "." + name;
+  auto [it, fresh] = sim_->counterIndex_.try_emplace(std::move(path), nullptr);
+  if (fresh) {
+    it->second = &sim_->counterStore_.emplace_back();
+    sim_->counterNames_.emplace_back(&it->first, it->second);
+  }
+  return *it->second;
+}
 
 Histogram& Module::histogram(const std::string& name, double lo, double hi, std::size_t bins) {
   return sim_->registry_.histogram(path_ + "." + name, lo, hi, bins);
@@ -570,6 +578,7 @@ void Simulator::closeVcdAt(Cycle at) {
 
 Stats Simulator::stats() const {
   Stats s = registry_;
+  for (const auto& [name, c] : counterNames_) s.counter(*name).set(c->value());
   for (const Module* m : modules_) {
     if (!m->evaluates_) continue;
     const std::string& p = m->path();

@@ -32,6 +32,7 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <exception>
 #include <functional>
 #include <limits>
@@ -225,7 +226,8 @@ public:
   template <class T> void trace(const Channel<T>& c, unsigned width = 32);  // occupancy
   void closeVcd();  // flush and close now (also done by the destructor)
 
-  // Live registry for user counters and histograms (Module::counter() lands here).
+  // Live registry for user histograms (Module::histogram() lands here; Module::counter() keeps its
+  // counters in the simulator and stats() adds them).
   Stats& registry() { return registry_; }
   // Snapshot: registry + per-module busy/idle/stall.<cause>, per-channel words/transfers/
   // max_occupancy, kernel.cycles/evaluations/skipped_cycles/wall_seconds/cycles_per_second.
@@ -307,6 +309,12 @@ private:
   std::vector<detail::ChannelBase*> channels_;
   std::vector<std::unique_ptr<Module>> owned_;
   Stats registry_;
+  // Module counters, in the order they were made: a module's counters (and its PE's) share a
+  // few cache lines, where the registry's map gave each a node of its own, a line of its own to
+  // miss on every increment (docs/performance.md). stats() copies them out by name.
+  std::deque<Counter> counterStore_;
+  std::unordered_map<std::string, Counter*> counterIndex_;
+  std::vector<std::pair<const std::string*, Counter*>> counterNames_;  // in order of creation
   double wall_ = 0;
   std::uint64_t evaluations_ = 0, skipped_ = 0;
   struct Tracing;
@@ -450,8 +458,15 @@ protected:
   // first push / pop of cycle pushStamp_ / popStamp_. The writer sees the occupancy as of the
   // start of the cycle plus its own pushes: tail_ - (popStamp_ == now ? popBase_ : head_).
   // Everything push/pop/canPush/canPop touch is in the first two cache lines.
+  // Word i lives in ring slot (i - base_) & mask_; whenever a pop empties the channel, base_
+  // moves to the head, so the next word starts at slot 0 again. A channel that rarely holds more
+  // than a word or two then keeps touching the same one or two slots (cache lines), not all of
+  // its capacity in turn: with ten stages on each of P PEs, those laps evicted each other's
+  // lines from L1 every cycle (docs/performance.md). Not between partitions (the writer's
+  // thread would race with the move).
   Simulator* sim_;
   void* ring_ = nullptr;  // Slot<T>[mask_ + 1], set by Channel<T>
+  std::uint64_t base_ = 0;
   Cycle pushStamp_ = kNever, popStamp_ = kNever;
   std::uint64_t tail_ = 0, head_ = 0;
   std::uint32_t pushBase_ = 0, popBase_ = 0;
@@ -525,7 +540,7 @@ private:
     Cycle arrival = kNever;  // kNever while the slot is free: canPop() needs no emptiness test
     T value;
   };
-  Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[i & mask_]; }
+  Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[(i - base_) & mask_]; }
   // Words in the channel as the writer sees them in cycle `now` (this cycle's pops not freed).
   std::uint32_t writerOccupancy(Cycle now) const {
     if (cross_) return std::uint32_t(tail_ - headSnap_);
@@ -595,7 +610,7 @@ private:
     Slot& s = slot(head_);
     s.arrival = kNever;
     T v = std::move(s.value);
-    ++head_;
+    if (++head_ == tail_ && !cross_) base_ = head_;
     return v;
   }
   // Words the reader can see now (ignoring the per-cycle width limit).

@@ -74,7 +74,9 @@ public:
     if (size_ == capacity_) closeFull(owner_.now());
     T v = std::move(ring_[head_]);
     if (++head_ == capacity_) head_ = 0;
-    --size_;
+    // Empty again: start over at entry 0, so that a queue that rarely holds more than an entry
+    // or two keeps to the same cache lines (as the kernel's channels do).
+    if (--size_ == 0) head_ = 0;
     reads_.add();
     return v;
   }

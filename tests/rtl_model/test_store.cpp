@@ -13,13 +13,14 @@ namespace ercube::rtl {
 namespace {
 
 // The direct-mapped memory against an array of optional values: random puts, takes and walks
-// over the addresses of two levels (tags), the values packed and unpacked unchanged.
-TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValues) {
+// over the addresses of two levels (tags), the values packed and unpacked unchanged; with the
+// table placing entries by address, and by row in each level's lattice (as Composite's buffer).
+void checkAgainstAnArray(std::vector<DirectMappedMemory<std::array<int64_t, 4>>::Lattice> layout) {
   sim::Simulator s;
   sim::Module m(s, "pe");
   using Value = std::array<int64_t, 4>;
   const uint64_t addresses = 40;
-  DirectMappedMemory<Value> mem(m, "buffer", 8, addresses);
+  DirectMappedMemory<Value> mem(m, "buffer", 8, addresses, layout);
   std::vector<std::optional<std::pair<uint8_t, Value>>> ref(addresses);
   std::mt19937_64 rng(7);
   for (int step = 0; step < 100000; ++step) {
@@ -45,6 +46,26 @@ TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValues) {
       if (ref[a] && ref[a]->first == tag) expected.push_back(a);
     EXPECT_EQ(walked, expected);
   }
+}
+
+TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValues) { checkAgainstAnArray({}); }
+TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValuesPlacedByRow) { checkAgainstAnArray({{5, 8}, {4, 10}}); }
+
+// Placed by row, a write over another level's live entry at the same address is still caught,
+// though the two levels place that address in different slots.
+TEST(DirectMappedMemory, AnotherLevelsEntryIsAnErrorWhenPlacedByRow) {
+  sim::Simulator s;
+  sim::Module m(s, "pe");
+  using Value = std::array<int64_t, 4>;
+  DirectMappedMemory<Value> mem(m, "buffer", 8, 40, {{5, 8}, {4, 10}});
+  mem.put(9, 0, {1, 2, 3, 4});
+  mem.put(10, 1, {1, 2, 3, 4});  // another address: fine
+  EXPECT_THROW(mem.put(9, 1, {5, 6, 7, 8}), sim::ModelError);
+  Value out{};
+  EXPECT_TRUE(mem.take(9, 0, out));
+  mem.put(9, 1, {5, 6, 7, 8});  // free again
+  EXPECT_TRUE(mem.take(9, 1, out));
+  EXPECT_EQ(out, (Value{5, 6, 7, 8}));
 }
 
 // The memory never grows and never mixes levels: an address past its entries is an error naming
