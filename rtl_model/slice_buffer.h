@@ -113,7 +113,7 @@ class SliceBuffer {
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
   uint64_t liveTotal_ = 0;    // the sum of live_
-  std::vector<int> columnOf_;  // [u]: u / P (the entry's column among this PE's residue's)
+  std::vector<int> columnOf_;  // [u]: u / P, the entry's place in its row of this PE's buffer
   std::vector<int> slotTag_;
   std::vector<int> slotOf_;  // [t]: the slot of processing slice t
   BufferStats stats_;

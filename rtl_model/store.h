@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -125,7 +126,11 @@ class FlatMap {
 
   explicit FlatMap(HomeOf homeOf = {}) : homeOf_(std::move(homeOf)) { rehash(16); }
   size_t size() const { return size_; }
-  V* find(uint64_t key) { return find(key, key); }
+  // Without a home: only where the key is its own home.
+  V* find(uint64_t key) {
+    static_assert(std::is_same_v<HomeOf, KeyIsHome>, "FlatMap::find: give the key's home");
+    return find(key, key);
+  }
   V* find(uint64_t key, uint64_t home) {
     for (size_t i = slot(home);; i = (i + 1) & mask_) {
       Slot& s = slots_[i];
@@ -134,7 +139,7 @@ class FlatMap {
     }
   }
   // Inserts or overwrites.
-  void put(uint64_t key, const V& value) { put(key, key, value); }
+  void put(uint64_t key, const V& value) { put(key, homeOf_(key, value), value); }
   void put(uint64_t key, uint64_t home, const V& value) {
     assert(key != kEmptyKey);
     const V v = value;  // `value` may live in this table, which a rehash moves
@@ -146,7 +151,10 @@ class FlatMap {
     slots_[i].value = v;
     ++size_;
   }
-  bool erase(uint64_t key) { return erase(key, key); }
+  bool erase(uint64_t key) {
+    static_assert(std::is_same_v<HomeOf, KeyIsHome>, "FlatMap::erase: give the key's home");
+    return erase(key, key);
+  }
   bool erase(uint64_t key, uint64_t home) {
     size_t i = slot(home);
     for (;; i = (i + 1) & mask_) {
