@@ -13,6 +13,8 @@ int Control::nextSample(int level, int index, int m, int n) const {
 
 Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
   ownerOf_.resize(size_t(int64_t(p_.nu) + p_.nv + p_.ns + 2 * kOwnerMargin));
+  columnGroup_.resize(size_t(p_.nu));
+  for (size_t u = 0; u < columnGroup_.size(); ++u) columnGroup_[u] = int32_t(u) / pes_;
   for (size_t i = 0; i < ownerOf_.size(); ++i) ownerOf_[i] = int16_t(floorMod(int64_t(i) - kOwnerMargin, pes_));
   // First sample of every ray of every level: one pass over the slices' windows.
   for (const LevelRegs& l : p_.levels) {

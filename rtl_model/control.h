@@ -35,6 +35,9 @@ class Control {
   // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v. A table over the
   // diagonal u + v + s of the volume and a margin around it stands in for the division (the
   // stages ask several times a sample); farther out, the division.
+  // u / P, the column's place in its row among a PE's residue (slice buffers' addressing), for
+  // u >= 0: a table over the volume's columns, the division beyond.
+  int columnGroup(int u) const { return size_t(u) < columnGroup_.size() ? columnGroup_[size_t(u)] : u / pes_; }
   int owner(int u, int v, int s) const {
     const int64_t d = int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s);
     const uint64_t i = uint64_t(d + kOwnerMargin);
@@ -135,6 +138,7 @@ class Control {
   const Program& p_;
   int pes_;
   static constexpr int kOwnerMargin = 64;
+  std::vector<int32_t> columnGroup_;  // [u]: u / P for u in [0, nu)
   std::vector<int16_t> ownerOf_;  // [d + kOwnerMargin]: d mod P, for d in [-margin, nu + nv + ns + margin)
   uint64_t compositeAddresses_ = 1;
   std::vector<int> phaseTarget_;  // per phase: the level its accumulators sum

@@ -21,14 +21,13 @@ class SliceBuffer {
  public:
   SliceBuffer(sim::Module& owner, const std::string& name, const Control& control, int pe, int slots, unsigned entryBytes)
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
-        perRow_((control.program().nu + control.pes() - 1) / control.pes()), columnOf_(size_t(control.program().nu)),
+        perRow_((control.program().nu + control.pes() - 1) / control.pes()),
         data_(size_t(slots) * control.program().nv * perRow_ * 3),
         live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {
     // A slice's slot counts only the slices that are fetched: across a run of skipped slices a
     // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
     // 1312), and "slice mod slots" would then land it on a slice still live.
     slotOf_.resize(size_t(control.program().ns));
-    for (size_t u = 0; u < columnOf_.size(); ++u) columnOf_[u] = int(u) / control.pes();
     int ordinal = 0;
     for (int t = 0; t < control.program().ns; ++t) {
       slotOf_[size_t(t)] = ordinal % slots;
@@ -89,11 +88,9 @@ class SliceBuffer {
     V value{};
   };
   size_t index(int t, int u, int v) const {
-    const int P = control_.pes();
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    const size_t column = size_t(u) < columnOf_.size() ? size_t(columnOf_[size_t(u)]) : size_t(u / P);
-    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + column) * 3 + r;
+    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + size_t(control_.columnGroup(u))) * 3 + r;
   }
 
   // (owner - pe + 1) mod P, without a division: the owner is in [0, P).
@@ -113,7 +110,6 @@ class SliceBuffer {
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
   uint64_t liveTotal_ = 0;    // the sum of live_
-  std::vector<int> columnOf_;  // [u]: u / P, the entry's place in its row of this PE's buffer
   std::vector<int> slotTag_;
   std::vector<int> slotOf_;  // [t]: the slot of processing slice t
   BufferStats stats_;

@@ -81,10 +81,7 @@ std::uint64_t Module::idleCycles() const { return sim_->now_ - busy_ - stallCycl
 Counter& Module::counter(const std::string& name) {
   std::string path = path_ + "." + name;
   auto [it, fresh] = sim_->counterIndex_.try_emplace(std::move(path), nullptr);
-  if (fresh) {
-    it->second = &sim_->counterStore_.emplace_back();
-    sim_->counterNames_.emplace_back(&it->first, it->second);
-  }
+  if (fresh) it->second = &sim_->counterStore_.emplace_back();
   return *it->second;
 }
 
@@ -578,7 +575,7 @@ void Simulator::closeVcdAt(Cycle at) {
 
 Stats Simulator::stats() const {
   Stats s = registry_;
-  for (const auto& [name, c] : counterNames_) s.counter(*name).set(c->value());
+  for (const auto& [name, c] : counterIndex_) s.counter(name).set(c->value());
   for (const Module* m : modules_) {
     if (!m->evaluates_) continue;
     const std::string& p = m->path();

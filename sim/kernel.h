@@ -314,7 +314,6 @@ private:
   // miss on every increment (docs/performance.md). stats() copies them out by name.
   std::deque<Counter> counterStore_;
   std::unordered_map<std::string, Counter*> counterIndex_;
-  std::vector<std::pair<const std::string*, Counter*>> counterNames_;  // in order of creation
   double wall_ = 0;
   std::uint64_t evaluations_ = 0, skipped_ = 0;
   struct Tracing;
