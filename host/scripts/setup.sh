@@ -1,7 +1,20 @@
 #!/usr/bin/env bash
 # Installs everything ercube needs on a fresh Debian 12 machine. Idempotent: packages already
 # present are left alone, and apt is only consulted when something is missing.
+#
+#   bash host/scripts/setup.sh            what ercube needs to build, test and run
+#   bash host/scripts/setup.sh --peers    also the peer renderers the benches compare against
+#                                         (VTK: host/scripts/vtk_peer_bench.py); never by default
 set -euo pipefail
+
+peers=0
+for arg in "$@"; do
+  case "$arg" in
+    --peers) peers=1 ;;
+    -h|--help) sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "setup: unknown option $arg (expected --peers)" >&2; exit 64 ;;
+  esac
+done
 
 packages=(
   g++ cmake ninja-build pkg-config        # toolchain (C++20, CMake >= 3.25)
@@ -21,6 +34,14 @@ packages=(
   libvolpack1-dev                         # real data: brainsmall.den
   gtkwave                                 # vcd2fst: tests that the --vcd waveforms are readable
 )
+
+if ((peers)); then
+  packages+=(
+    python3-vtk9                          # VTK's CPU ray caster, only as the benchmark peer
+    xvfb                                  # Debian's VTK draws through X only: Xvfb is its offscreen screen
+    libgl1-mesa-dri                       # Mesa's software OpenGL (llvmpipe) inside Xvfb
+  )
+fi
 
 missing=()
 for p in "${packages[@]}"; do
