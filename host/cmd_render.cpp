@@ -39,6 +39,10 @@ int runRender(const RenderArgs& args) {
   std::printf("%s: %lld samples in %.3f s (%.1f M samples/s)", methodName(scene.render.method).c_str(),
               static_cast<long long>(r->golden.counts.samples), r->golden.counts.seconds,
               rep["samples_per_second"].get<double>() / 1e6);
+  if (r->frame.leap_block > 0)
+    std::printf(", %lld leapt (%lld of %lld blocks of %d^3 transparent)", static_cast<long long>(r->golden.counts.samples_leapt),
+                static_cast<long long>(r->golden.leap.transparent_blocks), static_cast<long long>(r->golden.leap.blocks),
+                r->golden.leap.block);
   if (r->reference)
     std::printf(", rmse %.2f, psnr %.1f dB, max %.0f against the reference (difference.png spans 0..%.1f of 255)",
                 rep["error"]["rmse"].get<double>(), rep["error"]["psnr_db"].get<double>(),

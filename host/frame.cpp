@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "host/error.h"
+#include "host/sim_setup.h"
 
 namespace ercube {
 
@@ -43,6 +44,8 @@ FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method)
   f.shading = buildShadingLut(f.phong, f.datapath);
   f.transfer = scene.transfer;
   f.early_termination = isFrontToBack(method) ? scene.render.early_termination : 0;
+  if (scene.render.space_leaping && f.datapath.preint_bits == 0 && method != Method::Novins)
+    f.leap_block = int(archParams(scene).leap_block);
   return f;
 }
 

@@ -21,6 +21,9 @@ struct FrameSetup {
   num::Datapath datapath;
   std::vector<TransferPoint> transfer;
   double early_termination = 0;
+  // render.space_leaping: arch.leap_block, the edge of the golden model's min-max blocks
+  // (host/leap.h); 0: no leaping (also with pre-integration, where a sample cannot be skipped).
+  int leap_block = 0;
 };
 
 FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method);

@@ -11,6 +11,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "host/leap.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {
@@ -95,29 +96,40 @@ class RowTeam {
 // way on any thread, so the output does not depend on the thread count.
 constexpr int64_t kMinWorkPerThread = 32768;
 
-template <class F>
-int64_t parallelRows(RowTeam& team, int lo, int hi, int64_t work, F&& fn) {
+template <class Count = int64_t, class F>
+Count parallelRows(RowTeam& team, int lo, int hi, int64_t work, F&& fn) {
   const int rows = hi - lo + 1;
-  if (rows <= 0) return 0;
+  if (rows <= 0) return Count{};
   const int t = int(std::max<int64_t>(1, std::min<int64_t>({team.size(), rows / 4, work / kMinWorkPerThread})));
   if (t == 1) {
-    int64_t count = 0;
+    Count count{};
     for (int n = lo; n <= hi; ++n) fn(n, count);
     return count;
   }
   // Each thread counts locally: per-sample writes to a shared cache line (neighbouring counters,
   // interleaved rows) would cost more than the thread gains.
-  std::vector<int64_t> counts(t, 0);
+  std::vector<Count> counts(size_t(t), Count{});
   team.run(t, [&](int k) {
-    int64_t count = 0;
+    Count count{};
     const int begin = lo + int(int64_t(rows) * k / t), end = lo + int(int64_t(rows) * (k + 1) / t);
     for (int n = begin; n < end; ++n) fn(n, count);
     counts[size_t(k)] = count;
   });
-  int64_t total = 0;
-  for (int64_t c : counts) total += c;
+  Count total{};
+  for (const Count& c : counts) total += c;
   return total;
 }
+
+// What a row of samples did: taken (interpolated and classified, composited if not transparent)
+// and leapt (skipped in a transparent block, render.space_leaping).
+struct SampleCount {
+  int64_t taken = 0, leapt = 0;
+  SampleCount& operator+=(const SampleCount& o) {
+    taken += o.taken;
+    leapt += o.leapt;
+    return *this;
+  }
+};
 
 // One slice's voxels and central-difference gradients (on the voxel grid, in slice coordinates),
 // padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test.
@@ -136,12 +148,30 @@ struct Slab {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
   }
   void fillRow(const SliceView& vol, int s, int v) {
-    for (int u = 0; u < vol.dims.x; ++u) {
-      const int i = index(u, v);
-      density[i] = vol.at(u, v, s);
-      gradient[i] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                     vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+    const glm::ivec3 d = vol.dims;
+    // Away from the volume's faces every neighbour is inside: address them by stride, with no
+    // bounds test (vol.at() tests each of the seven reads; that was three quarters of a
+    // voxel's cost). The faces take the tested path; both give the same values.
+    const bool inner = v >= 1 && v + 1 < d.y && s >= 1 && s + 1 < d.z;
+    const int lo = inner ? std::min(1, d.x) : d.x, hi = inner ? std::max(lo, d.x - 1) : d.x;
+    for (int u = 0; u < lo; ++u) fillTested(vol, s, v, u);
+    if (lo < hi) {
+      const uint16_t* p = vol.data + vol.offset + int64_t(v) * vol.stride_v + int64_t(s) * vol.stride_s;
+      const int64_t su = vol.stride_u, sv = vol.stride_v, ss = vol.stride_s;
+      int i = index(lo, v);
+      for (int u = lo; u < hi; ++u, ++i) {
+        const uint16_t* c = p + int64_t(u) * su;
+        density[size_t(i)] = c[0];
+        gradient[size_t(i)] = {int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
+      }
     }
+    for (int u = std::max(lo, hi); u < d.x; ++u) fillTested(vol, s, v, u);
+  }
+  void fillTested(const SliceView& vol, int s, int v, int u) {
+    const int i = index(u, v);
+    density[size_t(i)] = vol.at(u, v, s);
+    gradient[size_t(i)] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
+                           vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
   }
 };
 
@@ -416,8 +446,11 @@ struct DoubleArith {
 
 // Algorithm 1 (back to front, merging) and its front-to-back form (splitting); under- and
 // oversampling are the one-level case of the back-to-front loop.
+// `leap` (the fixed-point model only, with post-classification): skip the samples of transparent
+// blocks.
 template <class Arith>
-RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts) {
+RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts,
+                                             const LeapTable* leap = nullptr) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& levels = f.plan.levels;
@@ -431,12 +464,19 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
     slab.fill(view, ss.slice, team);
-    const int64_t taken = parallelRows(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, int64_t& count) {
+    const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
       typename Arith::Sample s;
+      // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
+      // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
+      const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
       for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
         Ray& ray = buf.at(m, n);
         if (frontToBack && A.opaque(ray)) continue;  // early ray termination
-        ++count;
+        if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
+          ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
+          continue;
+        }
+        ++count.taken;
         if (!A.sample(slab, level, ss, m, n, ray, s)) {
           A.carry(ray, s);
           continue;
@@ -444,8 +484,9 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
         if (frontToBack) A.under(ray, s); else A.over(ray, s);
       }
     });
-    counts.samples_per_slice[ss.slice] += taken;
-    counts.samples += taken;
+    counts.samples_per_slice[ss.slice] += c.taken;
+    counts.samples += c.taken;
+    counts.samples_leapt += c.leapt;
   };
 
   const bool frontToBack = isFrontToBack(f.plan.method);
@@ -474,10 +515,18 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
 
 }  // namespace
 
-GoldenResult renderGolden(const FrameSetup& frame, int threads) {
+GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table) {
   GoldenResult result;
   const FixedArith arith(frame);
-  const auto buf = runSliceOrder(frame, arith, threads, result.counts);
+  LeapTable built;
+  if (!table && frame.leap_block > 0) {
+    built = buildLeapTable(SliceView(*frame.volume, frame.geometry.frame), frame.leap_block, frame.classification);
+    table = &built;
+  }
+  if (table)
+    result.leap = {table->block, table->blockCount(), table->transparent_blocks, table->bits(frame.datapath.voxel_bits),
+                   table->seconds};
+  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table);
   result.bits = frame.datapath.buffer_bits;
   result.baseplane.width = buf.width;
   result.baseplane.height = buf.height;

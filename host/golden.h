@@ -10,6 +10,7 @@
 #include <glm/vec4.hpp>
 
 #include "host/frame.h"
+#include "host/leap.h"
 
 namespace ercube {
 
@@ -26,16 +27,28 @@ using RealBaseplane = Baseplane<glm::dvec4>;
 
 struct RenderCounts {
   int64_t samples = 0;                   // samples taken (composited or classified)
+  int64_t samples_leapt = 0;             // skipped in transparent blocks (render.space_leaping)
   std::vector<int64_t> samples_per_slice;  // front to back
   double seconds = 0;
+};
+
+// The space-leaping table of a frame (host/leap.h); block 0: no leaping.
+struct LeapSummary {
+  int block = 0;
+  int64_t blocks = 0, transparent_blocks = 0;
+  uint64_t storage_bits = 0;  // two densities a block
+  double seconds = 0;         // building it (not in RenderCounts::seconds)
 };
 
 struct GoldenResult {
   FixedBaseplane baseplane;
   int bits = 16;
   RenderCounts counts;
+  LeapSummary leap;
 };
-GoldenResult renderGolden(const FrameSetup& frame, int threads);
+// With frame.leap_block > 0 it builds the frame's leap table and skips transparent blocks;
+// `table` (tests) leaps by that table instead, whatever frame.leap_block says.
+GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table = nullptr);
 
 struct DoubleResult {
   RealBaseplane baseplane;

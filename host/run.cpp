@@ -239,6 +239,12 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   report["planned_samples_total"] = method == Method::Novins ? r->golden.counts.samples : r->frame.plan.samples();
   if (novins) report["novins"] = {{"rays", novins->rays}, {"max_split_depth", novins->max_split_depth}};
   report["seconds"] = r->golden.counts.seconds;
+  if (r->frame.leap_block > 0) {
+    const LeapSummary& l = r->golden.leap;
+    report["space_leaping"] = {{"block", l.block}, {"blocks", l.blocks}, {"transparent_blocks", l.transparent_blocks},
+                               {"storage_bits", l.storage_bits}, {"table_seconds", l.seconds},
+                               {"samples_leapt", r->golden.counts.samples_leapt}};
+  }
   report["samples_per_second"] = r->golden.counts.seconds > 0 ? r->golden.counts.samples / r->golden.counts.seconds : 0.0;
   report["baseplane_size"] = {r->golden.baseplane.width, r->golden.baseplane.height};
   report["image_size"] = {scene.camera.image.x, scene.camera.image.y};

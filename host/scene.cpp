@@ -40,6 +40,7 @@ method = "er-image"       # under | over | er | er-f2b | er-image | er-image-f2b
 base_rate = 1.0           # rays per voxel at region rears
 early_termination = 0.0   # er-f2b, er-image-f2b: stop rays at this opacity (0 = off)
 classification = "post"   # post: a LUT entry per sample | preintegrated: per segment between samples
+space_leaping = false     # skip blocks of arch.leap_block voxels whose densities all classify transparent (golden model)
 threads = 0               # 0 = all cores
 
 [transfer]
@@ -240,6 +241,11 @@ struct Reader {
     if (v < lo || v > hi) fail(source, key, fmt::format("expected an integer in [{}, {}], got {}", lo, hi, v));
     return static_cast<int>(v);
   }
+  bool boolean(const std::string& key) const {
+    const auto& n = node(key);
+    if (!n.is_boolean()) fail(source, key, fmt::format("expected true or false, got {}", describe(n)));
+    return n.value<bool>().value();
+  }
   std::string string(const std::string& key) const {
     const auto& n = node(key);
     if (!n.is_string()) fail(source, key, fmt::format("expected a string, got {}", describe(n)));
@@ -354,6 +360,14 @@ void validate(Scene& s) {
   if (s.render.classification == Classification::Preintegrated && s.render.method == Method::Novins)
     fail(s.source, "render.classification",
          "\"preintegrated\" is built for the slice-order methods (under, over, er, er-f2b, er-box), not novins");
+  s.render.space_leaping = r.boolean("render.space_leaping");
+  // A transparent segment still moves the ray's last index on, and that needs its density: a
+  // pre-integrated sample cannot be skipped unseen. Novins walks rays in image order, not slices.
+  if (s.render.space_leaping && s.render.classification == Classification::Preintegrated)
+    fail(s.source, "render.space_leaping",
+         "expected false with render.classification = \"preintegrated\" (a skipped segment would lose its ray's last index)");
+  if (s.render.space_leaping && s.render.method == Method::Novins)
+    fail(s.source, "render.space_leaping", "expected false with render.method = \"novins\" (leaping is built for the slice-order methods)");
   // [transfer]
   const auto* pts = s.resolved.at_path("transfer.points").as_array();
   if (!pts || pts->size() < 2) fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");

@@ -59,6 +59,7 @@ struct RenderSettings {
   Classification classification = Classification::Post;
   double base_rate = 1;          // rays per voxel at region rears (ER), or at the front / rear
   double early_termination = 0;  // front-to-back: stop a ray at this opacity (0 = never)
+  bool space_leaping = false;    // skip transparent blocks of arch.leap_block voxels (host/leap.h)
   int threads = 0;               // golden and reference renderers (0 = all cores)
 };
 

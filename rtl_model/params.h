@@ -34,6 +34,7 @@ struct ArchParams {
   unsigned buffer_ports = 1;      // read and write ports per cycle of each unbanked buffer
   unsigned host_words_per_cycle = 4;  // 16-bit words per cycle over the host interface
   unsigned slice_lead = 2;        // how many slices fetch may run ahead of gradient (buffer depth)
+  unsigned leap_block = 8;        // space leaping's block edge, voxels (render.space_leaping; host/leap.h)
   MemoryEntries entries;
   StageParams gradient{2, 1};
   StageParams interp{3, 1};

@@ -88,6 +88,34 @@ INSTANTIATE_TEST_SUITE_P(Views, AllViews,
                                               methodId(std::get<1>(info.param)));
                          });
 
+// --- space leaping in the golden model ------------------------------------------------------------
+
+// With render.space_leaping the golden model skips the samples of transparent blocks and the
+// array computes every sample (it does not model leaping yet): the frames still agree bit for bit,
+// so every sample the golden model left out was one that changed nothing. The Fig 7 checker and
+// neuron families have air between their features, on every view.
+TEST(SpaceLeaping, GoldenModelLeapsArrayComputesSameFrame) {
+  int64_t leapt = 0;
+  for (int family : {2, 3})
+    for (int view : {0, 3, 4})
+      for (const auto& method : rtltest::methods()) {
+        SCOPED_TRACE(fmt::format("scene {} view {} method {}", rtltest::scenes()[size_t(family)].name,
+                                 rtltest::viewName(view), method));
+        Scene scene = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, 5);
+        if (scene.render.classification != Classification::Post) continue;
+        scene.render.space_leaping = true;
+        const auto s = simulateScene(scene, SimOptions{});
+        EXPECT_TRUE(s->bit_exact) << s->first_difference;
+        const auto& r = s->report;
+        ASSERT_TRUE(r.contains("space_leaping"));
+        const int64_t skipped = r["space_leaping"]["samples_leapt"].get<int64_t>();
+        if (scene.render.early_termination == 0)
+          EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>() + skipped);
+        leapt += skipped;
+      }
+  EXPECT_GT(leapt, 0);
+}
+
 // --- exhaustive (label long) ---------------------------------------------------------------------
 
 class LongMatrix : public ::testing::TestWithParam<std::tuple<int, int>> {};
