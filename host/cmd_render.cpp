@@ -103,6 +103,14 @@ int runInfo(const InfoArgs& args) {
     j["array_memory_needs"] = m;
     j["array_pes"] = arch.pes;
   }
+  // The tables every PE holds, in 16-bit host words as the array loads them (rtl::Array counts
+  // 4 a classification or pre-integrated entry, 2 a shading entry).
+  const bool preint = scene.render.classification == Classification::Preintegrated;
+  const int preintBits = preint ? std::min(dp.preint_bits, voxelBits) : 0;
+  const int64_t classEntries = preint ? 0 : int64_t{1} << voxelBits, preintEntries = preint ? int64_t{1} << (2 * preintBits) : 0;
+  const int64_t shadeEntries = num::shadingLutSize(dp.normal_bits);
+  j["luts"] = {{"classification_entries", classEntries}, {"preintegrated_entries", preintEntries},
+               {"shading_entries", shadeEntries}, {"host_words", 4 * (classEntries + preintEntries) + 2 * shadeEntries}};
   printWarnings(warnings);
   if (args.json) {
     std::cout << j.dump() << "\n";
@@ -120,6 +128,9 @@ int runInfo(const InfoArgs& args) {
     std::cout << fmt::format("  {:<12}{:>19.0f}   {:>10}   (regions from depth {:.4g}{})\n", methodName(method),
                              j["predicted_samples_total"].get<double>(), plan.samples(), plan.region_start,
                              plan.image_level ? ", rays at the image's density in front" : ": the paper's ER");
+  std::cout << fmt::format("LUTs a PE    {} {} entries, shading {} entries: {} host words\n",
+                           preint ? "pre-integrated" : "classification", preint ? preintEntries : classEntries, shadeEntries,
+                           j["luts"]["host_words"].get<int64_t>());
   if (arrayMethod) {
     std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
                              methodName(method), arch.pes);

@@ -116,6 +116,21 @@ TEST_F(Cli, InfoPrintsTheMemoriesTheArrayNeeds) {
   EXPECT_FALSE(fs::exists(dir / "o"));
 }
 
+// ercube info gives the LUTs every PE holds: the classification LUT (or, pre-integrated, the
+// segment LUT instead) and the shading LUT, in the host words the array loads them in.
+TEST_F(Cli, InfoGivesTheLutSizes) {
+  const json post = json::parse(ercube("info --json" + kSmall).out)["luts"];
+  EXPECT_EQ(post["classification_entries"].get<int64_t>(), 256);  // 8-bit voxels
+  EXPECT_EQ(post["preintegrated_entries"].get<int64_t>(), 0);
+  EXPECT_EQ(post["shading_entries"].get<int64_t>(), 1 + 6 * 32 * 32);  // normal_bits 5
+  EXPECT_EQ(post["host_words"].get<int64_t>(), 4 * 256 + 2 * (1 + 6 * 32 * 32));
+  const json pre = json::parse(ercube("info --json -p render.classification=preintegrated -p datapath.preint_bits=6" + kSmall).out)["luts"];
+  EXPECT_EQ(pre["classification_entries"].get<int64_t>(), 0);
+  EXPECT_EQ(pre["preintegrated_entries"].get<int64_t>(), 64 * 64);
+  const RunResult text = ercube("info" + kSmall);
+  EXPECT_NE(text.out.find("LUTs a PE    classification 256 entries, shading 6145 entries"), std::string::npos) << text.out;
+}
+
 TEST_F(Cli, InfoJsonIsOneObject) {
   const RunResult r = ercube("info --json" + kSmall);
   ASSERT_EQ(r.code, 0) << r.err;

@@ -131,3 +131,17 @@ TEST(FloorMod, AgreesWithTheDefinition) {
                     -(int64_t(1) << 40) - 5})
     for (int p : {1, 3, 64, 1000}) EXPECT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
 }
+
+// roundShift is floor(x / 2^n + 1/2) for the shifts the datapath uses (0 included) and either
+// sign of x.
+TEST(RoundShift, IsFloorOfHalfUp) {
+  for (int n = 0; n <= 40; ++n)
+    for (int64_t x = -3000; x <= 3000; ++x) {
+      const int64_t two = int64_t{1} << n;
+      // floor((2x + 2^n) / 2^(n+1)), in exact integers.
+      const int64_t expected = num::floorDiv(2 * x + two, 2 * two);
+      ASSERT_EQ(num::roundShift(x, n), expected) << x << " >> " << n;
+    }
+  EXPECT_EQ(num::roundShift(std::numeric_limits<int64_t>::max() / 4, 62), 0);
+  EXPECT_EQ(num::roundShift(int64_t{3} << 60, 62), 1);  // 0.75 rounds up
+}
