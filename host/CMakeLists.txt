@@ -16,3 +16,6 @@ target_link_libraries(ercube PRIVATE ercube_host)
 if(ERCUBE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# The golden model's batched rows (BatchedRows in golden.cpp) compare and select doubles; without
+# trapping math GCC may turn those selects into vector blends. No result depends on FP exceptions.
+set_source_files_properties(golden.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -7,6 +7,7 @@
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include <glm/geometric.hpp>
@@ -377,6 +378,223 @@ struct FixedArith {
   }
 };
 
+// Several rays at a time (issue 18, item 3): one row's samples in batches of kLanes, each step of
+// FixedArith::sample and over / under as a loop over the batch's lanes that the compiler turns
+// into vector instructions (gathers for the slab and the LUTs). The same integers as the scalar
+// path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them equal.
+// Two changes of representation, each exact where eligible() allows it:
+// * interpolation in 32-bit lanes: |(b - a) f| < 2^(voxel_bits + 1 + weight_bits) <= 2^30;
+// * every scaleRound, floor((x num + floor(den / 2)) / den), in double precision: the dividend
+//   N < 2^52 is exact, and the rounded quotient is off by at most N / den 2^-53 < 1 / den, less
+//   than the distance from a non-integer N / den to the next integer (an integer one is exact).
+//   The same holds for the cube-map index's divisions (dividends below 2^27).
+struct BatchedRows {
+  static constexpr int kLanes = 16;
+  const FixedArith& A;
+  int wbits, nbits;
+  double mb, mc, ma, mcma, halfC, halfCA, halfA, halfB;
+  double invB, invC, invA, invCA;  // 1 / mb, ... (quotient)
+  // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
+  std::vector<int32_t> red, green, blue, alpha;   // by density
+  std::vector<int32_t> diffuse, specular;         // by cube-map index
+
+  explicit BatchedRows(const FixedArith& arith)
+      : A(arith), wbits(arith.wbits), nbits(arith.nbits), mb(double(arith.mb)), mc(double(arith.mc)),
+        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), halfC(double(arith.mc / 2)),
+        halfCA(double(arith.mc * arith.ma / 2)), halfA(double(arith.ma / 2)), halfB(double(arith.mb / 2)),
+        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
+    for (const auto& e : arith.f.classification.rgba) {
+      red.push_back(e[0]);
+      green.push_back(e[1]);
+      blue.push_back(e[2]);
+      alpha.push_back(e[3]);
+    }
+    for (const auto& e : arith.f.shading.entries) {
+      diffuse.push_back(e[0]);
+      specular.push_back(e[1]);
+    }
+  }
+
+  // The widths for which both representations above are exact (post-classification only).
+  static bool eligible(const num::Datapath& dp) {
+    return dp.preint_bits == 0 && dp.voxel_bits + 1 + dp.weight_bits <= 30 &&
+           dp.color_bits + dp.alpha_bits + dp.buffer_bits <= 51 && 2 * dp.buffer_bits <= 51;
+  }
+
+  [[gnu::always_inline]] static int32_t lerp(int32_t a, int32_t b, int32_t f, int w) {
+    return a + (((b - a) * f + ((int32_t{1} << w) >> 1)) >> w);
+  }
+  // floor(N / den) for the exact dividend N (see above); every quotient here is below 2^25. By
+  // the reciprocal (a division is several times the cost of a multiply, and does not pipeline as
+  // well): N (1 / den) is within 2^-27 of N / den, so its integer part is off by at most one,
+  // and the exact remainder N - q den (below 2^53) tells which way.
+  [[gnu::always_inline]] static double quotient(double n, double den, double inv) {
+    const double q = double(int32_t(n * inv)), r = n - q * den;
+    return q + double(r >= den) - double(r < 0);  // arithmetic, not a branch: the loops stay vector
+  }
+
+  // The samples of one batch, lane by lane (struct of arrays).
+  struct Batch {
+    int count = 0;
+    int32_t m[kLanes], i00[kLanes], fu[kLanes];
+    int32_t density[kLanes], alpha[kLanes];
+    int32_t g0[kLanes], g1[kLanes], g2[kLanes];
+    int32_t shade[kLanes];
+    double c[4][kLanes];
+  };
+
+  // Density and its classification opacity.
+  [[gnu::always_inline]] void interpolateDensity(const Slab& slab, Batch& b, int32_t fv) const {
+    const int32_t* d = slab.density.data();
+    const int pitch = slab.pitch;
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = b.i00[l];
+      const int32_t r0 = lerp(d[i], d[i + 1], b.fu[l], wbits), r1 = lerp(d[i + pitch], d[i + pitch + 1], b.fu[l], wbits);
+      b.density[l] = lerp(r0, r1, fv, wbits);
+    }
+    const int32_t* a = alpha.data();
+    for (int l = 0; l < kLanes; ++l) b.alpha[l] = a[b.density[l]];
+  }
+  // One gradient component (0, 1, 2), bilinear like the density.
+  [[gnu::always_inline]] void interpolateGradient(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
+    const int32_t* g = &slab.gradient[0][0] + k;
+    const int p = 3 * slab.pitch;
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = 3 * b.i00[l];
+      const int32_t r0 = lerp(g[i], g[i + 3], b.fu[l], wbits), r1 = lerp(g[i + p], g[i + p + 3], b.fu[l], wbits);
+      out[l] = lerp(r0, r1, fv, wbits);
+    }
+  }
+  // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
+  [[gnu::always_inline]] void shadingIndices(const Slab& slab, Batch& b, int32_t fv) const {
+    interpolateGradient(slab, b, 0, fv, b.g0);
+    interpolateGradient(slab, b, 1, fv, b.g1);
+    interpolateGradient(slab, b, 2, fv, b.g2);
+    const int32_t cells = int32_t{1} << nbits;
+    const double steps = cells - 1;
+    for (int l = 0; l < kLanes; ++l) {
+      const int32_t g0 = b.g0[l], g1 = b.g1[l], g2 = b.g2[l];
+      const int32_t m0 = g0 < 0 ? -g0 : g0, m1 = g1 < 0 ? -g1 : g1, m2 = g2 < 0 ? -g2 : g2;
+      const bool y = m1 > m0;             // axis 1 beats axis 0
+      const int32_t best = y ? m1 : m0;
+      const bool z = m2 > best;           // axis 2 beats both
+      const int32_t m = z ? m2 : best, axis = z ? 2 : (y ? 1 : 0);
+      const int32_t major = z ? g2 : (y ? g1 : g0);
+      const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
+      const double twoM = double(m == 0 ? 1 : 2 * m);
+      const double inv = 1 / twoM;  // one division for both quotients
+      const int32_t ia = int32_t(quotient(double(a + m) * steps + m, twoM, inv));
+      const int32_t ib = int32_t(quotient(double(c + m) * steps + m, twoM, inv));
+      const int32_t face = 2 * axis + (major < 0 ? 1 : 0);
+      const int32_t index = 1 + (face * cells + ia) * cells + ib;
+      b.shade[l] = m == 0 ? 0 : index;
+    }
+  }
+  // FixedArith::light: lit, premultiplied colour at buffer precision.
+  [[gnu::always_inline]] void light(Batch& b) const {
+    const int32_t *r = red.data(), *g = green.data(), *bl = blue.data(), *s0 = diffuse.data(), *s1 = specular.data();
+    for (int l = 0; l < kLanes; ++l) {
+      const int d = b.density[l], i = b.shade[l];
+      const double a = b.alpha[l], diffuse = s0[i], specular = s1[i], amb = a * mb;
+      const double litR = std::min(mc, quotient(double(r[d]) * diffuse + halfC, mc, invC) + specular);
+      const double litG = std::min(mc, quotient(double(g[d]) * diffuse + halfC, mc, invC) + specular);
+      const double litB = std::min(mc, quotient(double(bl[d]) * diffuse + halfC, mc, invC) + specular);
+      b.c[0][l] = quotient(litR * amb + halfCA, mcma, invCA);
+      b.c[1][l] = quotient(litG * amb + halfCA, mcma, invCA);
+      b.c[2][l] = quotient(litB * amb + halfCA, mcma, invCA);
+      b.c[3][l] = quotient(amb + halfA, ma, invA);
+    }
+  }
+  // FixedArith::over and under on the visible lanes' rays, one ray at a time: the rays of a batch
+  // lie five words apart (no vector gain) and the multiply-and-shift division (num::Divisor) is
+  // cheaper in scalar code than the double-precision quotient.
+  template <class Ray>
+  [[gnu::always_inline]] void composite(Batch& b, Ray* rays, int m_lo, bool frontToBack) const {
+    const int64_t mbi = A.mb, mai = A.ma;
+    for (int l = 0; l < b.count; ++l) {
+      Ray& r = rays[b.m[l] - m_lo];
+      const int64_t c[4] = {int64_t(b.c[0][l]), int64_t(b.c[1][l]), int64_t(b.c[2][l]), int64_t(b.c[3][l])};
+      if (frontToBack) {
+        const int64_t transparency = mbi - r[3];
+        for (int k = 0; k < 4; ++k) r[k] = std::min(mbi, r[k] + num::scaleRound(c[k], transparency, A.byB));
+      } else {
+        const int64_t keep = mai - b.alpha[l];
+        for (int k = 0; k < 4; ++k) r[k] = std::min(mbi, c[k] + num::scaleRound(r[k], keep, A.byA));
+      }
+      r[num::kDensityChannel] = 0;
+    }
+  }
+};
+
+// The batch's samples: density and opacity for all, then shading and compositing for the
+// visible ones, compacted (a transparent sample leaves its ray as it is).
+template <class Ray>
+[[gnu::always_inline]] inline void runBatch(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& all,
+                                            BatchedRows::Batch& visible, int32_t fv, Ray* rays, int m_lo, bool frontToBack) {
+  constexpr int K = BatchedRows::kLanes;
+  if (all.count == 0) return;
+  for (int l = all.count; l < K; ++l) all.m[l] = all.m[0], all.i00[l] = all.i00[0], all.fu[l] = all.fu[0];
+  B.interpolateDensity(slab, all, fv);
+  visible.count = 0;
+  for (int l = 0; l < all.count; ++l) {
+    if (all.alpha[l] == 0) continue;
+    const int k = visible.count++;
+    visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
+    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l];
+  }
+  all.count = 0;
+  if (visible.count == 0) return;
+  for (int l = visible.count; l < K; ++l)
+    visible.m[l] = visible.m[0], visible.i00[l] = visible.i00[0], visible.fu[l] = visible.fu[0],
+    visible.density[l] = visible.density[0], visible.alpha[l] = visible.alpha[0];
+  B.shadingIndices(slab, visible, fv);
+  B.light(visible);
+  B.composite(visible, rays, m_lo, frontToBack);
+}
+
+template <class Ray>
+[[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+                                                         RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
+  using Batch = BatchedRows::Batch;
+  constexpr int K = BatchedRows::kLanes;
+  const FixedArith& A = B.A;
+  const int64_t v = ss.origin_v + int64_t(n) * ss.step, fracMask = num::kPositionOne - 1;
+  const int iv = int(v >> num::kPositionFracBits);
+  const int32_t fv = int32_t((v & fracMask) >> A.wshift);
+  const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
+  Ray* rays = &buf.at(ss.m_lo, n);
+  SampleCount count;
+  Batch all, visible;
+  for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+    if (frontToBack && A.opaque(rays[m - ss.m_lo])) continue;  // early ray termination
+    const int64_t u = ss.origin_u + int64_t(m) * ss.step;
+    const int iu = int(u >> num::kPositionFracBits);
+    if (leap && leap->skips(leapRow, iu)) {
+      ++count.leapt;
+      continue;
+    }
+    ++count.taken;
+    const int l = all.count++;
+    all.m[l] = m;
+    all.i00[l] = slab.index(iu, iv);
+    all.fu[l] = int32_t((u & fracMask) >> A.wshift);
+    if (all.count == K) runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+  }
+  runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+  return count;
+}
+
+template <class Ray>
+[[gnu::target("avx2,fma")]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+                                                     RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
+  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+}
+template <class Ray>
+SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, RayBuffer<Ray>& buf, int n,
+                               bool frontToBack, const LeapTable* leap) {
+  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+}
+
 // The same method in double precision: exact ray positions, weights, transfer function and Phong.
 struct DoubleArith {
   // Colour and opacity, and the normalised density of the ray's last sample (pre-integration).
@@ -449,8 +667,10 @@ struct DoubleArith {
 // `leap` (the fixed-point model only, with post-classification): skip the samples of transparent
 // blocks.
 template <class Arith>
+// `batch` (the fixed-point model only): take each row through BatchedRows instead of the scalar
+// loop below, which it equals.
 RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts,
-                                             const LeapTable* leap = nullptr) {
+                                             const LeapTable* leap = nullptr, const BatchedRows* batch = nullptr) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& levels = f.plan.levels;
@@ -460,11 +680,19 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
+  const bool haveAvx2 = __builtin_cpu_supports("avx2");
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
     slab.fill(view, ss.slice, team);
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
+      if constexpr (std::is_same_v<Arith, FixedArith>) {
+        if (batch) {
+          count += haveAvx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
+                            : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
+          return;
+        }
+      }
       typename Arith::Sample s;
       // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
       // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
@@ -515,7 +743,7 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
 
 }  // namespace
 
-GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table) {
+GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table, GoldenKernel kernel) {
   GoldenResult result;
   const FixedArith arith(frame);
   LeapTable built;
@@ -526,7 +754,10 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   if (table)
     result.leap = {table->block, table->blockCount(), table->transparent_blocks, table->bits(frame.datapath.voxel_bits),
                    table->seconds};
-  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table);
+  const bool batched = kernel == GoldenKernel::Auto && BatchedRows::eligible(frame.datapath);
+  const BatchedRows batch(arith);
+  result.kernel = batched ? GoldenKernel::Auto : GoldenKernel::Scalar;
+  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batched ? &batch : nullptr);
   result.bits = frame.datapath.buffer_bits;
   result.baseplane.width = buf.width;
   result.baseplane.height = buf.height;

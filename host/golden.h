@@ -40,15 +40,22 @@ struct LeapSummary {
   double seconds = 0;         // building it (not in RenderCounts::seconds)
 };
 
+// How the golden model takes a row of samples: Auto, several rays at a time where the datapath's
+// widths allow it exactly (host/golden.cpp, BatchedRows; else the scalar loop), or Scalar, one
+// sample at a time: the readable definition, which the batched path equals bit for bit.
+enum class GoldenKernel { Auto, Scalar };
+
 struct GoldenResult {
   FixedBaseplane baseplane;
+  GoldenKernel kernel = GoldenKernel::Scalar;  // what the rows were taken with
   int bits = 16;
   RenderCounts counts;
   LeapSummary leap;
 };
 // With frame.leap_block > 0 it builds the frame's leap table and skips transparent blocks;
 // `table` (tests) leaps by that table instead, whatever frame.leap_block says.
-GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table = nullptr);
+GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table = nullptr,
+                          GoldenKernel kernel = GoldenKernel::Auto);
 
 struct DoubleResult {
   RealBaseplane baseplane;

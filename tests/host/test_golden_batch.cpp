@@ -1,0 +1,114 @@
+// The golden model's batched rows (BatchedRows in host/golden.cpp: several rays at a time through
+// interpolation, gradient, both LUTs and compositing) against its scalar loop, bit for bit: on
+// volumes with air and with every sample visible, three views, every slice-order method, early
+// termination, space leaping, and datapaths out to the widest the batched path takes (the
+// others fall back to the scalar loop, which the result says).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "host/frame.h"
+#include "host/golden.h"
+#include "host/scene.h"
+#include "host/volume.h"
+
+using ercube::FrameSetup;
+using ercube::GoldenKernel;
+using ercube::Method;
+using ercube::Scene;
+using ercube::Volume;
+
+namespace {
+
+struct Datapath {
+  const char* name;
+  std::vector<std::string> keys;
+  int voxel_bits;
+  bool batched;  // the widths BatchedRows::eligible takes
+};
+
+std::vector<Datapath> datapaths() {
+  return {{"default", {}, 8, true},
+          {"narrow", {"datapath.weight_bits=1", "datapath.color_bits=4", "datapath.alpha_bits=4", "datapath.buffer_bits=8",
+                      "datapath.normal_bits=1"}, 8, true},
+          {"16-bit voxels, 13-bit weights", {"datapath.voxel_bits=16", "datapath.weight_bits=13", "datapath.normal_bits=8"}, 16, true},
+          {"colour 16 + alpha 16 + buffer 19", {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=19"}, 8, true},
+          {"buffer 24", {"datapath.color_bits=12", "datapath.alpha_bits=12", "datapath.buffer_bits=24"}, 12, true},
+          {"16-bit voxels, 15-bit weights (scalar)", {"datapath.voxel_bits=16", "datapath.weight_bits=15"}, 16, false},
+          {"colour 16 + alpha 16 + buffer 24 (scalar)", {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=24"}, 8, false}};
+}
+
+std::vector<std::vector<std::string>> cameras(int n) {
+  const double c = (n - 1) / 2.0;
+  auto p = [](double x, double y, double z) { return fmt::format("[{},{},{}]", x, y, z); };
+  const std::string at = "camera.look_at=" + p(c, c, c);
+  return {{"camera.eye=" + p(c + 2, c - 1, -3), at, "camera.fov_deg=150"},
+          {"camera.eye=" + p(3 * n, c + 3, c - 2), at, "camera.fov_deg=60"},
+          {"camera.eye=" + p(c - 5, -2 * n, c + 7), at, "camera.up=[0,0,1]", "camera.fov_deg=80"}};
+}
+
+Volume volume(const std::string& kind, int n, int bits) {
+  if (kind == "sphere") return ercube::makeSphere({n, n, n}, bits);
+  if (kind == "neuron") return ercube::makeNeuron({n, n, n}, 9, bits);
+  return ercube::makeChecker({n, n, n}, 4, bits);
+}
+
+TEST(GoldenBatch, EqualsTheScalarLoop) {
+  const int N = 20;
+  int batchedFrames = 0, scalarFrames = 0;
+  for (const Datapath& dp : datapaths())
+    for (const std::string kind : {"sphere", "neuron", "checker"})
+      for (size_t view = 0; view < 3; ++view)
+        for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::ErImage, Method::ErBox})
+          for (bool leap : {false, true}) {
+            const double et = m == Method::ErFrontToBack && leap ? 0.6 : 0;
+            SCOPED_TRACE(fmt::format("{}, {}, view {}, {}, leaping {}, termination {}", dp.name, kind, view,
+                                     ercube::methodName(m), leap, et));
+            std::vector<std::string> o = {"render.threads=2", "camera.image=[40,40]"};
+            // Every sample visible on the checker: its empty cells get a little opacity too.
+            if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+            if (leap) o.push_back("render.space_leaping=true");
+            if (et > 0) o.push_back(fmt::format("render.early_termination={}", et));
+            o.insert(o.end(), dp.keys.begin(), dp.keys.end());
+            const auto cam = cameras(N)[view];
+            o.insert(o.end(), cam.begin(), cam.end());
+            const Scene sc = ercube::loadScene({}, o);
+            const Volume vol = volume(kind, N, dp.voxel_bits);
+            const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+            const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);
+            const auto batched = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Auto);
+            ASSERT_EQ(scalar.kernel, GoldenKernel::Scalar);
+            ASSERT_EQ(batched.kernel, dp.batched ? GoldenKernel::Auto : GoldenKernel::Scalar);
+            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+            EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+            EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+            EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+            (dp.batched ? batchedFrames : scalarFrames)++;
+          }
+  EXPECT_EQ(batchedFrames, 5 * 3 * 3 * 6 * 2);
+  EXPECT_EQ(scalarFrames, 2 * 3 * 3 * 6 * 2);
+}
+
+// The comparison above can fail: one shading-LUT entry changed for the batched path only gives
+// another frame.
+TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
+  const int N = 20;
+  const Scene sc = ercube::loadScene({}, {"render.threads=2", "camera.image=[40,40]", cameras(N)[0][0], cameras(N)[0][1],
+                                          cameras(N)[0][2]});
+  const Volume vol = ercube::makeSphere({N, N, N}, 8);
+  const FrameSetup f = ercube::prepareFrame(sc, vol, Method::Er);
+  const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);
+  int changed = 0;
+  for (size_t i = 1; i < f.shading.entries.size() && changed == 0; i += 97) {
+    FrameSetup g = f;
+    g.shading.entries[i][0] = uint16_t(g.shading.entries[i][0] ^ 1);
+    changed += ercube::renderGolden(g, 2, nullptr, GoldenKernel::Auto).baseplane.rays != scalar.baseplane.rays;
+  }
+  EXPECT_EQ(changed, 1);
+}
+
+}  // namespace
