@@ -505,23 +505,30 @@ struct BatchedRows {
       b.c[3][l] = quotient(amb + halfA, ma, invA);
     }
   }
-  // FixedArith::over and under on the visible lanes' rays, one ray at a time: the rays of a batch
-  // lie five words apart (no vector gain) and the multiply-and-shift division (num::Divisor) is
-  // cheaper in scalar code than the double-precision quotient.
+  // FixedArith::over and under on the visible lanes' rays: copied into lanes, composited there
+  // with the exact quotient (over: r (ma - a) < 2^40; under: c (mb - r_a) < 2^48), copied back.
   template <class Ray>
   [[gnu::always_inline]] void composite(Batch& b, Ray* rays, int m_lo, bool frontToBack) const {
-    const int64_t mbi = A.mb, mai = A.ma;
-    for (int l = 0; l < b.count; ++l) {
-      Ray& r = rays[b.m[l] - m_lo];
-      const int64_t c[4] = {int64_t(b.c[0][l]), int64_t(b.c[1][l]), int64_t(b.c[2][l]), int64_t(b.c[3][l])};
-      if (frontToBack) {
-        const int64_t transparency = mbi - r[3];
-        for (int k = 0; k < 4; ++k) r[k] = std::min(mbi, r[k] + num::scaleRound(c[k], transparency, A.byB));
-      } else {
-        const int64_t keep = mai - b.alpha[l];
-        for (int k = 0; k < 4; ++k) r[k] = std::min(mbi, c[k] + num::scaleRound(r[k], keep, A.byA));
+    double r[4][kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const Ray& ray = rays[b.m[l] - m_lo];  // padded lanes read lane 0's ray and are not written
+      for (int k = 0; k < 4; ++k) r[k][l] = double(ray[k]);
+    }
+    if (frontToBack) {
+      for (int l = 0; l < kLanes; ++l) {
+        const double transparency = mb - r[3][l];
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + halfB, mb, invB));
       }
-      r[num::kDensityChannel] = 0;
+    } else {
+      for (int l = 0; l < kLanes; ++l) {
+        const double keep = ma - b.alpha[l];
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + halfA, ma, invA));
+      }
+    }
+    for (int l = 0; l < b.count; ++l) {
+      Ray& ray = rays[b.m[l] - m_lo];
+      for (int k = 0; k < 4; ++k) ray[k] = int64_t(r[k][l]);
+      ray[num::kDensityChannel] = 0;
     }
   }
 };
