@@ -332,7 +332,10 @@ std::string csvOf(const std::vector<json>& rs) {
   for (size_t i = 0; i < keys.size(); ++i) out += (i ? "," : "") + keys[i];
   out += "\n";
   for (const auto& r : rs) {
-    for (size_t i = 0; i < keys.size(); ++i) out += (i ? "," : "") + (r.contains(keys[i]) ? csvCell(r[keys[i]]) : std::string());
+    for (size_t i = 0; i < keys.size(); ++i) {
+      if (i) out += ",";
+      if (r.contains(keys[i])) out += csvCell(r[keys[i]]);
+    }
     out += "\n";
   }
   return out;

@@ -25,7 +25,10 @@ rtl::FaultSpec parseFault(const std::string& spec) {
   const rtl::FaultSite* site = nullptr;
   if (!std::regex_match(spec, m, re) || !(site = rtl::faultSiteNamed(m[1]))) {
     std::string names;
-    for (const rtl::FaultSite& s : rtl::faultSites()) names += (names.empty() ? "" : "|") + std::string(s.name);
+    for (const rtl::FaultSite& s : rtl::faultSites()) {
+      if (!names.empty()) names += "|";
+      names += s.name;
+    }
     throw Error(fmt::format("--inject-fault {}: expected SITE[@CYCLE][:PE][/BIT] with SITE one of {}, e.g. link@2000:3/7", spec, names),
                 kExitUsage);
   }

@@ -18,7 +18,7 @@ std::atomic<int> gWriting{0};
 char gPartialFile[4096];
 std::atomic<bool> gHavePartialFile{false};
 
-void announceAndExit() {
+[[noreturn]] void announceAndExit() {
   if (gHavePartialFile.load()) unlink(gPartialFile);
   static const char msg[] = "ercube: interrupted\n";
   (void)!write(STDERR_FILENO, msg, sizeof msg - 1);

@@ -9,7 +9,9 @@ namespace ercube {
 
 std::string progressBar(double fraction, int width) {
   const int fill = std::clamp(int(std::floor(fraction * width)), 0, width);
-  return "[" + std::string(size_t(fill), '#') + std::string(size_t(width - fill), '.') + "]";
+  std::string bar = "[";
+  bar.append(size_t(fill), '#').append(size_t(width - fill), '.') += "]";
+  return bar;
 }
 
 std::string durationText(double s) {

@@ -423,7 +423,10 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
   for (const auto& t : timingColumns()) cols.push_back(t);
 
   std::string csv;
-  for (size_t i = 0; i < cols.size(); ++i) csv += (i ? "," : "") + csvField(cols[i]);
+  for (size_t i = 0; i < cols.size(); ++i) {
+    if (i) csv += ",";
+    csv += csvField(cols[i]);
+  }
   csv += "\n";
   nlohmann::json rows = nlohmann::json::array(), meta = nlohmann::json::array();
   for (const auto& p : points) {
@@ -439,7 +442,10 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
       r["error"] = p["error"];
     }
     r["ercube_version"] = p.value("ercube_version", "");
-    for (size_t i = 0; i < cols.size(); ++i) csv += (i ? "," : "") + (r.contains(cols[i]) ? csvField(r[cols[i]]) : "");
+    for (size_t i = 0; i < cols.size(); ++i) {
+      if (i) csv += ",";
+      if (r.contains(cols[i])) csv += csvField(r[cols[i]]);
+    }
     csv += "\n";
     rows.push_back(r);
     meta.push_back({{"index", p["index"]}, {"id", p["id"]}, {"overrides", p["overrides"]}, {"base", p.value("base", "")},

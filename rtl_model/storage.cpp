@@ -6,7 +6,7 @@ namespace ercube::rtl {
 namespace {
 
 StorageNeed largest(const std::string& memory, const std::vector<uint64_t>& perPe, unsigned entryBytes) {
-  StorageNeed n{memory, 0, 0, entryBytes};
+  StorageNeed n{memory, 0, 0, entryBytes, {}};
   for (size_t k = 0; k < perPe.size(); ++k)
     if (perPe[k] > n.entries) { n.entries = perPe[k]; n.pe = int(k); }
   n.entries = std::max<uint64_t>(n.entries, 1);

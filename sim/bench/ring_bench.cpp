@@ -70,6 +70,14 @@ double runErcube(int p, std::uint64_t cycles, std::uint64_t& checksum) {
 }
 
 #ifdef ERCUBE_HAVE_SYSTEMC
+// stem followed by i, e.g. "node3". Appended, not written "f" + std::to_string(i): GCC 12 inlines
+// that operator+ into an insert at 0 and warns -Wrestrict about it (a false positive, GCC bug 105329).
+std::string indexedName(const char* stem, int i) {
+  std::string name = stem;
+  name += std::to_string(i);
+  return name;
+}
+
 struct ScNode : sc_core::sc_module {
   sc_core::sc_in<bool> clk;
   sc_core::sc_in<std::uint32_t> in;
@@ -124,9 +132,9 @@ int runSystemcFifo(int p, std::uint64_t cycles) {
   std::vector<std::unique_ptr<sc_core::sc_fifo<std::uint32_t>>> fifo;
   std::vector<std::unique_ptr<ScFifoNode>> nodes;
   for (int i = 0; i < p; ++i)
-    fifo.push_back(std::make_unique<sc_core::sc_fifo<std::uint32_t>>(("f" + std::to_string(i)).c_str(), 2));
+    fifo.push_back(std::make_unique<sc_core::sc_fifo<std::uint32_t>>(indexedName("f", i).c_str(), 2));
   for (int i = 0; i < p; ++i) {
-    nodes.push_back(std::make_unique<ScFifoNode>(("node" + std::to_string(i)).c_str(), std::uint32_t(i)));
+    nodes.push_back(std::make_unique<ScFifoNode>(indexedName("node", i).c_str(), std::uint32_t(i)));
     nodes.back()->clk(clk);
     nodes.back()->in(*fifo[i]);
     nodes.back()->out(*fifo[(i + 1) % p]);
@@ -150,9 +158,9 @@ int runSystemc(int p, std::uint64_t cycles) {
   std::vector<std::unique_ptr<sc_core::sc_signal<std::uint32_t>>> sig;
   std::vector<std::unique_ptr<ScNode>> nodes;
   for (int i = 0; i < p; ++i)
-    sig.push_back(std::make_unique<sc_core::sc_signal<std::uint32_t>>(("s" + std::to_string(i)).c_str(), std::uint32_t(i)));
+    sig.push_back(std::make_unique<sc_core::sc_signal<std::uint32_t>>(indexedName("s", i).c_str(), std::uint32_t(i)));
   for (int i = 0; i < p; ++i) {
-    nodes.push_back(std::make_unique<ScNode>(("node" + std::to_string(i)).c_str()));
+    nodes.push_back(std::make_unique<ScNode>(indexedName("node", i).c_str()));
     nodes.back()->clk(clk);
     nodes.back()->in(*sig[i]);
     nodes.back()->out(*sig[(i + 1) % p]);

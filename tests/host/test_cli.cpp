@@ -407,7 +407,7 @@ TEST_F(BadInput, EyeInsideTheVolumeIsRefused) {
   expectError("render" + kSmall + " -p render.method=er -p camera.look_at=[16,16,-40]", kDataErr,
               {"camera.eye", "looking toward it"});
   // The default method, er-image, renders it.
-  for (const std::string cmd : {"render --out " + q(dir / "r"), "sim --out " + q(dir / "s"), std::string("info")}) {
+  for (const std::string& cmd : {"render --out " + q(dir / "r"), "sim --out " + q(dir / "s"), std::string("info")}) {
     const auto r = ercube(cmd + inside);
     EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
   }
@@ -569,7 +569,9 @@ TEST_F(Cli, FaintFogWarnsButSucceeds) {
     const RunResult r = ercube(cmd + fog + (cmd == "info" ? "" : " --out '" + out.string() + "'"));
     EXPECT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(r.err, expected);
-    if (cmd != "info") EXPECT_DOUBLE_EQ(report(out)["lut_lost_opacity_fraction"].get<double>(), 1.0);
+    if (cmd != "info") {
+      EXPECT_DOUBLE_EQ(report(out)["lut_lost_opacity_fraction"].get<double>(), 1.0);
+    }
   }
   const RunResult clean = ercube("info" + kSmall + " -p 'transfer.points=[[0,1,1,1,0.01],[1,1,1,1,0.01]]'");
   EXPECT_EQ(clean.err, "");

@@ -41,9 +41,10 @@ TEST(Difftest, CasesAreValidScenesOverTheWholeRange) {
     EXPECT_LE(c.fov_deg, 150);
     EXPECT_GE(c.pes, 1);
     EXPECT_LE(c.pes, 64);
-    if (!c.inside)
+    if (!c.inside) {
       EXPECT_LE(predictedSamples(scene.render.method, c.ez, std::max({c.size.x, c.size.y, c.size.z}), c.base_rate),
                 kCaseSampleBudget);
+    }
     methods.insert(c.method);
     sides.insert(std::string(c.positive ? "+" : "-") + "xyz"[c.axis]);
     generators.insert(c.generator);

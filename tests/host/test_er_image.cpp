@@ -218,7 +218,9 @@ TEST(ErImage, EyeInsideTheVolume) {
       // No slice nearer than camera.near is sampled, and the ones behind it are.
       const GoldenResult golden = renderGolden(f, 2);
       for (int s = 0; s < f.geometry.slices(); ++s)
-        if (f.geometry.e_z + s < scene.camera.near) EXPECT_EQ(golden.counts.samples_per_slice[size_t(s)], 0) << s;
+        if (f.geometry.e_z + s < scene.camera.near) {
+          EXPECT_EQ(golden.counts.samples_per_slice[size_t(s)], 0) << s;
+        }
       EXPECT_GT(golden.counts.samples, 0);
       const DoubleResult exact = renderDouble(f, 2);
       BoundTracker tracker(f);

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <random>
 #include <string>
@@ -528,7 +529,9 @@ namespace {
 // header may claim far more pixels than the strip holds (tests/fuzz/make_seeds.py writes the same).
 std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression, const std::vector<unsigned char>& strip) {
   std::vector<unsigned char> t = {'I', 'I', 42, 0, 8, 0, 0, 0};
-  t.insert(t.end(), strip.begin(), strip.end());
+  // Appended, not t.insert(t.end(), ...): GCC 12 at -O3 takes that for a copy past the 8-byte
+  // header (a -Warray-bounds false positive).
+  std::copy(strip.begin(), strip.end(), std::back_inserter(t));
   if (t.size() % 2) t.push_back(0);
   const uint32_t ifd = uint32_t(t.size());
   t[4] = uint8_t(ifd), t[5] = uint8_t(ifd >> 8), t[6] = uint8_t(ifd >> 16), t[7] = uint8_t(ifd >> 24);

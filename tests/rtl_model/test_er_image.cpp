@@ -21,7 +21,9 @@ void expectBitExact(const std::vector<std::string>& overrides, const std::string
   EXPECT_EQ(s->differing_rays, 0);
   const auto& r = s->report;
   EXPECT_EQ(r["samples"].get<int64_t>(), r["planned_samples_total"].get<int64_t>());
-  if (scene.render.early_termination == 0) EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
+  if (scene.render.early_termination == 0) {
+    EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
+  }
 }
 
 std::vector<std::string> methodKeys(const std::string& m) {

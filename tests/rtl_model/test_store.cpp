@@ -109,7 +109,9 @@ TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
         const int64_t* v = flat.find(key);
         auto it = ref.find(key);
         ASSERT_EQ(v != nullptr, it != ref.end()) << "key " << key << " at step " << step;
-        if (v) ASSERT_EQ(*v, it->second);
+        if (v) {
+          ASSERT_EQ(*v, it->second);
+        }
       }
     }
     ASSERT_EQ(flat.size(), ref.size());
@@ -157,7 +159,9 @@ TEST(SetAssociativeMemory, MatchesAMapOfItsKeysWithinEachSetsWays) {
       default: {
         const int64_t* v = mem.find(set, key);
         ASSERT_EQ(v != nullptr, present) << "key " << key << " at step " << step;
-        if (v) ASSERT_EQ(*v, ref[key]);
+        if (v) {
+          ASSERT_EQ(*v, ref[key]);
+        }
       }
     }
     ASSERT_EQ(mem.size(), ref.size());
