@@ -263,12 +263,6 @@ OIIO::ImageBuf differenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b,
   return out;
 }
 
-double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file) {
-  double range = 0;
-  writeImage(differenceImage(a, b, range), file);
-  return range;
-}
-
 void writeImage(const OIIO::ImageBuf& image, const std::filesystem::path& file) {
   WritingOutputs guard;  // Ctrl-C waits for the rename (host/interrupt.h)
   const auto tmp = temporaryBeside(file);

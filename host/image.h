@@ -36,7 +36,6 @@ ImageError compareImages(const OIIO::ImageBuf& image, const OIIO::ImageBuf& refe
 // |a - b| converted to grey (mean of R, G, B), scaled so the largest difference is white.
 // `range` receives the true largest difference on a 0..255 scale.
 OIIO::ImageBuf differenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, double& range);
-double writeDifferenceImage(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, const std::filesystem::path& file);
 
 // Writes an image atomically (a temporary file renamed into place): 8-bit PNG for .png, float
 // EXR for .exr. Throws Error(kExitCantCreate) naming the file on failure.

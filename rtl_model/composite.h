@@ -44,7 +44,6 @@ class Composite : public sim::Module {
   std::function<void(RayValue&, int level, int m, int n, sim::Cycle)> on_buffer_write;
   std::function<void(Message&, sim::Cycle)> on_outbox;
 
-  DirectMappedMemory<RayValue>& buffer() { return buffer_; }
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   uint64_t samplesComposited() const { return composited_.value(); }
   void evaluate(sim::Cycle now) override;

@@ -13,7 +13,6 @@ Merge::Merge(sim::Module& parent, const std::string& name, const Control& contro
       toComposite_(*this, "to_composite", params.outbox_depth, 8), toLink_(*this, "to_link", params.outbox_depth, 8),
       toReadout_(*this, "to_readout", params.outbox_depth, 8), outStall_(stallCause("out_full")) {
   tokens_.assign(std::max(0, control.phaseCount()), 0);
-  phaseEnd_.assign(tokens_.size(), 0);
 }
 
 // A contribution is a read-modify-write of its accumulator (one read and one write port); a
@@ -160,7 +159,6 @@ bool Merge::endPhase() {
     ++tokens_[finishing_ + 1];
     if (control_.pes() > 1) toLink_.push(token);
   }
-  phaseEnd_[finishing_] = now();
   ++nextPhase_;
   finishing_ = -1;
   return true;

@@ -38,7 +38,6 @@ class Merge : public sim::Module {
   // Fault injection: called on every accumulator value as it is written.
   std::function<void(RayValue&, int phase, int m, int n, sim::Cycle)> on_accumulate;
 
-  const std::vector<sim::Cycle>& phaseEndCycles() const { return phaseEnd_; }
   void evaluate(sim::Cycle now) override;
   void fillProbes(std::vector<FillProbe>& out) const {
     out.push_back(accumulators_.probe());
@@ -86,7 +85,6 @@ class Merge : public sim::Module {
   sim::Queue<Message> toLink_;
   sim::Queue<FinalWord> toReadout_;
   int outStall_;
-  std::vector<sim::Cycle> phaseEnd_;
 };
 
 }  // namespace ercube::rtl

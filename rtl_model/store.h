@@ -19,9 +19,6 @@
 
 namespace ercube::rtl {
 
-constexpr uint64_t voxelKey(int t, int u, int v) {
-  return (uint64_t(uint32_t(t)) << 40) | (uint64_t(uint32_t(u) & 0xFFFFF) << 20) | (uint32_t(v) & 0xFFFFF);
-}
 constexpr uint64_t rayKey(int level, int m, int n) {
   return (uint64_t(uint32_t(level)) << 48) | (uint64_t(uint32_t(m + (1 << 23)) & 0xFFFFFF) << 24) |
          (uint32_t(n + (1 << 23)) & 0xFFFFFF);
@@ -120,8 +117,7 @@ struct KeyIsHome {
 template <class V, class HomeOf = KeyIsHome>
 class FlatMap {
  public:
-  // No buffer key is all ones: rayKey and voxelKey leave their top bits zero for any level or
-  // slice the model can have.
+  // No buffer key is all ones: rayKey leaves its top bits zero for any level the model can have.
   static constexpr uint64_t kEmptyKey = ~uint64_t{0};
 
   explicit FlatMap(HomeOf homeOf = {}) : homeOf_(std::move(homeOf)) { rehash(16); }

@@ -94,10 +94,4 @@ void Stats::writeJson(const std::string& path) const {
   f << toJson().dump(2) << '\n';
 }
 
-void Stats::writeCsv(const std::string& path) const {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("cannot write " + path);
-  f << toCsv();
-}
-
 }  // namespace sim

@@ -79,7 +79,6 @@ public:
   std::string toCsv() const;
 
   void writeJson(const std::string& path) const;
-  void writeCsv(const std::string& path) const;
 
 private:
   std::map<std::string, Counter> counters_;
