@@ -109,8 +109,9 @@ TEST(SpaceLeaping, GoldenModelLeapsArrayComputesSameFrame) {
         const auto& r = s->report;
         ASSERT_TRUE(r.contains("space_leaping"));
         const int64_t skipped = r["space_leaping"]["samples_leapt"].get<int64_t>();
-        if (scene.render.early_termination == 0)
+        if (scene.render.early_termination == 0) {
           EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>() + skipped);
+        }
         leapt += skipped;
       }
   EXPECT_GT(leapt, 0);
