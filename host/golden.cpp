@@ -394,6 +394,7 @@ struct BatchedRows {
   int wbits, nbits;
   double mb, mc, ma, mcma, halfC, halfCA, halfA, halfB;
   double invB, invC, invA, invCA;  // 1 / mb, ... (quotient)
+  bool baselineOnly = false;       // GoldenKernel::Baseline: not the AVX2 build
   // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
   std::vector<int32_t> red, green, blue, alpha;   // by density
   std::vector<int32_t> diffuse, specular;         // by cube-map index
@@ -687,7 +688,7 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
-  const bool haveAvx2 = __builtin_cpu_supports("avx2");
+  const bool haveAvx2 = __builtin_cpu_supports("avx2") && !(batch && batch->baselineOnly);
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
@@ -761,9 +762,10 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   if (table)
     result.leap = {table->block, table->blockCount(), table->transparent_blocks, table->bits(frame.datapath.voxel_bits),
                    table->seconds};
-  const bool batched = kernel == GoldenKernel::Auto && BatchedRows::eligible(frame.datapath);
-  const BatchedRows batch(arith);
-  result.kernel = batched ? GoldenKernel::Auto : GoldenKernel::Scalar;
+  const bool batched = kernel != GoldenKernel::Scalar && BatchedRows::eligible(frame.datapath);
+  BatchedRows batch(arith);
+  batch.baselineOnly = kernel == GoldenKernel::Baseline;
+  result.kernel = batched ? kernel : GoldenKernel::Scalar;
   const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batched ? &batch : nullptr);
   result.bits = frame.datapath.buffer_bits;
   result.baseplane.width = buf.width;

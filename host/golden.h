@@ -41,9 +41,11 @@ struct LeapSummary {
 };
 
 // How the golden model takes a row of samples: Auto, several rays at a time where the datapath's
-// widths allow it exactly (host/golden.cpp, BatchedRows; else the scalar loop), or Scalar, one
-// sample at a time: the readable definition, which the batched path equals bit for bit.
-enum class GoldenKernel { Auto, Scalar };
+// widths allow it exactly (host/golden.cpp, BatchedRows; AVX2 where the processor has it, else
+// the baseline instruction set; else the scalar loop), or Scalar, one sample at a time: the
+// readable definition, which the batched path equals bit for bit. Baseline is Auto without AVX2
+// (for the tests, which run on machines that have it).
+enum class GoldenKernel { Auto, Scalar, Baseline };
 
 struct GoldenResult {
   FixedBaseplane baseplane;

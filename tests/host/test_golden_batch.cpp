@@ -80,13 +80,16 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
             const Volume vol = volume(kind, N, dp.voxel_bits);
             const FrameSetup f = ercube::prepareFrame(sc, vol, m);
             const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);
-            const auto batched = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Auto);
             ASSERT_EQ(scalar.kernel, GoldenKernel::Scalar);
-            ASSERT_EQ(batched.kernel, dp.batched ? GoldenKernel::Auto : GoldenKernel::Scalar);
-            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
-            EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
-            EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
-            EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+            // Both builds of the batched rows: AVX2 (where the machine has it) and the baseline.
+            for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+              const auto batched = ercube::renderGolden(f, 2, nullptr, k);
+              ASSERT_EQ(batched.kernel, dp.batched ? k : GoldenKernel::Scalar);
+              ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+              EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+              EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+              EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+            }
             (dp.batched ? batchedFrames : scalarFrames)++;
           }
   EXPECT_EQ(batchedFrames, 5 * 3 * 3 * 6 * 2);
