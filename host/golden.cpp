@@ -766,6 +766,9 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   BatchedRows batch(arith);
   batch.baselineOnly = kernel == GoldenKernel::Baseline;
   result.kernel = batched ? kernel : GoldenKernel::Scalar;
+  result.kernel_name = !batched ? "scalar"
+                       : kernel == GoldenKernel::Auto && __builtin_cpu_supports("avx2") ? "batched-avx2"
+                                                                                       : "batched-baseline";
   const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batched ? &batch : nullptr);
   result.bits = frame.datapath.buffer_bits;
   result.baseplane.width = buf.width;

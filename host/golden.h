@@ -50,6 +50,7 @@ enum class GoldenKernel { Auto, Scalar, Baseline };
 struct GoldenResult {
   FixedBaseplane baseplane;
   GoldenKernel kernel = GoldenKernel::Scalar;  // what the rows were taken with
+  const char* kernel_name = "scalar";          // "batched-avx2", "batched-baseline" or "scalar" (report.json)
   int bits = 16;
   RenderCounts counts;
   LeapSummary leap;

@@ -239,6 +239,7 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   report["planned_samples_total"] = method == Method::Novins ? r->golden.counts.samples : r->frame.plan.samples();
   if (novins) report["novins"] = {{"rays", novins->rays}, {"max_split_depth", novins->max_split_depth}};
   report["seconds"] = r->golden.counts.seconds;
+  if (!novins) report["golden_kernel"] = r->golden.kernel_name;
   if (r->frame.leap_block > 0) {
     const LeapSummary& l = r->golden.leap;
     report["space_leaping"] = {{"block", l.block}, {"blocks", l.blocks}, {"transparent_blocks", l.transparent_blocks},

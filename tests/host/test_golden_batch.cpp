@@ -85,6 +85,11 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
             for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
               const auto batched = ercube::renderGolden(f, 2, nullptr, k);
               ASSERT_EQ(batched.kernel, dp.batched ? k : GoldenKernel::Scalar);
+              if (!dp.batched) {
+                EXPECT_STREQ(batched.kernel_name, "scalar");
+              } else if (k == GoldenKernel::Baseline) {
+                EXPECT_STREQ(batched.kernel_name, "batched-baseline");
+              }
               ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
               EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
               EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
