@@ -385,9 +385,9 @@ struct FixedArith {
 // Two changes of representation, each exact where eligible() allows it:
 // * interpolation in 32-bit lanes: |(b - a) f| < 2^(voxel_bits + 1 + weight_bits) <= 2^30;
 // * every scaleRound, floor((x num + floor(den / 2)) / den), in double precision: the dividend
-//   N < 2^52 is exact, and the rounded quotient is off by at most N / den 2^-53 < 1 / den, less
-//   than the distance from a non-integer N / den to the next integer (an integer one is exact).
-//   The same holds for the cube-map index's divisions (dividends below 2^27).
+//   N < 2^52 is an exact double, N times the reciprocal of den is within one of the quotient, and
+//   the exact remainder N - q den corrects it (quotient()). The cube-map index's two divisions
+//   (dividends below 2^27) share one reciprocal the same way.
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;

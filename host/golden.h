@@ -3,6 +3,7 @@
 // nested loops over levels, slices, rows and rays, with no notion of processing elements or
 // cycles. The fixed-point renderer is the reference the array is held to bit for bit; the
 // double-precision renderer runs the same method exactly, to measure the fixed-point error.
+// (The fixed-point rows may also run several rays at a time, GoldenKernel below: the same bits.)
 #include <array>
 #include <cstdint>
 #include <vector>
