@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <type_traits>
 #include <vector>
@@ -391,16 +392,15 @@ struct FixedArith {
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;
-  int wbits, nbits;
   double mb, mc, ma, mcma, halfC, halfCA, halfA, halfB;
   double invB, invC, invA, invCA;  // 1 / mb, ... (quotient)
-  bool baselineOnly = false;       // GoldenKernel::Baseline: not the AVX2 build
+  bool avx2 = false;               // take the rows through the AVX2 build (renderGolden decides)
   // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
   std::vector<int32_t> red, green, blue, alpha;   // by density
   std::vector<int32_t> diffuse, specular;         // by cube-map index
 
   explicit BatchedRows(const FixedArith& arith)
-      : A(arith), wbits(arith.wbits), nbits(arith.nbits), mb(double(arith.mb)), mc(double(arith.mc)),
+      : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
         ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), halfC(double(arith.mc / 2)),
         halfCA(double(arith.mc * arith.ma / 2)), halfA(double(arith.ma / 2)), halfB(double(arith.mb / 2)),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
@@ -437,11 +437,19 @@ struct BatchedRows {
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
     int count = 0;
-    int32_t m[kLanes], i00[kLanes], fu[kLanes];
-    int32_t density[kLanes], alpha[kLanes];
-    int32_t g0[kLanes], g1[kLanes], g2[kLanes];
-    int32_t shade[kLanes];
-    double c[4][kLanes];
+    int32_t m[kLanes]{}, i00[kLanes]{}, fu[kLanes]{};
+    int32_t density[kLanes]{}, alpha[kLanes]{};
+    int32_t g0[kLanes]{}, g1[kLanes]{}, g2[kLanes]{};
+    int32_t shade[kLanes]{};
+    double c[4][kLanes]{};
+    // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
+    // addresses, and nothing writes those lanes' results back.
+    void padFromFirst() {
+      for (int l = count; l < kLanes; ++l) {
+        m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
+        density[l] = density[0], alpha[l] = alpha[0];
+      }
+    }
   };
 
   // Density and its classification opacity.
@@ -450,8 +458,8 @@ struct BatchedRows {
     const int pitch = slab.pitch;
     for (int l = 0; l < kLanes; ++l) {
       const int i = b.i00[l];
-      const int32_t r0 = lerp(d[i], d[i + 1], b.fu[l], wbits), r1 = lerp(d[i + pitch], d[i + pitch + 1], b.fu[l], wbits);
-      b.density[l] = lerp(r0, r1, fv, wbits);
+      const int32_t r0 = lerp(d[i], d[i + 1], b.fu[l], A.wbits), r1 = lerp(d[i + pitch], d[i + pitch + 1], b.fu[l], A.wbits);
+      b.density[l] = lerp(r0, r1, fv, A.wbits);
     }
     const int32_t* a = alpha.data();
     for (int l = 0; l < kLanes; ++l) b.alpha[l] = a[b.density[l]];
@@ -462,8 +470,8 @@ struct BatchedRows {
     const int p = 3 * slab.pitch;
     for (int l = 0; l < kLanes; ++l) {
       const int i = 3 * b.i00[l];
-      const int32_t r0 = lerp(g[i], g[i + 3], b.fu[l], wbits), r1 = lerp(g[i + p], g[i + p + 3], b.fu[l], wbits);
-      out[l] = lerp(r0, r1, fv, wbits);
+      const int32_t r0 = lerp(g[i], g[i + 3], b.fu[l], A.wbits), r1 = lerp(g[i + p], g[i + p + 3], b.fu[l], A.wbits);
+      out[l] = lerp(r0, r1, fv, A.wbits);
     }
   }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
@@ -471,7 +479,7 @@ struct BatchedRows {
     interpolateGradient(slab, b, 0, fv, b.g0);
     interpolateGradient(slab, b, 1, fv, b.g1);
     interpolateGradient(slab, b, 2, fv, b.g2);
-    const int32_t cells = int32_t{1} << nbits;
+    const int32_t cells = int32_t{1} << A.nbits;
     const double steps = cells - 1;
     for (int l = 0; l < kLanes; ++l) {
       const int32_t g0 = b.g0[l], g1 = b.g1[l], g2 = b.g2[l];
@@ -539,9 +547,8 @@ struct BatchedRows {
 template <class Ray>
 [[gnu::always_inline]] inline void runBatch(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& all,
                                             BatchedRows::Batch& visible, int32_t fv, Ray* rays, int m_lo, bool frontToBack) {
-  constexpr int K = BatchedRows::kLanes;
   if (all.count == 0) return;
-  for (int l = all.count; l < K; ++l) all.m[l] = all.m[0], all.i00[l] = all.i00[0], all.fu[l] = all.fu[0];
+  all.padFromFirst();
   B.interpolateDensity(slab, all, fv);
   visible.count = 0;
   for (int l = 0; l < all.count; ++l) {
@@ -552,9 +559,7 @@ template <class Ray>
   }
   all.count = 0;
   if (visible.count == 0) return;
-  for (int l = visible.count; l < K; ++l)
-    visible.m[l] = visible.m[0], visible.i00[l] = visible.i00[0], visible.fu[l] = visible.fu[0],
-    visible.density[l] = visible.density[0], visible.alpha[l] = visible.alpha[0];
+  visible.padFromFirst();
   B.shadingIndices(slab, visible, fv);
   B.light(visible);
   B.composite(visible, rays, m_lo, frontToBack);
@@ -673,10 +678,9 @@ struct DoubleArith {
 // Algorithm 1 (back to front, merging) and its front-to-back form (splitting); under- and
 // oversampling are the one-level case of the back-to-front loop.
 // `leap` (the fixed-point model only, with post-classification): skip the samples of transparent
-// blocks.
+// blocks. `batch` (the fixed-point model only): take each row through BatchedRows instead of the
+// scalar loop below, which it equals.
 template <class Arith>
-// `batch` (the fixed-point model only): take each row through BatchedRows instead of the scalar
-// loop below, which it equals.
 RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts,
                                              const LeapTable* leap = nullptr, const BatchedRows* batch = nullptr) {
   using Ray = typename Arith::Ray;
@@ -688,7 +692,6 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
-  const bool haveAvx2 = __builtin_cpu_supports("avx2") && !(batch && batch->baselineOnly);
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
@@ -696,7 +699,7 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
       if constexpr (std::is_same_v<Arith, FixedArith>) {
         if (batch) {
-          count += haveAvx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
+          count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
                             : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
           return;
         }
@@ -762,14 +765,14 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   if (table)
     result.leap = {table->block, table->blockCount(), table->transparent_blocks, table->bits(frame.datapath.voxel_bits),
                    table->seconds};
-  const bool batched = kernel != GoldenKernel::Scalar && BatchedRows::eligible(frame.datapath);
-  BatchedRows batch(arith);
-  batch.baselineOnly = kernel == GoldenKernel::Baseline;
-  result.kernel = batched ? kernel : GoldenKernel::Scalar;
-  result.kernel_name = !batched ? "scalar"
-                       : kernel == GoldenKernel::Auto && __builtin_cpu_supports("avx2") ? "batched-avx2"
-                                                                                       : "batched-baseline";
-  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batched ? &batch : nullptr);
+  std::optional<BatchedRows> batch;
+  if (kernel != GoldenKernel::Scalar && BatchedRows::eligible(frame.datapath)) {
+    batch.emplace(arith);
+    batch->avx2 = kernel == GoldenKernel::Auto && __builtin_cpu_supports("avx2");
+  }
+  result.kernel = batch ? kernel : GoldenKernel::Scalar;
+  result.kernel_name = !batch ? "scalar" : batch->avx2 ? "batched-avx2" : "batched-baseline";
+  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batch ? &*batch : nullptr);
   result.bits = frame.datapath.buffer_bits;
   result.baseplane.width = buf.width;
   result.baseplane.height = buf.height;

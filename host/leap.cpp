@@ -21,14 +21,11 @@ LeapTable buildLeapTable(const SliceView& view, int block, const ClassificationL
   t.hi.assign(n, 0);
   // Footprints that reach outside the volume read the ring of zeros: the first block along u
   // (start -1) and the block of start dims.x - 1 (it reads voxel dims.x); likewise along v.
-  auto addZero = [&](int64_t i) {
-    t.lo[size_t(i)] = 0;
-  };
   for (int bs = 0; bs < t.blocks.z; ++bs)
     for (int bv = 0; bv < t.blocks.y; ++bv)
       for (int bu = 0; bu < t.blocks.x; ++bu) {
         const bool edgeU = bu == 0 || bu == d.x / block, edgeV = bv == 0 || bv == d.y / block;
-        if (edgeU || edgeV) addZero((int64_t(bs) * t.blocks.y + bv) * t.blocks.x + bu);
+        if (edgeU || edgeV) t.lo[size_t((int64_t(bs) * t.blocks.y + bv) * t.blocks.x + bu)] = 0;
       }
   // Voxel u is read by footprints starting at u - 1 and u (shifted: u and u + 1): one block, or
   // two where u + 1 starts a block; the same along v. Each row's range per block along u first,
@@ -67,7 +64,6 @@ LeapTable buildLeapTable(const SliceView& view, int block, const ClassificationL
   for (size_t i = 0; i < lut.rgba.size(); ++i) opaqueBelow[i + 1] = opaqueBelow[i] + (lut.rgba[i][3] != 0);
   t.transparent.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {
-    if (t.lo[i] > t.hi[i]) t.lo[i] = t.hi[i] = 0;  // no voxel (a block past a short volume's end)
     const bool clear = opaqueBelow[size_t(t.hi[i]) + 1] == opaqueBelow[t.lo[i]];
     t.transparent[i] = clear;
     t.transparent_blocks += clear;
