@@ -7,11 +7,12 @@
 
 namespace ercube::rtl {
 
-// The levels' lattices, for the buffer's placement of its entries (rows, not addresses).
-static std::vector<DirectMappedMemory<RayValue>::Lattice> bufferLayout(const Program& p) {
+// The levels' lattices, for the buffer's placement of its entries (the order the stage visits
+// its rays: rows, and in a row every P-th column, not addresses).
+static std::vector<DirectMappedMemory<RayValue>::Lattice> bufferLayout(const Program& p, int pes) {
   std::vector<DirectMappedMemory<RayValue>::Lattice> layout;
   for (const LevelRegs& l : p.levels)
-    layout.push_back({uint64_t(std::max(1, l.m_hi - l.m_lo + 1)), uint64_t(std::max(1, l.n_hi - l.n_lo + 1))});
+    layout.push_back({uint64_t(std::max(1, l.m_hi - l.m_lo + 1)), uint64_t(std::max(1, l.n_hi - l.n_lo + 1)), uint64_t(pes)});
   return layout;
 }
 
@@ -20,7 +21,7 @@ Composite::Composite(sim::Module& parent, const std::string& name, const Control
       byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
       byC_(num::unormMax(control.program().datapath.color_bits)),
       byCA_(num::unormMax(control.program().datapath.color_bits) * num::unormMax(control.program().datapath.alpha_bits)),
-      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries, bufferLayout(control.program())), ports_(params.buffer_ports, params.buffer_ports),
+      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries, bufferLayout(control.program(), control.pes())), ports_(params.buffer_ports, params.buffer_ports),
       toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
       loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
       hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),

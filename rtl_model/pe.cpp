@@ -5,7 +5,7 @@ namespace ercube::rtl {
 template <class T>
 sim::Channel<T>& ProcessingElement::channel(const std::string& name, sim::Out<T>& from, sim::In<T>& to,
                                             unsigned latency, unsigned width, size_t capacity) {
-  auto ch = std::make_unique<sim::Channel<T>>(*this, name, latency, width, capacity);
+  auto ch = std::make_shared<sim::Channel<T>>(*this, name, latency, width, capacity);
   ch->connect(from, to);
   auto& ref = *ch;
   channels_.push_back(std::move(ch));

@@ -45,7 +45,8 @@ class ProcessingElement : public sim::Module {
   template <class T>
   sim::Channel<T>& channel(const std::string& name, sim::Out<T>& from, sim::In<T>& to, unsigned latency,
                            unsigned width, size_t capacity = 0);
-  std::vector<std::unique_ptr<sim::detail::ChannelBase>> channels_;
+  // shared_ptr keeps each channel's own deleter: ChannelBase is not polymorphic.
+  std::vector<std::shared_ptr<sim::detail::ChannelBase>> channels_;
 };
 
 }  // namespace ercube::rtl

@@ -37,6 +37,7 @@ class SliceBuffer {
 
   void put(int t, int u, int v, const V& value) {
     Entry& e = data_[index(t, u, v)];
+    prefetchAhead(e);
     const size_t slot = size_t(slotOf_[size_t(t)]);
     if (e.t != t) {
       if (e.t >= expired_)
@@ -61,6 +62,7 @@ class SliceBuffer {
   // before it reads them, and counts the reads with countReads() when it issues.
   const V* peek(int t, int u, int v) const {
     const Entry& e = data_[index(t, u, v)];
+    prefetchAhead(e);
     return e.t == t ? &e.value : nullptr;
   }
   void countReads(uint64_t n) { stats_.read(n); }
@@ -87,6 +89,16 @@ class SliceBuffer {
     int t = -1;
     V value{};
   };
+  // The stages write and read a slice row by row, column group by column group, so the entries
+  // they come to next follow the one they touch (the three owners of a column group side by
+  // side, the next group after them, the next row after the last group). With ten streams like
+  // this on each of P PEs, more than the cache's prefetcher follows, every new line was a miss
+  // to memory (docs/performance.md); asking for the line kPrefetchBytes ahead hides it. A hint
+  // only: nothing is read, so an address past the end is harmless.
+  static constexpr uintptr_t kPrefetchBytes = 256;
+  static void prefetchAhead(const Entry& e) {
+    __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<uintptr_t>(&e) + kPrefetchBytes), 1, 2);
+  }
   size_t index(int t, int u, int v) const {
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");

@@ -108,7 +108,10 @@ class Ports {
 // the key itself; HomeOf recomputes it from a stored key and value when entries move). Keys with
 // consecutive homes share runs of consecutive slots, so a stage that visits its keys in home
 // order touches the same cache lines again instead of a new random line per access, which on a
-// large frame is a miss to DRAM (docs/performance.md).
+// large frame is a miss to DRAM (docs/performance.md). A HomeOf that declares kOrderedHomes
+// promises dense homes (about one live key per home, visited in home order): the table then
+// lays the homes out in order, two slots apart, so that a stage sweeping its keys sweeps the
+// table as one stream, and prefetch() can fetch the lines it comes to next.
 struct KeyIsHome {
   template <class V>
   uint64_t operator()(uint64_t key, const V&) const { return key; }
@@ -174,16 +177,22 @@ class FlatMap {
     for (const Slot& s : slots_)
       if (s.key != kEmptyKey) fn(s.key, s.value);
   }
+  // Asks the cache for the line a key of this home would be looked up in (a hint: no effect on
+  // the contents), into the second level, which the other PEs' work in between leaves it in.
+  void prefetch(uint64_t home) const { __builtin_prefetch(&slots_[slot(home)], 1, 2); }
 
  private:
   struct Slot {
     uint64_t key = kEmptyKey;
     V value{};
   };
-  // Runs of kRun consecutive homes share a run of consecutive slots, and the runs are scattered
-  // by a Fibonacci hash.
+  static constexpr bool kOrderedHomes = requires { HomeOf::kOrderedHomes; };
+  // Ordered homes: in order, two slots apart (at most 3/4 of the slots are used, so the runs of
+  // probing stay short even where a home holds two keys). Otherwise runs of kRun consecutive
+  // homes share a run of consecutive slots, and the runs are scattered by a Fibonacci hash.
   static constexpr unsigned kRunBits = 3;
   size_t slot(uint64_t home) const {
+    if constexpr (kOrderedHomes) return size_t(home * 2) & mask_;
     const uint64_t run = ((home >> kRunBits) * 0x9E3779B97F4A7C15ull) >> 20;
     return size_t((run << kRunBits) | (home & ((1u << kRunBits) - 1))) & mask_;
   }
@@ -243,20 +252,29 @@ class FifoMemory {
 // every address on every PE would take P times a level's rays of host memory and miss the cache
 // on every access (measured 8-10 % slower on the 128^3 frame on 64 PEs, with 60 MB more
 // resident). What the model computes is the same: the address, the capacity, the tag check.
-// Given the levels' lattice shapes (Layout), the table places an entry by its ray's position in
-// row order, not by its address (column order): the stage walks a level's rays along rows, so
-// consecutive samples then find their entries in the same cache lines (docs/performance.md).
+// Given the levels' lattice shapes (Layout), the table places an entry by where its ray is in
+// the order the stage visits this PE's rays, not by its address (column order): the stage walks
+// a level's rays along rows, and of each row it holds about one ray in every `group` (P: the
+// skew gives each PE every P-th column), so the home is the ray's row and its column / group.
+// Consecutive samples then find their entries in consecutive lines of the table, one stream the
+// cache can prefetch, instead of a random line each, which was the array's largest single cost
+// on large frames (docs/performance.md).
 template <class V>
 class DirectMappedMemory {
  public:
-  // Per tag: a lattice of `columns` x `rows` rays whose address is column x rows + row.
+  // Per tag: a lattice of `columns` x `rows` rays whose address is column x rows + row, of which
+  // this memory holds about one in `group` consecutive columns of a row.
   struct Lattice {
-    uint64_t columns = 1, rows = 1;
+    uint64_t columns = 1, rows = 1, group = 1;
   };
   DirectMappedMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity,
                      std::vector<Lattice> layout = {})
       : path_(owner.path() + "." + name), capacity_(capacity), live_(Placement{this}), stats_(owner, name, entryBytes, capacity) {
-    for (const Lattice& l : layout) layout_.push_back({l.columns, l.rows, num::Divisor(int64_t(std::max<uint64_t>(l.rows, 1)))});
+    for (const Lattice& l : layout) {
+      const uint64_t group = std::max<uint64_t>(l.group, 1);
+      layout_.push_back({(l.columns + group - 1) / group, num::Divisor(int64_t(std::max<uint64_t>(l.rows, 1))),
+                         num::Divisor(int64_t(group))});
+    }
   }
   DirectMappedMemory(const DirectMappedMemory&) = delete;
   DirectMappedMemory& operator=(const DirectMappedMemory&) = delete;
@@ -269,6 +287,7 @@ class DirectMappedMemory {
   void put(uint64_t address, uint8_t tag, const V& v) {
     if (address >= capacity_) throw CapacityError(path_ + " (address " + std::to_string(address) + ")", capacity_);
     const uint64_t home = homeOf(address, tag);
+    live_.prefetch(home + kPrefetchHomes);
     Entry* e = live_.find(address, home);
     if (e && e->tag != tag) tagMismatch(address, e->tag, tag);
     if (e) {
@@ -284,6 +303,7 @@ class DirectMappedMemory {
   // Reads and frees the entry at `address` if it holds `tag`.
   bool take(uint64_t address, uint8_t tag, V& out) {
     const uint64_t home = homeOf(address, tag);
+    live_.prefetch(home + kPrefetchHomes);
     Entry* e = live_.find(address, home);
     if (!e || e->tag != tag) return false;
     stats_.read();
@@ -307,20 +327,25 @@ class DirectMappedMemory {
     V value{};
   };
   struct Shape {
-    uint64_t columns, rows;
-    num::Divisor byRows;
+    uint64_t groups;  // per row: columns / group, rounded up
+    num::Divisor byRows, byGroup;
   };
   struct Placement {
+    static constexpr bool kOrderedHomes = true;
     const DirectMappedMemory* mem;
     uint64_t operator()(uint64_t address, const Entry& e) const { return mem->homeOf(address, e.tag); }
   };
-  // The ray's row-order position in its level's lattice (column + row x columns); without a
-  // layout, the address.
+  // How far ahead of an access the table asks for the line of the access to come: a few homes,
+  // so that the line is in the cache when the stage gets there.
+  static constexpr uint64_t kPrefetchHomes = 4;
+  // The ray's row, then its column / group, in its level's lattice; without a layout, the
+  // address.
   uint64_t homeOf(uint64_t address, uint8_t tag) const {
     if (tag >= layout_.size()) return address;
     const Shape& s = layout_[tag];
     const uint64_t column = uint64_t(s.byRows.divide(int64_t(address)));
-    return (address - column * s.rows) * s.columns + column;
+    const uint64_t row = address - column * uint64_t(s.byRows.value());
+    return row * s.groups + uint64_t(s.byGroup.divide(int64_t(column)));
   }
   uint64_t& count(uint8_t tag) {
     if (tag >= counts_.size()) counts_.resize(size_t(tag) + 1, 0);

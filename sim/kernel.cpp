@@ -21,25 +21,31 @@ std::string indexed(std::string_view base, std::size_t index) {
 
 // ----------------------------------------------------------------------------------- Module --
 
-Module::Module(Simulator& sim, std::string name)
-    : sim_(&sim), parent_(nullptr), name_(std::move(name)), path_(name_) {
-  if (name_.empty()) throw ModelError("module with an empty name");
-  if (sim.find(path_)) throw ModelError("two modules named '" + path_ + "'");
+Module::Module(Simulator& sim, std::string name) : sim_(&sim), cold_(std::make_unique<Cold>()) {
+  cold_->name = std::move(name);
+  cold_->path = cold_->name;
+  const std::string& full = cold_->path;
+  if (cold_->name.empty()) throw ModelError("module with an empty name");
+  if (sim.find(full)) throw ModelError("two modules named '" + full + "'");
+  ordinal_ = std::uint32_t(sim.modules_.size());
   sim.modules_.push_back(this);
-  sim.byPath_[path_] = this;
+  sim.byPath_[full] = this;
   sim.parts_[0].active.push_back(this);
   sim.partitioned_ = false;
   sim.elaborated_ = false;
 }
 
-Module::Module(Module& parent, std::string name)
-    : sim_(parent.sim_), parent_(&parent), name_(std::move(name)),
-      path_(parent.path_ + "." + name_) {
-  if (name_.empty()) throw ModelError("module with an empty name under '" + parent.path_ + "'");
-  if (sim_->find(path_)) throw ModelError("two modules named '" + path_ + "'");
-  parent.children_.push_back(this);
+Module::Module(Module& parent, std::string name) : sim_(parent.sim_), cold_(std::make_unique<Cold>()) {
+  cold_->parent = &parent;
+  cold_->name = std::move(name);
+  cold_->path = parent.path() + "." + cold_->name;
+  const std::string& full = cold_->path;
+  if (cold_->name.empty()) throw ModelError("module with an empty name under '" + parent.path() + "'");
+  if (sim_->find(full)) throw ModelError("two modules named '" + full + "'");
+  parent.cold_->children.push_back(this);
+  ordinal_ = std::uint32_t(sim_->modules_.size());
   sim_->modules_.push_back(this);
-  sim_->byPath_[path_] = this;
+  sim_->byPath_[full] = this;
   sim_->parts_[0].active.push_back(this);
   sim_->partitioned_ = false;
   sim_->elaborated_ = false;
@@ -52,11 +58,12 @@ void Module::evaluate(Cycle) {
 }
 
 int Module::stallCause(std::string_view cause) {
-  for (std::size_t i = 0; i < causes_.size(); ++i)
-    if (causes_[i] == cause) return int(i);
-  causes_.emplace_back(cause);
+  std::vector<std::string>& causes = cold_->causes;
+  for (std::size_t i = 0; i < causes.size(); ++i)
+    if (causes[i] == cause) return int(i);
+  causes.emplace_back(cause);
   stalls_.push_back(0);
-  return int(causes_.size() - 1);
+  return int(causes.size() - 1);
 }
 
 std::uint64_t Module::stallCycles() const {
@@ -67,8 +74,9 @@ std::uint64_t Module::stallCycles() const {
 }
 
 std::uint64_t Module::stallCycles(std::string_view cause) const {
-  for (std::size_t i = 0; i < causes_.size(); ++i)
-    if (causes_[i] == cause) {
+  const std::vector<std::string>& causes = cold_->causes;
+  for (std::size_t i = 0; i < causes.size(); ++i)
+    if (causes[i] == cause) {
       std::uint64_t n = stalls_[i];
       if (asleep_ && sleepCause_ == int(i)) n += sim_->now_ - sleepSince_;
       return n;
@@ -79,14 +87,14 @@ std::uint64_t Module::stallCycles(std::string_view cause) const {
 std::uint64_t Module::idleCycles() const { return sim_->now_ - busy_ - stallCycles(); }
 
 Counter& Module::counter(const std::string& name) {
-  std::string path = path_ + "." + name;
+  std::string path = this->path() + "." + name;
   auto [it, fresh] = sim_->counterIndex_.try_emplace(std::move(path), nullptr);
   if (fresh) it->second = &sim_->counterStore_.emplace_back();
   return *it->second;
 }
 
 Histogram& Module::histogram(const std::string& name, double lo, double hi, std::size_t bins) {
-  return sim_->registry_.histogram(path_ + "." + name, lo, hi, bins);
+  return sim_->registry_.histogram(path() + "." + name, lo, hi, bins);
 }
 
 // ------------------------------------------------------------------------- Ports, Channels --
@@ -94,7 +102,7 @@ Histogram& Module::histogram(const std::string& name, double lo, double hi, std:
 namespace detail {
 
 PortBase::PortBase(Module& owner, std::string name, bool isInput)
-    : owner_(&owner), input_(isInput), path_(owner.path() + "." + std::move(name)) {
+    : owner_(&owner), path_(&owner.sim_->portPaths_.emplace_back(owner.path() + "." + std::move(name))), input_(isInput) {
   owner.wakeSources_.push_back(this);
   owner.sim_->ports_.push_back(this);
   owner.sim_->elaborated_ = false;
@@ -103,8 +111,9 @@ PortBase::PortBase(Module& owner, std::string name, bool isInput)
 ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
                          std::size_t capacity)
     : sim_(&sim), cap_(std::uint32_t(capacity ? capacity : std::size_t(latency + 1) * width)),
-      width_(width), latency_(latency), capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
+      width_(std::uint16_t(width)), latency_(latency), capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
   if (capacity_ >= (std::size_t(1) << 31)) throw ModelError("channel '" + path_ + "': capacity too large");
+  if (width > 0xFFFF) throw ModelError("channel '" + path_ + "': width must be at most 65535 words per cycle");
   if (latency < 1) throw ModelError("channel '" + path_ + "': latency must be >= 1 cycle");
   if (width < 1) throw ModelError("channel '" + path_ + "': width must be >= 1 word per cycle");
   sim.channels_.push_back(this);
@@ -209,6 +218,7 @@ void Simulator::applyPartitions() {
   std::vector<Wake> heap;
   gatherSchedule(active, heap);
   for (Module* m : active) parts_[std::size_t(m->partition_)].active.push_back(m);
+  for (Partition& p : parts_) keepInOrder(p.active, 0);
   for (const Wake& w : heap) {
     std::vector<Wake>& h = parts_[std::size_t(w.m->partition_)].heap;
     h.push_back(w);
@@ -218,6 +228,7 @@ void Simulator::applyPartitions() {
     c->cross_ = c->writer_->partition_ != c->reader_->partition_;
     c->headSnap_ = c->head_;
     c->tailSnap_ = c->tail_;
+    if (!c->cross_) c->refreshHeadArrival();  // not kept while the channel joined partitions
   }
   partitioned_ = true;
 }
@@ -248,12 +259,24 @@ void Simulator::wakeUp(Module* m) {
 }
 
 void Simulator::wakeDue(Partition& p) {
+  const std::size_t awake = p.active.size();
   while (!p.heap.empty() && p.heap.front().cycle <= now_) {
     Wake w = p.heap.front();
     std::pop_heap(p.heap.begin(), p.heap.end(), laterWake);
     p.heap.pop_back();
     if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
   }
+  if (p.active.size() > awake && !shuffle_) keepInOrder(p.active, awake);
+}
+
+// The active list stays in construction order, which in a model built part by part (a PE's
+// stages one after the other) evaluates each part's modules together: their state, channels
+// and queues are then still in the cache from the module before, instead of being visited in
+// the order they happened to wake up (docs/performance.md). The order changes no result.
+void Simulator::keepInOrder(std::vector<Module*>& active, std::size_t sorted) {
+  auto byOrdinal = [](const Module* a, const Module* b) { return a->ordinal_ < b->ordinal_; };
+  std::sort(active.begin() + std::ptrdiff_t(sorted), active.end(), byOrdinal);
+  std::inplace_merge(active.begin(), active.begin() + std::ptrdiff_t(sorted), active.end(), byOrdinal);
 }
 
 void Simulator::evaluateActive(Partition& p) {
@@ -320,7 +343,10 @@ void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
     // Forced mode: everybody evaluates, including modules that were asleep.
     for (Module* m : modules_)
       if (m->asleep_) wakeUp(m);
-    for (Partition& p : parts_) p.heap.clear();
+    for (Partition& p : parts_) {
+      p.heap.clear();
+      keepInOrder(p.active, 0);
+    }
   }
   if (parts_.size() > 1) {
     runParallel(end, done);
@@ -582,8 +608,8 @@ Stats Simulator::stats() const {
     s.counter(p + ".busy").set(m->busyCycles());
     s.counter(p + ".idle").set(m->idleCycles());
     s.counter(p + ".stall").set(m->stallCycles());
-    for (std::size_t i = 0; i < m->causes_.size(); ++i)
-      s.counter(p + ".stall." + m->causes_[i]).set(m->stallCycles(m->causes_[i]));
+    for (const std::string& cause : m->stallCauses())
+      s.counter(p + ".stall." + cause).set(m->stallCycles(cause));
   }
   for (const detail::ChannelBase* c : channels_) {
     s.counter(c->path() + ".words").set(c->words());

@@ -103,10 +103,10 @@ public:
   // and are never evaluated.
   virtual void evaluate(Cycle now);
 
-  const std::string& name() const { return name_; }
-  const std::string& path() const { return path_; }
-  Module* parent() const { return parent_; }
-  const std::vector<Module*>& children() const { return children_; }
+  const std::string& name() const { return cold_->name; }
+  const std::string& path() const { return cold_->path; }
+  Module* parent() const { return cold_->parent; }
+  const std::vector<Module*>& children() const { return cold_->children; }
   Simulator& simulator() const { return *sim_; }
   Cycle now() const;
 
@@ -138,7 +138,7 @@ public:
   std::uint64_t stallCycles() const;  // all causes
   std::uint64_t stallCycles(std::string_view cause) const;
   std::uint64_t idleCycles() const;   // simulated cycles - busy - stall
-  const std::vector<std::string>& stallCauses() const { return causes_; }
+  const std::vector<std::string>& stallCauses() const { return cold_->causes; }
 
 private:
   friend class Simulator;
@@ -148,11 +148,14 @@ private:
   template <class T> friend class Channel;
 
   // Hot state first (what busy()/stall()/sleep() and the channels' wake-up checks touch: the
-  // first cache line after the vtable pointer), names and hierarchy last.
+  // first cache line after the vtable pointer); names and hierarchy live out of line, so that a
+  // derived module's own fields and ports start right after the schedule's state instead of
+  // behind 150 bytes that no cycle reads (docs/performance.md).
   Simulator* sim_;
   Cycle markCycle_ = kNever;   // cycle classified last, and how: -1 busy, >=0 stall cause
   int markKind_ = 0;           // (not next to busy_: GCC would pair the stores in SSE)
   int partition_ = 0;          // the thread group it is evaluated in (Simulator::setPartitions)
+  std::uint32_t ordinal_ = 0;  // construction order: the order of the active list
   bool asleep_ = false;
   bool sleepRequested_ = false;
   bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
@@ -164,10 +167,13 @@ private:
   Cycle sleepSince_ = 0;       // first cycle asleep
   std::vector<std::uint64_t> stalls_;
   std::vector<const detail::WakeSource*> wakeSources_;
-  Module* parent_;
-  std::string name_, path_;
-  std::vector<Module*> children_;
-  std::vector<std::string> causes_;
+  struct Cold {
+    Module* parent = nullptr;
+    std::string name, path;
+    std::vector<Module*> children;
+    std::vector<std::string> causes;
+  };
+  std::unique_ptr<Cold> cold_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -288,6 +294,7 @@ private:
   void deferWake(int from, Module* m, Cycle c) { parts_[std::size_t(from)].remote.push_back({c, m}); }
   void pushWake(Cycle c, Module* m);
   void wakeDue(Partition& p);          // moves the modules due this cycle into the active list
+  static void keepInOrder(std::vector<Module*>& active, std::size_t sorted);  // sorts in [sorted, end), merges
   void evaluateActive(Partition& p);
   void processSleepers(Partition& p);
   void vcdCover(Cycle from, Cycle to);
@@ -313,6 +320,7 @@ private:
   // few cache lines, where the registry's map gave each a node of its own, a line of its own to
   // miss on every increment (docs/performance.md). stats() copies them out by name.
   std::deque<Counter> counterStore_;
+  std::deque<std::string> portPaths_;  // PortBase::path(), out of the ports' cache lines
   std::unordered_map<std::string, Counter*> counterIndex_;
   double wall_ = 0;
   std::uint64_t evaluations_ = 0, skipped_ = 0;
@@ -328,7 +336,7 @@ template <class T>
 class Register final : public detail::Updatable, public detail::WakeSource {
 public:
   Register(Module& owner, std::string name, T init = T{})
-      : sim_(owner.sim_), owner_(&owner), path_(owner.path_ + "." + std::move(name)),
+      : sim_(owner.sim_), owner_(&owner), path_(owner.path() + "." + std::move(name)),
         cur_(init), next_(init) {}
   Register(const Register&) = delete;
   Register& operator=(const Register&) = delete;
@@ -414,25 +422,27 @@ public:
   PortBase(const PortBase&) = delete;
   PortBase& operator=(const PortBase&) = delete;
   Module& owner() const { return *owner_; }
-  const std::string& path() const { return path_; }
+  const std::string& path() const { return *path_; }
   bool isInput() const { return input_; }
   ChannelBase* channel() const { return channel_; }
 
 protected:
   friend class ChannelBase;
+  // 40 bytes: a module's ports share cache lines (the path is kept by the simulator).
   ChannelBase* channel_ = nullptr;  // hot: first after the vtable
   Module* owner_;
+  const std::string* path_;
   bool input_;
-  std::string path_;
 };
 
-class ChannelBase {
+// Not polymorphic: a channel is owned (and destroyed) as its Channel<T>, and the vtable pointer
+// would push the reader's fields off the first cache line.
+class alignas(64) ChannelBase {
 public:
   ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
               std::size_t capacity);
   ChannelBase(const ChannelBase&) = delete;
   ChannelBase& operator=(const ChannelBase&) = delete;
-  virtual ~ChannelBase() = default;
 
   const std::string& path() const { return path_; }
   unsigned latency() const { return latency_; }
@@ -447,30 +457,48 @@ public:
 
 protected:
   friend class sim::Simulator;  // partitions: marks the channels between them, takes the snapshots
+  ~ChannelBase() = default;
   void bind(PortBase& from, PortBase& to);
   [[noreturn]] void failPush() const;
   [[noreturn]] void failPop() const;
+  // The arrival cycle stored in the slot of word i (Channel<T> lays its slots out with the
+  // arrival first, slotBytes_ apart).
+  Cycle slotArrival(std::uint64_t i) const {
+    return *reinterpret_cast<const Cycle*>(static_cast<const char*>(ring_) + std::size_t((i - base_) & mask_) * slotBytes_);
+  }
+  // The head word's arrival, kept in headArrival_ (within one partition).
+  void refreshHeadArrival() { headArrival_ = head_ != tail_ ? slotArrival(head_) : kNever; }
 
   // Words are numbered by two monotonic counters: tail_ (words ever put in, preloads included)
-  // and head_ (words ever popped); the ring index of word i is i & mask_. Per-cycle push/pop
-  // counts are lazily reset: pushBase_ / popBase_ are the (low 32 bits of) tail_ / head_ at the
-  // first push / pop of cycle pushStamp_ / popStamp_. The writer sees the occupancy as of the
-  // start of the cycle plus its own pushes: tail_ - (popStamp_ == now ? popBase_ : head_).
-  // Everything push/pop/canPush/canPop touch is in the first two cache lines.
-  // Word i lives in ring slot (i - base_) & mask_; whenever a pop empties the channel, base_
-  // moves to the head, so the next word starts at slot 0 again. A channel that rarely holds more
-  // than a word or two then keeps touching the same one or two slots (cache lines), not all of
-  // its capacity in turn: with ten stages on each of P PEs, those laps evicted each other's
-  // lines from L1 every cycle (docs/performance.md). Not between partitions (the writer's
-  // thread would race with the move).
+  // and head_ (words ever popped). Per-cycle push/pop counts are lazily reset: pushBase_ /
+  // popBase_ are the (low 32 bits of) tail_ / head_ at the first push / pop of cycle pushStamp_
+  // / popStamp_. The writer sees the occupancy as of the start of the cycle plus its own
+  // pushes: tail_ - (popStamp_ == now ? popBase_ : head_).
+  //
+  // The first cache line holds everything canPop(), peek() and canPush() read, so that polling
+  // a channel (most stages look at several inputs a cycle, most of them empty) touches one line
+  // of it and not its ring: headArrival_ is the arrival of the oldest word (kNever when empty),
+  // kept up to date by push and pop. Between partitions it is not used (writer and reader are
+  // on different threads), and the reader tests the head slot's arrival instead.
   Simulator* sim_;
+  Cycle headArrival_ = kNever;
+  std::uint64_t tail_ = 0, head_ = 0;
+  Cycle pushStamp_ = kNever, popStamp_ = kNever;
+  std::uint32_t pushBase_ = 0, popBase_ = 0;
+  std::uint32_t cap_;
+  std::uint16_t width_;
+  bool cross_ = false;
+  // Second line: what push() and pop() add. Word i lives in ring slot (i - base_) & mask_;
+  // whenever a pop empties the channel, base_ moves to the head, so the next word starts at
+  // slot 0 again. A channel that rarely holds more than a word or two then keeps touching the
+  // same one or two slots (cache lines), not all of its capacity in turn: with ten stages on
+  // each of P PEs, those laps evicted each other's lines from L1 every cycle
+  // (docs/performance.md). Not between partitions (the writer's thread would race with the
+  // move).
   void* ring_ = nullptr;  // Slot<T>[mask_ + 1], set by Channel<T>
   std::uint64_t base_ = 0;
-  Cycle pushStamp_ = kNever, popStamp_ = kNever;
-  std::uint64_t tail_ = 0, head_ = 0;
-  std::uint32_t pushBase_ = 0, popBase_ = 0;
-  std::uint32_t mask_ = 0, cap_;
-  unsigned width_, latency_;
+  std::uint32_t mask_ = 0, slotBytes_ = 0;
+  unsigned latency_;
   std::uint32_t maxOcc_ = 0;
   Module* writer_ = nullptr;
   Module* reader_ = nullptr;
@@ -479,7 +507,6 @@ protected:
   // against the head as of the start of the cycle, and the reader scans up to the tail as of the
   // start of the cycle (words pushed in this cycle are not visible yet anyway). The kernel takes
   // both snapshots at the barrier before each cycle.
-  bool cross_ = false;
   std::uint64_t headSnap_ = 0, tailSnap_ = 0;
   // Cold: names and wiring.
   std::uint64_t preloaded_ = 0;
@@ -514,6 +541,7 @@ public:
       ring_ = inline_;
     }
     mask_ = std::uint32_t(n - 1);
+    slotBytes_ = std::uint32_t(sizeof(Slot));
   }
   Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1,
           std::size_t capacity = 0)
@@ -528,6 +556,7 @@ public:
     Slot& s = slot(tail_);
     s.arrival = sim_->now_;
     s.value = v;
+    if (head_ == tail_) headArrival_ = s.arrival;
     ++tail_;
     ++preloaded_;
   }
@@ -536,7 +565,7 @@ private:
   friend class In<T>;
   friend class Out<T>;
   struct Slot {
-    Cycle arrival = kNever;  // kNever while the slot is free: canPop() needs no emptiness test
+    Cycle arrival = kNever;  // kNever while the slot is free (first: ChannelBase::slotArrival)
     T value;
   };
   Slot& slot(std::uint64_t i) const { return static_cast<Slot*>(ring_)[(i - base_) & mask_]; }
@@ -572,6 +601,7 @@ private:
     Slot& s = slot(tail_);
     s.value = v;
     setArrival(s, now + latency_);
+    if (!cross_ && head_ == tail_) headArrival_ = now + latency_;
     ++tail_;
     // Occupancy as the writer sees it (pops of this cycle still count): order-independent.
     if (occ + 1 > maxOcc_) maxOcc_ = occ + 1;
@@ -583,7 +613,7 @@ private:
   // Reader side.
   bool canPop() const {
     const Cycle now = sim_->now_;
-    if (arrivalOf(slot(head_)) > now) return false;  // also when empty (free slot: kNever)
+    if ((cross_ ? arrivalOf(slot(head_)) : headArrival_) > now) return false;  // also when empty (kNever)
     return popStamp_ != now || std::uint32_t(head_) - popBase_ < width_;
   }
   const T& peek() const {
@@ -609,7 +639,15 @@ private:
     Slot& s = slot(head_);
     s.arrival = kNever;
     T v = std::move(s.value);
-    if (++head_ == tail_ && !cross_) base_ = head_;
+    ++head_;
+    if (!cross_) {
+      if (head_ == tail_) {
+        base_ = head_;
+        headArrival_ = kNever;
+      } else {
+        headArrival_ = slot(head_).arrival;
+      }
+    }
     return v;
   }
   // Words the reader can see now (ignoring the per-cycle width limit).
@@ -622,8 +660,8 @@ private:
   }
   // visible() > 0 in one test: arrivals are in push order (one latency), so the head tells.
   bool anyVisible() const {
-    const std::uint64_t end = cross_ ? tailSnap_ : tail_;
-    return head_ != end && slot(head_).arrival <= sim_->now_;
+    if (!cross_) return headArrival_ <= sim_->now_;
+    return head_ != tailSnap_ && arrivalOf(slot(head_)) <= sim_->now_;
   }
   Cycle nextArrivalAfter(Cycle now) const {
     for (std::uint64_t i = head_; i != tail_; ++i) {
