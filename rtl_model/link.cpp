@@ -36,7 +36,7 @@ MessageFormat messageFormat(const Program& p, int pes) {
 }
 
 Link::Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), byWidth_(std::max<int64_t>(params.width, 1)),
       right_(*this, "queue_right", params.queue_depth, 16), left_(*this, "queue_left", params.queue_depth, 16),
       relayed_(counter("relayed")) {
   const MessageFormat f = messageFormat(control.program(), control.pes());
@@ -76,7 +76,7 @@ bool Link::send(Dir d, sim::Cycle now) {
     }
     const unsigned words = words_[size_t(w.msg.kind)];
     w.nextWord += words;
-    w.done = sim::Cycle((w.nextWord - 1) / W);
+    w.done = sim::Cycle(byWidth_.divide(int64_t(w.nextWord - 1)));
     w.inFlight = true;
     wordCount_[d]->add(words);
     bitCount_[d]->add(bits_[size_t(w.msg.kind)]);

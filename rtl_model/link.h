@@ -85,6 +85,7 @@ class Link : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
+  num::Divisor byWidth_;  // a message's last word slot to its cycle, without a division
   std::array<unsigned, 5> words_{};  // by MsgKind
   std::array<unsigned, 5> bits_{};
   sim::Queue<Message> right_, left_;

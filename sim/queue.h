@@ -61,6 +61,7 @@ public:
     std::size_t tail = head_ + size_;  // (head + size) mod capacity, without a division
     if (tail >= capacity_) tail -= capacity_;
     ring_[tail] = v;
+    prefetchAhead(tail);
     ++size_;
     writes_.add();
     if (size_ > peak_.value()) {
@@ -73,6 +74,7 @@ public:
     if (size_ == 0) throw ModelError(owner_.path() + "." + name_ + ": pop from an empty queue");
     if (size_ == capacity_) closeFull(owner_.now());
     T v = std::move(ring_[head_]);
+    prefetchAhead(head_);
     if (++head_ == capacity_) head_ = 0;
     // Empty again: start over at entry 0, so that a queue that rarely holds more than an entry
     // or two keeps to the same cache lines (as the kernel's channels do).
@@ -92,6 +94,14 @@ public:
   }
 
 private:
+  // A deep queue (a slice's voxels waiting for their neighbours) is walked like a stream, one
+  // of many the array's PEs walk in turn: ask for the line kPrefetchBytes past an entry as it
+  // is touched (a hint; past the end of the ring it is harmless, nothing is read).
+  static constexpr std::uintptr_t kPrefetchBytes = 256;
+  void prefetchAhead(std::size_t i) const {
+    __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(&ring_[i]) + kPrefetchBytes), 1, 2);
+  }
+
   // The queue was full at the end of every cycle from fullSince_ to now - 1 (a pop in cycle
   // `now` frees the entry before the cycle ends).
   void closeFull(Cycle now) {
