@@ -5,6 +5,7 @@
 // buffer and the set-associative accumulators (docs/architecture.md, "Storage"). Keys pack the
 // entry's coordinates; they are the tags.
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cstdint>
 #include <functional>
@@ -150,16 +151,41 @@ class FlatMap {
     slots_[i].value = v;
     ++size_;
   }
+  // The key's value, inserted (value-initialised, `fresh` set) when absent: one probe where
+  // find() and put() took two.
+  V* findOrInsert(uint64_t key, uint64_t home, bool& fresh) {
+    assert(key != kEmptyKey);
+    if ((size_ + 1) * 4 > slots_.size() * 3) rehash(slots_.size() * 2);
+    size_t i = slot(home);
+    for (; slots_[i].key != kEmptyKey; i = (i + 1) & mask_)
+      if (slots_[i].key == key) {
+        fresh = false;
+        return &slots_[i].value;
+      }
+    slots_[i].key = key;
+    slots_[i].value = V{};
+    ++size_;
+    fresh = true;
+    return &slots_[i].value;
+  }
   bool erase(uint64_t key) {
     static_assert(std::is_same_v<HomeOf, KeyIsHome>, "FlatMap::erase: give the key's home");
     return erase(key, key);
   }
   bool erase(uint64_t key, uint64_t home) {
+    return takeIf(key, home, [](const V&) { return true; }, nullptr);
+  }
+  // If the key is present and select(value) holds: copies the value to `out` (unless null) and
+  // erases it, in one probe. False when absent or not selected.
+  template <class Select>
+  bool takeIf(uint64_t key, uint64_t home, Select select, V* out) {
     size_t i = slot(home);
     for (;; i = (i + 1) & mask_) {
       if (slots_[i].key == kEmptyKey) return false;
       if (slots_[i].key == key) break;
     }
+    if (!select(slots_[i].value)) return false;
+    if (out) *out = slots_[i].value;
     // Backward-shift the entries that follow so that no probe sequence is broken.
     for (size_t j = (i + 1) & mask_; slots_[j].key != kEmptyKey; j = (j + 1) & mask_) {
       const size_t at = slot(homeOf_(slots_[j].key, slots_[j].value));
@@ -288,15 +314,18 @@ class DirectMappedMemory {
     if (address >= capacity_) throw CapacityError(path_ + " (address " + std::to_string(address) + ")", capacity_);
     const uint64_t home = homeOf(address, tag);
     live_.prefetch(home + kPrefetchHomes);
-    Entry* e = live_.find(address, home);
-    if (e && e->tag != tag) tagMismatch(address, e->tag, tag);
-    if (e) {
-      e->value = v;
-    } else {
-      if (othersLive(tag)) checkNoOtherLevelAt(address, tag);
-      live_.put(address, home, Entry{tag, v});
+    // With another level's entries live, one of them could sit at this address under its own
+    // placement: look for it there before a new entry goes in (rare: the ends of levels).
+    if (othersLive(tag) && !live_.find(address, home)) checkNoOtherLevelAt(address, tag);
+    bool fresh = false;
+    Entry* e = live_.findOrInsert(address, home, fresh);
+    if (fresh) {
+      *e = Entry{tag, packHome(home), v};
       ++count(tag);
       stats_.occupancy(live_.size());
+    } else {
+      if (e->tag != tag) tagMismatch(address, e->tag, tag);
+      e->value = v;
     }
     stats_.write();
   }
@@ -304,11 +333,10 @@ class DirectMappedMemory {
   bool take(uint64_t address, uint8_t tag, V& out) {
     const uint64_t home = homeOf(address, tag);
     live_.prefetch(home + kPrefetchHomes);
-    Entry* e = live_.find(address, home);
-    if (!e || e->tag != tag) return false;
+    Entry taken;
+    if (!live_.takeIf(address, home, [tag](const Entry& e) { return e.tag == tag; }, &taken)) return false;
     stats_.read();
-    out = e->value;
-    live_.erase(address, home);
+    out = taken.value;
     --count(tag);
     return true;
   }
@@ -322,10 +350,23 @@ class DirectMappedMemory {
   }
 
  private:
+  // The home rides in the bytes the tag leaves before the value (the entry stays 24 bytes):
+  // moving entries on an erase asks every entry behind it for its home, and recomputing it took
+  // two divisions each.
   struct Entry {
     uint8_t tag = 0;
+    std::array<uint8_t, 3> home{};  // homeOf(address, tag) when below 2^24
     V value{};
   };
+  static constexpr uint64_t kPackedHomes = uint64_t{1} << 24;
+  static std::array<uint8_t, 3> packHome(uint64_t home) {
+    if (home >= kPackedHomes - 1) home = kPackedHomes - 1;  // all ones: too large, recomputed
+    return {uint8_t(home), uint8_t(home >> 8), uint8_t(home >> 16)};
+  }
+  uint64_t homeOf(uint64_t address, const Entry& e) const {
+    const uint64_t h = uint64_t(e.home[0]) | uint64_t(e.home[1]) << 8 | uint64_t(e.home[2]) << 16;
+    return h < kPackedHomes - 1 ? h : homeOf(address, e.tag);
+  }
   struct Shape {
     uint64_t groups;  // per row: columns / group, rounded up
     num::Divisor byRows, byGroup;
@@ -333,7 +374,7 @@ class DirectMappedMemory {
   struct Placement {
     static constexpr bool kOrderedHomes = true;
     const DirectMappedMemory* mem;
-    uint64_t operator()(uint64_t address, const Entry& e) const { return mem->homeOf(address, e.tag); }
+    uint64_t operator()(uint64_t address, const Entry& e) const { return mem->homeOf(address, e); }
   };
   // How far ahead of an access the table asks for the line of the access to come: a few homes,
   // so that the line is in the cache when the stage gets there.

@@ -121,6 +121,60 @@ TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
   EXPECT_EQ(visited, ref.size());
 }
 
+// Ordered homes (the compositing buffer's placement: dense, several keys to a home, laid out in
+// order two slots apart and wrapping round a table smaller than the homes' range), through the
+// one-probe calls the buffer uses: findOrInsert and takeIf, against a map.
+struct KeyThirds {
+  static constexpr bool kOrderedHomes = true;
+  uint64_t operator()(uint64_t key, const int64_t&) const { return key / 3; }
+};
+
+TEST(FlatMap, OrderedHomesMatchStdMapUnderFindOrInsertAndTakeIf) {
+  FlatMap<int64_t, KeyThirds> flat;
+  std::map<uint64_t, int64_t> ref;
+  std::mt19937_64 rng(11);
+  for (int step = 0; step < 200000; ++step) {
+    const uint64_t key = rng() % 5000;
+    const uint64_t home = key / 3;
+    switch (rng() % 3) {
+      case 0: {
+        bool fresh = false;
+        int64_t* v = flat.findOrInsert(key, home, fresh);
+        ASSERT_EQ(fresh, ref.count(key) == 0) << "key " << key << " at step " << step;
+        if (!fresh) {
+          ASSERT_EQ(*v, ref[key]);
+        }
+        *v = step;
+        ref[key] = step;
+        break;
+      }
+      case 1: {  // taken only when odd, as the buffer takes only an entry of its level
+        int64_t out = -1;
+        auto it = ref.find(key);
+        const bool expect = it != ref.end() && (it->second & 1);
+        ASSERT_EQ(flat.takeIf(key, home, [](const int64_t& v) { return (v & 1) != 0; }, &out), expect);
+        if (expect) {
+          EXPECT_EQ(out, it->second);
+          ref.erase(it);
+        }
+        break;
+      }
+      default: {
+        const int64_t* v = flat.find(key, home);
+        auto it = ref.find(key);
+        ASSERT_EQ(v != nullptr, it != ref.end()) << "key " << key << " at step " << step;
+        if (v) {
+          ASSERT_EQ(*v, it->second);
+        }
+      }
+    }
+    ASSERT_EQ(flat.size(), ref.size());
+  }
+  size_t visited = 0;
+  flat.forEach([&](uint64_t k, int64_t v) { ++visited; EXPECT_EQ(ref.at(k), v); });
+  EXPECT_EQ(visited, ref.size());
+}
+
 TEST(FlatMap, PutOfAValueStoredInTheTableSurvivesARehash) {
   FlatMap<int64_t> flat;
   flat.put(1, 42);
