@@ -335,7 +335,7 @@ void Composite::evaluate(sim::Cycle) {
   } else if (blocked >= 0) {
     sleepStalled(blocked);
   } else if (!worked) {
-    if (outputsEmpty) sleep(); else sleep("out_full");
+    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
   }
 }
 

@@ -40,7 +40,7 @@ void Fetch::evaluate(sim::Cycle) {
   unsigned issued = 0;
   while (issued < params_.bandwidth && !done()) {
     if (skippedEnd_ >= 0) {
-      if (!request.canPush()) return issued ? busy() : sleep("out_full");
+      if (!request.canPush()) return issued ? busy() : sleepStalled(outFull_.id(*this));
       request.push(endOfSlice(skippedEnd_));
       skippedEnd_ = -1;
       ++issued;
@@ -50,7 +50,7 @@ void Fetch::evaluate(sim::Cycle) {
     if (u_ >= p.nu) {  // row finished
       if (v_ + 1 >= p.nv) {
         // Slice finished: tell the gradient stage, which may own no voxel of the next slices.
-        if (!request.canPush()) return issued ? busy() : sleep("out_full");
+        if (!request.canPush()) return issued ? busy() : sleepStalled(outFull_.id(*this));
         request.push(endOfSlice(t_));
         ++issued;
         v_ = 0;
@@ -62,7 +62,7 @@ void Fetch::evaluate(sim::Cycle) {
       startRow();
       continue;
     }
-    if (!request.canPush()) return issued ? busy() : sleep("out_full");
+    if (!request.canPush()) return issued ? busy() : sleepStalled(outFull_.id(*this));
     const int s = control_.sliceAt(t_);
     int xyz[3];
     xyz[p.axis[0]] = u_;

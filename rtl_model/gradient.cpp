@@ -84,7 +84,7 @@ void Gradient::evaluate(sim::Cycle) {
       break;
     }
     if (!to_interp.canPush() || !to_link.canPush()) {
-      blocked = stallCause("out_full");
+      blocked = outFull_.id(*this);
       break;
     }
     // The six operands are in: count their reads (those inside the volume) now, once.

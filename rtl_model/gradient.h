@@ -53,6 +53,7 @@ class Gradient : public sim::Module {
   SliceBuffer<int32_t> neighbourBuffer_;
   int current_ = 0;
   int operandStall_, leadStall_;
+  sim::StallCause outFull_{"out_full"};
   sim::Counter& records_;
 };
 

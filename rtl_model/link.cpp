@@ -192,7 +192,7 @@ void Link::evaluate(sim::Cycle now) {
     return;
   }
   if (right_.empty() && left_.empty()) sleep();
-  else sleep("link_full");
+  else sleepStalled(linkFull_.id(*this));
 }
 
 }  // namespace ercube::rtl

@@ -95,6 +95,7 @@ class Link : public sim::Module {
   sim::Counter* bitCount_[2];
   sim::Counter* messages_[2];
   sim::Counter& relayed_;
+  sim::StallCause linkFull_{"link_full"};
 };
 
 }  // namespace ercube::rtl

@@ -9,7 +9,7 @@ void PipelineStage::evaluate(sim::Cycle) {
   while (moved < throughput_ && in.canPop()) {
     if (!out.canPush()) {
       if (moved) busy();
-      return sleep("out_full");
+      return sleepStalled(outFull_.id(*this));
     }
     SampleToken s = in.pop();
     if (!s.marker) {

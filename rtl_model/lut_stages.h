@@ -29,6 +29,7 @@ class PipelineStage : public sim::Module {
 
  private:
   unsigned throughput_;
+  sim::StallCause outFull_{"out_full"};
 };
 
 class Classify final : public PipelineStage {

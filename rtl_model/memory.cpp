@@ -8,7 +8,7 @@ VoxelMemory::VoxelMemory(sim::Module& parent, const std::string& name, Params pa
 void VoxelMemory::evaluate(sim::Cycle) {
   unsigned served = 0;
   while (served < params_.bandwidth && request.canPop()) {
-    if (!to_gradient.canPush() || !to_link.canPush()) return stall("out_full");
+    if (!to_gradient.canPush() || !to_link.canPush()) return stall(outFull_.id(*this));
     MemoryRequest r = request.pop();
     if (r.address < 0) {  // end-of-slice marker: only the gradient stage needs it
       to_gradient.push(r.voxel);

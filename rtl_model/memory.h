@@ -31,6 +31,7 @@ class VoxelMemory : public sim::Module {
  private:
   Params params_;
   sim::Counter& reads_;
+  sim::StallCause outFull_{"out_full"};
 };
 
 }  // namespace ercube::rtl

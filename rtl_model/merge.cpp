@@ -205,7 +205,7 @@ void Merge::evaluate(sim::Cycle) {
   if (inputsWaiting || walking || outCount_ > 0) {
     if (blocked) stall(outStall_);
   } else if (!worked) {
-    if (outputsEmpty) sleep(); else sleep("out_full");
+    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
   }
 }
 

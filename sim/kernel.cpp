@@ -102,7 +102,7 @@ Histogram& Module::histogram(const std::string& name, double lo, double hi, std:
 namespace detail {
 
 PortBase::PortBase(Module& owner, std::string name, bool isInput)
-    : owner_(&owner), path_(&owner.sim_->portPaths_.emplace_back(owner.path() + "." + std::move(name))), input_(isInput) {
+    : info_(&owner.sim_->portInfo_.emplace_back(Info{&owner, owner.path() + "." + std::move(name), isInput})) {
   owner.wakeSources_.push_back(this);
   owner.sim_->ports_.push_back(this);
   owner.sim_->elaborated_ = false;
@@ -131,14 +131,14 @@ void ChannelBase::bind(PortBase& from, PortBase& to) {
   if (to.channel_)
     throw ModelError("port '" + to.path() + "' of module '" + to.owner().path() +
                      "' connected twice: to '" + to.channel_->path() + "' and '" + path_ + "'");
-  if (from.owner_->sim_ != sim_ || to.owner_->sim_ != sim_)
+  if (from.owner().sim_ != sim_ || to.owner().sim_ != sim_)
     throw ModelError("channel '" + path_ + "' connects modules of another simulator");
   from_ = &from;
   to_ = &to;
   from.channel_ = this;
   to.channel_ = this;
-  writer_ = from.owner_;
-  reader_ = to.owner_;
+  writer_ = &from.owner();
+  reader_ = &to.owner();
 }
 
 void ChannelBase::failPush() const {

@@ -87,6 +87,13 @@ protected:
 };
 class PortBase;
 class ChannelBase;
+// What of a port only wiring and error messages need, kept by the simulator, out of the ports'
+// cache lines.
+struct PortInfo {
+  Module* owner;
+  std::string path;
+  bool input;
+};
 }  // namespace detail
 
 // ---------------------------------------------------------------------------------------------
@@ -174,6 +181,22 @@ private:
     std::vector<std::string> causes;
   };
   std::unique_ptr<Cold> cold_;
+};
+
+// A stall cause a module names in its hot path: interned on first use (so that a module that
+// never stalls on it reports no such counter, exactly as stall(name) would), then used by id,
+// without the name lookup stall(name) and sleep(name) do each time.
+class StallCause {
+public:
+  constexpr explicit StallCause(std::string_view name) : name_(name) {}
+  int id(Module& m) {
+    if (id_ < 0) id_ = m.stallCause(name_);
+    return id_;
+  }
+
+private:
+  std::string_view name_;
+  int id_ = -1;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -320,7 +343,7 @@ private:
   // few cache lines, where the registry's map gave each a node of its own, a line of its own to
   // miss on every increment (docs/performance.md). stats() copies them out by name.
   std::deque<Counter> counterStore_;
-  std::deque<std::string> portPaths_;  // PortBase::path(), out of the ports' cache lines
+  std::deque<detail::PortInfo> portInfo_;
   std::unordered_map<std::string, Counter*> counterIndex_;
   double wall_ = 0;
   std::uint64_t evaluations_ = 0, skipped_ = 0;
@@ -421,18 +444,18 @@ public:
   PortBase(Module& owner, std::string name, bool isInput);
   PortBase(const PortBase&) = delete;
   PortBase& operator=(const PortBase&) = delete;
-  Module& owner() const { return *owner_; }
-  const std::string& path() const { return *path_; }
-  bool isInput() const { return input_; }
+  Module& owner() const { return *info_->owner; }
+  const std::string& path() const { return info_->path; }
+  bool isInput() const { return info_->input; }
   ChannelBase* channel() const { return channel_; }
+
+  using Info = PortInfo;
 
 protected:
   friend class ChannelBase;
-  // 40 bytes: a module's ports share cache lines (the path is kept by the simulator).
+  // 24 bytes: a module's ports (a PE's link has twelve) share cache lines.
   ChannelBase* channel_ = nullptr;  // hot: first after the vtable
-  Module* owner_;
-  const std::string* path_;
-  bool input_;
+  const Info* info_;
 };
 
 // Not polymorphic: a channel is owned (and destroyed) as its Channel<T>, and the vtable pointer

@@ -260,6 +260,29 @@ TEST(Fifo, BackPressureAndStallAccounting) {
   EXPECT_EQ(st.get("f.max_occupancy"), 2u);
 }
 
+// A StallCause is interned on first use: a module that never stalls on it reports no counter for
+// it (as with stall(name)), one that does counts under its name.
+TEST(StallCause, InternedOnFirstUseAndCountedByName) {
+  struct Staller : sim::Module {
+    using Module::Module;
+    sim::StallCause blocked{"blocked"};
+    bool stallNow = false;
+    void evaluate(Cycle) override {
+      if (stallNow) stall(blocked.id(*this));
+    }
+  };
+  sim::Simulator s;
+  Staller a(s, "a"), b(s, "b");
+  b.stallNow = true;
+  s.run(5);
+  EXPECT_TRUE(a.stallCauses().empty());
+  ASSERT_EQ(b.stallCauses(), (std::vector<std::string>{"blocked"}));
+  EXPECT_EQ(b.stallCycles("blocked"), 5u);
+  const auto st = s.stats();
+  EXPECT_EQ(st.get("b.stall.blocked"), 5u);
+  EXPECT_EQ(st.counters().count("a.stall.blocked"), 0u);
+}
+
 TEST(Fifo, EmptyStallsReader) {
   sim::Simulator s;
   Source src(s, "src");
