@@ -96,6 +96,23 @@ TEST(DirectMappedMemory, AnAddressPastItsEntriesOrAnotherLevelsEntryIsAnError) {
   EXPECT_EQ(st.get("pe.buffer.capacity_bytes"), 32u);
 }
 
+// A lookup agrees with the reference map: found exactly when the map has the key, with its value.
+void expectLookup(const int64_t* found, const std::map<uint64_t, int64_t>& ref, uint64_t key, int step) {
+  const auto it = ref.find(key);
+  ASSERT_EQ(found != nullptr, it != ref.end()) << "key " << key << " at step " << step;
+  if (found) {
+    ASSERT_EQ(*found, it->second);
+  }
+}
+
+// The table holds exactly the reference map's keys and values.
+template <class Flat>
+void expectHoldsExactly(const Flat& flat, const std::map<uint64_t, int64_t>& ref) {
+  size_t visited = 0;
+  flat.forEach([&](uint64_t k, int64_t v) { ++visited; EXPECT_EQ(ref.at(k), v); });
+  EXPECT_EQ(visited, ref.size());
+}
+
 TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
   FlatMap<int64_t> flat;
   std::map<uint64_t, int64_t> ref;
@@ -105,20 +122,11 @@ TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
     switch (rng() % 3) {
       case 0: flat.put(key, int64_t(step)); ref[key] = step; break;
       case 1: EXPECT_EQ(flat.erase(key), ref.erase(key) == 1); break;
-      default: {
-        const int64_t* v = flat.find(key);
-        auto it = ref.find(key);
-        ASSERT_EQ(v != nullptr, it != ref.end()) << "key " << key << " at step " << step;
-        if (v) {
-          ASSERT_EQ(*v, it->second);
-        }
-      }
+      default: expectLookup(flat.find(key), ref, key, step);
     }
     ASSERT_EQ(flat.size(), ref.size());
   }
-  size_t visited = 0;
-  flat.forEach([&](uint64_t k, int64_t v) { ++visited; EXPECT_EQ(ref.at(k), v); });
-  EXPECT_EQ(visited, ref.size());
+  expectHoldsExactly(flat, ref);
 }
 
 // Ordered homes (the compositing buffer's placement: dense, several keys to a home, laid out in
@@ -159,20 +167,11 @@ TEST(FlatMap, OrderedHomesMatchStdMapUnderFindOrInsertAndTakeIf) {
         }
         break;
       }
-      default: {
-        const int64_t* v = flat.find(key, home);
-        auto it = ref.find(key);
-        ASSERT_EQ(v != nullptr, it != ref.end()) << "key " << key << " at step " << step;
-        if (v) {
-          ASSERT_EQ(*v, it->second);
-        }
-      }
+      default: expectLookup(flat.find(key, home), ref, key, step);
     }
     ASSERT_EQ(flat.size(), ref.size());
   }
-  size_t visited = 0;
-  flat.forEach([&](uint64_t k, int64_t v) { ++visited; EXPECT_EQ(ref.at(k), v); });
-  EXPECT_EQ(visited, ref.size());
+  expectHoldsExactly(flat, ref);
 }
 
 TEST(FlatMap, PutOfAValueStoredInTheTableSurvivesARehash) {
