@@ -109,7 +109,8 @@ int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp) {
 }
 
 // Hooks the fault's site on every PE. The fault strikes the (skip + 1)-th eligible word at or
-// after its cycle on its PE (any PE when none is given), once, and flips one bit of the site's
+// after its cycle on its PE (any PE when none is given: within a cycle the PEs are evaluated in
+// order, so the lowest-numbered PE's word comes first), once, and flips one bit of the site's
 // field; `result` says where and when, and what the word was.
 void Array::installFault(const FaultSpec& f, ArrayResult& result) {
   using W = FaultSpec::Where;

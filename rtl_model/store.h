@@ -212,7 +212,7 @@ class FlatMap {
     uint64_t key = kEmptyKey;
     V value{};
   };
-  static constexpr bool kOrderedHomes = requires { HomeOf::kOrderedHomes; };
+  static constexpr bool kOrderedHomes = requires { requires HomeOf::kOrderedHomes; };
   // Ordered homes: in order, two slots apart (at most 3/4 of the slots are used, so the runs of
   // probing stay short even where a home holds two keys). Otherwise runs of kRun consecutive
   // homes share a run of consecutive slots, and the runs are scattered by a Fibonacci hash.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <thread>
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -102,7 +103,7 @@ Histogram& Module::histogram(const std::string& name, double lo, double hi, std:
 namespace detail {
 
 PortBase::PortBase(Module& owner, std::string name, bool isInput)
-    : info_(&owner.sim_->portInfo_.emplace_back(Info{&owner, owner.path() + "." + std::move(name), isInput})) {
+    : info_(&owner.sim_->portInfo_.emplace_back(PortInfo{&owner, owner.path() + "." + std::move(name), isInput})) {
   owner.wakeSources_.push_back(this);
   owner.sim_->ports_.push_back(this);
   owner.sim_->elaborated_ = false;
@@ -218,7 +219,7 @@ void Simulator::applyPartitions() {
   std::vector<Wake> heap;
   gatherSchedule(active, heap);
   for (Module* m : active) parts_[std::size_t(m->partition_)].active.push_back(m);
-  for (Partition& p : parts_) keepInOrder(p.active, 0);
+  for (Partition& p : parts_) keepInOrder(p.active, 0, p.scratch);
   for (const Wake& w : heap) {
     std::vector<Wake>& h = parts_[std::size_t(w.m->partition_)].heap;
     h.push_back(w);
@@ -266,17 +267,23 @@ void Simulator::wakeDue(Partition& p) {
     p.heap.pop_back();
     if (w.m->asleep_ && w.m->wake_ == w.cycle) wakeUp(w.m);
   }
-  if (p.active.size() > awake && !shuffle_) keepInOrder(p.active, awake);
+  if (p.active.size() > awake && !shuffle_) keepInOrder(p.active, awake, p.scratch);
 }
 
 // The active list stays in construction order, which in a model built part by part (a PE's
 // stages one after the other) evaluates each part's modules together: their state, channels
 // and queues are then still in the cache from the module before, instead of being visited in
-// the order they happened to wake up (docs/performance.md). The order changes no result.
-void Simulator::keepInOrder(std::vector<Module*>& active, std::size_t sorted) {
+// the order they happened to wake up (docs/performance.md). The order changes no result of a
+// model whose modules share nothing but channels and registers; what does follow it (a test
+// hook shared by several modules, such as the array's fault injection on any PE) now sees
+// them in construction order every cycle.
+void Simulator::keepInOrder(std::vector<Module*>& active, std::size_t sorted, std::vector<Module*>& scratch) {
   auto byOrdinal = [](const Module* a, const Module* b) { return a->ordinal_ < b->ordinal_; };
-  std::sort(active.begin() + std::ptrdiff_t(sorted), active.end(), byOrdinal);
-  std::inplace_merge(active.begin(), active.begin() + std::ptrdiff_t(sorted), active.end(), byOrdinal);
+  const auto middle = active.begin() + std::ptrdiff_t(sorted);
+  std::sort(middle, active.end(), byOrdinal);
+  scratch.clear();
+  std::merge(active.begin(), middle, middle, active.end(), std::back_inserter(scratch), byOrdinal);
+  active.swap(scratch);
 }
 
 void Simulator::evaluateActive(Partition& p) {
@@ -345,7 +352,7 @@ void Simulator::runTo(Cycle end, const std::function<bool()>* done) {
       if (m->asleep_) wakeUp(m);
     for (Partition& p : parts_) {
       p.heap.clear();
-      keepInOrder(p.active, 0);
+      keepInOrder(p.active, 0, p.scratch);
     }
   }
   if (parts_.size() > 1) {

@@ -185,7 +185,8 @@ private:
 
 // A stall cause a module names in its hot path: interned on first use (so that a module that
 // never stalls on it reports no such counter, exactly as stall(name) would), then used by id,
-// without the name lookup stall(name) and sleep(name) do each time.
+// without the name lookup stall(name) and sleep(name) do each time. A member of the module that
+// uses it (the id is that module's), named by a string literal (it keeps a view of the name).
 class StallCause {
 public:
   constexpr explicit StallCause(std::string_view name) : name_(name) {}
@@ -295,6 +296,7 @@ private:
     std::vector<detail::Updatable*> dirty;
     std::vector<Wake> heap;              // min-heap on cycle; stale entries skipped
     std::vector<Wake> remote;            // wake-ups for other partitions' modules (delivered at the barrier)
+    std::vector<Module*> scratch;        // keepInOrder's merge buffer
     std::uint64_t evaluations = 0;
     std::mt19937_64 rng;                 // evaluation-order shuffling
     std::exception_ptr error;            // what stopped this partition's thread
@@ -317,7 +319,9 @@ private:
   void deferWake(int from, Module* m, Cycle c) { parts_[std::size_t(from)].remote.push_back({c, m}); }
   void pushWake(Cycle c, Module* m);
   void wakeDue(Partition& p);          // moves the modules due this cycle into the active list
-  static void keepInOrder(std::vector<Module*>& active, std::size_t sorted);  // sorts in [sorted, end), merges
+  // Sorts active[sorted, end) and merges it into the sorted front (through `scratch`, kept to
+  // avoid an allocation every cycle that wakes a module).
+  static void keepInOrder(std::vector<Module*>& active, std::size_t sorted, std::vector<Module*>& scratch);
   void evaluateActive(Partition& p);
   void processSleepers(Partition& p);
   void vcdCover(Cycle from, Cycle to);
@@ -449,17 +453,15 @@ public:
   bool isInput() const { return info_->input; }
   ChannelBase* channel() const { return channel_; }
 
-  using Info = PortInfo;
-
 protected:
   friend class ChannelBase;
   // 24 bytes: a module's ports (a PE's link has twelve) share cache lines.
   ChannelBase* channel_ = nullptr;  // hot: first after the vtable
-  const Info* info_;
+  const PortInfo* info_;
 };
 
-// Not polymorphic: a channel is owned (and destroyed) as its Channel<T>, and the vtable pointer
-// would push the reader's fields off the first cache line.
+// Not polymorphic: a channel is owned (and destroyed) as its Channel<T> (whose destructor is
+// virtual), and a vtable pointer here would push the reader's fields off the first cache line.
 class alignas(64) ChannelBase {
 public:
   ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
@@ -498,7 +500,7 @@ protected:
   // / popStamp_. The writer sees the occupancy as of the start of the cycle plus its own
   // pushes: tail_ - (popStamp_ == now ? popBase_ : head_).
   //
-  // The first cache line holds everything canPop(), peek() and canPush() read, so that polling
+  // The first cache line holds everything canPop() and canPush() read, so that polling
   // a channel (most stages look at several inputs a cycle, most of them empty) touches one line
   // of it and not its ring: headArrival_ is the arrival of the oldest word (kNever when empty),
   // kept up to date by push and pop. Between partitions it is not used (writer and reader are
@@ -511,7 +513,7 @@ protected:
   std::uint32_t cap_;
   std::uint16_t width_;
   bool cross_ = false;
-  // Second line: what push() and pop() add. Word i lives in ring slot (i - base_) & mask_;
+  // Then what push() and pop() add. Word i lives in ring slot (i - base_) & mask_;
   // whenever a pop empties the channel, base_ moves to the head, so the next word starts at
   // slot 0 again. A channel that rarely holds more than a word or two then keeps touching the
   // same one or two slots (cache lines), not all of its capacity in turn: with ten stages on
@@ -569,6 +571,9 @@ public:
   Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1,
           std::size_t capacity = 0)
       : Channel(parent.simulator(), parent.path() + "." + name, latency, width, capacity) {}
+  // Virtual here, not in ChannelBase: a Fifo may be owned through a Channel pointer, and this
+  // vtable pointer sits before the (64-byte aligned) ChannelBase, off its hot first line.
+  virtual ~Channel() = default;
 
   void connect(Out<T>& from, In<T>& to);
 

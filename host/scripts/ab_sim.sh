@@ -20,6 +20,6 @@ for _ in $(seq "$R"); do
   for b in "$@"; do
     "$b" sim -p volume.generator=\"checker\" -p "volume.size=[$N,$N,$N]" -p "camera.eye=[$C,$C,-$E]" \
       -p "camera.look_at=[$C,$C,$C]" -p "camera.image=[$N,$N]" --pes "$P" --out "$OUT/run" > /dev/null
-    /usr/bin/python3 -c "import json, sys; s = json.load(open(sys.argv[2])); print(sys.argv[1], round(s['values']['kernel.wall_seconds'], 3), 's', s['counters']['kernel.cycles'], 'cycles')" "$b" "$OUT/run/stats.json"
+    python3 -c "import json, sys; s = json.load(open(sys.argv[2])); print(sys.argv[1], round(s['values']['kernel.wall_seconds'], 3), 's', s['counters']['kernel.cycles'], 'cycles')" "$b" "$OUT/run/stats.json"
   done
 done

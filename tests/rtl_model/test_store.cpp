@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <optional>
 #include <random>
@@ -15,41 +16,58 @@ namespace {
 // The direct-mapped memory against an array of optional values: random puts, takes and walks
 // over the addresses of two levels (tags), the values packed and unpacked unchanged; with the
 // table placing entries by address, and by row in each level's lattice (as Composite's buffer).
-void checkAgainstAnArray(std::vector<DirectMappedMemory<std::array<int64_t, 4>>::Lattice> layout) {
+// `addressOf` spreads the 40 slots of the reference over the memory's addresses (default: the
+// first 40).
+void checkAgainstAnArray(std::vector<DirectMappedMemory<std::array<int64_t, 4>>::Lattice> layout,
+                         std::function<uint64_t(uint64_t)> addressOf = [](uint64_t i) { return i; }) {
   sim::Simulator s;
   sim::Module m(s, "pe");
   using Value = std::array<int64_t, 4>;
   const uint64_t addresses = 40;
-  DirectMappedMemory<Value> mem(m, "buffer", 8, addresses, layout);
+  uint64_t capacity = 0;
+  for (uint64_t i = 0; i < addresses; ++i) capacity = std::max(capacity, addressOf(i) + 1);
+  DirectMappedMemory<Value> mem(m, "buffer", 8, capacity, layout);
   std::vector<std::optional<std::pair<uint8_t, Value>>> ref(addresses);
   std::mt19937_64 rng(7);
   for (int step = 0; step < 100000; ++step) {
-    const uint64_t a = rng() % addresses;
+    const uint64_t i = rng() % addresses, a = addressOf(i);
     const uint8_t tag = uint8_t(rng() % 2);
     const Value v{int64_t(rng() % (1 << 24)), step % 7, 0, (1 << 24) - 1};
     if (rng() % 2) {
-      if (ref[a] && ref[a]->first != tag) continue;  // another level's entry: see the next test
+      if (ref[i] && ref[i]->first != tag) continue;  // another level's entry: see the next test
       mem.put(a, tag, v);
-      ref[a] = std::make_pair(tag, v);
+      ref[i] = std::make_pair(tag, v);
     } else {
       Value out{-1, -1, -1, -1};
-      const bool held = ref[a] && ref[a]->first == tag;
+      const bool held = ref[i] && ref[i]->first == tag;
       ASSERT_EQ(mem.take(a, tag, out), held) << "address " << a << " at step " << step;
-      if (held) { EXPECT_EQ(out, ref[a]->second); ref[a].reset(); }
+      if (held) { EXPECT_EQ(out, ref[i]->second); ref[i].reset(); }
     }
     ASSERT_EQ(mem.size(), size_t(std::count_if(ref.begin(), ref.end(), [](const auto& e) { return e.has_value(); })));
   }
   for (uint8_t tag : {uint8_t(0), uint8_t(1)}) {
     std::vector<uint64_t> walked, expected;
     mem.addressesOf(tag, walked);
-    for (uint64_t a = 0; a < addresses; ++a)
-      if (ref[a] && ref[a]->first == tag) expected.push_back(a);
+    for (uint64_t i = 0; i < addresses; ++i)
+      if (ref[i] && ref[i]->first == tag) expected.push_back(addressOf(i));
+    std::sort(expected.begin(), expected.end());
     EXPECT_EQ(walked, expected);
   }
 }
 
 TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValues) { checkAgainstAnArray({}); }
 TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValuesPlacedByRow) { checkAgainstAnArray({{5, 8}, {4, 10}}); }
+// As Composite's buffer places them: by row and column / P (here 3 and 2), several rays to a home.
+TEST(DirectMappedMemory, MatchesAnArrayOfTaggedValuesPlacedByRowAndColumnGroup) {
+  checkAgainstAnArray({{5, 8, 3}, {4, 10, 2}});
+}
+// Homes of 2^24 and beyond do not fit the entry's packed home and are recomputed on every move:
+// a lattice of 2^13 x 2^13 rays, half the addresses at its far end.
+TEST(DirectMappedMemory, MatchesAnArrayWithHomesBeyondThePackedWidth) {
+  const uint64_t side = uint64_t{1} << 13;
+  checkAgainstAnArray({{side, side}, {side, side}},
+                      [side](uint64_t i) { return i < 20 ? i * side : (side - 1 - (i - 20)) * side + side - 1; });
+}
 
 // Placed by row, a write over another level's live entry at the same address is still caught,
 // though the two levels place that address in different slots.
