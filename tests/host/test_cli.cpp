@@ -517,8 +517,10 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
   extern char** environ;
   const struct { std::vector<std::string> args; } runs[] = {
       {{"render", "--reference"}},  // the default 256^3 scene with its reference: about 7 s here
-      {{"sim", "-p", "volume.size=[96,96,96]", "-p", "camera.eye=[48,48,-24]", "-p", "camera.look_at=[48,48,48]", "--vcd",
-        (dir / "waves.vcd").string()}},  // the waveform is written as the array runs: removed too
+      // The waveform is written as the array runs: removed too. 144^3 keeps the array busy for
+      // several seconds (96^3 finished before the interrupt once the array got faster).
+      {{"sim", "-p", "volume.size=[144,144,144]", "-p", "camera.eye=[72,72,-36]", "-p", "camera.look_at=[72,72,72]", "--vcd",
+        (dir / "waves.vcd").string()}},
   };
   int k = 0;
   for (const auto& run : runs) {
