@@ -516,7 +516,9 @@ static bool catchesSigint(pid_t pid) {
 TEST_F(BadInput, InterruptedRunLeavesNothing) {
   extern char** environ;
   const struct { std::vector<std::string> args; } runs[] = {
-      {{"render", "--reference"}},  // the default 256^3 scene with its reference: about 7 s here
+      // The default 256^3 scene with its reference at 512^2: about 12 s here (at 256^2, 4 s, the
+      // golden model had grown fast enough to finish it once before the interrupt arrived).
+      {{"render", "--reference", "-p", "camera.image=[512,512]"}},
       // The waveform is written as the array runs: removed too. 144^3 keeps the array busy for
       // several seconds (96^3 finished before the interrupt once the array got faster).
       {{"sim", "-p", "volume.size=[144,144,144]", "-p", "camera.eye=[72,72,-36]", "-p", "camera.look_at=[72,72,72]", "--vcd",
@@ -545,8 +547,10 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
     while (!catchesSigint(pid) && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-    kill(pid, SIGINT);
     int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << run.args[0] << " finished before the interrupt: the test's run is too small"
+                                                << " (exit " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1) << ")";
+    kill(pid, SIGINT);
     ASSERT_EQ(waitpid(pid, &status, 0), pid);
     ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
     EXPECT_EQ(WEXITSTATUS(status), kInterrupted) << run.args[0] << ": " << slurp(err);
