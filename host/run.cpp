@@ -483,6 +483,16 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
                        {"words_per_cycle", arch.host_words_per_cycle}};
   const uint64_t lutWords = 4 * (program.classification.size() + program.preintegrated.size()) + 2 * program.shading.size();
   report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
+  if (program.leap.block > 0) {
+    // Every PE holds the whole table (a ray may be routed past any block), two densities a block.
+    const uint64_t tableBytes = (uint64_t(program.leap.count()) * 2 * unsigned(program.datapath.voxel_bits) + 7) / 8;
+    report["storage_per_pe"]["leap_table"] = tableBytes;
+    nlohmann::json& leap = report["space_leaping"];
+    leap["array_samples_leapt"] = sum("interp.samples_leapt");
+    leap["array_voxels_leapt"] = sum("fetch.voxels_leapt");
+    leap["table_bytes_per_pe"] = tableBytes;
+    leap["table_load_words"] = 4 + 2 * uint64_t(program.leap.count());
+  }
   uint64_t peak = 0;
   for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();
   report["peak_buffer_bytes_per_pe"] = peak;

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "host/error.h"
+#include "host/leap.h"
 
 namespace ercube {
 
@@ -40,6 +41,15 @@ rtl::Program arrayProgram(const FrameSetup& f) {
   else p.classification = f.classification.rgba;
   p.shading = f.shading.entries;
   p.opaque_code = f.early_termination > 0 ? std::llround(f.early_termination * num::unormMax(f.datapath.buffer_bits)) : 0;
+  // Space leaping: the host's min-max table, loaded into every PE with the LUTs (the PEs derive
+  // the blocks' transparency from it themselves, rtl::Control::leapt).
+  if (f.leap_block > 0) {
+    const LeapTable t = buildLeapTable(SliceView(*f.volume, fr), f.leap_block, f.classification);
+    p.leap.block = t.block;
+    p.leap.blocks = {t.blocks.x, t.blocks.y, t.blocks.z};
+    p.leap.lo = t.lo;
+    p.leap.hi = t.hi;
+  }
   return p;
 }
 

@@ -1,14 +1,60 @@
 #include "rtl_model/control.h"
 
 #include <algorithm>
+#include <stdexcept>
 
 namespace ercube::rtl {
 
 int Control::nextSample(int level, int index, int m, int n) const {
   const auto& slices = p_.levels[level].slices;
   for (int j = index + 1; j < int(slices.size()); ++j)
-    if (slices[j].contains(m, n)) return j;
+    if (slices[j].contains(m, n) && !leapt(slices[j], m, n)) return j;
   return -1;
+}
+
+// The blocks' transparency from the table and the classification LUT, then the voxels whose
+// record or density some block that is not transparent may read (recordNeeded, densityNeeded).
+void Control::deriveLeaping() {
+  const LeapRegs& t = p_.leap;
+  if (t.block <= 0) return;
+  if (p_.datapath.preint_bits > 0 || t.lo.size() != size_t(t.count()) || t.hi.size() != size_t(t.count()) ||
+      t.blocks[0] < p_.nu / t.block + 1 || t.blocks[1] < p_.nv / t.block + 1 || t.blocks[2] < (p_.ns + t.block - 1) / t.block)
+    throw std::invalid_argument("leap table does not fit the frame (or the frame is pre-integrated)");
+  std::vector<int64_t> opaqueBelow(p_.classification.size() + 1, 0);
+  for (size_t i = 0; i < p_.classification.size(); ++i) opaqueBelow[i + 1] = opaqueBelow[i] + (p_.classification[i][3] != 0);
+  clear_.assign(size_t(t.count()), 0);
+  for (size_t b = 0; b < clear_.size(); ++b) {
+    const size_t lo = std::min<size_t>(t.lo[b], p_.classification.size()), hi = std::min<size_t>(t.hi[b], p_.classification.size() - 1);
+    clear_[b] = lo > hi || opaqueBelow[hi + 1] == opaqueBelow[lo];
+    transparentBlocks_ += clear_[b];
+  }
+  // A record (u, v) of slice s is read by the footprints starting at columns u - 1 and u, rows
+  // v - 1 and v: blocks u / B or (u + 1) / B along u, and likewise along v.
+  const int B = t.block;
+  records_.reset(p_.nu, p_.nv, p_.ns);
+  densities_.reset(p_.nu, p_.nv, p_.ns);
+  for (int s = 0; s < p_.ns; ++s) {
+    if (!p_.slice_has_samples[size_t(s)]) continue;
+    const int64_t sBase = int64_t(s / B) * t.blocks[1];
+    for (int v = 0; v < p_.nv; ++v)
+      for (int u = 0; u < p_.nu; ++u) {
+        bool needed = false;
+        for (int bv = v / B; bv <= (v + 1) / B && !needed; ++bv)
+          for (int bu = u / B; bu <= (u + 1) / B && !needed; ++bu) needed = !clear_[size_t((sBase + bv) * t.blocks[0] + bu)];
+        if (needed) records_.set(s, u, v);
+      }
+  }
+  // A density is read by its own record's gradient and by its six neighbours'.
+  for (int s = 0; s < p_.ns; ++s)
+    for (int v = 0; v < p_.nv; ++v)
+      for (int u = 0; u < p_.nu; ++u) {
+        const auto rec = [&](int ss, int uu, int vv) {
+          return ss >= 0 && ss < p_.ns && uu >= 0 && uu < p_.nu && vv >= 0 && vv < p_.nv && records_.test(ss, uu, vv);
+        };
+        if (rec(s, u, v) || rec(s, u - 1, v) || rec(s, u + 1, v) || rec(s, u, v - 1) || rec(s, u, v + 1) || rec(s - 1, u, v) ||
+            rec(s + 1, u, v))
+          densities_.set(s, u, v);
+      }
 }
 
 Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
@@ -16,6 +62,7 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
   columnGroup_.resize(size_t(p_.nu));
   for (size_t u = 0; u < columnGroup_.size(); ++u) columnGroup_[u] = int32_t(u) / pes_;
   for (size_t i = 0; i < ownerOf_.size(); ++i) ownerOf_[i] = int16_t(floorMod(int64_t(i) - kOwnerMargin, pes_));
+  deriveLeaping();
   // First sample of every ray of every level: one pass over the slices' windows.
   for (const LevelRegs& l : p_.levels) {
     const int64_t w = std::max(0, l.m_hi - l.m_lo + 1), h = std::max(0, l.n_hi - l.n_lo + 1);
@@ -24,7 +71,7 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
       const SliceRegs& s = l.slices[size_t(j)];
       for (int n = std::max(s.n_lo, l.n_lo); n <= std::min(s.n_hi, l.n_hi); ++n)
         for (int m = std::max(s.m_lo, l.m_lo); m <= std::min(s.m_hi, l.m_hi); ++m)
-          first[size_t(n - l.n_lo) * size_t(w) + size_t(m - l.m_lo)] = j;
+          if (!leapt(s, m, n)) first[size_t(n - l.n_lo) * size_t(w) + size_t(m - l.m_lo)] = j;
     }
     first_.push_back(std::move(first));
   }

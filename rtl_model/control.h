@@ -50,8 +50,38 @@ class Control {
   static int row(const SliceRegs& sr, int n) { return int((sr.origin_v + n * sr.step) >> num::kPositionFracBits); }
   int samplePe(const SliceRegs& sr, int m, int n) const { return owner(column(sr, m) + 1, row(sr, n), sr.slice); }
 
-  // Position in the level's processing order of the next slice after `index` that samples ray
-  // (m, n), or -1.
+  // Space leaping (Program::leap): whether sample (m, n) of a slice lies in a transparent block
+  // (its footprint's densities all classify with zero opacity), and so is not taken at all. A
+  // sample that is not taken leaves its ray as a computed transparent one would, so a ray is
+  // routed past it, straight to the PE of its next sample that is taken. The transparency of
+  // each block is derived once from the table's least and greatest density and the
+  // classification LUT (a prefix count of its opaque entries), as the PEs' control logic would
+  // on loading them.
+  bool leaping() const { return !clear_.empty(); }
+  bool leapt(const SliceRegs& sr, int m, int n) const {
+    if (clear_.empty()) return false;
+    const LeapRegs& t = p_.leap;
+    const int64_t block = (int64_t(sr.slice / t.block) * t.blocks[1] + (row(sr, n) + 1) / t.block) * t.blocks[0] +
+                          (column(sr, m) + 1) / t.block;
+    return clear_[size_t(block)] != 0;
+  }
+  // The slice at `index` of a level takes sample (m, n): the ray lies in its window and the
+  // sample is not leapt.
+  bool takes(int level, int index, int m, int n) const {
+    const SliceRegs& sr = p_.levels[size_t(level)].slices[size_t(index)];
+    return sr.contains(m, n) && !leapt(sr, m, n);
+  }
+  // Which voxels the PEs read with leaping: the record of voxel (u, v) of processing slice t is
+  // needed when some block whose samples may read it is not transparent (and the slice has
+  // samples); its density when its record or the record of one of its six neighbours is (the
+  // central differences, docs/numerics.md). Fetch, Gradient and Interp skip the rest; every PE
+  // asks the same question, so what one PE skips no other waits for. Without leaping, all.
+  bool recordNeeded(int t, int u, int v) const { return clear_.empty() || densities_.test(sliceAt(t), u, v); }
+  bool densityNeeded(int t, int u, int v) const { return clear_.empty() || densities_.test(sliceAt(t), u, v); }
+  int64_t transparentBlocks() const { return transparentBlocks_; }
+
+  // Position in the level's processing order of the next slice after `index` that takes ray
+  // (m, n)'s sample, or -1.
   int nextSample(int level, int index, int m, int n) const;
   // True when no slice before `index` in the level samples ray (m, n).
   bool firstSample(int level, int index, int m, int n) const;
@@ -145,6 +175,19 @@ class Control {
   uint64_t accSetsPerBank_ = 1, accWays_ = 1;
   int accSetBits_ = 0, accBusiestPe_ = 0;
   void chooseAccumulatorGeometry();
+  // One bit per voxel of the slice frame, indexed by slice s (not processing order).
+  struct VoxelBits {
+    int nu = 0, nv = 0;
+    std::vector<uint64_t> words;
+    void reset(int u, int v, int s) { nu = u; nv = v; words.assign((size_t(u) * size_t(v) * size_t(s) + 63) / 64, 0); }
+    size_t index(int s, int u, int v) const { return (size_t(s) * size_t(nv) + size_t(v)) * size_t(nu) + size_t(u); }
+    bool test(int s, int u, int v) const { const size_t i = index(s, u, v); return (words[i >> 6] >> (i & 63)) & 1; }
+    void set(int s, int u, int v) { const size_t i = index(s, u, v); words[i >> 6] |= uint64_t(1) << (i & 63); }
+  };
+  void deriveLeaping();
+  std::vector<uint8_t> clear_;      // per leap block: transparent (empty: no leaping)
+  int64_t transparentBlocks_ = 0;
+  VoxelBits records_, densities_;   // recordNeeded, densityNeeded
   std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
   mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
   mutable std::unique_ptr<std::once_flag[]> anchoredOnce_;          // per level: PEs on threads share it

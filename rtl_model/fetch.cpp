@@ -6,6 +6,7 @@ namespace ercube::rtl {
 
 Fetch::Fetch(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params), stallLead_(stallCause("slice_buffer_full")) {
+  if (control.leaping()) leapt_ = &counter("voxels_leapt");
   advanceToNeeded();
   startRow();
 }
@@ -60,6 +61,14 @@ void Fetch::evaluate(sim::Cycle) {
         ++v_;
       }
       startRow();
+      continue;
+    }
+    if (!control_.densityNeeded(t_, u_, v_)) {
+      // Space leaping: no taken sample reads this voxel, its record or its neighbours'. The
+      // address generator passes it without a memory cycle (it reads the leap table a block at
+      // a time, Control::densityNeeded).
+      leapt_->add();
+      u_ += control_.pes();
       continue;
     }
     if (!request.canPush()) return issued ? busy() : sleepStalled(outFull_.id(*this));

@@ -36,6 +36,7 @@ class Fetch : public sim::Module {
   int t_ = 0, v_ = 0, u_ = 0;  // next voxel to request
   int skippedEnd_ = -1;        // end marker owed for a run of skipped slices, or -1
   int stallLead_;
+  sim::Counter* leapt_ = nullptr;  // with space leaping: voxels not read
   sim::StallCause outFull_{"out_full"};
 };
 

@@ -69,7 +69,9 @@ void Gradient::evaluate(sim::Cycle) {
       continue;
     }
     const int s = control_.sliceAt(w.t);
-    if (!p.slice_has_samples[s]) {  // read only for the neighbours' gradients
+    // Read only for the neighbours' gradients: a slice without samples, or (space leaping) a
+    // voxel whose record no sample that is taken reads.
+    if (!p.slice_has_samples[s] || !control_.recordNeeded(w.t, w.u, w.v)) {
       voxelFifo_.pop();
       continue;
     }

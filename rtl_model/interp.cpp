@@ -7,6 +7,7 @@ namespace ercube::rtl {
 Interp::Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", control, pe, 2 * int(params.slice_lead) + 2, 8),
       operandStall_(stallCause("operand")), outStall_(stallCause("out_full")), sampleCount_(counter("samples")) {
+  if (control.leaping()) leaptCount_ = &counter("samples_leapt");
   const int L = control.program().levelCount();
   for (int i = 0; i < L; ++i) levelOrder_.push_back(control.program().backToFront() ? L - 1 - i : i);
 }
@@ -35,8 +36,13 @@ void Interp::enterSlice() {
     for (int c = cLo + floorMod(int64_t(pe_) - control_.owner(cLo + 1, r, sr.slice), P); c <= cHi; c += P) {
       const int64_t lo = num::ceilDiv(int64_t(c) * num::kPositionOne - sr.origin_u, sr.step);
       const int64_t hi = num::ceilDiv(int64_t(c + 1) * num::kPositionOne - sr.origin_u, sr.step) - 1;
-      for (int64_t m = std::max<int64_t>(lo, sr.m_lo); m <= std::min<int64_t>(hi, sr.m_hi); ++m)
+      for (int64_t m = std::max<int64_t>(lo, sr.m_lo); m <= std::min<int64_t>(hi, sr.m_hi); ++m) {
+        if (control_.leapt(sr, int(m), n)) {  // a transparent block: not taken (Control::leapt)
+          leaptCount_->add();
+          continue;
+        }
         samples_.emplace_back(int(m), n);
+      }
     }
   }
 }

@@ -55,6 +55,7 @@ class Interp : public sim::Module {
   size_t next_ = 0;
   int operandStall_, outStall_;
   sim::Counter& sampleCount_;
+  sim::Counter* leaptCount_ = nullptr;  // with space leaping: samples not taken
   RecordWord zero_{};
 };
 

@@ -30,6 +30,19 @@ struct LevelRegs {
 
 enum class Order { BackToFront, FrontToBack };
 
+// Space leaping (render.space_leaping): the host's min-max table over blocks of `block` voxels
+// per edge, in slice coordinates (host/leap.h). Block (bu, bv, bs) holds the samples whose
+// footprint starts at column c, row r of slice s with ((c + 1) / block, (r + 1) / block,
+// s / block) = (bu, bv, bs), and gives the least and greatest density those footprints read.
+// The PEs derive from it and their classification LUT which blocks are transparent
+// (Control::leapt); block 0: no table, nothing is leapt.
+struct LeapRegs {
+  int block = 0;
+  std::array<int, 3> blocks{0, 0, 0};  // along u, v, s
+  std::vector<uint16_t> lo, hi;        // [(bs * blocks[1] + bv) * blocks[0] + bu]
+  int64_t count() const { return int64_t(blocks[0]) * blocks[1] * blocks[2]; }
+};
+
 struct Program {
   // Volume and slice frame: u, v, s extents; the volume axis carrying s is flipped or not. The
   // permutation itself only matters to the host, which lays out the memories (see skew.h).
@@ -50,6 +63,7 @@ struct Program {
   // premultiplied colour (color_bits) and opacity (alpha_bits) of a segment one slice long.
   std::vector<std::array<uint16_t, 4>> preintegrated;
   int64_t opaque_code = 0;                              // front to back: early ray termination
+  LeapRegs leap;
 
   int levelCount() const { return static_cast<int>(levels.size()); }
   bool backToFront() const { return order == Order::BackToFront; }

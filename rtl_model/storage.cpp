@@ -20,7 +20,7 @@ int readoutPe(const Control& c, int m, int n) {
   if (!p.backToFront() && L > 1) return c.anchorPe(0, m, n);  // the last merge-down phase's anchor
   const auto& slices = p.levels[0].slices;
   for (int j = int(slices.size()) - 1; j >= 0; --j)
-    if (slices[size_t(j)].contains(m, n)) return c.samplePe(slices[size_t(j)], m, n);
+    if (c.takes(0, j, m, n)) return c.samplePe(slices[size_t(j)], m, n);
   return c.anchorPe(0, m, n);  // never sampled: retired where it was held
 }
 

@@ -88,33 +88,76 @@ INSTANTIATE_TEST_SUITE_P(Views, AllViews,
                                               methodId(std::get<1>(info.param)));
                          });
 
-// --- space leaping in the golden model ------------------------------------------------------------
+// --- space leaping in both models -----------------------------------------------------------------
 
-// With render.space_leaping the golden model skips the samples of transparent blocks and the
-// array computes every sample (it does not model leaping yet): the frames still agree bit for bit,
-// so every sample the golden model left out was one that changed nothing. The Fig 7 checker and
-// neuron families have air between their features, on every view.
-TEST(SpaceLeaping, GoldenModelLeapsArrayComputesSameFrame) {
-  int64_t leapt = 0;
+// The array's frame with render.space_leaping: both models leap, the check is bit for bit, the
+// frame is the one without leaping (so every sample the array left out changed nothing), and the
+// array leaps exactly the golden model's samples. Blocks of one voxel put a block edge between
+// every two columns, rows and slices: every voxel is on some block's one-voxel gradient border,
+// and the ER views' region boundaries cut blocks of every size. A voxel that a taken sample
+// needs and the array skipped would stall Interp or Gradient for good (a deadlock fails the run).
+TEST(SpaceLeaping, ArrayLeapsTheGoldenModelsSamplesAndKeepsTheFrame) {
+  int64_t leapt = 0, voxelsLeapt = 0, fasterRuns = 0, runs = 0, multiLevel = 0;
+  const int pesList[] = {1, 2, 3, 7, 16};
+  int k = 0;
   for (int family : {2, 3})
     for (int view : {0, 3, 4})
       for (const auto& method : rtltest::methods()) {
-        SCOPED_TRACE(fmt::format("scene {} view {} method {}", rtltest::scenes()[size_t(family)].name,
-                                 rtltest::viewName(view), method));
-        Scene scene = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, 5);
-        if (scene.render.classification != Classification::Post) continue;
-        scene.render.space_leaping = true;
-        const auto s = simulateScene(scene, SimOptions{});
-        EXPECT_TRUE(s->bit_exact) << s->first_difference;
-        const auto& r = s->report;
-        ASSERT_TRUE(r.contains("space_leaping"));
-        const int64_t skipped = r["space_leaping"]["samples_leapt"].get<int64_t>();
-        if (scene.render.early_termination == 0) {
-          EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>() + skipped);
+        const Scene off = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pesList[k % 5]);
+        const auto without = simulateScene(off, SimOptions{});
+        ASSERT_TRUE(without->bit_exact) << without->first_difference;
+        for (int block : {1, 3, 8}) {
+          SCOPED_TRACE(fmt::format("scene {} view {} method {} P={} leap_block={}", rtltest::scenes()[size_t(family)].name,
+                                   rtltest::viewName(view), method, pesList[k % 5], block));
+          Scene on = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pesList[k % 5],
+                                        {"render.space_leaping=true", fmt::format("arch.leap_block={}", block)});
+          const auto with = simulateScene(on, SimOptions{});
+          EXPECT_TRUE(with->bit_exact) << with->first_difference;
+          const auto& r = with->report;
+          EXPECT_EQ(r["baseplane_checksum"], without->report["baseplane_checksum"]);
+          ASSERT_TRUE(r.contains("space_leaping"));
+          const auto& l = r["space_leaping"];
+          const int64_t arrayLeapt = l["array_samples_leapt"].get<int64_t>();
+          EXPECT_EQ(r["samples"].get<int64_t>() + arrayLeapt, r["planned_samples_total"].get<int64_t>());
+          if (on.render.early_termination == 0) {
+            EXPECT_EQ(arrayLeapt, l["samples_leapt"].get<int64_t>());
+            EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
+          } else {  // the golden model stops counting at a ray's termination; the array issues on
+            EXPECT_GE(arrayLeapt, l["samples_leapt"].get<int64_t>());
+          }
+          EXPECT_LE(r["voxel_reads"].get<int64_t>(), without->report["voxel_reads"].get<int64_t>());
+          EXPECT_EQ(r["voxel_reads"].get<int64_t>() + l["array_voxels_leapt"].get<int64_t>(),
+                    without->report["voxel_reads"].get<int64_t>());
+          // The table is loaded over the host interface and held in every PE.
+          EXPECT_EQ(with->run.host_words_load, without->run.host_words_load + l["table_load_words"].get<uint64_t>());
+          EXPECT_GT(r["storage_per_pe"]["leap_table"].get<int64_t>(), 0);
+          leapt += arrayLeapt;
+          voxelsLeapt += l["array_voxels_leapt"].get<int64_t>();
+          fasterRuns += with->run.cycles_render < without->run.cycles_render;
+          multiLevel += r["cycles_per_region"].size() > 1;
+          ++runs;
         }
-        leapt += skipped;
+        ++k;
       }
   EXPECT_GT(leapt, 0);
+  EXPECT_GT(voxelsLeapt, 0);
+  EXPECT_GT(fasterRuns, runs / 2);  // the air around the Fig 7 objects is worth leaping over
+  EXPECT_GT(multiLevel, 0);
+}
+
+// The check still fails when the array is wrong with leaping on: a flipped bit on a link and in
+// the baseplane buffer are both caught.
+TEST(SpaceLeaping, BitExactCheckStillFails) {
+  const Scene scene = rtltest::makeScene(rtltest::scenes()[3], 4, "er", 7, {"render.space_leaping=true", "arch.leap_block=4"});
+  for (auto where : {rtl::FaultSpec::Where::Link, rtl::FaultSpec::Where::Buffer}) {
+    SimOptions o;
+    o.fault = rtl::FaultSpec{where, 0, -1};
+    o.fault->choose = where == rtl::FaultSpec::Where::Link;
+    const auto s = simulateScene(scene, o);
+    ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
+    EXPECT_FALSE(s->bit_exact) << s->run.fault;
+    EXPECT_GT(s->report["space_leaping"]["array_samples_leapt"].get<int64_t>(), 0);
+  }
 }
 
 // --- exhaustive (label long) ---------------------------------------------------------------------
