@@ -162,6 +162,9 @@ DiffCase randomCase(uint64_t seed) {
       while (glm::length(glm::cross(glm::normalize(c.up), forward)) < 0.3) c.up = unitVector(d);
     }
   }
+  // Space leaping in a third of the post-classified cases, with blocks from one voxel (a block
+  // edge between every two voxels) to 16. Drawn last, as above.
+  if (c.preint_bits == 0 && d.chance(1.0 / 3)) c.leap_block = d.integer(1, 16);
   return c;
 }
 
@@ -192,6 +195,10 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
                                                 {"buffer_bits", c.buffer_bits}, {"normal_bits", c.normal_bits}};
   for (const auto& [key, bits] : widths)
     if (bits) o.push_back(fmt::format("datapath.{}={}", key, bits));
+  if (c.leap_block) {
+    o.push_back("render.space_leaping=true");
+    o.push_back(fmt::format("arch.leap_block={}", c.leap_block));
+  }
   if (c.preint_bits) {
     o.push_back("render.classification=\"preintegrated\"");
     o.push_back(fmt::format("datapath.preint_bits={}", c.preint_bits));
@@ -281,6 +288,7 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
     if (c.*field) with([&](DiffCase& s) { s.*field = 0; });
   if (c.custom_light) with([](DiffCase& s) { s.custom_light = false; });
   if (c.early_termination != 0) with([](DiffCase& s) { s.early_termination = 0; });
+  if (c.leap_block) with([](DiffCase& s) { s.leap_block = 0; });
   if (c.base_rate != 1) with([](DiffCase& s) { s.base_rate = 1; });
   if (c.look_jitter != glm::dvec3(0)) with([](DiffCase& s) { s.look_jitter = glm::dvec3(0); });
   if (c.across != glm::dvec2(0.5)) with([](DiffCase& s) { s.across = glm::dvec2(0.5); });
@@ -325,6 +333,7 @@ std::string describeCase(const DiffCase& c) {
   if (c.early_termination != 0) s += fmt::format(", early termination {}", c.early_termination);
   if (c.base_rate != 1) s += fmt::format(", base rate {}", c.base_rate);
   if (c.preint_bits) s += fmt::format(", pre-integrated ({} bits)", c.preint_bits);
+  if (c.leap_block) s += fmt::format(", space leaping (blocks of {})", c.leap_block);
   if (c.weight_bits) s += fmt::format(", widths v{} w{} c{} a{} b{} n{}", c.voxel_bits, c.weight_bits, c.color_bits,
                                       c.alpha_bits, c.buffer_bits, c.normal_bits);
   if (c.link_width)

@@ -49,6 +49,7 @@ struct DiffCase {
   // [datapath]: 0 keeps the default
   int voxel_bits = 0, weight_bits = 0, color_bits = 0, alpha_bits = 0, buffer_bits = 0, normal_bits = 0;
   int preint_bits = 0;  // > 0: pre-integrated classification with this LUT index width
+  int leap_block = 0;   // > 0: render.space_leaping, with blocks of this edge (voxels)
   // [light]: keeps the default unless set
   bool custom_light = false;
   glm::dvec3 light_direction{0.3, 0.5, -1};

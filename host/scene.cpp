@@ -40,7 +40,7 @@ method = "er-image"       # under | over | er | er-f2b | er-image | er-image-f2b
 base_rate = 1.0           # rays per voxel at region rears
 early_termination = 0.0   # er-f2b, er-image-f2b: stop rays at this opacity (0 = off)
 classification = "post"   # post: a LUT entry per sample | preintegrated: per segment between samples
-space_leaping = false     # skip blocks of arch.leap_block voxels whose densities all classify transparent (golden model)
+space_leaping = false     # skip blocks of arch.leap_block voxels whose densities all classify transparent (both models)
 threads = 0               # 0 = all cores
 
 [transfer]

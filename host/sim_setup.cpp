@@ -83,7 +83,7 @@ const std::vector<ArchKey>& archKeys() {
        [](A& a, uint64_t v) { a.host_words_per_cycle = unsigned(v); }, [](const A& a) { return uint64_t(a.host_words_per_cycle); }},
       {"slice_lead", "", 1, 8, "slices", "how far Fetch runs ahead of Gradient, and Gradient ahead of Interp",
        [](A& a, uint64_t v) { a.slice_lead = unsigned(v); }, [](const A& a) { return uint64_t(a.slice_lead); }},
-      {"leap_block", "", 1, 64, "voxels", "edge of the min-max blocks of render.space_leaping (the golden model leaps; the array does not yet)",
+      {"leap_block", "", 1, 64, "voxels", "edge of the min-max blocks of render.space_leaping (both models leap)",
        [](A& a, uint64_t v) { a.leap_block = unsigned(v); }, [](const A& a) { return uint64_t(a.leap_block); }},
       {"voxel_fifo_entries", "auto", 1, uint64_t(1) << 32, "entries", "Gradient's own-voxel FIFO, or \"auto\"",
        [](A& a, uint64_t v) { a.entries.voxel_fifo = v; }, [](const A& a) { return a.entries.voxel_fifo; }},

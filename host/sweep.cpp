@@ -320,7 +320,18 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     row["buffer_reads"] = rep["buffer_reads"];
     row["buffer_writes"] = rep["buffer_writes"];
     row["peak_buffer_bytes_per_pe"] = rep["peak_buffer_bytes_per_pe"];
-    row["capacity_bytes_per_pe"] = capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>());
+    // The tables every PE holds: the LUTs and, with space leaping, the leap table.
+    const uint64_t leapBytes = rep["storage_per_pe"].value("leap_table", uint64_t{0});
+    row["capacity_bytes_per_pe"] = capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>() + leapBytes);
+    if (rep.contains("space_leaping")) {
+      const auto& l = rep["space_leaping"];
+      row["leap.samples_leapt"] = l["array_samples_leapt"];
+      row["leap.voxels_leapt"] = l["array_voxels_leapt"];
+      row["leap.transparent_blocks"] = l["transparent_blocks"];
+      row["leap.blocks"] = l["blocks"];
+      row["leap.table_bytes_per_pe"] = l["table_bytes_per_pe"];
+      row["leap.table_load_words"] = l["table_load_words"];
+    }
     for (auto it = rep["stall_cycles"].begin(); it != rep["stall_cycles"].end(); ++it) row["stall." + it.key()] = *it;
     nlohmann::json detail;
     vlsiFigures(*s, scene, spec, row, detail);
@@ -405,10 +416,11 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
       "rmse", "psnr_db", "max_abs", "voxel_reads", "link_words_right", "link_words_left", "buffer_reads", "buffer_writes",
       "peak_buffer_bytes_per_pe", "capacity_bytes_per_pe", "voxel_memory_bytes_per_pe", "link_bw_right", "link_bw_left", "link_bw_right_max",
       "link_bw_left_max", "voxel_bw", "multiplies", "energy_uj_per_frame", "energy_pj_per_sample", "power_mw"};
-  std::set<std::string> stall, storage, energy;
+  std::set<std::string> stall, storage, energy, leap;
   for (const auto& p : points)
     for (auto it = p["row"].begin(); it != p["row"].end(); ++it) {
       if (it.key().rfind("stall.", 0) == 0) stall.insert(it.key());
+      if (it.key().rfind("leap.", 0) == 0) leap.insert(it.key());
       if (it.key().rfind("storage.", 0) == 0) storage.insert(it.key());
       if (it.key().rfind("energy_pj.", 0) == 0) energy.insert(it.key());
     }
@@ -417,6 +429,7 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
   cols.insert(cols.end(), fixed.begin(), fixed.end());
   cols.insert(cols.end(), energy.begin(), energy.end());
   cols.insert(cols.end(), storage.begin(), storage.end());
+  cols.insert(cols.end(), leap.begin(), leap.end());
   cols.insert(cols.end(), stall.begin(), stall.end());
   cols.push_back("error");
   cols.push_back("ercube_version");

@@ -76,7 +76,7 @@ class Control {
   // samples); its density when its record or the record of one of its six neighbours is (the
   // central differences, docs/numerics.md). Fetch, Gradient and Interp skip the rest; every PE
   // asks the same question, so what one PE skips no other waits for. Without leaping, all.
-  bool recordNeeded(int t, int u, int v) const { return clear_.empty() || densities_.test(sliceAt(t), u, v); }
+  bool recordNeeded(int t, int u, int v) const { return clear_.empty() || records_.test(sliceAt(t), u, v); }
   bool densityNeeded(int t, int u, int v) const { return clear_.empty() || densities_.test(sliceAt(t), u, v); }
   int64_t transparentBlocks() const { return transparentBlocks_; }
 
