@@ -32,8 +32,8 @@ constexpr int kShrinkAtMost = 3;
 struct Tally {
   std::map<std::string, int> by_method, by_side, by_pes;
   int close_eyes = 0, far_eyes = 0, wide_fov = 0, custom_widths = 0, custom_arch = 0, early_termination = 0;
-  int inside_eyes = 0, image_levels = 0;
-  int64_t samples = 0;
+  int inside_eyes = 0, image_levels = 0, leaping = 0;
+  int64_t samples = 0, samples_leapt = 0;
   uint64_t cycles = 0;
 
   void add(const DiffCase& c, const DiffVerdict& v) {
@@ -48,7 +48,9 @@ struct Tally {
     custom_widths += c.weight_bits != 0;
     custom_arch += c.link_width != 0;
     early_termination += c.early_termination != 0;
+    leaping += c.leap_block != 0;
     samples += v.samples;
+    samples_leapt += v.samples_leapt;
     cycles += v.cycles;
   }
 
@@ -56,7 +58,8 @@ struct Tally {
     return {{"by_method", by_method}, {"by_side", by_side}, {"by_pes", by_pes}, {"eye_closer_than_1_voxel", close_eyes},
             {"eye_farther_than_4N", far_eyes}, {"fov_at_least_120", wide_fov}, {"random_widths", custom_widths},
             {"random_arch", custom_arch}, {"early_termination", early_termination}, {"samples", samples},
-            {"eye_inside", inside_eyes}, {"image_density_front_level", image_levels}, {"cycles", cycles}};
+            {"eye_inside", inside_eyes}, {"image_density_front_level", image_levels}, {"cycles", cycles},
+            {"space_leaping", leaping}, {"samples_leapt", samples_leapt}};
   }
 };
 

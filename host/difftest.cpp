@@ -230,6 +230,7 @@ DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& faul
     v.samples = s->report["samples"].get<int64_t>();
     v.cycles = s->run.cycles;
     v.image_level = s->report.value("image_level", false);
+    if (s->report.contains("space_leaping")) v.samples_leapt = s->report["space_leaping"]["array_samples_leapt"].get<int64_t>();
     if (!s->bit_exact) {
       v.kind = DiffVerdict::Kind::Mismatch;
       v.detail = fmt::format("{} ({} rays differ)", s->first_difference, s->differing_rays);

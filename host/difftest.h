@@ -77,6 +77,7 @@ struct DiffVerdict {
   int64_t samples = 0;
   uint64_t cycles = 0;
   bool image_level = false;  // er-image whose front level ran at the image's density
+  int64_t samples_leapt = 0;  // space leaping: samples the array did not take
   bool failed() const { return kind == Kind::Mismatch || kind == Kind::Failure; }
 };
 
