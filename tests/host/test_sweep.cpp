@@ -175,6 +175,49 @@ render.method = ["er", "novins", "er-box", "over-bartlett"]
   fs::remove_all(d);
 }
 
+// With render.space_leaping a point fills the leap.* columns: the array's samples leapt and
+// voxel reads saved, the table's blocks, bytes a PE and load words. They add up against the
+// point without leaping.
+TEST(Sweep, LeapingPointsFillTheLeapColumns) {
+  const fs::path d = tempDir("leap");
+  const SweepSpec s = loadSweep(writeSweep(d, "reference = false\n" + kTinySet + R"(volume.generator = "neuron"
+render.method = "er"
+[grid]
+render.space_leaping = [false, true]
+arch.leap_block = [4]
+)"));
+  const auto r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.failed, 0);
+  std::stringstream in(readText(d / "out" / "results.csv"));
+  std::string line;
+  std::getline(in, line);
+  const auto head = splitCsv(line);
+  auto col = [&](const std::string& name) {
+    const size_t i = size_t(std::find(head.begin(), head.end(), name) - head.begin());
+    EXPECT_LT(i, head.size()) << name;
+    return i;
+  };
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) rows.push_back(splitCsv(line));
+  ASSERT_EQ(rows.size(), 2u);
+  const auto& off = rows[0][col("render.space_leaping")] == "false" ? rows[0] : rows[1];
+  const auto& on = &off == &rows[0] ? rows[1] : rows[0];
+  auto num = [&](const std::vector<std::string>& row, const char* name) { return std::stoll(row[col(name)]); };
+  EXPECT_TRUE(off[col("leap.samples_leapt")].empty());
+  EXPECT_GT(num(on, "leap.samples_leapt"), 0);
+  EXPECT_EQ(num(on, "samples") + num(on, "leap.samples_leapt"), num(off, "samples"));
+  EXPECT_EQ(num(on, "voxel_reads") + num(on, "leap.voxels_leapt"), num(off, "voxel_reads"));
+  EXPECT_GT(num(on, "leap.transparent_blocks"), 0);
+  EXPECT_LE(num(on, "leap.transparent_blocks"), num(on, "leap.blocks"));
+  // The capacity holds the table (the auto-sized memories move as well: leaping moves anchors
+  // and the PEs where rays retire, so the two points differ by more than the table).
+  EXPECT_GT(num(on, "capacity_bytes_per_pe"), num(on, "leap.table_bytes_per_pe"));
+  EXPECT_GT(num(on, "cycles_load"), num(off, "cycles_load"));
+  EXPECT_LT(num(on, "cycles_render"), num(off, "cycles_render"));
+  EXPECT_EQ(on[col("bit_exact")], "true");
+  fs::remove_all(d);
+}
+
 TEST(Sweep, FailedPointsAreRecordedAndTheRestRuns) {
   const fs::path d = tempDir("fail");
   // A raw volume of the wrong length fails when it is read (ercube::Error), inside the run. (A
