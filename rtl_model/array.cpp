@@ -43,6 +43,22 @@ Array::Array(const Program& program, const ArchParams& arch, std::vector<std::ve
     ring_.push_back(std::move(r));
     ring_.push_back(std::move(l));
   }
+  // The slice-progress sidebands of the links (progress.h): each PE's gradient slice to its
+  // neighbours' fetch, and its interp slice to their gradient.
+  for (int k = 0; k < arch.pes; ++k) {
+    ProcessingElement& a = *pes_[size_t(k)];
+    ProcessingElement& right = *pes_[size_t(control_.right(k))];
+    ProcessingElement& left = *pes_[size_t(control_.left(k))];
+    auto sideband = [&](const std::string& name, sim::Out<int>& from, sim::In<int>& to) {
+      auto c = std::make_unique<sim::Channel<int>>(sim_, a.path() + "." + name, arch.link_latency, 1);
+      c->connect(from, to);
+      progress_.push_back(std::move(c));
+    };
+    sideband("gradient_progress_right", a.gradient.progress.right, right.fetch.neighbour_gradients.left);
+    sideband("gradient_progress_left", a.gradient.progress.left, left.fetch.neighbour_gradients.right);
+    sideband("interp_progress_right", a.interp.progress.right, right.gradient.neighbour_interps.left);
+    sideband("interp_progress_left", a.interp.progress.left, left.gradient.neighbour_interps.right);
+  }
 }
 
 Array::~Array() = default;

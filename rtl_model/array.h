@@ -123,6 +123,7 @@ class Array {
   std::unique_ptr<sim::Module> top_;
   std::vector<std::unique_ptr<ProcessingElement>> pes_;
   std::vector<std::unique_ptr<sim::Channel<Message>>> ring_;
+  std::vector<std::unique_ptr<sim::Channel<int>>> progress_;  // the links' slice-progress sidebands
   unsigned threads_ = 1, threadsUsed_ = 1;
 };
 

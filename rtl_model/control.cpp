@@ -62,6 +62,8 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
   columnGroup_.resize(size_t(p_.nu));
   for (size_t u = 0; u < columnGroup_.size(); ++u) columnGroup_[u] = int32_t(u) / pes_;
   for (size_t i = 0; i < ownerOf_.size(); ++i) ownerOf_[i] = int16_t(floorMod(int64_t(i) - kOwnerMargin, pes_));
+  ordinal_.assign(size_t(p_.ns) + 1, 0);
+  for (int t = 0; t < p_.ns; ++t) ordinal_[size_t(t) + 1] = ordinal_[size_t(t)] + (sliceNeeded(t) ? 1 : 0);
   deriveLeaping();
   // First sample of every ray of every level: one pass over the slices' windows.
   for (const LevelRegs& l : p_.levels) {

@@ -2,6 +2,7 @@
 // The PEs' control logic: which PE owns a voxel or a sample, where a ray goes next, and which
 // merge (or split) phase follows a level. These are pure functions of the register file and P,
 // the same in every PE, like address generators in hardware.
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -30,6 +31,19 @@ class Control {
     const auto& has = p_.slice_has_samples;
     const int s = sliceAt(t);
     return has[size_t(s)] || (s > 0 && has[size_t(s - 1)]) || (s + 1 < int(has.size()) && has[size_t(s + 1)]);
+  }
+
+  // Fetched slices before processing slice t (0 <= t <= ns): the slice buffers' slots count only
+  // those (slice_buffer.h), and so does the bound between neighbours (neighbourLead).
+  int sliceOrdinal(int t) const { return ordinal_[size_t(std::clamp(t, 0, p_.ns))]; }
+  // Whether a stage at slice t that fills a neighbour's slice buffer (Fetch its neighbour buffer,
+  // Gradient its record buffer) must wait for that neighbour, last seen at slice `seen`: with
+  // `sliceLead` the stages' run-ahead (arch.slice_lead), the buffers hold 2 sliceLead + 3 and
+  // 2 sliceLead + 2 fetched slices from the oldest one still read, so a word at most 2 sliceLead
+  // + 1 fetched slices past the neighbour's slice never lands on a slot still in use
+  // (progress.h, docs/architecture.md "Storage").
+  bool neighbourLead(int t, int seen, unsigned sliceLead) const {
+    return sliceOrdinal(t) > sliceOrdinal(seen) + 2 * int(sliceLead) + 1;
   }
 
   // The PE owning voxel (u, v, s) (skew.h); defined for any integer u, v. A table over the
@@ -185,6 +199,7 @@ class Control {
     void set(int s, int u, int v) { const size_t i = index(s, u, v); words[i >> 6] |= uint64_t(1) << (i & 63); }
   };
   void deriveLeaping();
+  std::vector<int32_t> ordinal_;    // [t]: sliceOrdinal, t = 0 .. ns
   std::vector<uint8_t> clear_;      // per leap block: transparent (empty: no leaping)
   int64_t transparentBlocks_ = 0;
   VoxelBits records_, densities_;   // recordNeeded, densityNeeded

@@ -38,6 +38,7 @@ MemoryRequest Fetch::endOfSlice(int t) {
 
 void Fetch::evaluate(sim::Cycle) {
   const Program& p = control_.program();
+  const int slowestNeighbour = neighbour_gradients.slowest();
   unsigned issued = 0;
   while (issued < params_.bandwidth && !done()) {
     if (skippedEnd_ >= 0) {
@@ -48,6 +49,9 @@ void Fetch::evaluate(sim::Cycle) {
       continue;
     }
     if (t_ > gradient_slice->read() + int(params_.slice_lead)) return issued ? busy() : sleepStalled(stallLead_);
+    // The neighbours' neighbour buffers hold this slice's voxels too (progress.h).
+    if (control_.neighbourLead(t_, slowestNeighbour, params_.slice_lead))
+      return issued ? busy() : sleepStalled(neighbourLead_.id(*this));
     if (u_ >= p.nu) {  // row finished
       if (v_ + 1 >= p.nv) {
         // Slice finished: tell the gradient stage, which may own no voxel of the next slices.

@@ -5,6 +5,7 @@
 // voxel. It runs at most `slice_lead` slices ahead of the gradient stage (the slice buffers).
 #include "rtl_model/control.h"
 #include "rtl_model/memory.h"
+#include "rtl_model/progress.h"
 #include "sim/kernel.h"
 
 namespace ercube::rtl {
@@ -19,6 +20,7 @@ class Fetch : public sim::Module {
 
   sim::Out<MemoryRequest> request{*this, "request"};
   const sim::Register<int>* gradient_slice = nullptr;  // the gradient stage's current slice t
+  ProgressIn neighbour_gradients{*this, "gradient"};  // the neighbours' gradient slices (progress.h)
 
   bool done() const { return t_ >= control_.program().ns; }
   void evaluate(sim::Cycle) override;
@@ -37,6 +39,7 @@ class Fetch : public sim::Module {
   int skippedEnd_ = -1;        // end marker owed for a run of skipped slices, or -1
   int stallLead_;
   sim::Counter* leapt_ = nullptr;  // with space leaping: voxels not read
+  sim::StallCause neighbourLead_{"neighbour_lead"};
   sim::StallCause outFull_{"out_full"};
 };
 

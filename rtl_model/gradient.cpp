@@ -48,6 +48,7 @@ void Gradient::acceptInputs(bool& worked) {
 void Gradient::evaluate(sim::Cycle) {
   bool worked = false;
   acceptInputs(worked);
+  const int slowestNeighbour = neighbour_interps.slowest();
   const Program& p = control_.program();
   int blocked = -1;
   for (unsigned done = 0; done < params_.throughput && !voxelFifo_.empty();) {
@@ -60,6 +61,11 @@ void Gradient::evaluate(sim::Cycle) {
     const int t = w.u < 0 ? w.t + 1 : w.t;
     if (t > interp_slice->read() + int(params_.slice_lead)) {
       blocked = leadStall_;
+      break;
+    }
+    // The neighbours' record buffers hold this slice's records too (progress.h).
+    if (control_.neighbourLead(t, slowestNeighbour, params_.slice_lead)) {
+      blocked = neighbourLead_.id(*this);
       break;
     }
     if (w.u < 0) {  // end of slice w.t: this PE may own nothing of the next one
@@ -103,6 +109,7 @@ void Gradient::evaluate(sim::Cycle) {
     ++done;
   }
   if (worked) busy();
+  progress.publish(current_);  // owed while a sideband is full: its Out port wakes us
   // Words still waiting behind a used write port: stay awake (no input event would wake us).
   const bool inputsWaiting = neighbours.anyVisible() || (own.anyVisible() && !voxelFifo_.full());
   if (blocked >= 0) {

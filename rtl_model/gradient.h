@@ -8,6 +8,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
+#include "rtl_model/progress.h"
 #include "rtl_model/slice_buffer.h"
 #include "sim/kernel.h"
 #include "sim/queue.h"
@@ -29,6 +30,8 @@ class Gradient : public sim::Module {
   sim::Out<VoxelRecord> to_link{*this, "to_link"};
   sim::Register<int> slice{*this, "slice", 0};     // slice t being worked on (for fetch)
   const sim::Register<int>* interp_slice = nullptr;
+  ProgressOut progress{*this, "progress"};          // this slice, to the neighbours' fetch (progress.h)
+  ProgressIn neighbour_interps{*this, "interp"};     // the neighbours' interp slices
 
   void evaluate(sim::Cycle) override;
   void settle(sim::Cycle now) { voxelFifo_.settle(now); }  // close the queue figures at the end
@@ -54,6 +57,7 @@ class Gradient : public sim::Module {
   int current_ = 0;
   int operandStall_, leadStall_;
   sim::StallCause outFull_{"out_full"};
+  sim::StallCause neighbourLead_{"neighbour_lead"};
   sim::Counter& records_;
 };
 

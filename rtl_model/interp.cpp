@@ -27,6 +27,7 @@ void Interp::enterSlice() {
   const SliceRegs& sr = level.slices[index_];
   const int t = control_.sliceOrder(sr.slice);
   slice.write(t);
+  sliceNow_ = t;
   records_.expireBelow(t);
   if (sr.empty()) return;
   const int P = control_.pes();
@@ -140,6 +141,7 @@ void Interp::evaluate(sim::Cycle) {
     ++issued;
   }
   if (worked) busy();
+  progress.publish(sliceNow_);  // owed while a sideband is full: its Out port wakes us
   if (blocked >= 0) {
     if (inputsWaiting) stall(blocked);  // words behind a used write port: no event would wake us
     else sleepStalled(blocked);

@@ -11,6 +11,7 @@
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
+#include "rtl_model/progress.h"
 #include "rtl_model/slice_buffer.h"
 #include "sim/kernel.h"
 
@@ -28,6 +29,7 @@ class Interp : public sim::Module {
   sim::In<VoxelRecord> neighbours{*this, "neighbours"};
   sim::Out<SampleToken> out{*this, "out"};
   sim::Register<int> slice{*this, "slice", 0};  // slice t being sampled (for the gradient stage)
+  ProgressOut progress{*this, "progress"};       // the same, to the neighbours' gradient (progress.h)
 
   // Fault injection: called on every record as it is written into the record buffer.
   std::function<void(VoxelRecord&, sim::Cycle)> on_record_write;
@@ -53,6 +55,7 @@ class Interp : public sim::Module {
   bool started_ = false;
   std::vector<std::pair<int, int>> samples_;  // this PE's samples of the current slice
   size_t next_ = 0;
+  int sliceNow_ = 0;  // what `slice` was last written
   int operandStall_, outStall_;
   sim::Counter& sampleCount_;
   sim::Counter* leaptCount_ = nullptr;  // with space leaping: samples not taken

@@ -28,11 +28,7 @@ class SliceBuffer {
     // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
     // 1312), and "slice mod slots" would then land it on a slice still live.
     slotOf_.resize(size_t(control.program().ns));
-    int ordinal = 0;
-    for (int t = 0; t < control.program().ns; ++t) {
-      slotOf_[size_t(t)] = ordinal % slots;
-      if (control.sliceNeeded(t)) ++ordinal;
-    }
+    for (int t = 0; t < control.program().ns; ++t) slotOf_[size_t(t)] = control.sliceOrdinal(t) % slots;
   }
 
   void put(int t, int u, int v, const V& value) {

@@ -160,6 +160,27 @@ TEST(SpaceLeaping, BitExactCheckStillFails) {
   }
 }
 
+// --- neighbours that run ahead ----------------------------------------------------------------------
+
+// A PE with nothing to do in a stretch of slices runs ahead of its neighbour; without the
+// slice-progress sideband (rtl_model/progress.h) its words overwrote slices the neighbour's
+// buffers still held, and the run stopped with a model error. Here a slice of 4 x 4 voxels on
+// 24 PEs (ercube difftest seed 1298, shrunk): most PEs own nothing of most slices. The frame is
+// bit-exact, and both bounds (Fetch on the neighbours' gradient, Gradient on their interp) are
+// what held the neighbours back.
+TEST(NeighbourLead, ARunAheadNeighbourStaysInsideTheSliceBuffers) {
+  const Scene scene = loadScene("", {"volume.generator=\"neuron\"", "volume.size=[4,4,42]", "volume.seed=249111",
+                                     "camera.eye=[2.7744140625,-3.6767578125,-3.283203125]", "camera.look_at=[1.5,1.5,20.5]",
+                                     "camera.up=[0.0,0.0,1.0]", "camera.fov_deg=90.6083984375", "camera.image=[4,4]",
+                                     "render.method=\"over\"", "render.threads=1", "arch.pes=24", "arch.fifo_depth=5",
+                                     "arch.link_latency=3", "arch.memory_latency=1"});
+  const auto s = simulateScene(scene, SimOptions{});
+  EXPECT_TRUE(s->bit_exact) << s->first_difference;
+  const auto& stalls = s->report["stall_cycles"];
+  EXPECT_GT(stalls.value("fetch.neighbour_lead", 0), 0);
+  EXPECT_GT(stalls.value("gradient.neighbour_lead", 0), 0);
+}
+
 // --- exhaustive (label long) ---------------------------------------------------------------------
 
 class LongMatrix : public ::testing::TestWithParam<std::tuple<int, int>> {};

@@ -142,7 +142,7 @@ TEST_P(LinkOnly, EveryChannelStaysInOnePeExceptTheRing) {
       EXPECT_GE(peOf(m), 0) << m->path();
     }
 
-  int ring = 0;
+  int ring = 0, sidebands = 0;
   std::map<int, int> local;  // PE -> channels inside it
   std::set<std::pair<int, int>> rightLinks, leftLinks;
   ASSERT_FALSE(sim.channels().empty());
@@ -155,6 +155,17 @@ TEST_P(LinkOnly, EveryChannelStaysInOnePeExceptTheRing) {
     ASSERT_GE(a, 0) << ch->path();
     ASSERT_GE(b, 0) << ch->path();
     const bool isRing = ch->path().ends_with(".link_right") || ch->path().ends_with(".link_left");
+    // The links' slice-progress sidebands (rtl_model/progress.h): a stage's slice to the
+    // neighbour on the named side, gradient to fetch and interp to gradient.
+    const bool right = ch->path().ends_with("_progress_right"), left = ch->path().ends_with("_progress_left");
+    if (right || left) {
+      ++sidebands;
+      EXPECT_EQ(b, rtl::floorMod(a + (right ? 1 : -1), P)) << ch->path();
+      const bool fromGradient = w.name() == "gradient" && r.name() == "fetch";
+      const bool fromInterp = w.name() == "interp" && r.name() == "gradient";
+      EXPECT_TRUE(fromGradient || fromInterp) << ch->path() << " connects " << w.path() << " to " << r.path();
+      continue;
+    }
     if (!isRing) {
       EXPECT_EQ(a, b) << ch->path() << " connects " << w.path() << " to " << r.path();
       ++local[a];
@@ -177,6 +188,7 @@ TEST_P(LinkOnly, EveryChannelStaysInOnePeExceptTheRing) {
     }
   }
   EXPECT_EQ(ring, 2 * P);
+  EXPECT_EQ(sidebands, 4 * P);
   EXPECT_EQ(int(rightLinks.size()), P);
   EXPECT_EQ(int(leftLinks.size()), P);
   // Every PE has the same internal wiring.
