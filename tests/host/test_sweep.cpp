@@ -83,6 +83,26 @@ std::string deterministicCsv(const fs::path& f) {
   return out;
 }
 
+// results.csv as its header and rows of cells; col() finds a column by name.
+struct Results {
+  std::vector<std::string> head;
+  std::vector<std::vector<std::string>> rows;
+  size_t col(const std::string& name) const {
+    const size_t i = size_t(std::find(head.begin(), head.end(), name) - head.begin());
+    EXPECT_LT(i, head.size()) << name;
+    return i;
+  }
+};
+
+Results readResults(const fs::path& f) {
+  std::stringstream in(readText(f));
+  std::string line;
+  Results r;
+  if (std::getline(in, line)) r.head = splitCsv(line);
+  while (std::getline(in, line)) r.rows.push_back(splitCsv(line));
+  return r;
+}
+
 SweepRunOptions quiet(const fs::path& out, int shard = 0, int shards = 1) {
   SweepRunOptions o;
   o.out = out;
@@ -155,15 +175,9 @@ render.method = ["er", "novins", "er-box", "over-bartlett"]
 )"));
   const auto r = runSweep(s, quiet(d / "out"));
   EXPECT_EQ(r.failed, 0);
-  std::stringstream in(readText(d / "out" / "results.csv"));
-  std::string line;
-  std::getline(in, line);
-  const auto head = splitCsv(line);
-  auto col = [&](const std::string& name) { return size_t(std::find(head.begin(), head.end(), name) - head.begin()); };
-  int rows = 0;
-  while (std::getline(in, line)) {
-    const auto c = splitCsv(line);
-    ++rows;
+  const Results res = readResults(d / "out" / "results.csv");
+  auto col = [&](const std::string& name) { return res.col(name); };
+  for (const auto& c : res.rows) {
     SCOPED_TRACE(c[col("method")]);
     EXPECT_GT(std::stoll(c[col("samples")]), 0);
     EXPECT_GT(std::stod(c[col("rmse")]), 0);
@@ -171,7 +185,7 @@ render.method = ["er", "novins", "er-box", "over-bartlett"]
     EXPECT_TRUE(c[col("error")].empty());
     EXPECT_EQ(c[col("cycles")].empty(), c[col("method")] != "er");  // the array ran er only
   }
-  EXPECT_EQ(rows, 4);
+  EXPECT_EQ(res.rows.size(), 4u);
   fs::remove_all(d);
 }
 
@@ -188,17 +202,9 @@ arch.leap_block = [4]
 )"));
   const auto r = runSweep(s, quiet(d / "out"));
   EXPECT_EQ(r.failed, 0);
-  std::stringstream in(readText(d / "out" / "results.csv"));
-  std::string line;
-  std::getline(in, line);
-  const auto head = splitCsv(line);
-  auto col = [&](const std::string& name) {
-    const size_t i = size_t(std::find(head.begin(), head.end(), name) - head.begin());
-    EXPECT_LT(i, head.size()) << name;
-    return i;
-  };
-  std::vector<std::vector<std::string>> rows;
-  while (std::getline(in, line)) rows.push_back(splitCsv(line));
+  const Results res = readResults(d / "out" / "results.csv");
+  auto col = [&](const std::string& name) { return res.col(name); };
+  const auto& rows = res.rows;
   ASSERT_EQ(rows.size(), 2u);
   const auto& off = rows[0][col("render.space_leaping")] == "false" ? rows[0] : rows[1];
   const auto& on = &off == &rows[0] ? rows[1] : rows[0];
