@@ -98,6 +98,16 @@ int runSim(const SimArgs& args) {
               s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
               rep["simulated_cycles_per_s"].get<double>(),
               s->run.threads > 1 ? fmt::format(" on {} threads", s->run.threads).c_str() : "");
+  if (rep.contains("space_leaping")) {
+    // The render's ratio above counts the samples taken; say what leaping left out.
+    const auto& l = rep["space_leaping"];
+    const double leapt = l["array_samples_leapt"].get<double>(), taken = rep["samples"].get<double>();
+    std::printf("space leaping: %.0f of %.0f samples leapt (%.0f %%), %llu voxel reads saved; table %llu bytes a PE, %llu load words\n",
+                leapt, leapt + taken, leapt + taken > 0 ? 100 * leapt / (leapt + taken) : 0.0,
+                static_cast<unsigned long long>(l["array_voxels_leapt"].get<uint64_t>()),
+                static_cast<unsigned long long>(l["table_bytes_per_pe"].get<uint64_t>()),
+                static_cast<unsigned long long>(l["table_load_words"].get<uint64_t>()));
+  }
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
   if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
   std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",

@@ -202,6 +202,26 @@ TEST_F(Cli, SimOnTwoThreadsGivesTheSameRun) {
   EXPECT_EQ(sa, sb);
 }
 
+// With space leaping the summary says what was leapt, the figures are the report's, and the
+// run on two threads (the slice-progress sidebands crossing between them) is the same run.
+TEST_F(Cli, SimWithLeapingSaysWhatItLeaptOnAnyThreadCount) {
+  const std::string leap = kSmall + " -p volume.generator=\\\"neuron\\\" -p render.space_leaping=true -p arch.leap_block=4";
+  const fs::path one = dir / "l1", two = dir / "l2";
+  const RunResult a = ercube("sim --pes 7" + leap + " --out '" + one.string() + "'");
+  const RunResult b = ercube("sim --pes 7 --threads 2" + leap + " --out '" + two.string() + "'");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const json r = report(one);
+  const auto& l = r["space_leaping"];
+  const int64_t leapt = l["array_samples_leapt"].get<int64_t>(), taken = r["samples"].get<int64_t>();
+  ASSERT_GT(leapt, 0);
+  EXPECT_NE(a.out.find(fmt::format("space leaping: {} of {} samples leapt", leapt, leapt + taken)), std::string::npos) << a.out;
+  EXPECT_NE(a.out.find(fmt::format("{} voxel reads saved", l["array_voxels_leapt"].get<int64_t>())), std::string::npos) << a.out;
+  json sa = json::parse(slurp(one / "stats.json"))["counters"], sb = json::parse(slurp(two / "stats.json"))["counters"];
+  EXPECT_EQ(sa, sb);
+  EXPECT_EQ(slurp(one / "baseplane.png"), slurp(two / "baseplane.png"));
+}
+
 TEST_F(Cli, ReferenceAddsErrorMeasures) {
   const fs::path out = dir / "ref";
   const RunResult r = ercube("render --reference" + kSmall + " --out '" + out.string() + "'");
