@@ -485,13 +485,13 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
   if (program.leap.block > 0) {
     // Every PE holds the whole table (a ray may be routed past any block), two densities a block.
-    const uint64_t tableBytes = (uint64_t(program.leap.count()) * 2 * unsigned(program.datapath.voxel_bits) + 7) / 8;
+    const uint64_t tableBytes = program.leap.bytes(program.datapath.voxel_bits);
     report["storage_per_pe"]["leap_table"] = tableBytes;
     nlohmann::json& leap = report["space_leaping"];
     leap["array_samples_leapt"] = sum("interp.samples_leapt");
     leap["array_voxels_leapt"] = sum("fetch.voxels_leapt");
     leap["table_bytes_per_pe"] = tableBytes;
-    leap["table_load_words"] = 4 + 2 * uint64_t(program.leap.count());
+    leap["table_load_words"] = program.leap.loadWords();
   }
   uint64_t peak = 0;
   for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();

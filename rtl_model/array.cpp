@@ -72,8 +72,7 @@ uint64_t Array::hostLoadWords() const {
   words += 4 * uint64_t(program_.classification.size() + program_.preintegrated.size()) + 2 * uint64_t(program_.shading.size());
   words += 8;
   for (const LevelRegs& l : program_.levels) words += 4 + 17 * uint64_t(l.slices.size());
-  // Space leaping: the block edge and counts, and the least and greatest density of each block.
-  if (program_.leap.block > 0) words += 4 + 2 * uint64_t(program_.leap.count());
+  words += program_.leap.loadWords();  // space leaping's table, if any
   return words;
 }
 

@@ -8,7 +8,7 @@ namespace ercube::rtl {
 int Control::nextSample(int level, int index, int m, int n) const {
   const auto& slices = p_.levels[level].slices;
   for (int j = index + 1; j < int(slices.size()); ++j)
-    if (slices[j].contains(m, n) && !leapt(slices[j], m, n)) return j;
+    if (takes(level, j, m, n)) return j;
   return -1;
 }
 
@@ -45,12 +45,12 @@ void Control::deriveLeaping() {
       }
   }
   // A density is read by its own record's gradient and by its six neighbours'.
+  const auto rec = [&](int s, int u, int v) {
+    return s >= 0 && s < p_.ns && u >= 0 && u < p_.nu && v >= 0 && v < p_.nv && records_.test(s, u, v);
+  };
   for (int s = 0; s < p_.ns; ++s)
     for (int v = 0; v < p_.nv; ++v)
       for (int u = 0; u < p_.nu; ++u) {
-        const auto rec = [&](int ss, int uu, int vv) {
-          return ss >= 0 && ss < p_.ns && uu >= 0 && uu < p_.nu && vv >= 0 && vv < p_.nv && records_.test(ss, uu, vv);
-        };
         if (rec(s, u, v) || rec(s, u - 1, v) || rec(s, u + 1, v) || rec(s, u, v - 1) || rec(s, u, v + 1) || rec(s - 1, u, v) ||
             rec(s + 1, u, v))
           densities_.set(s, u, v);

@@ -41,6 +41,10 @@ struct LeapRegs {
   std::array<int, 3> blocks{0, 0, 0};  // along u, v, s
   std::vector<uint16_t> lo, hi;        // [(bs * blocks[1] + bv) * blocks[0] + bu]
   int64_t count() const { return int64_t(blocks[0]) * blocks[1] * blocks[2]; }
+  // What a PE holds (two densities a block) and what the host loads: the block edge and
+  // counts, then two words a block.
+  uint64_t bytes(int voxelBits) const { return (uint64_t(count()) * 2 * unsigned(voxelBits) + 7) / 8; }
+  uint64_t loadWords() const { return block > 0 ? 4 + 2 * uint64_t(count()) : 0; }
 };
 
 struct Program {
