@@ -108,6 +108,14 @@ int runSim(const SimArgs& args) {
                 static_cast<unsigned long long>(l["table_bytes_per_pe"].get<uint64_t>()),
                 static_cast<unsigned long long>(l["table_load_words"].get<uint64_t>()));
   }
+  if (rep.contains("early_termination")) {
+    const auto& t = rep["early_termination"];
+    const double skipped = t["array_samples_not_issued"].get<double>(), issued = rep["samples"].get<double>();
+    std::printf("early termination: %llu rays terminated; %.0f of %.0f samples not issued (%.0f %%); table %llu bytes a PE\n",
+                static_cast<unsigned long long>(t["rays_terminated"].get<uint64_t>()), skipped, skipped + issued,
+                skipped + issued > 0 ? 100 * skipped / (skipped + issued) : 0.0,
+                static_cast<unsigned long long>(t["table_bytes_per_pe"].get<uint64_t>()));
+  }
   if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
   if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
   std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",

@@ -18,6 +18,7 @@
 #include "host/report.h"
 #include "host/sim_setup.h"
 #include "rtl_model/storage.h"
+#include "rtl_model/termination.h"
 
 namespace ercube {
 namespace {
@@ -492,6 +493,14 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
     leap["array_voxels_leapt"] = sum("fetch.voxels_leapt");
     leap["table_bytes_per_pe"] = tableBytes;
     leap["table_load_words"] = program.leap.loadWords();
+  }
+  if (!program.backToFront() && program.opaque_code > 0) {
+    // Early termination: a bit and a count a ray of every level in each PE (rtl_model/termination.h).
+    const uint64_t tableBytes = rtl::terminationTableBytes(program, arch.fifo_depth);
+    report["storage_per_pe"]["termination_table"] = tableBytes;
+    report["early_termination"] = {{"array_samples_not_issued", sum("interp.samples_terminated")},
+                                   {"rays_terminated", sum("composite.rays_terminated")},
+                                   {"table_bytes_per_pe", tableBytes}};
   }
   uint64_t peak = 0;
   for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();

@@ -320,9 +320,18 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     row["buffer_reads"] = rep["buffer_reads"];
     row["buffer_writes"] = rep["buffer_writes"];
     row["peak_buffer_bytes_per_pe"] = rep["peak_buffer_bytes_per_pe"];
-    // The tables every PE holds: the LUTs and, with space leaping, the leap table.
+    // The tables every PE holds: the LUTs and, with space leaping, the leap table; with early
+    // termination, the terminated rays' bits.
     const uint64_t leapBytes = rep["storage_per_pe"].value("leap_table", uint64_t{0});
-    row["capacity_bytes_per_pe"] = capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>() + leapBytes);
+    const uint64_t markBytes = rep["storage_per_pe"].value("termination_table", uint64_t{0});
+    row["capacity_bytes_per_pe"] =
+        capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>() + leapBytes + markBytes);
+    if (rep.contains("early_termination")) {
+      const auto& t = rep["early_termination"];
+      row["term.samples_not_issued"] = t["array_samples_not_issued"];
+      row["term.rays_terminated"] = t["rays_terminated"];
+      row["term.table_bytes_per_pe"] = t["table_bytes_per_pe"];
+    }
     if (rep.contains("space_leaping")) {
       const auto& l = rep["space_leaping"];
       row["leap.samples_leapt"] = l["array_samples_leapt"];

@@ -374,7 +374,8 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
     if (progress && sim_.now() >= nextProgress) {
       nextProgress = sim_.now() + 4096;
       uint64_t composited = 0;
-      for (const auto& pe : pes_) composited += pe->composite.samplesComposited();
+      for (const auto& pe : pes_)  // early termination's passed-over samples count as done
+        composited += pe->composite.samplesComposited() + pe->interp.samplesTerminated();
       progress(sim_.now(), composited);
     }
     while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
@@ -406,7 +407,7 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
     else os << "array ran " << result.cycles_render << " cycles";
     os << " before pe[" << firstUnfinished << "] finished ("
        << pe.fetch.state() << "; " << pe.gradient.state() << "; " << pe.interp.state() << "; " << pe.composite.state()
-       << "; " << pe.merge.state() << ")";
+       << "; " << pe.merge.state() << "; " << pe.link.state() << ")";
     // With a fault injected, a stuck array is an outcome of the experiment (a hang), not an
     // internal error: the result says what happened and the fault that did it.
     if (!fault) throw std::runtime_error(os.str());

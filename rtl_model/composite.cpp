@@ -30,6 +30,10 @@ Composite::Composite(sim::Module& parent, const std::string& name, const Control
   firstLevel_ = currentLevel_ = control.program().backToFront() ? L - 1 : 0;
   levelEnd_.assign(L, 0);
   if (control.program().datapath.preint_bits > 0) preintReads_ = &counter("preint_lut_reads");
+  if (control.terminates()) {
+    terminated_ = &counter("rays_terminated");
+    passedOver_ = &counter("samples_passed_over");
+  }
 }
 
 void Composite::sendContribution(int phase, int level, int m, int n, const RayValue& value) {
@@ -189,6 +193,55 @@ bool Composite::flushOutputs() {
 void Composite::write(int level, int m, int n, RayValue value) {
   if (on_buffer_write) on_buffer_write(value, level, m, n, now());
   buffer_.put(control_.compositeAddress(level, m, n), uint8_t(level), value);
+  if (marks && control_.opaque(value)) marks->setOpaque(level, m, n, now());  // Interp may pass its samples over
+}
+
+// A ray's entry after its sample here: to the PE of its next sample (`box` the loop or the link's
+// outbox), or, after its last, retired.
+void Composite::moveOn(int level, int m, int n, int dst, sim::Queue<Message>* box, const RayValue& ray) {
+  if (!box) {
+    retire(level, m, n, ray);
+    drainRetirement();
+    return;
+  }
+  Message st;
+  st.kind = MsgKind::RayState;
+  st.src = int16_t(pe_);
+  st.dst = int16_t(dst);
+  st.level = level;
+  st.a = m;
+  st.b = n;
+  st.value = ray;
+  if (on_outbox) on_outbox(st, now());
+  box->push(st);
+  if (dst != pe_) hops_.add();
+}
+
+// The samples Interp passed over (termination.h), in its order: each moves its opaque ray's
+// entry on as a composited sample would, without compositing, sharing the buffer's read port with
+// the samples. One of a level waits for the level (its rays' deposits), as the level's samples do.
+void Composite::passOvers(bool& worked, int& blocked) {
+  const Program& p = control_.program();
+  for (unsigned done = 0; done < params_.throughput && passed.canPop(); ++done) {
+    const PassOver& o = passed.peek();
+    if (endingLevel_ >= 0 || o.level != currentLevel_ || (o.level != firstLevel_ && readyLevel_ != o.level)) return;
+    if (!drainRetirement()) { blocked = outStall_; return; }
+    const int next = control_.nextSample(o.level, o.index, o.m, o.n);
+    const int dst = next >= 0 ? control_.samplePe(p.levels[size_t(o.level)].slices[size_t(next)], o.m, o.n) : -1;
+    sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
+    if (box && box->full()) { blocked = box->fullCause(); return; }
+    if (!ports_.canRead(now())) return;
+    RayValue ray{};
+    if (!buffer_.take(control_.compositeAddress(o.level, o.m, o.n), uint8_t(o.level), ray)) {
+      blocked = hazardStall_;  // the entry is still on its way (the loop, or from the previous PE)
+      return;
+    }
+    ports_.read(now());
+    passedOver_->add();
+    moveOn(o.level, o.m, o.n, dst, box, ray);
+    passed.pop();
+    worked = true;
+  }
 }
 
 // Arriving rays and deposits are buffer writes: as many a cycle as the write ports allow, the
@@ -281,6 +334,8 @@ void Composite::evaluate(sim::Cycle) {
     // end-of-level marker waits too, since it retires the rays the level never sampled.
     if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
     if (s.marker) {
+      // The level's passed-over samples go first (they reach this stage before the marker).
+      if (passed.canPop() && passed.peek().level == s.level) break;
       beginLevelEnd(s.level);
       samples.pop();
       worked = true;
@@ -298,28 +353,17 @@ void Composite::evaluate(sim::Cycle) {
       break;
     }
     ports_.read(now());
+    const bool wasOpaque = terminated_ && control_.opaque(ray);
     composite(s, ray);
     composited_.add();
-    if (box) {
-      Message st;
-      st.kind = MsgKind::RayState;
-      st.src = int16_t(pe_);
-      st.dst = int16_t(dst);
-      st.level = s.level;
-      st.a = s.m;
-      st.b = s.n;
-      st.value = ray;
-      if (on_outbox) on_outbox(st, now());
-      box->push(st);
-      if (dst != pe_) hops_.add();
-    } else {
-      retire(s.level, s.m, s.n, ray);
-      drainRetirement();
-    }
+    if (marks) marks->composited(s.level, s.m, s.n, now());
+    if (terminated_ && !wasOpaque && control_.opaque(ray)) terminated_->add();
+    moveOn(s.level, s.m, s.n, dst, box, ray);
     samples.pop();
     worked = true;
     ++done;
   }
+  if (marks) passOvers(worked, blocked);  // after the samples: older, in the pipeline's order
   flushed |= flushOutputs();
   worked |= flushed;
   if (worked) busy();
@@ -328,7 +372,7 @@ void Composite::evaluate(sim::Cycle) {
   // outbox with room again, or one that merely reached its channel's width), stay awake.
   const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
   const bool pendingOut = retiringPos_ < retiringCount_;
-  const bool inputsWaiting = loop_in.anyVisible() || rays.anyVisible() || deposits.anyVisible();
+  const bool inputsWaiting = loop_in.anyVisible() || rays.anyVisible() || deposits.anyVisible() || passed.anyVisible();
   const bool walking = endingLevel_ >= 0 && blocked < 0;
   if (inputsWaiting || walking || (flushed && (pendingOut || !outputsEmpty || blocked >= 0))) {
     if (blocked >= 0) stall(blocked);

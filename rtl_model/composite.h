@@ -15,6 +15,7 @@
 #include "rtl_model/numerics.h"
 #include "rtl_model/storage.h"
 #include "rtl_model/store.h"
+#include "rtl_model/termination.h"
 #include "sim/kernel.h"
 #include "sim/queue.h"
 
@@ -34,6 +35,7 @@ class Composite : public sim::Module {
   sim::In<Message> rays{*this, "rays"};          // ray states from other PEs
   sim::In<Deposit> deposits{*this, "deposits"};  // merged or split rays
   sim::In<Message> loop_in{*this, "loop_in"};    // own ray states, after the stage latency
+  sim::In<PassOver> passed{*this, "passed"};     // samples of opaque rays Interp did not issue
   sim::Out<Message> loop_out{*this, "loop_out"};
   sim::Out<Message> to_link{*this, "to_link"};
   sim::Out<Message> to_merge{*this, "to_merge"};
@@ -43,6 +45,8 @@ class Composite : public sim::Module {
   // ray state entering an outbox (the loop or the link's).
   std::function<void(RayValue&, int level, int m, int n, sim::Cycle)> on_buffer_write;
   std::function<void(Message&, sim::Cycle)> on_outbox;
+  // With early termination: this PE's table of terminated rays (set by the PE).
+  TerminationMarks* marks = nullptr;
 
   const std::vector<sim::Cycle>& levelEndCycles() const { return levelEnd_; }
   uint64_t samplesComposited() const { return composited_.value(); }
@@ -53,8 +57,18 @@ class Composite : public sim::Module {
     out.push_back({toReadout_.path(), [this] { return uint64_t(toReadout_.size()); }});
   }
   void settle(sim::Cycle now) { toLink_.settle(now); toMerge_.settle(now); loop_.settle(now); toReadout_.settle(now); }
+  std::string head() const {
+    std::string p;
+    if (passed.anyVisible()) {
+      const PassOver& o = passed.peek();
+      p = " passed=(" + std::to_string(o.level) + "," + std::to_string(o.index) + "," + std::to_string(o.m) + "," + std::to_string(o.n) + ")";
+    }
+    if (!samples.anyVisible()) return p + " head=none";
+    const SampleToken& t = samples.peek();
+    return p + " head=(" + std::to_string(t.level) + "," + std::to_string(t.index) + "," + std::to_string(t.m) + "," + std::to_string(t.n) + (t.marker ? ",marker" : "") + ")";
+  }
   std::string state() const {
-    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) + (finished_ ? " finished" : "");
+    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) + (finished_ ? " finished" : "") + head();
   }
 
  private:
@@ -67,6 +81,8 @@ class Composite : public sim::Module {
   void acceptInputs(bool& worked);
   void write(int level, int m, int n, RayValue value);  // a compositing-buffer write
   void retire(int level, int m, int n, const RayValue& value);
+  void passOvers(bool& worked, int& blocked);
+  void moveOn(int level, int m, int n, int dst, sim::Queue<Message>* box, const RayValue& ray);
   void sendContribution(int phase, int level, int m, int n, const RayValue& value);
   bool drainRetirement();
   bool flushOutputs();
@@ -100,6 +116,8 @@ class Composite : public sim::Module {
   std::vector<sim::Cycle> levelEnd_;
   int hazardStall_, barrierStall_, outStall_;
   sim::Counter* preintReads_ = nullptr;  // pre-integrated LUT reads (only then)
+  sim::Counter* terminated_ = nullptr;   // with early termination: rays that became opaque here
+  sim::Counter* passedOver_ = nullptr;   // and their samples passed over (termination.h)
   sim::Counter& composited_;
   sim::Counter& hops_;
 };

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <vector>
 
+#include "rtl_model/messages.h"
 #include "rtl_model/numerics.h"
 #include "rtl_model/program.h"
 #include "rtl_model/skew.h"
@@ -99,6 +100,16 @@ class Control {
   int nextSample(int level, int index, int m, int n) const;
   // True when no slice before `index` in the level samples ray (m, n).
   bool firstSample(int level, int index, int m, int n) const;
+
+  // Early ray termination in the array (termination.h): front to back with an opacity limit.
+  bool terminates() const { return !p_.backToFront() && p_.opaque_code > 0; }
+  bool opaque(const RayValue& ray) const { return terminates() && ray[3] >= p_.opaque_code; }
+  // Position of the previous slice before `index` that takes ray (m, n)'s sample, or -1.
+  int previousSample(int level, int index, int m, int n) const {
+    for (int j = index - 1; j >= 0; --j)
+      if (takes(level, j, m, n)) return j;
+    return -1;
+  }
   // Position of the first slice of the level that samples ray (m, n), or -1 (a ray of the level
   // lattice no slice samples: it is held at its anchor and only passes through).
   int firstSampleIndex(int level, int m, int n) const {

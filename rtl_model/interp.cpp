@@ -8,6 +8,7 @@ Interp::Interp(sim::Module& parent, const std::string& name, const Control& cont
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", control, pe, 2 * int(params.slice_lead) + 2, 8),
       operandStall_(stallCause("operand")), outStall_(stallCause("out_full")), sampleCount_(counter("samples")) {
   if (control.leaping()) leaptCount_ = &counter("samples_leapt");
+  if (control.terminates()) terminatedCount_ = &counter("samples_terminated");
   const int L = control.program().levelCount();
   for (int i = 0; i < L; ++i) levelOrder_.push_back(control.program().backToFront() ? L - 1 - i : i);
 }
@@ -87,6 +88,8 @@ void Interp::evaluate(sim::Cycle) {
     enterSlice();
   }
   int blocked = -1;
+  unsigned passedNow = 0;
+  bool passWidth = false;
   const num::Datapath& dp = control_.program().datapath;
   const int wshift = num::kPositionFracBits - dp.weight_bits;
   for (unsigned issued = 0; issued < params_.throughput && !done();) {
@@ -111,6 +114,21 @@ void Interp::evaluate(sim::Cycle) {
     const int level = levelOrder_[levelPos_];
     const SliceRegs& sr = control_.program().levels[level].slices[index_];
     const auto [m, n] = samples_[next_];
+    if (marks && marks->passable(level, m, n, now())) {
+      // An opaque ray: the sample is not issued but passed over, without an issue slot, like the
+      // leapt ones; Composite moves the ray's entry on (termination.h).
+      if (!passed_out.canPush()) {
+        blocked = outStall_;
+        passWidth = passedNow > 0;  // the channel's width this cycle, not its capacity: no event
+        break;
+      }
+      passed_out.push({level, index_, m, n});
+      ++passedNow;
+      terminatedCount_->add();
+      ++next_;
+      worked = true;
+      continue;
+    }
     const int64_t u = sr.origin_u + m * sr.step, v = sr.origin_v + n * sr.step;
     const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
     const int t = control_.sliceOrder(sr.slice);
@@ -135,6 +153,7 @@ void Interp::evaluate(sim::Cycle) {
     s.density = int32_t(bilinear([](const RecordWord& x) { return int64_t(x.density); }));
     for (int k = 0; k < 3; ++k) s.gradient[k] = int32_t(bilinear([k](const RecordWord& x) { return int64_t(x.gradient[k]); }));
     out.push(s);
+    if (marks) marks->issued(level, m, n);
     sampleCount_.add();
     ++next_;
     worked = true;
@@ -143,7 +162,9 @@ void Interp::evaluate(sim::Cycle) {
   if (worked) busy();
   progress.publish(sliceNow_);  // owed while a sideband is full: its Out port wakes us
   if (blocked >= 0) {
-    if (inputsWaiting) stall(blocked);  // words behind a used write port: no event would wake us
+    // Words behind a used write port, or pass-overs behind their channel's width: no event would
+    // wake us.
+    if (inputsWaiting || passWidth) stall(blocked);
     else sleepStalled(blocked);
   } else if (done() && !inputsWaiting) {
     sleep();

@@ -13,6 +13,7 @@
 #include "rtl_model/messages.h"
 #include "rtl_model/progress.h"
 #include "rtl_model/slice_buffer.h"
+#include "rtl_model/termination.h"
 #include "sim/kernel.h"
 
 namespace ercube::rtl {
@@ -28,17 +29,21 @@ class Interp : public sim::Module {
   sim::In<VoxelRecord> own{*this, "own"};
   sim::In<VoxelRecord> neighbours{*this, "neighbours"};
   sim::Out<SampleToken> out{*this, "out"};
+  sim::Out<PassOver> passed_out{*this, "passed_out"};  // samples of opaque rays not issued, to Composite
   sim::Register<int> slice{*this, "slice", 0};  // slice t being sampled (for the gradient stage)
   ProgressOut progress{*this, "progress"};       // the same, to the neighbours' gradient (progress.h)
 
   // Fault injection: called on every record as it is written into the record buffer.
   std::function<void(VoxelRecord&, sim::Cycle)> on_record_write;
+  // With early termination: this PE's table of terminated rays (set by the PE).
+  TerminationMarks* marks = nullptr;
+  uint64_t samplesTerminated() const { return terminatedCount_ ? terminatedCount_->value() : 0; }
 
   bool done() const { return levelPos_ >= int(levelOrder_.size()); }
   void evaluate(sim::Cycle) override;
   void fillProbes(std::vector<FillProbe>& out) const { out.push_back(records_.probe()); }
   std::string state() const {
-    return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) + " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size());
+    return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) + " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size()) + (next_ < samples_.size() ? " at (" + std::to_string(samples_[next_].first) + "," + std::to_string(samples_[next_].second) + ")" : "");
   }
 
  private:
@@ -59,6 +64,7 @@ class Interp : public sim::Module {
   int operandStall_, outStall_;
   sim::Counter& sampleCount_;
   sim::Counter* leaptCount_ = nullptr;  // with space leaping: samples not taken
+  sim::Counter* terminatedCount_ = nullptr;  // with early termination: samples not issued
   RecordWord zero_{};
 };
 

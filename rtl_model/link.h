@@ -55,6 +55,11 @@ class Link : public sim::Module {
     for (const sim::Queue<Message>* q : {&right_, &left_}) out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
   }
   void settle(sim::Cycle now) { right_.settle(now); left_.settle(now); }
+  std::string state() const {
+    return "link queues=" + std::to_string(right_.size()) + "/" + std::to_string(left_.size()) + " in=" +
+           std::to_string(left_in.anyVisible()) + "/" + std::to_string(right_in.anyVisible()) + " wires=" +
+           std::to_string(wire_[kRight].inFlight) + "/" + std::to_string(wire_[kLeft].inFlight);
+  }
 
  private:
   enum Dir { kRight = 0, kLeft = 1 };

@@ -15,6 +15,7 @@ sim::Channel<T>& ProcessingElement::channel(const std::string& name, sim::Out<T>
 ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& control, const ArchParams& a)
     : sim::Module(array, sim::indexed("pe", size_t(i))),
       index(i),
+      marks(control.terminates() ? std::make_unique<TerminationMarks>(control) : nullptr),
       memory(*this, "memory", {a.memory_bandwidth}),
       fetch(*this, "fetch", control, i, {a.memory_bandwidth, a.slice_lead}),
       gradient(*this, "gradient", control, i, {a.gradient.throughput, a.slice_lead, a.entries.voxel_fifo}),
@@ -37,6 +38,7 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
   channel("gradient_to_link", gradient.to_link, link.from_gradient, a.gradient.latency, a.gradient.throughput, depth);
   channel("link_to_gradient", link.to_gradient, gradient.neighbours, 1, 2 * a.link_width, 4 * depth);
   channel("link_to_interp", link.to_interp, interp.neighbours, 1, 2 * a.link_width, 4 * depth);
+  channel("interp_to_composite", interp.passed_out, composite.passed, 1, 1, depth);
   channel("interp_to_classify", interp.out, classify.in, a.interp.latency, a.interp.throughput, depth);
   channel("classify_to_shade", classify.out, shade.in, a.classify.latency, a.classify.throughput, depth);
   channel("shade_to_composite", shade.out, composite.samples, a.shade.latency, a.shade.throughput, depth);
@@ -54,6 +56,7 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
   gradient.slice.watch(fetch);
   gradient.interp_slice = &interp.slice;
   interp.slice.watch(gradient);
+  interp.marks = composite.marks = marks.get();
 }
 
 std::vector<FillProbe> ProcessingElement::fillProbes() const {

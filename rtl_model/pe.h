@@ -15,6 +15,7 @@
 #include "rtl_model/merge.h"
 #include "rtl_model/params.h"
 #include "rtl_model/readout.h"
+#include "rtl_model/termination.h"
 
 namespace ercube::rtl {
 
@@ -23,6 +24,9 @@ class ProcessingElement : public sim::Module {
   ProcessingElement(sim::Module& array, int index, const Control& control, const ArchParams& arch);
 
   const int index;
+  // Early termination's table of terminated rays (null without), read by Interp, written by
+  // Composite; declared first, as the stages keep a pointer to it.
+  std::unique_ptr<TerminationMarks> marks;
   VoxelMemory memory;
   Fetch fetch;
   Gradient gradient;

@@ -19,6 +19,18 @@ namespace {
 
 using rtltest::SceneSpec;
 
+// Samples the array did not issue because their ray had terminated (rtl_model/termination.h).
+int64_t notIssued(const nlohmann::json& report) {
+  return report.contains("early_termination") ? report["early_termination"]["array_samples_not_issued"].get<int64_t>() : 0;
+}
+
+int64_t counterSum(const sim::Stats& stats, const std::string& suffix) {
+  int64_t total = 0;
+  for (const auto& [name, c] : stats.counters())
+    if (name.ends_with(suffix)) total += int64_t(c.value());
+  return total;
+}
+
 const int kAllPes[] = {1, 2, 3, 7, 16, 64};
 
 void expectBitExact(const SceneSpec& spec, int view, const std::string& method, int pes) {
@@ -30,9 +42,10 @@ void expectBitExact(const SceneSpec& spec, int view, const std::string& method, 
   EXPECT_TRUE(s->run.fault.empty());
   EXPECT_GT(s->run.cycles, 0u);
   const auto& r = s->report;
-  // The array interpolates every planned sample; the golden model counts the same ones unless
-  // early termination lets it skip samples of opaque rays.
-  EXPECT_EQ(r["samples"].get<int64_t>(), r["planned_samples_total"].get<int64_t>());
+  // The array interpolates every planned sample but those of terminated rays it passed over; the
+  // golden model counts the same ones unless early termination lets it skip samples of opaque
+  // rays.
+  EXPECT_EQ(r["samples"].get<int64_t>() + notIssued(r), r["planned_samples_total"].get<int64_t>());
   if (scene.render.early_termination == 0) {
     EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
   } else {
@@ -118,7 +131,7 @@ TEST(SpaceLeaping, ArrayLeapsTheGoldenModelsSamplesAndKeepsTheFrame) {
           ASSERT_TRUE(r.contains("space_leaping"));
           const auto& l = r["space_leaping"];
           const int64_t arrayLeapt = l["array_samples_leapt"].get<int64_t>();
-          EXPECT_EQ(r["samples"].get<int64_t>() + arrayLeapt, r["planned_samples_total"].get<int64_t>());
+          EXPECT_EQ(r["samples"].get<int64_t>() + arrayLeapt + notIssued(r), r["planned_samples_total"].get<int64_t>());
           if (on.render.early_termination == 0) {
             EXPECT_EQ(arrayLeapt, l["samples_leapt"].get<int64_t>());
             EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
@@ -157,6 +170,104 @@ TEST(SpaceLeaping, BitExactCheckStillFails) {
     ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
     EXPECT_FALSE(s->bit_exact) << s->run.fault;
     EXPECT_GT(s->report["space_leaping"]["array_samples_leapt"].get<int64_t>(), 0);
+  }
+}
+
+// --- early ray termination in the array ---------------------------------------------------------
+
+// Front to back with an opacity limit, the array passes a terminated ray's samples over
+// (rtl_model/termination.h): Interp does not issue them, and Composite moves the ray's entry on
+// without compositing. The frame is bit for bit the golden model's (which stops the ray at the
+// same sample); every planned sample is issued or passed over, every issued one composited; and
+// what the array issues is at least what the golden model composites (the array issues a
+// terminated ray's samples until its bit reaches the PE). One PE, two (both neighbours are one
+// PE), rings where rays cross several PEs a slice, single-level frames (retired into the readout
+// at the last sample) and multi-level ones (merged). Whether the cycles fall is the sweeps'
+// question (docs/exploration.md), not asserted here.
+TEST(EarlyTermination, ArrayPassesOverTerminatedRaysAndKeepsTheFrame) {
+  int64_t notIssuedTotal = 0, terminated = 0, runs = 0, fasterRuns = 0;
+  int64_t singleLevel = 0, multiLevel = 0;
+  const int pesList[] = {1, 2, 3, 7, 16};
+  int k = 0;
+  for (int family : {0, 2, 3})
+    for (int view : {0, 4})
+      for (const std::string method : {"er-f2b", "er-image-f2b"})
+        for (double limit : {0.5, 0.9}) {
+          const int pes = pesList[k++ % 5];
+          SCOPED_TRACE(fmt::format("scene {} view {} method {} limit {} P={}", rtltest::scenes()[size_t(family)].name,
+                                   rtltest::viewName(view), method, limit, pes));
+          const auto without = simulateScene(rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pes), SimOptions{});
+          ASSERT_TRUE(without->bit_exact) << without->first_difference;
+          const Scene scene = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pes,
+                                                 {fmt::format("render.early_termination={}", limit)});
+          const auto with = simulateScene(scene, SimOptions{});
+          EXPECT_TRUE(with->bit_exact) << with->first_difference;
+          const auto& r = with->report;
+          ASSERT_TRUE(r.contains("early_termination"));
+          const auto& t = r["early_termination"];
+          const int64_t issued = r["samples"].get<int64_t>(), skipped = t["array_samples_not_issued"].get<int64_t>();
+          EXPECT_EQ(issued + skipped, r["planned_samples_total"].get<int64_t>());
+          EXPECT_EQ(r["planned_samples_total"], without->report["samples"]);
+          EXPECT_EQ(counterSum(with->run.stats, ".composite.samples"), issued);
+          EXPECT_EQ(counterSum(with->run.stats, ".composite.samples_passed_over"), skipped);
+          EXPECT_GE(issued, r["samples_total"].get<int64_t>());
+          EXPECT_GT(r["storage_per_pe"]["termination_table"].get<int64_t>(), 0);
+          notIssuedTotal += skipped;
+          terminated += t["rays_terminated"].get<int64_t>();
+          fasterRuns += with->run.cycles_render < without->run.cycles_render;
+          (r["cycles_per_region"].size() > 1 ? multiLevel : singleLevel) += 1;
+          ++runs;
+        }
+  // A far eye: the volume lies in one region, whose rays are retired into the readout.
+  for (int pes : {2, 5}) {
+    SCOPED_TRACE(fmt::format("far eye, P={}", pes));
+    const Scene scene = loadScene("", {"volume.generator=\"checker\"", "volume.size=[24,24,24]", "camera.eye=[12,12,-60]",
+                                       "camera.look_at=[12,12,12]", "camera.fov_deg=30", "camera.image=[24,24]",
+                                       "render.method=\"er-f2b\"", "render.early_termination=0.5", "render.threads=1",
+                                       fmt::format("arch.pes={}", pes)});
+    const auto s = simulateScene(scene, SimOptions{});
+    EXPECT_TRUE(s->bit_exact) << s->first_difference;
+    const auto& r = s->report;
+    EXPECT_EQ(r["samples"].get<int64_t>() + notIssued(r), r["planned_samples_total"].get<int64_t>());
+    EXPECT_GT(notIssued(r), 0);
+    (r["cycles_per_region"].size() > 1 ? multiLevel : singleLevel) += 1;
+  }
+  EXPECT_GT(terminated, 0);
+  EXPECT_GT(notIssuedTotal, 0);
+  EXPECT_GT(singleLevel, 0);
+  EXPECT_GT(multiLevel, 0);
+  std::printf("%lld runs (%lld single-level): %lld rays terminated, %lld samples not issued; %lld in fewer cycles\n",
+              (long long)runs, (long long)singleLevel, (long long)terminated, (long long)notIssuedTotal, (long long)fasterRuns);
+}
+
+// Termination and leaping together: both pass samples over, and the frame stays bit for bit.
+TEST(EarlyTermination, WithSpaceLeaping) {
+  for (int pes : {2, 7}) {
+    SCOPED_TRACE(pes);
+    const Scene scene = rtltest::makeScene(rtltest::scenes()[3], 4, "er-f2b", pes,
+                                           {"render.early_termination=0.8", "render.space_leaping=true", "arch.leap_block=3"});
+    const auto s = simulateScene(scene, SimOptions{});
+    EXPECT_TRUE(s->bit_exact) << s->first_difference;
+    const auto& r = s->report;
+    EXPECT_GT(r["space_leaping"]["array_samples_leapt"].get<int64_t>(), 0);
+    EXPECT_GT(notIssued(r), 0);
+    EXPECT_EQ(r["samples"].get<int64_t>() + notIssued(r) + r["space_leaping"]["array_samples_leapt"].get<int64_t>(),
+              r["planned_samples_total"].get<int64_t>());
+  }
+}
+
+// The check still fails with termination on: a flipped bit on a link (a word chosen to reach the
+// frame) and in the baseplane buffer.
+TEST(EarlyTermination, BitExactCheckStillFails) {
+  const Scene scene = rtltest::makeScene(rtltest::scenes()[2], 4, "er-f2b", 7, {"render.early_termination=0.5"});
+  for (auto where : {rtl::FaultSpec::Where::Link, rtl::FaultSpec::Where::Buffer}) {
+    SimOptions o;
+    o.fault = rtl::FaultSpec{where, 0, -1};
+    o.fault->choose = where == rtl::FaultSpec::Where::Link;
+    const auto s = simulateScene(scene, o);
+    ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
+    EXPECT_FALSE(s->bit_exact) << s->run.fault;
+    EXPECT_GT(notIssued(s->report), 0);
   }
 }
 

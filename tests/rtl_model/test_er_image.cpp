@@ -20,7 +20,9 @@ void expectBitExact(const std::vector<std::string>& overrides, const std::string
   EXPECT_TRUE(s->bit_exact) << s->first_difference;
   EXPECT_EQ(s->differing_rays, 0);
   const auto& r = s->report;
-  EXPECT_EQ(r["samples"].get<int64_t>(), r["planned_samples_total"].get<int64_t>());
+  const int64_t notIssued =
+      r.contains("early_termination") ? r["early_termination"]["array_samples_not_issued"].get<int64_t>() : 0;
+  EXPECT_EQ(r["samples"].get<int64_t>() + notIssued, r["planned_samples_total"].get<int64_t>());
   if (scene.render.early_termination == 0) {
     EXPECT_EQ(r["samples"].get<int64_t>(), r["samples_total"].get<int64_t>());
   }
