@@ -222,6 +222,26 @@ TEST_F(Cli, SimWithLeapingSaysWhatItLeaptOnAnyThreadCount) {
   EXPECT_EQ(slurp(one / "baseplane.png"), slurp(two / "baseplane.png"));
 }
 
+TEST_F(Cli, SimWithTerminationSaysWhatItPassedOverOnAnyThreadCount) {
+  const std::string term = kSmall + " -p render.method=\\\"er-f2b\\\" -p render.early_termination=0.5";
+  const fs::path one = dir / "t1", two = dir / "t2";
+  const RunResult a = ercube("sim --pes 7" + term + " --out '" + one.string() + "'");
+  const RunResult b = ercube("sim --pes 7 --threads 2" + term + " --out '" + two.string() + "'");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const json r = report(one);
+  const auto& t = r["early_termination"];
+  const int64_t skipped = t["array_samples_not_issued"].get<int64_t>(), issued = r["samples"].get<int64_t>();
+  ASSERT_GT(skipped, 0);
+  EXPECT_NE(a.out.find(fmt::format("early termination: {} rays terminated; {} of {} samples not issued",
+                                   t["rays_terminated"].get<int64_t>(), skipped, skipped + issued)),
+            std::string::npos)
+      << a.out;
+  json sa = json::parse(slurp(one / "stats.json"))["counters"], sb = json::parse(slurp(two / "stats.json"))["counters"];
+  EXPECT_EQ(sa, sb);
+  EXPECT_EQ(slurp(one / "baseplane.png"), slurp(two / "baseplane.png"));
+}
+
 TEST_F(Cli, ReferenceAddsErrorMeasures) {
   const fs::path out = dir / "ref";
   const RunResult r = ercube("render --reference" + kSmall + " --out '" + out.string() + "'");
