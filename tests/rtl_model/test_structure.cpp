@@ -255,7 +255,9 @@ void OrderIndependence::check() {
 
 INSTANTIATE_TEST_SUITE_P(Methods, OrderIndependence,
                          ::testing::Values(std::make_tuple("er", 5), std::make_tuple("er-f2b", 3),
-                                           std::make_tuple("over", 2), std::make_tuple("under", 1)),
+                                           std::make_tuple("over", 2), std::make_tuple("under", 1),
+                                           // the termination table: Composite writes, Interp reads
+                                           std::make_tuple("er-f2b-et", 4)),
                          [](const auto& info) {
                            std::string m = std::get<0>(info.param);
                            for (char& c : m)
