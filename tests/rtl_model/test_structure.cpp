@@ -11,6 +11,7 @@
 #include "host/error.h"
 #include "host/sim_setup.h"
 #include "rtl_model/skew.h"
+#include "rtl_model/termination.h"
 #include "tests/rtl_model/rtl_test_util.h"
 
 namespace ercube {
@@ -264,6 +265,45 @@ INSTANTIATE_TEST_SUITE_P(Methods, OrderIndependence,
                              if (c == '-') c = '_';
                            return fmt::format("{}_P{}", m, std::get<1>(info.param));
                          });
+
+}  // namespace
+}  // namespace ercube
+
+namespace ercube {
+namespace {
+
+// The termination table between Interp (reads) and Composite (writes) in one PE: what Composite
+// writes in a cycle Interp sees from the next one, whichever of the two the kernel evaluates
+// first; a ray with a sample in the pipeline is not passed over until Composite has composited
+// it; a ray outside its level's lattice has no bits.
+TEST(TerminationTable, WritesAreSeenTheNextCycleAndCountsHoldPassOversBack) {
+  rtl::Program p;
+  p.order = rtl::Order::FrontToBack;
+  p.opaque_code = 1;
+  p.nu = p.nv = p.ns = 4;
+  p.slice_has_samples.assign(4, false);
+  rtl::LevelRegs level;
+  level.m_lo = level.n_lo = 0;
+  level.m_hi = level.n_hi = 3;
+  p.levels.push_back(level);
+  const rtl::Control control(p, 2);
+  rtl::TerminationMarks t(control);
+  EXPECT_FALSE(t.passable(0, 1, 2, 10));
+  t.setOpaque(0, 1, 2, 10);
+  EXPECT_FALSE(t.passable(0, 1, 2, 10));  // written this cycle
+  EXPECT_TRUE(t.passable(0, 1, 2, 11));
+  EXPECT_FALSE(t.passable(0, 2, 1, 11));  // another ray
+  t.issued(0, 1, 2);
+  t.issued(0, 1, 2);
+  EXPECT_FALSE(t.passable(0, 1, 2, 12));
+  t.composited(0, 1, 2, 13);
+  EXPECT_FALSE(t.passable(0, 1, 2, 14));  // one still in the pipeline
+  t.composited(0, 1, 2, 15);
+  EXPECT_FALSE(t.passable(0, 1, 2, 15));  // its last left this cycle
+  EXPECT_TRUE(t.passable(0, 1, 2, 16));
+  t.setOpaque(0, 7, 7, 16);  // outside the lattice: ignored
+  EXPECT_FALSE(t.passable(0, 7, 7, 17));
+}
 
 }  // namespace
 }  // namespace ercube
