@@ -22,11 +22,13 @@
 
 namespace ercube::rtl {
 
-// Rays of every level of a frame.
+// Rays of a level's lattice, and of every level of a frame.
+inline uint64_t latticeRays(const LevelRegs& l) {
+  return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
+}
 inline uint64_t terminationTableRays(const Program& p) {
   uint64_t rays = 0;
-  for (const LevelRegs& l : p.levels)
-    rays += l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
+  for (const LevelRegs& l : p.levels) rays += latticeRays(l);
   return rays;
 }
 // Bits a ray's count of samples in the pipeline needs: up to three channels of fifo_depth
@@ -51,7 +53,7 @@ class TerminationMarks {
  public:
   explicit TerminationMarks(const Control& control) : control_(control) {
     for (const LevelRegs& l : control.program().levels) {
-      const uint64_t rays = l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
+      const uint64_t rays = latticeRays(l);
       opaque_.emplace_back((rays + 63) / 64, 0);
       pending_.emplace_back(rays, 0);
     }

@@ -24,6 +24,21 @@ int64_t notIssued(const nlohmann::json& report) {
   return report.contains("early_termination") ? report["early_termination"]["array_samples_not_issued"].get<int64_t>() : 0;
 }
 
+// A flipped bit on a link (a word chosen to reach the frame) and in the baseplane buffer are both
+// caught; `skipped` (of the report) is what the feature under test left out, and must be some.
+template <class Skipped>
+void expectFaultsCaught(const Scene& scene, Skipped skipped) {
+  for (auto where : {rtl::FaultSpec::Where::Link, rtl::FaultSpec::Where::Buffer}) {
+    SimOptions o;
+    o.fault = rtl::FaultSpec{where, 0, -1};
+    o.fault->choose = where == rtl::FaultSpec::Where::Link;
+    const auto s = simulateScene(scene, o);
+    ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
+    EXPECT_FALSE(s->bit_exact) << s->run.fault;
+    EXPECT_GT(skipped(s->report), 0);
+  }
+}
+
 int64_t counterSum(const sim::Stats& stats, const std::string& suffix) {
   int64_t total = 0;
   for (const auto& [name, c] : stats.counters())
@@ -162,15 +177,7 @@ TEST(SpaceLeaping, ArrayLeapsTheGoldenModelsSamplesAndKeepsTheFrame) {
 // the baseplane buffer are both caught.
 TEST(SpaceLeaping, BitExactCheckStillFails) {
   const Scene scene = rtltest::makeScene(rtltest::scenes()[3], 4, "er", 7, {"render.space_leaping=true", "arch.leap_block=4"});
-  for (auto where : {rtl::FaultSpec::Where::Link, rtl::FaultSpec::Where::Buffer}) {
-    SimOptions o;
-    o.fault = rtl::FaultSpec{where, 0, -1};
-    o.fault->choose = where == rtl::FaultSpec::Where::Link;
-    const auto s = simulateScene(scene, o);
-    ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
-    EXPECT_FALSE(s->bit_exact) << s->run.fault;
-    EXPECT_GT(s->report["space_leaping"]["array_samples_leapt"].get<int64_t>(), 0);
-  }
+  expectFaultsCaught(scene, [](const nlohmann::json& r) { return r["space_leaping"]["array_samples_leapt"].get<int64_t>(); });
 }
 
 // --- early ray termination in the array ---------------------------------------------------------
@@ -260,15 +267,7 @@ TEST(EarlyTermination, WithSpaceLeaping) {
 // frame) and in the baseplane buffer.
 TEST(EarlyTermination, BitExactCheckStillFails) {
   const Scene scene = rtltest::makeScene(rtltest::scenes()[2], 4, "er-f2b", 7, {"render.early_termination=0.5"});
-  for (auto where : {rtl::FaultSpec::Where::Link, rtl::FaultSpec::Where::Buffer}) {
-    SimOptions o;
-    o.fault = rtl::FaultSpec{where, 0, -1};
-    o.fault->choose = where == rtl::FaultSpec::Where::Link;
-    const auto s = simulateScene(scene, o);
-    ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
-    EXPECT_FALSE(s->bit_exact) << s->run.fault;
-    EXPECT_GT(notIssued(s->report), 0);
-  }
+  expectFaultsCaught(scene, [](const nlohmann::json& r) { return notIssued(r); });
 }
 
 // --- neighbours that run ahead ----------------------------------------------------------------------
