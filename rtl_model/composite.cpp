@@ -222,8 +222,10 @@ void Composite::moveOn(int level, int m, int n, int dst, sim::Queue<Message>* bo
 // the samples. One of a level waits for the level (its rays' deposits), as the level's samples do.
 void Composite::passOvers(bool& worked, int& blocked) {
   const Program& p = control_.program();
-  for (unsigned done = 0; done < params_.throughput && passed.canPop(); ++done) {
-    const PassOver& o = passed.peek();
+  for (unsigned done = 0; done < params_.throughput; ++done) {
+    const PassOver* front = passed.front();
+    if (!front) return;
+    const PassOver& o = *front;
     if (endingLevel_ >= 0 || o.level != currentLevel_ || (o.level != firstLevel_ && readyLevel_ != o.level)) return;
     if (!drainRetirement()) { blocked = outStall_; return; }
     const int next = control_.nextSample(o.level, o.index, o.m, o.n);
@@ -239,7 +241,7 @@ void Composite::passOvers(bool& worked, int& blocked) {
     ports_.read(now());
     passedOver_->add();
     moveOn(o.level, o.m, o.n, dst, box, ray);
-    passed.pop();
+    passed.drop();
     worked = true;
   }
 }
@@ -248,20 +250,14 @@ void Composite::passOvers(bool& worked, int& blocked) {
 // stage's own loop first. Deposit markers write nothing.
 void Composite::acceptInputs(bool& worked) {
   const sim::Cycle t = now();
-  while (loop_in.canPop() && ports_.canWrite(t)) {
-    const Message r = loop_in.pop();
-    write(r.level, r.a, r.b, r.value);
-    ports_.write(t);
-    worked = true;
-  }
-  while (rays.canPop() && ports_.canWrite(t)) {
-    const Message r = rays.pop();
-    write(r.level, r.a, r.b, r.value);
-    ports_.write(t);
-    worked = true;
-  }
-  while (deposits.canPop()) {
-    const Deposit& d = deposits.peek();
+  for (sim::In<Message>* in : {&loop_in, &rays})
+    for (const Message* r; ports_.canWrite(t) && (r = in->front()); worked = true) {
+      write(r->level, r->a, r->b, r->value);
+      ports_.write(t);
+      in->drop();
+    }
+  while (const Deposit* front = deposits.front()) {
+    const Deposit& d = *front;
     if (d.marker) {
       readyLevel_ = d.level;
     } else {
@@ -269,7 +265,7 @@ void Composite::acceptInputs(bool& worked) {
       write(d.level, d.m, d.n, d.value);
       ports_.write(t);
     }
-    deposits.pop();
+    deposits.drop();
     worked = true;
   }
 }
@@ -328,16 +324,17 @@ void Composite::evaluate(sim::Cycle) {
       break;
     }
     if (!drainRetirement()) { blocked = outStall_; break; }
-    if (!samples.canPop()) break;
-    const SampleToken& s = samples.peek();
+    const SampleToken* front = samples.front();
+    if (!front) break;
+    const SampleToken& s = *front;
     // A level starts once its merged or split rays are all in (the first level has none); the
     // end-of-level marker waits too, since it retires the rays the level never sampled.
     if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
     if (s.marker) {
       // The level's passed-over samples go first (they reach this stage before the marker).
-      if (passed.canPop() && passed.peek().level == s.level) break;
+      if (const PassOver* o = passed.front(); o && o->level == s.level) break;
       beginLevelEnd(s.level);
-      samples.pop();
+      samples.drop();
       worked = true;
       continue;
     }
@@ -359,7 +356,7 @@ void Composite::evaluate(sim::Cycle) {
     if (marks) marks->composited(s.level, s.m, s.n, now());
     if (terminated_ && !wasOpaque && control_.opaque(ray)) terminated_->add();
     moveOn(s.level, s.m, s.n, dst, box, ray);
-    samples.pop();
+    samples.drop();
     worked = true;
     ++done;
   }

@@ -28,15 +28,15 @@ void Gradient::advanceSlice(int t) {
 void Gradient::acceptInputs(bool& worked) {
   bool bankWritten[3] = {false, false, false};
   int turn = 0;
-  while (neighbours.canPop()) {
-    const VoxelWord& w = neighbours.peek();
+  while (const VoxelWord* front = neighbours.front()) {
+    const VoxelWord& w = *front;
     if (turn > 1) break;  // two banks: the left and the right neighbour's voxels
     const int bank = neighbourBuffer_.bank(w.t, w.u, w.v, turn);
     if (bankWritten[bank]) break;
     bankWritten[bank] = true;
     ++turn;
     neighbourBuffer_.put(w.t, w.u, w.v, w.density);
-    neighbours.pop();
+    neighbours.drop();
     worked = true;
   }
   if (own.canPop() && !voxelFifo_.full()) {

@@ -65,8 +65,8 @@ void Interp::evaluate(sim::Cycle) {
   bool bankWritten[3] = {false, false, false};
   int turn = 0;
   for (sim::In<VoxelRecord>* in : {&own, &neighbours})
-    while (in->canPop()) {
-      const VoxelRecord& r = in->peek();
+    while (const VoxelRecord* front = in->front()) {
+      const VoxelRecord& r = *front;
       if (turn > 2) break;
       const int bank = records_.bank(r.t, r.u, r.v, turn);
       if (bankWritten[bank]) break;
@@ -79,7 +79,7 @@ void Interp::evaluate(sim::Cycle) {
       } else {
         records_.put(r.t, r.u, r.v, {r.density, r.gradient});
       }
-      in->pop();
+      in->drop();
       worked = true;
     }
   const bool inputsWaiting = own.anyVisible() || neighbours.anyVisible();

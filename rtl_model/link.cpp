@@ -89,8 +89,8 @@ bool Link::send(Dir d, sim::Cycle now) {
 // Handles messages arriving on one side. Returns true if any was taken.
 bool Link::receive(sim::In<Message>& in, Dir travelling) {
   bool took = false;
-  while (in.canPop()) {
-    const Message& m = in.peek();
+  while (const Message* front = in.front()) {
+    const Message& m = *front;
     switch (m.kind) {
       case MsgKind::Density: {
         if (!to_gradient.canPush()) return took;
@@ -125,7 +125,7 @@ bool Link::receive(sim::In<Message>& in, Dir travelling) {
         break;
       }
     }
-    in.pop();
+    in.drop();
     took = true;
   }
   return took;
@@ -178,8 +178,8 @@ void Link::evaluate(sim::Cycle now) {
   worked |= receive(left_in, kRight);
   worked |= receive(right_in, kLeft);
   // Local traffic: ray states and contributions first, then records, then voxels.
-  while (from_composite.canPop() && enqueueLocal(from_composite.peek())) { from_composite.pop(); worked = true; }
-  while (from_merge.canPop() && enqueueLocal(from_merge.peek())) { from_merge.pop(); worked = true; }
+  for (sim::In<Message>* in : {&from_composite, &from_merge})
+    for (const Message* m; (m = in->front()) && enqueueLocal(*m); worked = true) in->drop();
   worked |= sendToNeighbours(from_gradient, [&](const VoxelRecord& r) {
     return neighbourMessage(MsgKind::Record, r.t, r.u, r.v, {r.density, r.gradient[0], r.gradient[1], r.gradient[2]});
   });

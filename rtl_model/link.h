@@ -80,10 +80,7 @@ class Link : public sim::Module {
   template <class T, class Pack>
   bool sendToNeighbours(sim::In<T>& in, Pack pack) {
     bool took = false;
-    while (in.canPop() && enqueueLocal(pack(in.peek()))) {
-      in.pop();
-      took = true;
-    }
+    for (const T* w; (w = in.front()) && enqueueLocal(pack(*w)); took = true) in.drop();
     return took;
   }
 

@@ -6,12 +6,13 @@ namespace ercube::rtl {
 
 void PipelineStage::evaluate(sim::Cycle) {
   unsigned moved = 0;
-  while (moved < throughput_ && in.canPop()) {
+  for (const SampleToken* front; moved < throughput_ && (front = in.front());) {
     if (!out.canPush()) {
       if (moved) busy();
       return sleepStalled(outFull_.id(*this));
     }
-    SampleToken s = in.pop();
+    SampleToken s = *front;
+    in.drop();
     if (!s.marker) {
       apply(s);
       if (on_output) on_output(s, now());

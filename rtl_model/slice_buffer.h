@@ -27,8 +27,25 @@ class SliceBuffer {
     // A slice's slot counts only the slices that are fetched: across a run of skipped slices a
     // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
     // 1312), and "slice mod slots" would then land it on a slice still live.
-    slotOf_.resize(size_t(control.program().ns));
-    for (int t = 0; t < control.program().ns; ++t) slotOf_[size_t(t)] = control.sliceOrdinal(t) % slots;
+    const Program& prog = control.program();
+    const int P = control.pes();
+    slotOf_.resize(size_t(prog.ns));
+    slotStart_.resize(size_t(prog.ns));
+    diagonalOf_.resize(size_t(prog.ns));
+    for (int t = 0; t < prog.ns; ++t) {
+      slotOf_[size_t(t)] = control.sliceOrdinal(t) % slots;
+      slotStart_[size_t(t)] = size_t(slotOf_[size_t(t)]) * prog.nv * perRow_ * 3;
+      // The skew's diagonal term of slice t (Control::owner), offset by the table's margin.
+      const int s = control.sliceAt(t);
+      diagonalOf_[size_t(t)] = (prog.flip_s ? prog.ns - 1 - s : s) + kMargin;
+    }
+    columnGroupOf_.resize(size_t(prog.nu));
+    for (int u = 0; u < prog.nu; ++u) columnGroupOf_[size_t(u)] = control.columnGroup(u);
+    // residueOf_[u + v + diagonal]: (owner - pe + 1) mod P for every voxel of the volume and a
+    // margin around it.
+    residueOf_.resize(size_t(prog.nu) + prog.nv + prog.ns + 2 * kMargin);
+    for (size_t i = 0; i < residueOf_.size(); ++i)
+      residueOf_[i] = int16_t(floorMod(int64_t(i) - kMargin - pe + 1, P));
   }
 
   void put(int t, int u, int v, const V& value) {
@@ -95,14 +112,21 @@ class SliceBuffer {
   static void prefetchAhead(const Entry& e) {
     __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<uintptr_t>(&e) + kPrefetchBytes), 1, 2);
   }
+  // Several times a sample (four corners, six gradient operands, three record writes a voxel), so
+  // from tables of the slice's slot and diagonal and the column's group, not from Control's
+  // general functions.
   size_t index(int t, int u, int v) const {
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    return ((size_t(slotOf_[size_t(t)]) * control_.program().nv + v) * perRow_ + size_t(control_.columnGroup(u))) * 3 + r;
+    const size_t group = size_t(u) < columnGroupOf_.size() ? size_t(columnGroupOf_[size_t(u)]) : size_t(control_.columnGroup(u));
+    return slotStart_[size_t(t)] + (size_t(v) * perRow_ + group) * 3 + size_t(r);
   }
 
-  // (owner - pe + 1) mod P, without a division: the owner is in [0, P).
+  // (owner - pe + 1) mod P: the owner's residue among this PE's neighbours (0, 1, 2 for pe - 1,
+  // pe, pe + 1).
   int residue(int t, int u, int v) const {
+    const uint64_t i = uint64_t(int64_t(u) + v + diagonalOf_[size_t(t)]);
+    if (i < residueOf_.size()) return residueOf_[i];
     const int P = control_.pes();
     int r = control_.owner(u, v, control_.sliceAt(t)) - pe_ + 1;
     if (r < 0) r += P;
@@ -120,6 +144,11 @@ class SliceBuffer {
   uint64_t liveTotal_ = 0;    // the sum of live_
   std::vector<int> slotTag_;
   std::vector<int> slotOf_;  // [t]: the slot of processing slice t
+  static constexpr int kMargin = 4;  // the diagonal table's margin: the stages ask one voxel outside
+  std::vector<size_t> slotStart_;     // [t]: the first entry of slice t's slot
+  std::vector<int32_t> diagonalOf_;   // [t]: the skew's slice term plus kMargin
+  std::vector<int32_t> columnGroupOf_;  // [u]: u / P
+  std::vector<int16_t> residueOf_;    // [u + v + diagonalOf_[t]]
   BufferStats stats_;
 };
 

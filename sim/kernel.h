@@ -30,6 +30,7 @@
 #pragma once
 
 #include <atomic>
+#include <cassert>
 #include <cstddef>
 #include <cstdint>
 #include <deque>
@@ -648,8 +649,16 @@ private:
     if (!canPop()) failPop();
     return slot(head_).value;
   }
+  const T* front() const { return canPop() ? &slot(head_).value : nullptr; }
   T pop() {
     if (!canPop()) failPop();
+    T v = std::move(slot(head_).value);
+    drop();
+    return v;
+  }
+  // pop() without its test, for the word front() has just returned (checked in debug builds).
+  void drop() {
+    assert(canPop());
     const Cycle now = sim_->now_;
     if (popStamp_ != now) {
       popStamp_ = now;
@@ -664,9 +673,7 @@ private:
     } else if (std::uint32_t(tail_) - popBase_ == cap_ && writer_->asleep_) {
       sim_->schedule(writer_, now + 1);
     }
-    Slot& s = slot(head_);
-    s.arrival = kNever;
-    T v = std::move(s.value);
+    slot(head_).arrival = kNever;
     ++head_;
     if (!cross_) {
       if (head_ == tail_) {
@@ -676,7 +683,6 @@ private:
         headArrival_ = slot(head_).arrival;
       }
     }
-    return v;
   }
   // Words the reader can see now (ignoring the per-cycle width limit).
   std::size_t visible() const {
@@ -734,6 +740,10 @@ public:
   bool canPop() const { return ch()->canPop(); }
   const T& peek() const { return ch()->peek(); }
   T pop() { return ch()->pop(); }
+  // The word pop() would return, or nullptr where canPop() is false: one test where canPop(),
+  // peek() and pop() make three. Take it with drop() in the same cycle.
+  const T* front() const { return ch()->front(); }
+  void drop() { ch()->drop(); }
   std::size_t visible() const { return ch()->visible(); }
   bool anyVisible() const { return ch()->anyVisible(); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
