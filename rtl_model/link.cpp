@@ -38,7 +38,8 @@ MessageFormat messageFormat(const Program& p, int pes) {
 Link::Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params), byWidth_(std::max<int64_t>(params.width, 1)),
       right_(*this, "queue_right", params.queue_depth, 16), left_(*this, "queue_left", params.queue_depth, 16),
-      relayed_(counter("relayed")) {
+      relayed_(counter("relayed")), rightPe_(control.right(pe)), leftPe_(control.left(pe)) {
+  for (int dst = 0; dst < control.pes(); ++dst) rightwards_.push_back(control.goesRight(pe, dst));
   const MessageFormat f = messageFormat(control.program(), control.pes());
   for (size_t k = 0; k < bits_.size(); ++k) {
     bits_[k] = f.bits[k];
@@ -117,7 +118,7 @@ bool Link::receive(sim::In<Message>& in, Dir travelling) {
       }
       case MsgKind::Token: {
         // A token reaches every PE once, along the side its source's messages take.
-        const int next = travelling == kRight ? control_.right(pe_) : control_.left(pe_);
+        const int next = travelling == kRight ? rightPe_ : leftPe_;
         const bool forward = next != m.src && (travelling == kRight) == control_.goesRight(m.src, next);
         if (!to_merge.canPush() || (forward && !room(travelling))) return took;
         to_merge.push(m);
@@ -142,18 +143,18 @@ bool Link::enqueueLocal(const Message& m) {
   }
   if (m.kind == MsgKind::Density || m.kind == MsgKind::Record) {
     // To both neighbours; with one or two PEs they are the same PE.
-    const bool left = control_.left(pe_) != control_.right(pe_);
+    const bool left = leftPe_ != rightPe_;
     if (!room(kRight) || (left && !room(kLeft))) return false;
     Message r = m;
-    r.dst = int16_t(control_.right(pe_));
+    r.dst = int16_t(rightPe_);
     queue_[kRight]->push(r);
     if (left) {
-      r.dst = int16_t(control_.left(pe_));
+      r.dst = int16_t(leftPe_);
       queue_[kLeft]->push(r);
     }
     return true;
   }
-  const Dir d = control_.goesRight(pe_, m.dst) ? kRight : kLeft;
+  const Dir d = rightwards_[size_t(m.dst)] ? kRight : kLeft;
   if (!room(d)) return false;
   queue_[d]->push(m);
   return true;

@@ -8,6 +8,7 @@
 // its last word. Messages wait for their wire in a bounded queue per direction, relayed ones
 // first.
 #include <functional>
+#include <vector>
 
 #include "rtl_model/control.h"
 #include "rtl_model/messages.h"
@@ -98,6 +99,10 @@ class Link : public sim::Module {
   sim::Counter* messages_[2];
   sim::Counter& relayed_;
   sim::StallCause linkFull_{"link_full"};
+  // The neighbours, and for each destination whether its messages leave to the right
+  // (Control::goesRight): asked for every message, and each a division.
+  int rightPe_, leftPe_;
+  std::vector<uint8_t> rightwards_;
 };
 
 }  // namespace ercube::rtl
