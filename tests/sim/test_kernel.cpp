@@ -206,6 +206,76 @@ TEST(Channel, WidthLimitsPushesAndPopsPerCycle) {
   EXPECT_EQ(st.get("ch.transfers"), 5u);
 }
 
+// front() and drop() are pop() in two steps: the same words in the same cycles, for every
+// latency, width and capacity, with the reader sometimes away (so the writer meets back-pressure
+// and sleeps until a drop frees a slot), and front() is null once the cycle's width is used.
+TEST(Channel, FrontAndDropTakeWhatPopWouldInTheSameCycles) {
+  struct FrontSink : sim::Module {
+    sim::In<int> in{*this, "in"};
+    int perCycle = 1;
+    std::function<bool(Cycle)> popWhen;
+    std::vector<int> got;
+    std::vector<Cycle> gotAt;
+    unsigned width = 1;
+    bool nullPastWidth = true;
+    using Module::Module;
+    void evaluate(Cycle now) override {
+      if (!popWhen(now)) return;
+      int k = 0;
+      for (const int* w; k < perCycle && (w = in.front()); ++k) {
+        got.push_back(*w);
+        gotAt.push_back(now);
+        in.drop();
+      }
+      // The cycle's width used: front() must say so, whatever is waiting.
+      if (unsigned(k) == width && in.front() != nullptr) nullPastWidth = false;
+      if (k) busy();
+      else stall("in_empty");
+    }
+  };
+  // A word a cycle (never more than the width), asleep while the channel is full: only the
+  // reader's drop can wake it.
+  struct SleepySource : sim::Module {
+    sim::Out<int> out{*this, "out"};
+    int next = 0;
+    std::vector<Cycle> pushedAt;
+    using Module::Module;
+    void evaluate(Cycle now) override {
+      if (next < 40 && out.canPush()) {
+        out.push(next++);
+        pushedAt.push_back(now);
+        busy();
+        return;
+      }
+      sleep();
+    }
+  };
+  for (unsigned L : {1u, 3u})
+    for (unsigned W : {1u, 2u})
+      for (size_t cap : {size_t(0), size_t(3)}) {
+        auto away = [](Cycle c) { return c % 7 < 4; };
+        sim::Simulator a, b;
+        SleepySource srcA(a, "src"), srcB(b, "src");
+        Sink pop(a, "snk");
+        FrontSink front(b, "snk");
+        pop.perCycle = front.perCycle = 2;
+        front.width = W;
+        pop.popWhen = front.popWhen = away;
+        sim::Channel<int> chA(a, "ch", L, W, cap), chB(b, "ch", L, W, cap);
+        chA.connect(srcA.out, pop.in);
+        chB.connect(srcB.out, front.in);
+        a.run(200);
+        b.run(200);
+        const std::string at = "L=" + std::to_string(L) + " W=" + std::to_string(W) + " cap=" + std::to_string(cap);
+        ASSERT_EQ(pop.got.size(), 40u) << at;
+        EXPECT_EQ(front.got, pop.got) << at;
+        EXPECT_EQ(front.gotAt, pop.gotAt) << at;
+        EXPECT_EQ(srcB.pushedAt, srcA.pushedAt) << at;
+        EXPECT_EQ(b.stats().get("ch.transfers"), a.stats().get("ch.transfers")) << at;
+        EXPECT_TRUE(front.nullPastWidth) << at;
+      }
+}
+
 TEST(Errors, PushBeyondWidthNamesModuleAndChannel) {
   struct Greedy : sim::Module {
     sim::Out<int> out{*this, "out"};
