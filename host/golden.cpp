@@ -1,6 +1,8 @@
 #include "host/golden.h"
 
 #include <algorithm>
+#include <cassert>
+#include <climits>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -177,9 +179,11 @@ struct Slab {
   }
 };
 
-// A level's compositing buffer: rays [m_lo, m_lo + width) x [n_lo, n_lo + height).
-template <class Ray>
+// A level's compositing buffer: rays [m_lo, m_lo + width) x [n_lo, n_lo + height), each ray's
+// channels together (array of structs). The scalar loops' buffer, and the merges' unrounded sums.
+template <class R>
 struct RayBuffer {
+  using Ray = R;
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
   std::vector<Ray> rays;
   Ray zero{};
@@ -193,19 +197,56 @@ struct RayBuffer {
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
     return rays[size_t(y) * width + x];
   }
+  void set(int m, int n, const Ray& r) { at(m, n) = r; }
+};
+
+// The fixed-point model's buffer for the batched rows: the same rays stored by channel (struct of
+// arrays), each channel a plane of 32-bit words, so that a batch of neighbouring rays loads and
+// stores a channel as one vector. 32 bits hold every value: colour and opacity are unorm codes
+// of buffer_bits <= 24 (scene.cpp) and the last index one of preint_bits, as in the array's ray
+// words (rtl_model/messages.h). Reads and writes give and take whole rays (64-bit channels), so
+// the merges and splits below take either buffer; tests/host/test_golden_batch.cpp compares the
+// frames of both.
+struct ChannelBuffer {
+  using Ray = std::array<int64_t, num::kRayChannels>;
+  int m_lo = 0, n_lo = 0, width = 0, height = 0;
+  std::array<std::vector<int32_t>, num::kRayChannels> channel;
+  Ray zero{};
+
+  ChannelBuffer(const Level& l, const Ray& z)
+      : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())), zero(z) {
+    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
+  }
+  size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
+  int32_t* row(int k, int m, int n) { return channel[size_t(k)].data() + index(m, n); }  // channel k from ray (m, n) on
+  Ray get(int m, int n) const {  // rays outside the buffer are empty
+    const int x = m - m_lo, y = n - n_lo;
+    if (x < 0 || y < 0 || x >= width || y >= height) return zero;
+    Ray r;
+    for (int k = 0; k < num::kRayChannels; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
+    return r;
+  }
+  void set(int m, int n, const Ray& r) {
+    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
+  }
+  static int32_t narrow(int64_t x) {
+    assert(x >= INT32_MIN && x <= INT32_MAX);
+    return int32_t(x);
+  }
 };
 
 // Parent ray (m, n) as the weighted sum of children (2m + a, 2n + b), a, b in [lo, hi], rounded
 // once by finishMerge (weights total 16).
-template <class Ray, class Arith, class Weight>
-RayBuffer<Ray> weightedMerge(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int lo, int hi, Weight weight) {
-  RayBuffer<Ray> out(parent, child.zero);
+template <class Buffer, class Arith, class Weight>
+Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, int lo, int hi, Weight weight) {
+  using Ray = typename Buffer::Ray;
+  Buffer out(parent, child.zero);
   for (int n = parent.n_lo; n <= parent.n_hi; ++n)
     for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
       Ray sum = child.zero;
       for (int b = lo; b <= hi; ++b)
         for (int a = lo; a <= hi; ++a) A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), weight(a, b));
-      out.at(m, n) = A.finishMerge(sum);
+      out.set(m, n, A.finishMerge(sum));
     }
   return out;
 }
@@ -213,9 +254,10 @@ RayBuffer<Ray> weightedMerge(const RayBuffer<Ray>& child, const Level& parent, c
 // §3.1's comparator: one Bartlett filter of width W = 2^k, decimated by W: parent (m, n) = sum of
 // w(a) w(b) child(W m + a, W n + b), w(a) = W - |a| for |a| < W (total 16^k), rounded once. k
 // cascaded merges give the same weights (Eq. 7) but round after each merge. Separable: rows
-// first, into unrounded sums, then columns.
-template <class Ray, class Arith>
-RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int k) {
+// first, into unrounded sums (64-bit, whichever buffer), then columns.
+template <class Buffer, class Arith>
+Buffer wideBartlettBuffer(const Buffer& child, const Level& parent, const Arith& A, int k) {
+  using Ray = typename Buffer::Ray;
   const int W = 1 << k;
   Level rows = parent;  // parent columns, child rows
   rows.n_lo = child.n_lo;
@@ -227,12 +269,12 @@ RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& pare
       for (int a = 1 - W; a < W; ++a) A.addWeighted(sum, child.get(W * m + a, n), W - std::abs(a));
       partial.at(m, n) = sum;
     }
-  RayBuffer<Ray> out(parent, child.zero);
+  Buffer out(parent, child.zero);
   for (int n = parent.n_lo; n <= parent.n_hi; ++n)
     for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
       Ray sum = child.zero;
       for (int b = 1 - W; b < W; ++b) A.addWeighted(sum, partial.get(m, W * n + b), W - std::abs(b));
-      out.at(m, n) = A.finishWide(sum, 4 * k);
+      out.set(m, n, A.finishWide(sum, 4 * k));
     }
   return out;
 }
@@ -240,8 +282,8 @@ RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& pare
 // §2.3: parent ray (m, n) is the 3x3 Bartlett-weighted sum of children (2m + a, 2n + b), a, b in
 // {-1, 0, 1}, with weights (1, 2, 1) x (1, 2, 1) / 16. The centre child is the parent's own
 // continuation, so every merge keeps the ray lattice exact.
-template <class Ray, class Arith>
-RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+template <class Buffer, class Arith>
+Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
   return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
 }
 
@@ -249,24 +291,24 @@ RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& par
 // {0, 1}. The weights are 4 of 16 each, so finishMerge's single rounding shift applies unchanged
 // (roundShift(4 x, 4) == roundShift(x, 2)). The parents keep the ER lattice (no re-centring): the
 // merged value belongs half a child spacing off its parent's line (docs/paper-reproduction.md).
-template <class Ray, class Arith>
-RayBuffer<Ray> boxMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+template <class Buffer, class Arith>
+Buffer boxMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
   return weightedMerge(child, parent, A, 0, 1, [](int, int) { return 4; });
 }
 
 // §2.3, front to back: child rays between parents are their bilinear interpolation.
-template <class Ray, class Arith>
-RayBuffer<Ray> bilinearSplit(const RayBuffer<Ray>& parent, const Level& child, const Arith& A) {
-  RayBuffer<Ray> out(child, parent.zero);
+template <class Buffer, class Arith>
+Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
+  Buffer out(child, parent.zero);
   for (int n = child.n_lo; n <= child.n_hi; ++n)
     for (int m = child.m_lo; m <= child.m_hi; ++m) {
       const int pm = int(num::floorDiv(m, 2)), pn = int(num::floorDiv(n, 2));
       const bool oddM = m - 2 * pm, oddN = n - 2 * pn;
-      const Ray& p00 = parent.get(pm, pn);
-      if (!oddM && !oddN) out.at(m, n) = p00;
-      else if (oddM && !oddN) out.at(m, n) = A.mid2(p00, parent.get(pm + 1, pn));
-      else if (!oddM && oddN) out.at(m, n) = A.mid2(p00, parent.get(pm, pn + 1));
-      else out.at(m, n) = A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1));
+      const auto p00 = parent.get(pm, pn);
+      if (!oddM && !oddN) out.set(m, n, p00);
+      else if (oddM && !oddN) out.set(m, n, A.mid2(p00, parent.get(pm + 1, pn)));
+      else if (!oddM && oddN) out.set(m, n, A.mid2(p00, parent.get(pm, pn + 1)));
+      else out.set(m, n, A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1)));
     }
   return out;
 }
@@ -358,7 +400,8 @@ struct FixedArith {
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
     carry(r, s);
   }
-  bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
+  bool opaque(const Ray& r) const { return opaqueAlpha(r[3]); }
+  bool opaqueAlpha(int64_t alpha) const { return opaqueCode > 0 && alpha >= opaqueCode; }
   // Merges and splits treat the last index as one more channel (docs/numerics.md).
   void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
   Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
@@ -514,14 +557,21 @@ struct BatchedRows {
       b.c[3][l] = quotient(amb + halfA, ma, invA);
     }
   }
-  // FixedArith::over and under on the visible lanes' rays: copied into lanes, composited there
-  // with the exact quotient (over: r (ma - a) < 2^40; under: c (mb - r_a) < 2^48), copied back.
-  template <class Ray>
-  [[gnu::always_inline]] void composite(Batch& b, Ray* rays, int m_lo, bool frontToBack) const {
+  // FixedArith::over and under on the visible lanes' rays, in place in the channel buffer
+  // (`ch[k]`: channel k of the row, from ray m_lo), with the exact quotient (over: r (ma - a) <
+  // 2^40; under: c (mb - r_a) < 2^48). A full batch of neighbouring rays, the dense case, loads
+  // and stores each channel as one vector; any other batch gathers its lanes' rays and writes
+  // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
+  [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const Ray& ray = rays[b.m[l] - m_lo];  // padded lanes read lane 0's ray and are not written
-      for (int k = 0; k < 4; ++k) r[k][l] = double(ray[k]);
+    const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
+    const int first = b.m[0] - m_lo;
+    if (neighbours) {
+      for (int k = 0; k < 4; ++k)
+        for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][first + l]);
+    } else {
+      for (int k = 0; k < 4; ++k)  // padded lanes read lane 0's ray and are not written
+        for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][b.m[l] - m_lo]);
     }
     if (frontToBack) {
       for (int l = 0; l < kLanes; ++l) {
@@ -534,22 +584,43 @@ struct BatchedRows {
         for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + halfA, ma, invA));
       }
     }
-    for (int l = 0; l < b.count; ++l) {
-      Ray& ray = rays[b.m[l] - m_lo];
-      for (int k = 0; k < 4; ++k) ray[k] = int64_t(r[k][l]);
-      ray[num::kDensityChannel] = 0;
+    if (neighbours) {
+      for (int k = 0; k < 4; ++k)
+        for (int l = 0; l < kLanes; ++l) ch[k][first + l] = int32_t(r[k][l]);
+    } else {
+      for (int l = 0; l < b.count; ++l)
+        for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
+  }
+  // Whether every lane's sample is visible (the padded lanes repeat lane 0): then the batch is
+  // shaded as it is, with no compaction.
+  [[gnu::always_inline]] static bool allVisible(const Batch& b) {
+    int visible = 0;
+    for (int l = 0; l < kLanes; ++l) visible += b.alpha[l] != 0;
+    return visible == kLanes;
   }
 };
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
-// visible ones, compacted (a transparent sample leaves its ray as it is).
-template <class Ray>
+// visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
+[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& b, int32_t fv,
+                                                     int32_t* const* ch, int m_lo, bool frontToBack) {
+  B.shadingIndices(slab, b, fv);
+  B.light(b);
+  B.composite(b, ch, m_lo, frontToBack);
+}
+
 [[gnu::always_inline]] inline void runBatch(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& all,
-                                            BatchedRows::Batch& visible, int32_t fv, Ray* rays, int m_lo, bool frontToBack) {
+                                            BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
+                                            bool frontToBack) {
   if (all.count == 0) return;
   all.padFromFirst();
   B.interpolateDensity(slab, all, fv);
+  if (BatchedRows::allVisible(all)) {
+    shadeAndComposite(B, slab, all, fv, ch, m_lo, frontToBack);
+    all.count = 0;
+    return;
+  }
   visible.count = 0;
   for (int l = 0; l < all.count; ++l) {
     if (all.alpha[l] == 0) continue;
@@ -560,14 +631,11 @@ template <class Ray>
   all.count = 0;
   if (visible.count == 0) return;
   visible.padFromFirst();
-  B.shadingIndices(slab, visible, fv);
-  B.light(visible);
-  B.composite(visible, rays, m_lo, frontToBack);
+  shadeAndComposite(B, slab, visible, fv, ch, m_lo, frontToBack);
 }
 
-template <class Ray>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
-                                                         RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
+                                                         ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   using Batch = BatchedRows::Batch;
   constexpr int K = BatchedRows::kLanes;
   const FixedArith& A = B.A;
@@ -575,11 +643,11 @@ template <class Ray>
   const int iv = int(v >> num::kPositionFracBits);
   const int32_t fv = int32_t((v & fracMask) >> A.wshift);
   const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
-  Ray* rays = &buf.at(ss.m_lo, n);
+  int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
   for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
-    if (frontToBack && A.opaque(rays[m - ss.m_lo])) continue;  // early ray termination
+    if (frontToBack && A.opaqueAlpha(ch[3][m - ss.m_lo])) continue;  // early ray termination
     const int64_t u = ss.origin_u + int64_t(m) * ss.step;
     const int iu = int(u >> num::kPositionFracBits);
     if (leap && leap->skips(leapRow, iu)) {
@@ -591,19 +659,17 @@ template <class Ray>
     all.m[l] = m;
     all.i00[l] = slab.index(iu, iv);
     all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+    if (all.count == K) runBatch(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   }
-  runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+  runBatch(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   return count;
 }
 
-template <class Ray>
 [[gnu::target("avx2,fma")]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
-                                                     RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
+                                                     ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
 }
-template <class Ray>
-SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, RayBuffer<Ray>& buf, int n,
+SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
                                bool frontToBack, const LeapTable* leap) {
   return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
 }
@@ -680,9 +746,10 @@ struct DoubleArith {
 // `leap` (the fixed-point model only, with post-classification): skip the samples of transparent
 // blocks. `batch` (the fixed-point model only): take each row through BatchedRows instead of the
 // scalar loop below, which it equals.
-template <class Arith>
-RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts,
-                                             const LeapTable* leap = nullptr, const BatchedRows* batch = nullptr) {
+// The buffer is RayBuffer for the scalar loop, ChannelBuffer for BatchedRows (then `batch` is set).
+template <class Arith, class Buffer = RayBuffer<typename Arith::Ray>>
+Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts, const LeapTable* leap = nullptr,
+                     const BatchedRows* batch = nullptr) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& levels = f.plan.levels;
@@ -693,34 +760,32 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
 
-  auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
+  auto compositeSlice = [&](const Level& level, const SliceSetup& ss, Buffer& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
     slab.fill(view, ss.slice, team);
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
-      if constexpr (std::is_same_v<Arith, FixedArith>) {
-        if (batch) {
-          count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
-                            : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
-          return;
+      if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
+        count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
+                             : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
+      } else {
+        typename Arith::Sample s;
+        // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
+        // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
+        const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
+        for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+          Ray& ray = buf.at(m, n);
+          if (frontToBack && A.opaque(ray)) continue;  // early ray termination
+          if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
+            ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
+            continue;
+          }
+          ++count.taken;
+          if (!A.sample(slab, level, ss, m, n, ray, s)) {
+            A.carry(ray, s);
+            continue;
+          }
+          if (frontToBack) A.under(ray, s); else A.over(ray, s);
         }
-      }
-      typename Arith::Sample s;
-      // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
-      // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
-      const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
-      for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
-        Ray& ray = buf.at(m, n);
-        if (frontToBack && A.opaque(ray)) continue;  // early ray termination
-        if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
-          ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
-          continue;
-        }
-        ++count.taken;
-        if (!A.sample(slab, level, ss, m, n, ray, s)) {
-          A.carry(ray, s);
-          continue;
-        }
-        if (frontToBack) A.under(ray, s); else A.over(ray, s);
       }
     });
     counts.samples_per_slice[ss.slice] += c.taken;
@@ -729,7 +794,7 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   };
 
   const bool frontToBack = isFrontToBack(f.plan.method);
-  RayBuffer<Ray> buf(levels[frontToBack ? 0 : L - 1], A.zero());
+  Buffer buf(levels[frontToBack ? 0 : L - 1], A.zero());
   if (!frontToBack) {
     for (int i = L - 1; i >= 0; --i) {
       for (const SliceSetup& ss : levels[i].slices) compositeSlice(levels[i], ss, buf, false);
@@ -772,13 +837,22 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   }
   result.kernel = batch ? kernel : GoldenKernel::Scalar;
   result.kernel_name = !batch ? "scalar" : batch->avx2 ? "batched-avx2" : "batched-baseline";
-  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batch ? &*batch : nullptr);
+  auto toBaseplane = [&](const auto& buf) {  // row-major from ray (m_lo, n_lo), as the buffers
+    result.baseplane.width = buf.width;
+    result.baseplane.height = buf.height;
+    result.baseplane.rays.resize(size_t(buf.width) * buf.height);
+    size_t i = 0;
+    for (int n = buf.n_lo; n < buf.n_lo + buf.height; ++n)
+      for (int m = buf.m_lo; m < buf.m_lo + buf.width; ++m, ++i) {
+        const FixedArith::Ray r = buf.get(m, n);
+        for (int k = 0; k < 4; ++k) result.baseplane.rays[i][size_t(k)] = static_cast<uint32_t>(r[size_t(k)]);
+      }
+  };
+  if (batch)
+    toBaseplane(runSliceOrder<FixedArith, ChannelBuffer>(frame, arith, threads, result.counts, table, &*batch));
+  else
+    toBaseplane(runSliceOrder(frame, arith, threads, result.counts, table));
   result.bits = frame.datapath.buffer_bits;
-  result.baseplane.width = buf.width;
-  result.baseplane.height = buf.height;
-  result.baseplane.rays.resize(buf.rays.size());
-  for (size_t i = 0; i < buf.rays.size(); ++i)
-    for (int k = 0; k < 4; ++k) result.baseplane.rays[i][k] = static_cast<uint32_t>(buf.rays[i][k]);
   return result;
 }
 

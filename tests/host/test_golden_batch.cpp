@@ -101,6 +101,37 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
   EXPECT_EQ(scalarFrames, 2 * 3 * 3 * 6 * 2);
 }
 
+// The batched rows keep their rays in a channel buffer (ChannelBuffer: by channel, 32-bit), the
+// scalar loop in rays of 64-bit words (RayBuffer); the merges and splits take either. The test
+// above covers the 3x3 Bartlett merge, the box merge and the splits; these two methods cover §3.1's
+// wide Bartlett filter (its unrounded sums) and the image-following lattice front to back.
+TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
+  const int N = 20;
+  int frames = 0, wideFrames = 0;
+  for (const std::string kind : {"sphere", "checker"})
+    for (size_t view = 0; view < 3; ++view)
+      for (Method m : {Method::OverBartlett, Method::ErImageFrontToBack})
+        for (const char* dp : {"default", "buffer 24"}) {
+          SCOPED_TRACE(fmt::format("{}, view {}, {}, {}", kind, view, ercube::methodName(m), dp));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]"};
+          if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+          if (std::string(dp) == "buffer 24")
+            o.insert(o.end(), {"datapath.color_bits=12", "datapath.alpha_bits=12", "datapath.buffer_bits=24"});
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume(kind, N, 8);  // the frame points to it
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          wideFrames += f.plan.wide_k > 0;  // the views with more than one level
+          const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          const auto batched = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Auto);
+          ASSERT_EQ(batched.kernel, GoldenKernel::Auto);
+          ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          ++frames;
+        }
+  EXPECT_EQ(frames, 2 * 3 * 2 * 2);
+  EXPECT_GE(wideFrames, 4);
+}
+
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
 // another frame.
 TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
