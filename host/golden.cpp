@@ -13,6 +13,8 @@
 #include <type_traits>
 #include <vector>
 
+#include <immintrin.h>
+
 #include <glm/geometric.hpp>
 
 #include "host/leap.h"
@@ -136,17 +138,17 @@ struct SampleCount {
 };
 
 // One slice's voxels and central-difference gradients (on the voxel grid, in slice coordinates),
-// padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test.
+// padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test. A
+// voxel's density and gradient are one 16-byte cell, so that a sample's two neighbours along u
+// are one 32-byte load (BatchedRows::interpolateAvx2 takes all 16 corner values in two).
 struct Slab {
   int pitch = 0;
-  std::vector<int32_t> density;
-  std::vector<std::array<int32_t, 3>> gradient;
+  std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) {
-    density.assign(size_t(pitch) * (dims.y + 2), 0);
-    gradient.assign(density.size(), {0, 0, 0});
-  }
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
+  int32_t density(int i) const { return cell[size_t(i)][0]; }
+  int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
 
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
@@ -165,17 +167,15 @@ struct Slab {
       int i = index(lo, v);
       for (int u = lo; u < hi; ++u, ++i) {
         const uint16_t* c = p + int64_t(u) * su;
-        density[size_t(i)] = c[0];
-        gradient[size_t(i)] = {int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
+        cell[size_t(i)] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
       }
     }
     for (int u = std::max(lo, hi); u < d.x; ++u) fillTested(vol, s, v, u);
   }
   void fillTested(const SliceView& vol, int s, int v, int u) {
     const int i = index(u, v);
-    density[size_t(i)] = vol.at(u, v, s);
-    gradient[size_t(i)] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                           vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+    cell[size_t(i)] = {vol.at(u, v, s), vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
+                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
   }
 };
 
@@ -352,7 +352,7 @@ struct FixedArith {
     const int64_t fracMask = num::kPositionOne - 1;
     const int i00 = slab.index(int(u >> num::kPositionFracBits), int(v >> num::kPositionFracBits));
     const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
-    const int64_t density = bilinear([&](int i) { return slab.density[i]; }, i00, slab.pitch, fu, fv);
+    const int64_t density = bilinear([&](int i) { return slab.density(i); }, i00, slab.pitch, fu, fv);
     if (pbits > 0) return preintegratedSample(slab, i00, fu, fv, density, ray, out);
     const auto& rgba = f.classification.rgba[density];
     const int64_t a = rgba[3];
@@ -373,7 +373,7 @@ struct FixedArith {
   // The shading LUT entry (diffuse, specular) of the interpolated gradient.
   const std::array<uint16_t, 2>& shadeOf(const Slab& slab, int i00, int64_t fu, int64_t fv) const {
     int64_t g[3];
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient(i, k); }, i00, slab.pitch, fu, fv);
     return f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
   }
   // The segment between the ray's last sample and this one (front nearer the eye): its entry is
@@ -491,37 +491,85 @@ struct BatchedRows {
       for (int l = count; l < kLanes; ++l) {
         m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
         density[l] = density[0], alpha[l] = alpha[0];
+        g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
       }
     }
   };
 
-  // Density and its classification opacity.
-  [[gnu::always_inline]] void interpolateDensity(const Slab& slab, Batch& b, int32_t fv) const {
-    const int32_t* d = slab.density.data();
-    const int pitch = slab.pitch;
-    for (int l = 0; l < kLanes; ++l) {
-      const int i = b.i00[l];
-      const int32_t r0 = lerp(d[i], d[i + 1], b.fu[l], A.wbits), r1 = lerp(d[i + pitch], d[i + pitch + 1], b.fu[l], A.wbits);
-      b.density[l] = lerp(r0, r1, fv, A.wbits);
+  // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
+  // classification opacity. The gradient is interpolated for every sample, visible or not: it
+  // comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  template <bool kAvx2>
+  [[gnu::always_inline]] void interpolate(const Slab& slab, Batch& b, int32_t fv) const {
+    if constexpr (kAvx2) {
+      interpolateAvx2(slab, b, fv, 0);
+      interpolateAvx2(slab, b, fv, 8);
+    } else {
+      interpolateComponent(slab, b, 0, fv, b.density);
+      interpolateComponent(slab, b, 1, fv, b.g0);
+      interpolateComponent(slab, b, 2, fv, b.g1);
+      interpolateComponent(slab, b, 3, fv, b.g2);
     }
     const int32_t* a = alpha.data();
     for (int l = 0; l < kLanes; ++l) b.alpha[l] = a[b.density[l]];
   }
-  // One gradient component (0, 1, 2), bilinear like the density.
-  [[gnu::always_inline]] void interpolateGradient(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
-    const int32_t* g = &slab.gradient[0][0] + k;
-    const int p = 3 * slab.pitch;
+  // One component of the slab's cells (0 density, 1..3 gradient), lane by lane.
+  [[gnu::always_inline]] void interpolateComponent(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
+    const int32_t* g = &slab.cell[0][0] + k;
+    const int p = 4 * slab.pitch;
     for (int l = 0; l < kLanes; ++l) {
-      const int i = 3 * b.i00[l];
-      const int32_t r0 = lerp(g[i], g[i + 3], b.fu[l], A.wbits), r1 = lerp(g[i + p], g[i + p + 3], b.fu[l], A.wbits);
+      const int i = 4 * b.i00[l];
+      const int32_t r0 = lerp(g[i], g[i + 4], b.fu[l], A.wbits), r1 = lerp(g[i + p], g[i + p + 4], b.fu[l], A.wbits);
       out[l] = lerp(r0, r1, fv, A.wbits);
     }
   }
+  // Eight lanes from `first`, all four components: each lane's cells i00 and i00 + 1 are one
+  // 32-byte load per row of the footprint; an 8 x 8 transpose of the eight lanes' loads gives
+  // each corner's component as a vector (what eight gathers would load, in two instructions a lane).
+  // (Not always_inline: the functions between batchedRowAvx2 and here are built for the baseline
+  // too, and gcc will not force an AVX2 body into them; batchedRowAvx2's flatten inlines it.)
+  [[gnu::target("avx2")]] void interpolateAvx2(const Slab& slab, Batch& b, int32_t fv, int first) const {
+    const int32_t* cells = &slab.cell[0][0];
+    const __m256i fu = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.fu + first));
+    const __m256i half = _mm256_set1_epi32((int32_t{1} << A.wbits) >> 1);
+    const __m128i w = _mm_cvtsi32_si128(A.wbits);
+    __m256i rows[2][4];  // along u, in rows v and v + 1: density, gradient u, v, s
+    for (int r = 0; r < 2; ++r) {
+      __m256i x[8];
+      for (int j = 0; j < 8; ++j)
+        x[j] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cells + 4 * (b.i00[first + j] + r * slab.pitch)));
+      transpose8(x);  // x[k]: component k of cell i00, x[4 + k]: of cell i00 + 1
+      for (int k = 0; k < 4; ++k) rows[r][k] = lerp8(x[k], x[4 + k], fu, half, w);
+    }
+    const __m256i fvv = _mm256_set1_epi32(fv);
+    int32_t* out[4] = {b.density, b.g0, b.g1, b.g2};
+    for (int k = 0; k < 4; ++k)
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + first), lerp8(rows[0][k], rows[1][k], fvv, half, w));
+  }
+  // lerp() on eight lanes: a + ((c - a) f + half) >> w.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i lerp8(__m256i a, __m256i c, __m256i f, __m256i half, __m128i w) {
+    return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
+  }
+  // x[j][k] -> x[k][j] for eight vectors of eight 32-bit words.
+  [[gnu::target("avx2"), gnu::always_inline]] static void transpose8(__m256i* x) {
+    __m256i t[8], u[8];
+    for (int j = 0; j < 8; j += 2) {
+      t[j] = _mm256_unpacklo_epi32(x[j], x[j + 1]);
+      t[j + 1] = _mm256_unpackhi_epi32(x[j], x[j + 1]);
+    }
+    for (int j = 0; j < 8; j += 4) {
+      u[j] = _mm256_unpacklo_epi64(t[j], t[j + 2]);
+      u[j + 1] = _mm256_unpackhi_epi64(t[j], t[j + 2]);
+      u[j + 2] = _mm256_unpacklo_epi64(t[j + 1], t[j + 3]);
+      u[j + 3] = _mm256_unpackhi_epi64(t[j + 1], t[j + 3]);
+    }
+    for (int k = 0; k < 4; ++k) {
+      x[k] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x20);
+      x[k + 4] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x31);
+    }
+  }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
-  [[gnu::always_inline]] void shadingIndices(const Slab& slab, Batch& b, int32_t fv) const {
-    interpolateGradient(slab, b, 0, fv, b.g0);
-    interpolateGradient(slab, b, 1, fv, b.g1);
-    interpolateGradient(slab, b, 2, fv, b.g2);
+  [[gnu::always_inline]] void shadingIndices(Batch& b) const {
     const int32_t cells = int32_t{1} << A.nbits;
     const double steps = cells - 1;
     for (int l = 0; l < kLanes; ++l) {
@@ -603,21 +651,22 @@ struct BatchedRows {
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
-[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& b, int32_t fv,
-                                                     int32_t* const* ch, int m_lo, bool frontToBack) {
-  B.shadingIndices(slab, b, fv);
+[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
+                                                     bool frontToBack) {
+  B.shadingIndices(b);
   B.light(b);
   B.composite(b, ch, m_lo, frontToBack);
 }
 
+template <bool kAvx2>
 [[gnu::always_inline]] inline void runBatch(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& all,
                                             BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
                                             bool frontToBack) {
   if (all.count == 0) return;
   all.padFromFirst();
-  B.interpolateDensity(slab, all, fv);
+  B.interpolate<kAvx2>(slab, all, fv);
   if (BatchedRows::allVisible(all)) {
-    shadeAndComposite(B, slab, all, fv, ch, m_lo, frontToBack);
+    shadeAndComposite(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
   }
@@ -627,13 +676,15 @@ struct BatchedRows {
     const int k = visible.count++;
     visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
     visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l];
+    visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
   if (visible.count == 0) return;
   visible.padFromFirst();
-  shadeAndComposite(B, slab, visible, fv, ch, m_lo, frontToBack);
+  shadeAndComposite(B, visible, ch, m_lo, frontToBack);
 }
 
+template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   using Batch = BatchedRows::Batch;
@@ -659,19 +710,19 @@ struct BatchedRows {
     all.m[l] = m;
     all.i00[l] = slab.index(iu, iv);
     all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runBatch(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   }
-  runBatch(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+  runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   return count;
 }
 
-[[gnu::target("avx2,fma")]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
                                                      ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
-  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+  return batchedRowBody<true>(B, slab, ss, buf, n, frontToBack, leap);
 }
 SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
                                bool frontToBack, const LeapTable* leap) {
-  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+  return batchedRowBody<false>(B, slab, ss, buf, n, frontToBack, leap);
 }
 
 // The same method in double precision: exact ray positions, weights, transfer function and Phong.
@@ -705,7 +756,7 @@ struct DoubleArith {
     const int iu = std::clamp(int(std::floor(u)), -1, slab.pitch - 3), iv = int(std::floor(v));
     const double fu = u - iu, fv = v - iv;
     const int i00 = slab.index(iu, iv);
-    const double density = bilinear([&](int i) { return double(slab.density[i]); }, i00, slab.pitch, fu, fv) / vmax;
+    const double density = bilinear([&](int i) { return double(slab.density(i)); }, i00, slab.pitch, fu, fv) / vmax;
     out.density = density;
     // Post: the transfer function at the sample; pre-integrated: the exact segment table between
     // the ray's last sample and this one, bilinear between its entries.
@@ -720,7 +771,7 @@ struct DoubleArith {
     const double a = premultiplied.a;
     if (a <= 0) return false;
     glm::dvec3 g;
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient[i][k]); }, i00, slab.pitch, fu, fv);
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient(i, k)); }, i00, slab.pitch, fu, fv);
     const double len = glm::length(g);
     const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
     const glm::dvec3 lit = glm::min(glm::dvec3(premultiplied) * shade.x + a * shade.y, a);
