@@ -429,14 +429,15 @@ struct FixedArith {
 // Two changes of representation, each exact where eligible() allows it:
 // * interpolation in 32-bit lanes: |(b - a) f| < 2^(voxel_bits + 1 + weight_bits) <= 2^30;
 // * every scaleRound, floor((x num + floor(den / 2)) / den), in double precision: the dividend
-//   N < 2^52 is an exact double, N times the reciprocal of den is within one of the quotient, and
-//   the exact remainder N - q den corrects it (quotient()). The cube-map index's two divisions
+//   N < 2^51 and N + 1/2 are exact doubles, and (N + 1/2) times the reciprocal of den, truncated,
+//   is floor(N / den) (quotient()). The cube-map index's two divisions
 //   (dividends below 2^27) share one reciprocal the same way.
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;
-  double mb, mc, ma, mcma, halfC, halfCA, halfA, halfB;
-  double invB, invC, invA, invCA;  // 1 / mb, ... (quotient)
+  double mb, mc, ma, mcma;
+  double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
+  double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;               // take the rows through the AVX2 build (renderGolden decides)
   // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
   std::vector<int32_t> red, green, blue, alpha;   // by density
@@ -444,8 +445,8 @@ struct BatchedRows {
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
-        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), halfC(double(arith.mc / 2)),
-        halfCA(double(arith.mc * arith.ma / 2)), halfA(double(arith.ma / 2)), halfB(double(arith.mb / 2)),
+        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
+        biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
     for (const auto& e : arith.f.classification.rgba) {
       red.push_back(e[0]);
@@ -468,14 +469,13 @@ struct BatchedRows {
   [[gnu::always_inline]] static int32_t lerp(int32_t a, int32_t b, int32_t f, int w) {
     return a + (((b - a) * f + ((int32_t{1} << w) >> 1)) >> w);
   }
-  // floor(N / den) for the exact dividend N (see above); every quotient here is below 2^25. By
-  // the reciprocal (a division is several times the cost of a multiply, and does not pipeline as
-  // well): N (1 / den) is within 2^-27 of N / den, so its integer part is off by at most one,
-  // and the exact remainder N - q den (below 2^53) tells which way.
-  [[gnu::always_inline]] static double quotient(double n, double den, double inv) {
-    const double q = double(int32_t(n * inv)), r = n - q * den;
-    return q + double(r >= den) - double(r < 0);  // arithmetic, not a branch: the loops stay vector
-  }
+  // floor(N / den) for an integer 0 <= N < 2^51, given x = N + 1/2 (exact) and inv = 1 / den
+  // rounded; every quotient here is below 2^25. N / den is q + j / den with 0 <= j < den, so
+  // x / den lies at least 1 / (2 den) from every integer, and the two roundings (of 1 / den and of
+  // the product) move it by at most (x / den) 2^-52 (1 + 2^-54) < 1 / (2 den), as x <= 2^51 - 1/2. So the
+  // product truncates to q: one multiply and a conversion (an earlier form corrected the product
+  // by the exact remainder, two compares and three adds more a quotient).
+  [[gnu::always_inline]] static double quotient(double x, double inv) { return double(int32_t(x * inv)); }
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
@@ -583,8 +583,8 @@ struct BatchedRows {
       const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
       const double twoM = double(m == 0 ? 1 : 2 * m);
       const double inv = 1 / twoM;  // one division for both quotients
-      const int32_t ia = int32_t(quotient(double(a + m) * steps + m, twoM, inv));
-      const int32_t ib = int32_t(quotient(double(c + m) * steps + m, twoM, inv));
+      const int32_t ia = int32_t(quotient(double(a + m) * steps + (m + 0.5), inv));
+      const int32_t ib = int32_t(quotient(double(c + m) * steps + (m + 0.5), inv));
       const int32_t face = 2 * axis + (major < 0 ? 1 : 0);
       const int32_t index = 1 + (face * cells + ia) * cells + ib;
       b.shade[l] = m == 0 ? 0 : index;
@@ -596,13 +596,13 @@ struct BatchedRows {
     for (int l = 0; l < kLanes; ++l) {
       const int d = b.density[l], i = b.shade[l];
       const double a = b.alpha[l], diffuse = s0[i], specular = s1[i], amb = a * mb;
-      const double litR = std::min(mc, quotient(double(r[d]) * diffuse + halfC, mc, invC) + specular);
-      const double litG = std::min(mc, quotient(double(g[d]) * diffuse + halfC, mc, invC) + specular);
-      const double litB = std::min(mc, quotient(double(bl[d]) * diffuse + halfC, mc, invC) + specular);
-      b.c[0][l] = quotient(litR * amb + halfCA, mcma, invCA);
-      b.c[1][l] = quotient(litG * amb + halfCA, mcma, invCA);
-      b.c[2][l] = quotient(litB * amb + halfCA, mcma, invCA);
-      b.c[3][l] = quotient(amb + halfA, ma, invA);
+      const double litR = std::min(mc, quotient(double(r[d]) * diffuse + biasC, invC) + specular);
+      const double litG = std::min(mc, quotient(double(g[d]) * diffuse + biasC, invC) + specular);
+      const double litB = std::min(mc, quotient(double(bl[d]) * diffuse + biasC, invC) + specular);
+      b.c[0][l] = quotient(litR * amb + biasCA, invCA);
+      b.c[1][l] = quotient(litG * amb + biasCA, invCA);
+      b.c[2][l] = quotient(litB * amb + biasCA, invCA);
+      b.c[3][l] = quotient(amb + biasA, invA);
     }
   }
   // FixedArith::over and under on the visible lanes' rays, in place in the channel buffer
@@ -624,12 +624,12 @@ struct BatchedRows {
     if (frontToBack) {
       for (int l = 0; l < kLanes; ++l) {
         const double transparency = mb - r[3][l];
-        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + halfB, mb, invB));
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + biasB, invB));
       }
     } else {
       for (int l = 0; l < kLanes; ++l) {
         const double keep = ma - b.alpha[l];
-        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + halfA, ma, invA));
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + biasA, invA));
       }
     }
     if (neighbours) {
@@ -917,6 +917,8 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
   for (size_t i = 0; i < buf.rays.size(); ++i) result.baseplane.rays[i] = buf.rays[i].c;
   return result;
 }
+
+int64_t reciprocalQuotient(int64_t n, int64_t den) { return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den))); }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

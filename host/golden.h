@@ -78,4 +78,8 @@ std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n
 std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
                                  int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 
+// The batched rows' division by a frame constant (BatchedRows::quotient, host/golden.cpp), exposed
+// for its test: floor(n / den) for 0 <= n < 2^51 and a quotient below 2^31, in double precision.
+int64_t reciprocalQuotient(int64_t n, int64_t den);
+
 }  // namespace ercube

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -130,6 +131,41 @@ TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
         }
   EXPECT_EQ(frames, 2 * 3 * 2 * 2);
   EXPECT_GE(wideFrames, 4);
+}
+
+// The batched rows divide by the format maxima with one multiply by the reciprocal and a
+// truncation (BatchedRows::quotient): floor(n / den) for every n < 2^51, whatever den. Checked on
+// the divisors of the widest datapaths, around multiples of den (where a quotient changes), and at
+// the top of the range.
+TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
+  std::mt19937_64 rng(18);
+  const int64_t top = (int64_t{1} << 51) - 1;
+  int64_t checked = 0;
+  for (const int64_t den : {int64_t{1}, int64_t{2}, int64_t{3}, int64_t{15}, int64_t{255}, int64_t{4095}, int64_t{65535},
+                            int64_t{65535} * 65535, int64_t{4095} * 4095, int64_t{255} * 4095, int64_t{16777215}, int64_t{524287}}) {
+    SCOPED_TRACE(den);
+    auto check = [&](int64_t n) {
+      if (n < 0 || n > top || n / den >= (int64_t{1} << 31)) return;
+      ASSERT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n;
+      ++checked;
+    };
+    const int64_t quotients = std::min(top / den + 1, int64_t{1} << 31);
+    for (int i = 0; i < 200000; ++i) {
+      const int64_t q = int64_t(rng() % uint64_t(quotients));
+      for (int64_t d = -1; d <= 1; ++d) check(q * den + d);
+      check(q * den + den - 1);
+      check(int64_t(rng() & uint64_t(top)));
+    }
+    for (int64_t n = top; n > top - 1000; --n) check(n);
+  }
+  EXPECT_GT(checked, 5000000);
+  // Exact multiples whose plain product n (1 / den) falls just below q (found by search): the
+  // half in quotient()'s dividend is what keeps them.
+  for (const auto& [n, den] : std::vector<std::pair<int64_t, int64_t>>{{45146348240400, 55005},
+                                                                       {179304661452540, 3225484106},
+                                                                       {7009118030592, 8046},
+                                                                       {3823810524617, 30157}})
+    EXPECT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n << " / " << den;
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
