@@ -684,6 +684,23 @@ template <bool kAvx2>
   shadeAndComposite(B, visible, ch, m_lo, frontToBack);
 }
 
+// Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
+// lanes: ray l's u is u0 + l step = (iu0 << 16) + t with t = f0 + l step, f0 = u0's fraction, so
+// its integer part is iu0 + (t >> 16) and its fraction t's low 16 bits; t fits 32 bits when
+// 0 <= step < kMaxLaneStep (the rows check).
+constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num::kPositionOne;
+
+[[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step, int m, int wshift) {
+  const int32_t iu0 = int32_t(u0 >> num::kPositionFracBits), f0 = int32_t(u0 & (num::kPositionOne - 1));
+  for (int l = 0; l < BatchedRows::kLanes; ++l) {
+    const int32_t t = f0 + l * step;
+    b.m[l] = m + l;
+    b.i00[l] = rowIndex + iu0 + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
+    b.fu[l] = (t & int32_t(num::kPositionOne - 1)) >> wshift;
+  }
+  b.count = BatchedRows::kLanes;
+}
+
 template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
@@ -697,7 +714,17 @@ template <bool kAvx2>
   int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
-  for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+  int m = ss.m_lo;
+  if (!leap && !(frontToBack && A.opaqueCode > 0) && ss.step >= 0 && ss.step < kMaxLaneStep) {
+    // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
+    // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+    for (; m + K - 1 <= ss.m_hi; m += K) {
+      neighbourPositions(all, slab.index(0, iv), ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+      count.taken += K;
+      runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    }
+  }
+  for (; m <= ss.m_hi; ++m) {
     if (frontToBack && A.opaqueAlpha(ch[3][m - ss.m_lo])) continue;  // early ray termination
     const int64_t u = ss.origin_u + int64_t(m) * ss.step;
     const int iu = int(u >> num::kPositionFracBits);
