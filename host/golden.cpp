@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <functional>
 #include <mutex>
 #include <optional>
@@ -690,14 +691,20 @@ template <bool kAvx2>
 // 0 <= step < kMaxLaneStep (the rows check).
 constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num::kPositionOne;
 
+// Written with gcc's vector types: as a loop over lanes, gcc unrolled it into scalars before it
+// could vectorise it (the lanes' i00 are read one by one next), 9 instructions a sample.
 [[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step, int m, int wshift) {
+  using Lanes = int32_t __attribute__((vector_size(4 * BatchedRows::kLanes)));
+  static_assert(BatchedRows::kLanes == 16);
+  const Lanes lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
   const int32_t iu0 = int32_t(u0 >> num::kPositionFracBits), f0 = int32_t(u0 & (num::kPositionOne - 1));
-  for (int l = 0; l < BatchedRows::kLanes; ++l) {
-    const int32_t t = f0 + l * step;
-    b.m[l] = m + l;
-    b.i00[l] = rowIndex + iu0 + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
-    b.fu[l] = (t & int32_t(num::kPositionOne - 1)) >> wshift;
-  }
+  const Lanes t = f0 + lane * step;
+  const Lanes rays = m + lane;
+  const Lanes i00 = (rowIndex + iu0) + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
+  const Lanes fu = (t & int32_t(num::kPositionOne - 1)) >> wshift;
+  std::memcpy(b.m, &rays, sizeof rays);
+  std::memcpy(b.i00, &i00, sizeof i00);
+  std::memcpy(b.fu, &fu, sizeof fu);
   b.count = BatchedRows::kLanes;
 }
 
