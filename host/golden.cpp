@@ -252,6 +252,46 @@ Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, i
   return out;
 }
 
+// The same merge on the batched rows' channel buffer, plane by plane and tap by tap: each tap
+// (a, b) adds w(a, b) child(2m + a, 2n + b) into a row of sums over the parents m whose child it
+// reaches (a child outside the buffer is the zero ray, which adds nothing), in loops with no test
+// that gcc vectorises. The same sums, added in another order, and the same rounding: the fixed-point
+// model's finishMerge is roundShift(sum, kBartlettShift) on every channel. A sum is below
+// 16 x 2^24 (buffer_bits <= 24): 32 bits hold it. (Through get(), ray by ray, the bounds test of
+// each child was most of a merge's time.)
+template <class Arith, class Weight>
+ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi, Weight weight) {
+  ChannelBuffer out(parent, child.zero);
+  assert(child.zero == ChannelBuffer::Ray{});
+  if (out.width == 0 || child.width == 0) return out;
+  const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
+  std::vector<int32_t> sums(size_t(out.width));
+  for (int k = 0; k < num::kRayChannels; ++k) {
+    const int32_t* src = child.channel[size_t(k)].data();
+    int32_t* dst = out.channel[size_t(k)].data();
+    for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
+      std::fill(sums.begin(), sums.end(), 0);
+      for (int b = lo; b <= hi; ++b) {
+        const int y = 2 * n + b;
+        if (y < child.n_lo || y > childNHi) continue;
+        const int32_t* row = src + child.index(child.m_lo, y);
+        for (int a = lo; a <= hi; ++a) {
+          const int32_t w = weight(a, b);
+          // Parents m whose child 2m + a is in the buffer.
+          const int from = std::max(parent.m_lo, int(num::ceilDiv(child.m_lo - a, 2)));
+          const int to = std::min(parent.m_hi, int(num::floorDiv(childMHi - a, 2)));
+          const int first = 2 * from + a - child.m_lo;  // the child of parent `from`, in the row
+          int32_t* sum = sums.data() + (from - parent.m_lo);
+          for (int i = 0; i <= to - from; ++i) sum[i] += w * row[first + 2 * i];
+        }
+      }
+      int32_t* parents = dst + out.index(parent.m_lo, n);
+      for (int i = 0; i < out.width; ++i) parents[i] = int32_t(num::roundShift(sums[size_t(i)], num::kBartlettShift));
+    }
+  }
+  return out;
+}
+
 // §3.1's comparator: one Bartlett filter of width W = 2^k, decimated by W: parent (m, n) = sum of
 // w(a) w(b) child(W m + a, W n + b), w(a) = W - |a| for |a| < W (total 16^k), rounded once. k
 // cascaded merges give the same weights (Eq. 7) but round after each merge. Separable: rows
