@@ -480,9 +480,10 @@ struct BatchedRows {
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;               // take the rows through the AVX2 build (renderGolden decides)
-  // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
-  std::vector<int32_t> red, green, blue, alpha;   // by density
-  std::vector<int32_t> diffuse, specular;         // by cube-map index
+  // The LUTs as 32-bit words, two 16-bit entries in each: what a vector gather loads (there is no
+  // 16-bit gather), one gather for two entries. Opacity comes with blue: both are needed first.
+  std::vector<uint32_t> blueAlpha, redGreen;  // by density: blue | alpha << 16, red | green << 16
+  std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
@@ -490,16 +491,15 @@ struct BatchedRows {
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
     for (const auto& e : arith.f.classification.rgba) {
-      red.push_back(e[0]);
-      green.push_back(e[1]);
-      blue.push_back(e[2]);
-      alpha.push_back(e[3]);
+      blueAlpha.push_back(pack(e[2], e[3]));
+      redGreen.push_back(pack(e[0], e[1]));
     }
-    for (const auto& e : arith.f.shading.entries) {
-      diffuse.push_back(e[0]);
-      specular.push_back(e[1]);
-    }
+    for (const auto& e : arith.f.shading.entries) shade.push_back(pack(e[0], e[1]));
   }
+
+  static uint32_t pack(uint16_t low, uint16_t high) { return uint32_t(low) | uint32_t(high) << 16; }
+  static int32_t low(uint32_t x) { return int32_t(x & 0xffff); }
+  static int32_t high(uint32_t x) { return int32_t(x >> 16); }
 
   // The widths for which both representations above are exact (post-classification only).
   static bool eligible(const num::Datapath& dp) {
@@ -524,24 +524,25 @@ struct BatchedRows {
     int32_t m[kLanes]{}, i00[kLanes]{}, fu[kLanes]{};
     int32_t density[kLanes]{}, alpha[kLanes]{};
     int32_t g0[kLanes]{}, g1[kLanes]{}, g2[kLanes]{};
-    int32_t shade[kLanes]{};
+    int32_t blue[kLanes]{}, shade[kLanes]{};
     double c[4][kLanes]{};
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back.
     void padFromFirst() {
       for (int l = count; l < kLanes; ++l) {
         m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0];
+        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0];
         g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
       }
     }
   };
 
   // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
-  // classification opacity. The gradient is interpolated for every sample, visible or not: it
-  // comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  // classification opacity (and blue). The gradient is interpolated for every sample, visible or
+  // not: it comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  // Returns whether every lane is visible (the padded lanes repeat lane 0).
   template <bool kAvx2>
-  [[gnu::always_inline]] void interpolate(const Slab& slab, Batch& b, int32_t fv) const {
+  [[gnu::always_inline]] bool interpolate(const Slab& slab, Batch& b, int32_t fv) const {
     if constexpr (kAvx2) {
       interpolateAvx2(slab, b, fv, 0);
       interpolateAvx2(slab, b, fv, 8);
@@ -551,8 +552,27 @@ struct BatchedRows {
       interpolateComponent(slab, b, 2, fv, b.g1);
       interpolateComponent(slab, b, 3, fv, b.g2);
     }
-    const int32_t* a = alpha.data();
-    for (int l = 0; l < kLanes; ++l) b.alpha[l] = a[b.density[l]];
+    const uint32_t* ba = blueAlpha.data();
+    for (int l = 0; l < kLanes; ++l) {
+      const uint32_t e = ba[b.density[l]];
+      b.blue[l] = low(e), b.alpha[l] = high(e);
+    }
+    return noneZero(b.alpha);
+  }
+  // Whether no lane of x is 0, with gcc's vector types: as a loop over lanes (a count or an or of
+  // the lanes' tests) gcc unrolled it into scalars, 40 instructions a batch.
+  [[gnu::always_inline]] static bool noneZero(const int32_t* x) {
+    // Two halves of eight lanes: an AVX2 register each (gcc compares a 16-lane vector lane by lane).
+    using Half = int32_t __attribute__((vector_size(2 * kLanes)));
+    Half lo, hi;
+    std::memcpy(&lo, x, sizeof lo);
+    std::memcpy(&hi, x + kLanes / 2, sizeof hi);
+    const Half any = (lo == 0) | (hi == 0);  // -1 where x is 0
+    uint64_t words[sizeof any / 8];
+    std::memcpy(words, &any, sizeof any);
+    uint64_t all = 0;
+    for (uint64_t w : words) all |= w;
+    return all == 0;
   }
   // One component of the slab's cells (0 density, 1..3 gradient), lane by lane.
   [[gnu::always_inline]] void interpolateComponent(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
@@ -633,13 +653,14 @@ struct BatchedRows {
   }
   // FixedArith::light: lit, premultiplied colour at buffer precision.
   [[gnu::always_inline]] void light(Batch& b) const {
-    const int32_t *r = red.data(), *g = green.data(), *bl = blue.data(), *s0 = diffuse.data(), *s1 = specular.data();
+    const uint32_t *rg = redGreen.data(), *sh = shade.data();
     for (int l = 0; l < kLanes; ++l) {
       const int d = b.density[l], i = b.shade[l];
-      const double a = b.alpha[l], diffuse = s0[i], specular = s1[i], amb = a * mb;
-      const double litR = std::min(mc, quotient(double(r[d]) * diffuse + biasC, invC) + specular);
-      const double litG = std::min(mc, quotient(double(g[d]) * diffuse + biasC, invC) + specular);
-      const double litB = std::min(mc, quotient(double(bl[d]) * diffuse + biasC, invC) + specular);
+      const uint32_t redGreen = rg[d], factors = sh[i];
+      const double a = b.alpha[l], diffuse = low(factors), specular = high(factors), amb = a * mb;
+      const double litR = std::min(mc, quotient(double(low(redGreen)) * diffuse + biasC, invC) + specular);
+      const double litG = std::min(mc, quotient(double(high(redGreen)) * diffuse + biasC, invC) + specular);
+      const double litB = std::min(mc, quotient(double(b.blue[l]) * diffuse + biasC, invC) + specular);
       b.c[0][l] = quotient(litR * amb + biasCA, invCA);
       b.c[1][l] = quotient(litG * amb + biasCA, invCA);
       b.c[2][l] = quotient(litB * amb + biasCA, invCA);
@@ -681,13 +702,6 @@ struct BatchedRows {
         for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
   }
-  // Whether every lane's sample is visible (the padded lanes repeat lane 0): then the batch is
-  // shaded as it is, with no compaction.
-  [[gnu::always_inline]] static bool allVisible(const Batch& b) {
-    int visible = 0;
-    for (int l = 0; l < kLanes; ++l) visible += b.alpha[l] != 0;
-    return visible == kLanes;
-  }
 };
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
@@ -705,8 +719,7 @@ template <bool kAvx2>
                                             bool frontToBack) {
   if (all.count == 0) return;
   all.padFromFirst();
-  B.interpolate<kAvx2>(slab, all, fv);
-  if (BatchedRows::allVisible(all)) {
+  if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
     shadeAndComposite(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
@@ -716,7 +729,7 @@ template <bool kAvx2>
     if (all.alpha[l] == 0) continue;
     const int k = visible.count++;
     visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
-    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l];
+    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
     visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
@@ -734,17 +747,20 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
 // Written with gcc's vector types: as a loop over lanes, gcc unrolled it into scalars before it
 // could vectorise it (the lanes' i00 are read one by one next), 9 instructions a sample.
 [[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step, int m, int wshift) {
-  using Lanes = int32_t __attribute__((vector_size(4 * BatchedRows::kLanes)));
-  static_assert(BatchedRows::kLanes == 16);
-  const Lanes lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  using Lanes = int32_t __attribute__((vector_size(32)));  // eight lanes, one AVX2 register
+  constexpr int H = 8;
+  static_assert(BatchedRows::kLanes == 2 * H);
   const int32_t iu0 = int32_t(u0 >> num::kPositionFracBits), f0 = int32_t(u0 & (num::kPositionOne - 1));
-  const Lanes t = f0 + lane * step;
-  const Lanes rays = m + lane;
-  const Lanes i00 = (rowIndex + iu0) + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
-  const Lanes fu = (t & int32_t(num::kPositionOne - 1)) >> wshift;
-  std::memcpy(b.m, &rays, sizeof rays);
-  std::memcpy(b.i00, &i00, sizeof i00);
-  std::memcpy(b.fu, &fu, sizeof fu);
+  for (int half = 0; half < 2; ++half) {
+    const Lanes lane = Lanes{0, 1, 2, 3, 4, 5, 6, 7} + half * H;
+    const Lanes t = f0 + lane * step;
+    const Lanes rays = m + lane;
+    const Lanes i00 = (rowIndex + iu0) + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
+    const Lanes fu = (t & int32_t(num::kPositionOne - 1)) >> wshift;
+    std::memcpy(b.m + half * H, &rays, sizeof rays);
+    std::memcpy(b.i00 + half * H, &i00, sizeof i00);
+    std::memcpy(b.fu + half * H, &fu, sizeof fu);
+  }
   b.count = BatchedRows::kLanes;
 }
 
