@@ -520,12 +520,14 @@ struct BatchedRows {
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
+    // Not zeroed (two batches a row, 1.6 % of the dense frame): every stage writes all kLanes
+    // lanes of what it produces, from lanes its input wrote or padded.
     int count = 0;
-    int32_t m[kLanes]{}, i00[kLanes]{}, fu[kLanes]{};
-    int32_t density[kLanes]{}, alpha[kLanes]{};
-    int32_t g0[kLanes]{}, g1[kLanes]{}, g2[kLanes]{};
-    int32_t blue[kLanes]{}, shade[kLanes]{};
-    double c[4][kLanes]{};
+    int32_t m[kLanes], i00[kLanes], fu[kLanes];
+    int32_t density[kLanes], alpha[kLanes];
+    int32_t g0[kLanes], g1[kLanes], g2[kLanes];
+    int32_t blue[kLanes], shade[kLanes];
+    double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back.
     void padFromFirst() {
