@@ -465,8 +465,11 @@ struct FixedArith {
 
 // Several rays at a time (issue 18, item 3): one row's samples in batches of kLanes, each step of
 // FixedArith::sample and over / under as a loop over the batch's lanes that the compiler turns
-// into vector instructions (gathers for the slab and the LUTs). The same integers as the scalar
-// path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them equal.
+// into vector instructions (gathers for the LUTs; the AVX2 build loads the slab's corners by
+// transposes, interpolateAvx2), on rays kept by channel (ChannelBuffer). The same integers as the
+// scalar path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them
+// equal. (docs/performance.md, "The golden model several rays at a time", says what each step
+// gave and what was tried and dropped.)
 // Two changes of representation, each exact where eligible() allows it:
 // * interpolation in 32-bit lanes: |(b - a) f| < 2^(voxel_bits + 1 + weight_bits) <= 2^30;
 // * every scaleRound, floor((x num + floor(den / 2)) / den), in double precision: the dividend
@@ -479,7 +482,7 @@ struct BatchedRows {
   double mb, mc, ma, mcma;
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
-  bool avx2 = false;               // take the rows through the AVX2 build (renderGolden decides)
+  bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
   // The LUTs as 32-bit words, two 16-bit entries in each: what a vector gather loads (there is no
   // 16-bit gather), one gather for two entries. Opacity comes with blue: both are needed first.
   std::vector<uint32_t> blueAlpha, redGreen;  // by density: blue | alpha << 16, red | green << 16
