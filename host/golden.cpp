@@ -589,9 +589,8 @@ struct BatchedRows {
       out[l] = lerp(r0, r1, fv, A.wbits);
     }
   }
-  // Eight lanes from `first`, all four components: each lane's cells i00 and i00 + 1 are one
-  // 32-byte load per row of the footprint; an 8 x 8 transpose of the eight lanes' loads gives
-  // each corner's component as a vector (what eight gathers would load, in two instructions a lane).
+  // Eight lanes from `first`, all four components: each lane's cells i00 and i00 + 1 are 32
+  // contiguous bytes per row of the footprint (Slab::cell), loaded as two 16-byte halves.
   // (Not always_inline: the functions between batchedRowAvx2 and here are built for the baseline
   // too, and gcc will not force an AVX2 body into them; batchedRowAvx2's flatten inlines it.)
   [[gnu::target("avx2")]] void interpolateAvx2(const Slab& slab, Batch& b, int32_t fv, int first) const {
@@ -599,40 +598,38 @@ struct BatchedRows {
     const __m256i fu = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.fu + first));
     const __m256i half = _mm256_set1_epi32((int32_t{1} << A.wbits) >> 1);
     const __m128i w = _mm_cvtsi32_si128(A.wbits);
-    __m256i rows[2][4];  // along u, in rows v and v + 1: density, gradient u, v, s
-    for (int r = 0; r < 2; ++r) {
-      __m256i x[8];
-      for (int j = 0; j < 8; ++j)
-        x[j] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cells + 4 * (b.i00[first + j] + r * slab.pitch)));
-      transpose8(x);  // x[k]: component k of cell i00, x[4 + k]: of cell i00 + 1
-      for (int k = 0; k < 4; ++k) rows[r][k] = lerp8(x[k], x[4 + k], fu, half, w);
-    }
     const __m256i fvv = _mm256_set1_epi32(fv);
+    // Lanes j and j + 4 together: one register holds cell i00's four components for lane j in
+    // its low half and for lane j + 4 in its high half, another those of cell i00 + 1, so the
+    // lerp along u needs no transpose; the four results are transposed once, within halves.
+    __m256i sample[4];  // lanes j | j + 4: density, gradient u, v, s
+    for (int j = 0; j < 4; ++j) {
+      const __m256i f = _mm256_permutevar8x32_epi32(fu, _mm256_setr_epi32(j, j, j, j, j + 4, j + 4, j + 4, j + 4));
+      __m256i along[2];
+      for (int r = 0; r < 2; ++r) {
+        const int32_t* p = cells + 4 * (b.i00[first + j] + r * slab.pitch);
+        const int32_t* q = cells + 4 * (b.i00[first + j + 4] + r * slab.pitch);
+        const __m256i c0 = load2x128(p, q), c1 = load2x128(p + 4, q + 4);  // cells i00 and i00 + 1
+        along[r] = lerp8(c0, c1, f, half, w);
+      }
+      sample[j] = lerp8(along[0], along[1], fvv, half, w);
+    }
+    // 4 x 4 transpose in each half: component k of lanes 0..3 | 4..7.
+    const __m256i t0 = _mm256_unpacklo_epi32(sample[0], sample[1]), t1 = _mm256_unpackhi_epi32(sample[0], sample[1]);
+    const __m256i t2 = _mm256_unpacklo_epi32(sample[2], sample[3]), t3 = _mm256_unpackhi_epi32(sample[2], sample[3]);
     int32_t* out[4] = {b.density, b.g0, b.g1, b.g2};
-    for (int k = 0; k < 4; ++k)
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + first), lerp8(rows[0][k], rows[1][k], fvv, half, w));
+    const __m256i comp[4] = {_mm256_unpacklo_epi64(t0, t2), _mm256_unpackhi_epi64(t0, t2), _mm256_unpacklo_epi64(t1, t3),
+                             _mm256_unpackhi_epi64(t1, t3)};
+    for (int k = 0; k < 4; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + first), comp[k]);
+  }
+  // Four words from p in the low half, four from q in the high half.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i load2x128(const int32_t* p, const int32_t* q) {
+    return _mm256_inserti128_si256(_mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))),
+                                   _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)), 1);
   }
   // lerp() on eight lanes: a + ((c - a) f + half) >> w.
   [[gnu::target("avx2"), gnu::always_inline]] static __m256i lerp8(__m256i a, __m256i c, __m256i f, __m256i half, __m128i w) {
     return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
-  }
-  // x[j][k] -> x[k][j] for eight vectors of eight 32-bit words.
-  [[gnu::target("avx2"), gnu::always_inline]] static void transpose8(__m256i* x) {
-    __m256i t[8], u[8];
-    for (int j = 0; j < 8; j += 2) {
-      t[j] = _mm256_unpacklo_epi32(x[j], x[j + 1]);
-      t[j + 1] = _mm256_unpackhi_epi32(x[j], x[j + 1]);
-    }
-    for (int j = 0; j < 8; j += 4) {
-      u[j] = _mm256_unpacklo_epi64(t[j], t[j + 2]);
-      u[j + 1] = _mm256_unpackhi_epi64(t[j], t[j + 2]);
-      u[j + 2] = _mm256_unpacklo_epi64(t[j + 1], t[j + 3]);
-      u[j + 3] = _mm256_unpackhi_epi64(t[j + 1], t[j + 3]);
-    }
-    for (int k = 0; k < 4; ++k) {
-      x[k] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x20);
-      x[k + 4] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x31);
-    }
   }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
   [[gnu::always_inline]] void shadingIndices(Batch& b) const {
