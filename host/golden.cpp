@@ -1,15 +1,20 @@
 #include "host/golden.h"
 
 #include <algorithm>
+#include <cassert>
+#include <climits>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
 #include <type_traits>
 #include <vector>
+
+#include <immintrin.h>
 
 #include <glm/geometric.hpp>
 
@@ -134,17 +139,17 @@ struct SampleCount {
 };
 
 // One slice's voxels and central-difference gradients (on the voxel grid, in slice coordinates),
-// padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test.
+// padded by a ring of zeros so that bilinear interpolation at the last voxel needs no test. A
+// voxel's density and gradient are one 16-byte cell, so that a sample's two neighbours along u
+// are one 32-byte load (BatchedRows::interpolateAvx2 takes all 16 corner values in two).
 struct Slab {
   int pitch = 0;
-  std::vector<int32_t> density;
-  std::vector<std::array<int32_t, 3>> gradient;
+  std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) {
-    density.assign(size_t(pitch) * (dims.y + 2), 0);
-    gradient.assign(density.size(), {0, 0, 0});
-  }
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
+  int32_t density(int i) const { return cell[size_t(i)][0]; }
+  int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
 
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
@@ -163,23 +168,23 @@ struct Slab {
       int i = index(lo, v);
       for (int u = lo; u < hi; ++u, ++i) {
         const uint16_t* c = p + int64_t(u) * su;
-        density[size_t(i)] = c[0];
-        gradient[size_t(i)] = {int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
+        cell[size_t(i)] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
       }
     }
     for (int u = std::max(lo, hi); u < d.x; ++u) fillTested(vol, s, v, u);
   }
   void fillTested(const SliceView& vol, int s, int v, int u) {
     const int i = index(u, v);
-    density[size_t(i)] = vol.at(u, v, s);
-    gradient[size_t(i)] = {vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                           vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+    cell[size_t(i)] = {vol.at(u, v, s), vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
+                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
   }
 };
 
-// A level's compositing buffer: rays [m_lo, m_lo + width) x [n_lo, n_lo + height).
-template <class Ray>
+// A level's compositing buffer: rays [m_lo, m_lo + width) x [n_lo, n_lo + height), each ray's
+// channels together (array of structs). The scalar loops' buffer, and the merges' unrounded sums.
+template <class R>
 struct RayBuffer {
+  using Ray = R;
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
   std::vector<Ray> rays;
   Ray zero{};
@@ -193,29 +198,107 @@ struct RayBuffer {
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
     return rays[size_t(y) * width + x];
   }
+  void set(int m, int n, const Ray& r) { at(m, n) = r; }
+};
+
+// The fixed-point model's buffer for the batched rows: the same rays stored by channel (struct of
+// arrays), each channel a plane of 32-bit words, so that a batch of neighbouring rays loads and
+// stores a channel as one vector. 32 bits hold every value: colour and opacity are unorm codes
+// of buffer_bits <= 24 (scene.cpp) and the last index one of preint_bits, as in the array's ray
+// words (rtl_model/messages.h). Reads and writes give and take whole rays (64-bit channels), so
+// the merges and splits below take either buffer; tests/host/test_golden_batch.cpp compares the
+// frames of both.
+struct ChannelBuffer {
+  using Ray = std::array<int64_t, num::kRayChannels>;
+  int m_lo = 0, n_lo = 0, width = 0, height = 0;
+  std::array<std::vector<int32_t>, num::kRayChannels> channel;
+  Ray zero{};
+
+  ChannelBuffer(const Level& l, const Ray& z)
+      : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())), zero(z) {
+    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
+  }
+  size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
+  int32_t* row(int k, int m, int n) { return channel[size_t(k)].data() + index(m, n); }  // channel k from ray (m, n) on
+  Ray get(int m, int n) const {  // rays outside the buffer are empty
+    const int x = m - m_lo, y = n - n_lo;
+    if (x < 0 || y < 0 || x >= width || y >= height) return zero;
+    Ray r;
+    for (int k = 0; k < num::kRayChannels; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
+    return r;
+  }
+  void set(int m, int n, const Ray& r) {
+    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
+  }
+  static int32_t narrow(int64_t x) {
+    assert(x >= INT32_MIN && x <= INT32_MAX);
+    return int32_t(x);
+  }
 };
 
 // Parent ray (m, n) as the weighted sum of children (2m + a, 2n + b), a, b in [lo, hi], rounded
 // once by finishMerge (weights total 16).
-template <class Ray, class Arith, class Weight>
-RayBuffer<Ray> weightedMerge(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int lo, int hi, Weight weight) {
-  RayBuffer<Ray> out(parent, child.zero);
+template <class Buffer, class Arith, class Weight>
+Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, int lo, int hi, Weight weight) {
+  using Ray = typename Buffer::Ray;
+  Buffer out(parent, child.zero);
   for (int n = parent.n_lo; n <= parent.n_hi; ++n)
     for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
       Ray sum = child.zero;
       for (int b = lo; b <= hi; ++b)
         for (int a = lo; a <= hi; ++a) A.addWeighted(sum, child.get(2 * m + a, 2 * n + b), weight(a, b));
-      out.at(m, n) = A.finishMerge(sum);
+      out.set(m, n, A.finishMerge(sum));
     }
+  return out;
+}
+
+// The same merge on the batched rows' channel buffer, plane by plane and tap by tap: each tap
+// (a, b) adds w(a, b) child(2m + a, 2n + b) into a row of sums over the parents m whose child it
+// reaches (a child outside the buffer is the zero ray, which adds nothing), in loops with no test
+// that gcc vectorises. The same sums, added in another order, and the same rounding: the fixed-point
+// model's finishMerge is roundShift(sum, kBartlettShift) on every channel. A sum is below
+// 16 x 2^24 (buffer_bits <= 24): 32 bits hold it. (Through get(), ray by ray, the bounds test of
+// each child was most of a merge's time.)
+template <class Arith, class Weight>
+ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi, Weight weight) {
+  ChannelBuffer out(parent, child.zero);
+  assert(child.zero == ChannelBuffer::Ray{});
+  if (out.width == 0 || child.width == 0) return out;
+  const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
+  std::vector<int32_t> sums(size_t(out.width));
+  for (int k = 0; k < num::kRayChannels; ++k) {
+    const int32_t* src = child.channel[size_t(k)].data();
+    int32_t* dst = out.channel[size_t(k)].data();
+    for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
+      std::fill(sums.begin(), sums.end(), 0);
+      for (int b = lo; b <= hi; ++b) {
+        const int y = 2 * n + b;
+        if (y < child.n_lo || y > childNHi) continue;
+        const int32_t* row = src + child.index(child.m_lo, y);
+        for (int a = lo; a <= hi; ++a) {
+          const int32_t w = weight(a, b);
+          // Parents m whose child 2m + a is in the buffer.
+          const int from = std::max(parent.m_lo, int(num::ceilDiv(child.m_lo - a, 2)));
+          const int to = std::min(parent.m_hi, int(num::floorDiv(childMHi - a, 2)));
+          const int first = 2 * from + a - child.m_lo;  // the child of parent `from`, in the row
+          int32_t* sum = sums.data() + (from - parent.m_lo);
+          for (int i = 0; i <= to - from; ++i) sum[i] += w * row[first + 2 * i];
+        }
+      }
+      int32_t* parents = dst + out.index(parent.m_lo, n);
+      for (int i = 0; i < out.width; ++i) parents[i] = int32_t(num::roundShift(sums[size_t(i)], num::kBartlettShift));
+    }
+  }
   return out;
 }
 
 // §3.1's comparator: one Bartlett filter of width W = 2^k, decimated by W: parent (m, n) = sum of
 // w(a) w(b) child(W m + a, W n + b), w(a) = W - |a| for |a| < W (total 16^k), rounded once. k
 // cascaded merges give the same weights (Eq. 7) but round after each merge. Separable: rows
-// first, into unrounded sums, then columns.
-template <class Ray, class Arith>
-RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A, int k) {
+// first, into unrounded sums (64-bit, whichever buffer), then columns.
+template <class Buffer, class Arith>
+Buffer wideBartlettBuffer(const Buffer& child, const Level& parent, const Arith& A, int k) {
+  using Ray = typename Buffer::Ray;
   const int W = 1 << k;
   Level rows = parent;  // parent columns, child rows
   rows.n_lo = child.n_lo;
@@ -227,12 +310,12 @@ RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& pare
       for (int a = 1 - W; a < W; ++a) A.addWeighted(sum, child.get(W * m + a, n), W - std::abs(a));
       partial.at(m, n) = sum;
     }
-  RayBuffer<Ray> out(parent, child.zero);
+  Buffer out(parent, child.zero);
   for (int n = parent.n_lo; n <= parent.n_hi; ++n)
     for (int m = parent.m_lo; m <= parent.m_hi; ++m) {
       Ray sum = child.zero;
       for (int b = 1 - W; b < W; ++b) A.addWeighted(sum, partial.get(m, W * n + b), W - std::abs(b));
-      out.at(m, n) = A.finishWide(sum, 4 * k);
+      out.set(m, n, A.finishWide(sum, 4 * k));
     }
   return out;
 }
@@ -240,8 +323,8 @@ RayBuffer<Ray> wideBartlettBuffer(const RayBuffer<Ray>& child, const Level& pare
 // §2.3: parent ray (m, n) is the 3x3 Bartlett-weighted sum of children (2m + a, 2n + b), a, b in
 // {-1, 0, 1}, with weights (1, 2, 1) x (1, 2, 1) / 16. The centre child is the parent's own
 // continuation, so every merge keeps the ray lattice exact.
-template <class Ray, class Arith>
-RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+template <class Buffer, class Arith>
+Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
   return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
 }
 
@@ -249,24 +332,24 @@ RayBuffer<Ray> bartlettMergeBuffer(const RayBuffer<Ray>& child, const Level& par
 // {0, 1}. The weights are 4 of 16 each, so finishMerge's single rounding shift applies unchanged
 // (roundShift(4 x, 4) == roundShift(x, 2)). The parents keep the ER lattice (no re-centring): the
 // merged value belongs half a child spacing off its parent's line (docs/paper-reproduction.md).
-template <class Ray, class Arith>
-RayBuffer<Ray> boxMergeBuffer(const RayBuffer<Ray>& child, const Level& parent, const Arith& A) {
+template <class Buffer, class Arith>
+Buffer boxMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
   return weightedMerge(child, parent, A, 0, 1, [](int, int) { return 4; });
 }
 
 // §2.3, front to back: child rays between parents are their bilinear interpolation.
-template <class Ray, class Arith>
-RayBuffer<Ray> bilinearSplit(const RayBuffer<Ray>& parent, const Level& child, const Arith& A) {
-  RayBuffer<Ray> out(child, parent.zero);
+template <class Buffer, class Arith>
+Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
+  Buffer out(child, parent.zero);
   for (int n = child.n_lo; n <= child.n_hi; ++n)
     for (int m = child.m_lo; m <= child.m_hi; ++m) {
       const int pm = int(num::floorDiv(m, 2)), pn = int(num::floorDiv(n, 2));
       const bool oddM = m - 2 * pm, oddN = n - 2 * pn;
-      const Ray& p00 = parent.get(pm, pn);
-      if (!oddM && !oddN) out.at(m, n) = p00;
-      else if (oddM && !oddN) out.at(m, n) = A.mid2(p00, parent.get(pm + 1, pn));
-      else if (!oddM && oddN) out.at(m, n) = A.mid2(p00, parent.get(pm, pn + 1));
-      else out.at(m, n) = A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1));
+      const auto p00 = parent.get(pm, pn);
+      if (!oddM && !oddN) out.set(m, n, p00);
+      else if (oddM && !oddN) out.set(m, n, A.mid2(p00, parent.get(pm + 1, pn)));
+      else if (!oddM && oddN) out.set(m, n, A.mid2(p00, parent.get(pm, pn + 1)));
+      else out.set(m, n, A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1)));
     }
   return out;
 }
@@ -310,7 +393,7 @@ struct FixedArith {
     const int64_t fracMask = num::kPositionOne - 1;
     const int i00 = slab.index(int(u >> num::kPositionFracBits), int(v >> num::kPositionFracBits));
     const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
-    const int64_t density = bilinear([&](int i) { return slab.density[i]; }, i00, slab.pitch, fu, fv);
+    const int64_t density = bilinear([&](int i) { return slab.density(i); }, i00, slab.pitch, fu, fv);
     if (pbits > 0) return preintegratedSample(slab, i00, fu, fv, density, ray, out);
     const auto& rgba = f.classification.rgba[density];
     const int64_t a = rgba[3];
@@ -331,7 +414,7 @@ struct FixedArith {
   // The shading LUT entry (diffuse, specular) of the interpolated gradient.
   const std::array<uint16_t, 2>& shadeOf(const Slab& slab, int i00, int64_t fu, int64_t fv) const {
     int64_t g[3];
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient[i][k]; }, i00, slab.pitch, fu, fv);
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return slab.gradient(i, k); }, i00, slab.pitch, fu, fv);
     return f.shading.entries[num::shadingIndex(g[0], g[1], g[2], nbits)];
   }
   // The segment between the ray's last sample and this one (front nearer the eye): its entry is
@@ -358,7 +441,8 @@ struct FixedArith {
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
     carry(r, s);
   }
-  bool opaque(const Ray& r) const { return opaqueCode > 0 && r[3] >= opaqueCode; }
+  bool opaque(const Ray& r) const { return opaqueAlpha(r[3]); }
+  bool opaqueAlpha(int64_t alpha) const { return opaqueCode > 0 && alpha >= opaqueCode; }
   // Merges and splits treat the last index as one more channel (docs/numerics.md).
   void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
   Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
@@ -381,40 +465,44 @@ struct FixedArith {
 
 // Several rays at a time (issue 18, item 3): one row's samples in batches of kLanes, each step of
 // FixedArith::sample and over / under as a loop over the batch's lanes that the compiler turns
-// into vector instructions (gathers for the slab and the LUTs). The same integers as the scalar
-// path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them equal.
+// into vector instructions (gathers for the LUTs; the AVX2 build loads the slab's corners by
+// transposes, interpolateAvx2), on rays kept by channel (ChannelBuffer). The same integers as the
+// scalar path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them
+// equal. (docs/performance.md, "The golden model several rays at a time", says what each step
+// gave and what was tried and dropped.)
 // Two changes of representation, each exact where eligible() allows it:
 // * interpolation in 32-bit lanes: |(b - a) f| < 2^(voxel_bits + 1 + weight_bits) <= 2^30;
 // * every scaleRound, floor((x num + floor(den / 2)) / den), in double precision: the dividend
-//   N < 2^52 is an exact double, N times the reciprocal of den is within one of the quotient, and
-//   the exact remainder N - q den corrects it (quotient()). The cube-map index's two divisions
+//   N < 2^51 and N + 1/2 are exact doubles, and (N + 1/2) times the reciprocal of den, truncated,
+//   is floor(N / den) (quotient()). The cube-map index's two divisions
 //   (dividends below 2^27) share one reciprocal the same way.
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;
-  double mb, mc, ma, mcma, halfC, halfCA, halfA, halfB;
-  double invB, invC, invA, invCA;  // 1 / mb, ... (quotient)
-  bool avx2 = false;               // take the rows through the AVX2 build (renderGolden decides)
-  // The LUTs as 32-bit columns: what a vector gather loads (there is no 16-bit gather).
-  std::vector<int32_t> red, green, blue, alpha;   // by density
-  std::vector<int32_t> diffuse, specular;         // by cube-map index
+  double mb, mc, ma, mcma;
+  double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
+  double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
+  bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
+  // The LUTs as 32-bit words, two 16-bit entries in each: what a vector gather loads (there is no
+  // 16-bit gather), one gather for two entries. Opacity comes with blue: both are needed first.
+  std::vector<uint32_t> blueAlpha, redGreen;  // by density: blue | alpha << 16, red | green << 16
+  std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
-        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), halfC(double(arith.mc / 2)),
-        halfCA(double(arith.mc * arith.ma / 2)), halfA(double(arith.ma / 2)), halfB(double(arith.mb / 2)),
+        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
+        biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
     for (const auto& e : arith.f.classification.rgba) {
-      red.push_back(e[0]);
-      green.push_back(e[1]);
-      blue.push_back(e[2]);
-      alpha.push_back(e[3]);
+      blueAlpha.push_back(pack(e[2], e[3]));
+      redGreen.push_back(pack(e[0], e[1]));
     }
-    for (const auto& e : arith.f.shading.entries) {
-      diffuse.push_back(e[0]);
-      specular.push_back(e[1]);
-    }
+    for (const auto& e : arith.f.shading.entries) shade.push_back(pack(e[0], e[1]));
   }
+
+  static uint32_t pack(uint16_t low, uint16_t high) { return uint32_t(low) | uint32_t(high) << 16; }
+  static int32_t low(uint32_t x) { return int32_t(x & 0xffff); }
+  static int32_t high(uint32_t x) { return int32_t(x >> 16); }
 
   // The widths for which both representations above are exact (post-classification only).
   static bool eligible(const num::Datapath& dp) {
@@ -425,60 +513,126 @@ struct BatchedRows {
   [[gnu::always_inline]] static int32_t lerp(int32_t a, int32_t b, int32_t f, int w) {
     return a + (((b - a) * f + ((int32_t{1} << w) >> 1)) >> w);
   }
-  // floor(N / den) for the exact dividend N (see above); every quotient here is below 2^25. By
-  // the reciprocal (a division is several times the cost of a multiply, and does not pipeline as
-  // well): N (1 / den) is within 2^-27 of N / den, so its integer part is off by at most one,
-  // and the exact remainder N - q den (below 2^53) tells which way.
-  [[gnu::always_inline]] static double quotient(double n, double den, double inv) {
-    const double q = double(int32_t(n * inv)), r = n - q * den;
-    return q + double(r >= den) - double(r < 0);  // arithmetic, not a branch: the loops stay vector
-  }
+  // floor(N / den) for an integer 0 <= N < 2^51, given x = N + 1/2 (exact) and inv = 1 / den
+  // rounded; every quotient here is below 2^25. N / den is q + j / den with 0 <= j < den, so
+  // x / den lies at least 1 / (2 den) from every integer, and the two roundings (of 1 / den and of
+  // the product) move it by at most (x / den) 2^-52 (1 + 2^-54) < 1 / (2 den), as x <= 2^51 - 1/2. So the
+  // product truncates to q: one multiply and a conversion (an earlier form corrected the product
+  // by the exact remainder, two compares and three adds more a quotient).
+  [[gnu::always_inline]] static double quotient(double x, double inv) { return double(int32_t(x * inv)); }
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
+    // Not zeroed (two batches a row, 1.6 % of the dense frame): every stage writes all kLanes
+    // lanes of what it produces, from lanes its input wrote or padded.
     int count = 0;
-    int32_t m[kLanes]{}, i00[kLanes]{}, fu[kLanes]{};
-    int32_t density[kLanes]{}, alpha[kLanes]{};
-    int32_t g0[kLanes]{}, g1[kLanes]{}, g2[kLanes]{};
-    int32_t shade[kLanes]{};
-    double c[4][kLanes]{};
+    int32_t m[kLanes], i00[kLanes], fu[kLanes];
+    int32_t density[kLanes], alpha[kLanes];
+    int32_t g0[kLanes], g1[kLanes], g2[kLanes];
+    int32_t blue[kLanes], shade[kLanes];
+    double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back.
     void padFromFirst() {
       for (int l = count; l < kLanes; ++l) {
         m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0];
+        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0];
+        g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
       }
     }
   };
 
-  // Density and its classification opacity.
-  [[gnu::always_inline]] void interpolateDensity(const Slab& slab, Batch& b, int32_t fv) const {
-    const int32_t* d = slab.density.data();
-    const int pitch = slab.pitch;
-    for (int l = 0; l < kLanes; ++l) {
-      const int i = b.i00[l];
-      const int32_t r0 = lerp(d[i], d[i + 1], b.fu[l], A.wbits), r1 = lerp(d[i + pitch], d[i + pitch + 1], b.fu[l], A.wbits);
-      b.density[l] = lerp(r0, r1, fv, A.wbits);
+  // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
+  // classification opacity (and blue). The gradient is interpolated for every sample, visible or
+  // not: it comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  // Returns whether every lane is visible (the padded lanes repeat lane 0).
+  template <bool kAvx2>
+  [[gnu::always_inline]] bool interpolate(const Slab& slab, Batch& b, int32_t fv) const {
+    if constexpr (kAvx2) {
+      interpolateAvx2(slab, b, fv, 0);
+      interpolateAvx2(slab, b, fv, 8);
+    } else {
+      interpolateComponent(slab, b, 0, fv, b.density);
+      interpolateComponent(slab, b, 1, fv, b.g0);
+      interpolateComponent(slab, b, 2, fv, b.g1);
+      interpolateComponent(slab, b, 3, fv, b.g2);
     }
-    const int32_t* a = alpha.data();
-    for (int l = 0; l < kLanes; ++l) b.alpha[l] = a[b.density[l]];
-  }
-  // One gradient component (0, 1, 2), bilinear like the density.
-  [[gnu::always_inline]] void interpolateGradient(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
-    const int32_t* g = &slab.gradient[0][0] + k;
-    const int p = 3 * slab.pitch;
+    const uint32_t* ba = blueAlpha.data();
     for (int l = 0; l < kLanes; ++l) {
-      const int i = 3 * b.i00[l];
-      const int32_t r0 = lerp(g[i], g[i + 3], b.fu[l], A.wbits), r1 = lerp(g[i + p], g[i + p + 3], b.fu[l], A.wbits);
+      const uint32_t e = ba[b.density[l]];
+      b.blue[l] = low(e), b.alpha[l] = high(e);
+    }
+    return noneZero(b.alpha);
+  }
+  // Whether no lane of x is 0, with gcc's vector types: as a loop over lanes (a count or an or of
+  // the lanes' tests) gcc unrolled it into scalars, 40 instructions a batch.
+  [[gnu::always_inline]] static bool noneZero(const int32_t* x) {
+    // Two halves of eight lanes: an AVX2 register each (gcc compares a 16-lane vector lane by lane).
+    using Half = int32_t __attribute__((vector_size(2 * kLanes)));
+    Half lo, hi;
+    std::memcpy(&lo, x, sizeof lo);
+    std::memcpy(&hi, x + kLanes / 2, sizeof hi);
+    const Half any = (lo == 0) | (hi == 0);  // -1 where x is 0
+    uint64_t words[sizeof any / 8];
+    std::memcpy(words, &any, sizeof any);
+    uint64_t all = 0;
+    for (uint64_t w : words) all |= w;
+    return all == 0;
+  }
+  // One component of the slab's cells (0 density, 1..3 gradient), lane by lane.
+  [[gnu::always_inline]] void interpolateComponent(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
+    const int32_t* g = &slab.cell[0][0] + k;
+    const int p = 4 * slab.pitch;
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = 4 * b.i00[l];
+      const int32_t r0 = lerp(g[i], g[i + 4], b.fu[l], A.wbits), r1 = lerp(g[i + p], g[i + p + 4], b.fu[l], A.wbits);
       out[l] = lerp(r0, r1, fv, A.wbits);
     }
   }
+  // Eight lanes from `first`, all four components: each lane's cells i00 and i00 + 1 are 32
+  // contiguous bytes per row of the footprint (Slab::cell), loaded as two 16-byte halves.
+  // (Not always_inline: the functions between batchedRowAvx2 and here are built for the baseline
+  // too, and gcc will not force an AVX2 body into them; batchedRowAvx2's flatten inlines it.)
+  [[gnu::target("avx2")]] void interpolateAvx2(const Slab& slab, Batch& b, int32_t fv, int first) const {
+    const int32_t* cells = &slab.cell[0][0];
+    const __m256i fu = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.fu + first));
+    const __m256i half = _mm256_set1_epi32((int32_t{1} << A.wbits) >> 1);
+    const __m128i w = _mm_cvtsi32_si128(A.wbits);
+    const __m256i fvv = _mm256_set1_epi32(fv);
+    // Lanes j and j + 4 together: one register holds cell i00's four components for lane j in
+    // its low half and for lane j + 4 in its high half, another those of cell i00 + 1, so the
+    // lerp along u needs no transpose; the four results are transposed once, within halves.
+    __m256i sample[4];  // lanes j | j + 4: density, gradient u, v, s
+    for (int j = 0; j < 4; ++j) {
+      const __m256i f = _mm256_permutevar8x32_epi32(fu, _mm256_setr_epi32(j, j, j, j, j + 4, j + 4, j + 4, j + 4));
+      __m256i along[2];
+      for (int r = 0; r < 2; ++r) {
+        const int32_t* p = cells + 4 * (b.i00[first + j] + r * slab.pitch);
+        const int32_t* q = cells + 4 * (b.i00[first + j + 4] + r * slab.pitch);
+        const __m256i c0 = load2x128(p, q), c1 = load2x128(p + 4, q + 4);  // cells i00 and i00 + 1
+        along[r] = lerp8(c0, c1, f, half, w);
+      }
+      sample[j] = lerp8(along[0], along[1], fvv, half, w);
+    }
+    // 4 x 4 transpose in each half: component k of lanes 0..3 | 4..7.
+    const __m256i t0 = _mm256_unpacklo_epi32(sample[0], sample[1]), t1 = _mm256_unpackhi_epi32(sample[0], sample[1]);
+    const __m256i t2 = _mm256_unpacklo_epi32(sample[2], sample[3]), t3 = _mm256_unpackhi_epi32(sample[2], sample[3]);
+    int32_t* out[4] = {b.density, b.g0, b.g1, b.g2};
+    const __m256i comp[4] = {_mm256_unpacklo_epi64(t0, t2), _mm256_unpackhi_epi64(t0, t2), _mm256_unpacklo_epi64(t1, t3),
+                             _mm256_unpackhi_epi64(t1, t3)};
+    for (int k = 0; k < 4; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + first), comp[k]);
+  }
+  // Four words from p in the low half, four from q in the high half.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i load2x128(const int32_t* p, const int32_t* q) {
+    return _mm256_inserti128_si256(_mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))),
+                                   _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)), 1);
+  }
+  // lerp() on eight lanes: a + ((c - a) f + half) >> w.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i lerp8(__m256i a, __m256i c, __m256i f, __m256i half, __m128i w) {
+    return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
+  }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
-  [[gnu::always_inline]] void shadingIndices(const Slab& slab, Batch& b, int32_t fv) const {
-    interpolateGradient(slab, b, 0, fv, b.g0);
-    interpolateGradient(slab, b, 1, fv, b.g1);
-    interpolateGradient(slab, b, 2, fv, b.g2);
+  [[gnu::always_inline]] void shadingIndices(Batch& b) const {
     const int32_t cells = int32_t{1} << A.nbits;
     const double steps = cells - 1;
     for (int l = 0; l < kLanes; ++l) {
@@ -492,8 +646,8 @@ struct BatchedRows {
       const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
       const double twoM = double(m == 0 ? 1 : 2 * m);
       const double inv = 1 / twoM;  // one division for both quotients
-      const int32_t ia = int32_t(quotient(double(a + m) * steps + m, twoM, inv));
-      const int32_t ib = int32_t(quotient(double(c + m) * steps + m, twoM, inv));
+      const int32_t ia = int32_t(quotient(double(a + m) * steps + (m + 0.5), inv));
+      const int32_t ib = int32_t(quotient(double(c + m) * steps + (m + 0.5), inv));
       const int32_t face = 2 * axis + (major < 0 ? 1 : 0);
       const int32_t index = 1 + (face * cells + ia) * cells + ib;
       b.shade[l] = m == 0 ? 0 : index;
@@ -501,73 +655,120 @@ struct BatchedRows {
   }
   // FixedArith::light: lit, premultiplied colour at buffer precision.
   [[gnu::always_inline]] void light(Batch& b) const {
-    const int32_t *r = red.data(), *g = green.data(), *bl = blue.data(), *s0 = diffuse.data(), *s1 = specular.data();
+    const uint32_t *rg = redGreen.data(), *sh = shade.data();
     for (int l = 0; l < kLanes; ++l) {
       const int d = b.density[l], i = b.shade[l];
-      const double a = b.alpha[l], diffuse = s0[i], specular = s1[i], amb = a * mb;
-      const double litR = std::min(mc, quotient(double(r[d]) * diffuse + halfC, mc, invC) + specular);
-      const double litG = std::min(mc, quotient(double(g[d]) * diffuse + halfC, mc, invC) + specular);
-      const double litB = std::min(mc, quotient(double(bl[d]) * diffuse + halfC, mc, invC) + specular);
-      b.c[0][l] = quotient(litR * amb + halfCA, mcma, invCA);
-      b.c[1][l] = quotient(litG * amb + halfCA, mcma, invCA);
-      b.c[2][l] = quotient(litB * amb + halfCA, mcma, invCA);
-      b.c[3][l] = quotient(amb + halfA, ma, invA);
+      const uint32_t redGreen = rg[d], factors = sh[i];
+      const double a = b.alpha[l], diffuse = low(factors), specular = high(factors), amb = a * mb;
+      const double litR = std::min(mc, quotient(double(low(redGreen)) * diffuse + biasC, invC) + specular);
+      const double litG = std::min(mc, quotient(double(high(redGreen)) * diffuse + biasC, invC) + specular);
+      const double litB = std::min(mc, quotient(double(b.blue[l]) * diffuse + biasC, invC) + specular);
+      b.c[0][l] = quotient(litR * amb + biasCA, invCA);
+      b.c[1][l] = quotient(litG * amb + biasCA, invCA);
+      b.c[2][l] = quotient(litB * amb + biasCA, invCA);
+      b.c[3][l] = quotient(amb + biasA, invA);
     }
   }
-  // FixedArith::over and under on the visible lanes' rays: copied into lanes, composited there
-  // with the exact quotient (over: r (ma - a) < 2^40; under: c (mb - r_a) < 2^48), copied back.
-  template <class Ray>
-  [[gnu::always_inline]] void composite(Batch& b, Ray* rays, int m_lo, bool frontToBack) const {
+  // FixedArith::over and under on the visible lanes' rays, in place in the channel buffer
+  // (`ch[k]`: channel k of the row, from ray m_lo), with the exact quotient (over: r (ma - a) <
+  // 2^40; under: c (mb - r_a) < 2^48). A full batch of neighbouring rays, the dense case, loads
+  // and stores each channel as one vector; any other batch gathers its lanes' rays and writes
+  // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
+  [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const Ray& ray = rays[b.m[l] - m_lo];  // padded lanes read lane 0's ray and are not written
-      for (int k = 0; k < 4; ++k) r[k][l] = double(ray[k]);
+    const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
+    const int first = b.m[0] - m_lo;
+    if (neighbours) {
+      for (int k = 0; k < 4; ++k)
+        for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][first + l]);
+    } else {
+      for (int k = 0; k < 4; ++k)  // padded lanes read lane 0's ray and are not written
+        for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][b.m[l] - m_lo]);
     }
     if (frontToBack) {
       for (int l = 0; l < kLanes; ++l) {
         const double transparency = mb - r[3][l];
-        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + halfB, mb, invB));
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + biasB, invB));
       }
     } else {
       for (int l = 0; l < kLanes; ++l) {
         const double keep = ma - b.alpha[l];
-        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + halfA, ma, invA));
+        for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, b.c[k][l] + quotient(r[k][l] * keep + biasA, invA));
       }
     }
-    for (int l = 0; l < b.count; ++l) {
-      Ray& ray = rays[b.m[l] - m_lo];
-      for (int k = 0; k < 4; ++k) ray[k] = int64_t(r[k][l]);
-      ray[num::kDensityChannel] = 0;
+    if (neighbours) {
+      for (int k = 0; k < 4; ++k)
+        for (int l = 0; l < kLanes; ++l) ch[k][first + l] = int32_t(r[k][l]);
+    } else {
+      for (int l = 0; l < b.count; ++l)
+        for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
   }
 };
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
-// visible ones, compacted (a transparent sample leaves its ray as it is).
-template <class Ray>
+// visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
+[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
+                                                     bool frontToBack) {
+  B.shadingIndices(b);
+  B.light(b);
+  B.composite(b, ch, m_lo, frontToBack);
+}
+
+template <bool kAvx2>
 [[gnu::always_inline]] inline void runBatch(const BatchedRows& B, const Slab& slab, BatchedRows::Batch& all,
-                                            BatchedRows::Batch& visible, int32_t fv, Ray* rays, int m_lo, bool frontToBack) {
+                                            BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
+                                            bool frontToBack) {
   if (all.count == 0) return;
   all.padFromFirst();
-  B.interpolateDensity(slab, all, fv);
+  if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
+    shadeAndComposite(B, all, ch, m_lo, frontToBack);
+    all.count = 0;
+    return;
+  }
   visible.count = 0;
   for (int l = 0; l < all.count; ++l) {
     if (all.alpha[l] == 0) continue;
     const int k = visible.count++;
     visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
-    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l];
+    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
+    visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
   if (visible.count == 0) return;
   visible.padFromFirst();
-  B.shadingIndices(slab, visible, fv);
-  B.light(visible);
-  B.composite(visible, rays, m_lo, frontToBack);
+  shadeAndComposite(B, visible, ch, m_lo, frontToBack);
 }
 
-template <class Ray>
+// Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
+// lanes: ray l's u is u0 + l step = (iu0 << 16) + t with t = f0 + l step, f0 = u0's fraction, so
+// its integer part is iu0 + (t >> 16) and its fraction t's low 16 bits; t fits 32 bits when
+// 0 <= step < kMaxLaneStep (the rows check).
+constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num::kPositionOne;
+
+// Written with gcc's vector types: as a loop over lanes, gcc unrolled it into scalars before it
+// could vectorise it (the lanes' i00 are read one by one next), 9 instructions a sample.
+[[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step, int m, int wshift) {
+  using Lanes = int32_t __attribute__((vector_size(32)));  // eight lanes, one AVX2 register
+  constexpr int H = 8;
+  static_assert(BatchedRows::kLanes == 2 * H);
+  const int32_t iu0 = int32_t(u0 >> num::kPositionFracBits), f0 = int32_t(u0 & (num::kPositionOne - 1));
+  for (int half = 0; half < 2; ++half) {
+    const Lanes lane = Lanes{0, 1, 2, 3, 4, 5, 6, 7} + half * H;
+    const Lanes t = f0 + lane * step;
+    const Lanes rays = m + lane;
+    const Lanes i00 = (rowIndex + iu0) + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
+    const Lanes fu = (t & int32_t(num::kPositionOne - 1)) >> wshift;
+    std::memcpy(b.m + half * H, &rays, sizeof rays);
+    std::memcpy(b.i00 + half * H, &i00, sizeof i00);
+    std::memcpy(b.fu + half * H, &fu, sizeof fu);
+  }
+  b.count = BatchedRows::kLanes;
+}
+
+template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
-                                                         RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
+                                                         ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   using Batch = BatchedRows::Batch;
   constexpr int K = BatchedRows::kLanes;
   const FixedArith& A = B.A;
@@ -575,11 +776,21 @@ template <class Ray>
   const int iv = int(v >> num::kPositionFracBits);
   const int32_t fv = int32_t((v & fracMask) >> A.wshift);
   const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
-  Ray* rays = &buf.at(ss.m_lo, n);
+  int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
-  for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
-    if (frontToBack && A.opaque(rays[m - ss.m_lo])) continue;  // early ray termination
+  int m = ss.m_lo;
+  if (!leap && !(frontToBack && A.opaqueCode > 0) && ss.step >= 0 && ss.step < kMaxLaneStep) {
+    // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
+    // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+    for (; m + K - 1 <= ss.m_hi; m += K) {
+      neighbourPositions(all, slab.index(0, iv), ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+      count.taken += K;
+      runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    }
+  }
+  for (; m <= ss.m_hi; ++m) {
+    if (frontToBack && A.opaqueAlpha(ch[3][m - ss.m_lo])) continue;  // early ray termination
     const int64_t u = ss.origin_u + int64_t(m) * ss.step;
     const int iu = int(u >> num::kPositionFracBits);
     if (leap && leap->skips(leapRow, iu)) {
@@ -591,21 +802,19 @@ template <class Ray>
     all.m[l] = m;
     all.i00[l] = slab.index(iu, iv);
     all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+    if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   }
-  runBatch(B, slab, all, visible, fv, rays, ss.m_lo, frontToBack);
+  runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
   return count;
 }
 
-template <class Ray>
-[[gnu::target("avx2,fma")]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
-                                                     RayBuffer<Ray>& buf, int n, bool frontToBack, const LeapTable* leap) {
-  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+                                                     ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
+  return batchedRowBody<true>(B, slab, ss, buf, n, frontToBack, leap);
 }
-template <class Ray>
-SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, RayBuffer<Ray>& buf, int n,
+SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
                                bool frontToBack, const LeapTable* leap) {
-  return batchedRowBody(B, slab, ss, buf, n, frontToBack, leap);
+  return batchedRowBody<false>(B, slab, ss, buf, n, frontToBack, leap);
 }
 
 // The same method in double precision: exact ray positions, weights, transfer function and Phong.
@@ -639,7 +848,7 @@ struct DoubleArith {
     const int iu = std::clamp(int(std::floor(u)), -1, slab.pitch - 3), iv = int(std::floor(v));
     const double fu = u - iu, fv = v - iv;
     const int i00 = slab.index(iu, iv);
-    const double density = bilinear([&](int i) { return double(slab.density[i]); }, i00, slab.pitch, fu, fv) / vmax;
+    const double density = bilinear([&](int i) { return double(slab.density(i)); }, i00, slab.pitch, fu, fv) / vmax;
     out.density = density;
     // Post: the transfer function at the sample; pre-integrated: the exact segment table between
     // the ray's last sample and this one, bilinear between its entries.
@@ -654,7 +863,7 @@ struct DoubleArith {
     const double a = premultiplied.a;
     if (a <= 0) return false;
     glm::dvec3 g;
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient[i][k]); }, i00, slab.pitch, fu, fv);
+    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient(i, k)); }, i00, slab.pitch, fu, fv);
     const double len = glm::length(g);
     const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
     const glm::dvec3 lit = glm::min(glm::dvec3(premultiplied) * shade.x + a * shade.y, a);
@@ -680,9 +889,10 @@ struct DoubleArith {
 // `leap` (the fixed-point model only, with post-classification): skip the samples of transparent
 // blocks. `batch` (the fixed-point model only): take each row through BatchedRows instead of the
 // scalar loop below, which it equals.
-template <class Arith>
-RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts,
-                                             const LeapTable* leap = nullptr, const BatchedRows* batch = nullptr) {
+// The buffer is RayBuffer for the scalar loop, ChannelBuffer for BatchedRows (then `batch` is set).
+template <class Arith, class Buffer = RayBuffer<typename Arith::Ray>>
+Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts, const LeapTable* leap = nullptr,
+                     const BatchedRows* batch = nullptr) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& levels = f.plan.levels;
@@ -693,34 +903,32 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
 
-  auto compositeSlice = [&](const Level& level, const SliceSetup& ss, RayBuffer<Ray>& buf, bool frontToBack) {
+  auto compositeSlice = [&](const Level& level, const SliceSetup& ss, Buffer& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
     slab.fill(view, ss.slice, team);
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
-      if constexpr (std::is_same_v<Arith, FixedArith>) {
-        if (batch) {
-          count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
-                            : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
-          return;
+      if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
+        count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
+                             : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
+      } else {
+        typename Arith::Sample s;
+        // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
+        // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
+        const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
+        for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+          Ray& ray = buf.at(m, n);
+          if (frontToBack && A.opaque(ray)) continue;  // early ray termination
+          if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
+            ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
+            continue;
+          }
+          ++count.taken;
+          if (!A.sample(slab, level, ss, m, n, ray, s)) {
+            A.carry(ray, s);
+            continue;
+          }
+          if (frontToBack) A.under(ray, s); else A.over(ray, s);
         }
-      }
-      typename Arith::Sample s;
-      // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
-      // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
-      const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
-      for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
-        Ray& ray = buf.at(m, n);
-        if (frontToBack && A.opaque(ray)) continue;  // early ray termination
-        if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
-          ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
-          continue;
-        }
-        ++count.taken;
-        if (!A.sample(slab, level, ss, m, n, ray, s)) {
-          A.carry(ray, s);
-          continue;
-        }
-        if (frontToBack) A.under(ray, s); else A.over(ray, s);
       }
     });
     counts.samples_per_slice[ss.slice] += c.taken;
@@ -729,7 +937,7 @@ RayBuffer<typename Arith::Ray> runSliceOrder(const FrameSetup& f, const Arith& A
   };
 
   const bool frontToBack = isFrontToBack(f.plan.method);
-  RayBuffer<Ray> buf(levels[frontToBack ? 0 : L - 1], A.zero());
+  Buffer buf(levels[frontToBack ? 0 : L - 1], A.zero());
   if (!frontToBack) {
     for (int i = L - 1; i >= 0; --i) {
       for (const SliceSetup& ss : levels[i].slices) compositeSlice(levels[i], ss, buf, false);
@@ -772,13 +980,22 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   }
   result.kernel = batch ? kernel : GoldenKernel::Scalar;
   result.kernel_name = !batch ? "scalar" : batch->avx2 ? "batched-avx2" : "batched-baseline";
-  const auto buf = runSliceOrder(frame, arith, threads, result.counts, table, batch ? &*batch : nullptr);
+  auto toBaseplane = [&](const auto& buf) {  // row-major from ray (m_lo, n_lo), as the buffers
+    result.baseplane.width = buf.width;
+    result.baseplane.height = buf.height;
+    result.baseplane.rays.resize(size_t(buf.width) * buf.height);
+    size_t i = 0;
+    for (int n = buf.n_lo; n < buf.n_lo + buf.height; ++n)
+      for (int m = buf.m_lo; m < buf.m_lo + buf.width; ++m, ++i) {
+        const FixedArith::Ray r = buf.get(m, n);
+        for (int k = 0; k < 4; ++k) result.baseplane.rays[i][size_t(k)] = static_cast<uint32_t>(r[size_t(k)]);
+      }
+  };
+  if (batch)
+    toBaseplane(runSliceOrder<FixedArith, ChannelBuffer>(frame, arith, threads, result.counts, table, &*batch));
+  else
+    toBaseplane(runSliceOrder(frame, arith, threads, result.counts, table));
   result.bits = frame.datapath.buffer_bits;
-  result.baseplane.width = buf.width;
-  result.baseplane.height = buf.height;
-  result.baseplane.rays.resize(buf.rays.size());
-  for (size_t i = 0; i < buf.rays.size(); ++i)
-    for (int k = 0; k < 4; ++k) result.baseplane.rays[i][k] = static_cast<uint32_t>(buf.rays[i][k]);
   return result;
 }
 
@@ -792,6 +1009,8 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
   for (size_t i = 0; i < buf.rays.size(); ++i) result.baseplane.rays[i] = buf.rays[i].c;
   return result;
 }
+
+int64_t reciprocalQuotient(int64_t n, int64_t den) { return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den))); }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

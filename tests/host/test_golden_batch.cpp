@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,72 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
           }
   EXPECT_EQ(batchedFrames, 5 * 3 * 3 * 6 * 2);
   EXPECT_EQ(scalarFrames, 2 * 3 * 3 * 6 * 2);
+}
+
+// The batched rows keep their rays in a channel buffer (ChannelBuffer: by channel, 32-bit), the
+// scalar loop in rays of 64-bit words (RayBuffer); the merges and splits take either. The test
+// above covers the 3x3 Bartlett merge, the box merge and the splits; these two methods cover §3.1's
+// wide Bartlett filter (its unrounded sums) and the image-following lattice front to back.
+TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
+  const int N = 20;
+  int frames = 0, wideFrames = 0;
+  for (const std::string kind : {"sphere", "checker"})
+    for (size_t view = 0; view < 3; ++view)
+      for (Method m : {Method::OverBartlett, Method::ErImageFrontToBack})
+        for (const char* dp : {"default", "buffer 24"}) {
+          SCOPED_TRACE(fmt::format("{}, view {}, {}, {}", kind, view, ercube::methodName(m), dp));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]"};
+          if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+          if (std::string(dp) == "buffer 24")
+            o.insert(o.end(), {"datapath.color_bits=12", "datapath.alpha_bits=12", "datapath.buffer_bits=24"});
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume(kind, N, 8);  // the frame points to it
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          wideFrames += f.plan.wide_k > 0;  // the views with more than one level
+          const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          const auto batched = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Auto);
+          ASSERT_EQ(batched.kernel, GoldenKernel::Auto);
+          ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          ++frames;
+        }
+  EXPECT_EQ(frames, 2 * 3 * 2 * 2);
+  EXPECT_GE(wideFrames, 4);
+}
+
+// The batched rows divide by the format maxima with one multiply by the reciprocal and a
+// truncation (BatchedRows::quotient): floor(n / den) for every n < 2^51, whatever den. Checked on
+// the divisors of the widest datapaths, around multiples of den (where a quotient changes), and at
+// the top of the range.
+TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
+  std::mt19937_64 rng(18);
+  const int64_t top = (int64_t{1} << 51) - 1;
+  int64_t checked = 0;
+  for (const int64_t den : {int64_t{1}, int64_t{2}, int64_t{3}, int64_t{15}, int64_t{255}, int64_t{4095}, int64_t{65535},
+                            int64_t{65535} * 65535, int64_t{4095} * 4095, int64_t{255} * 4095, int64_t{16777215}, int64_t{524287}}) {
+    SCOPED_TRACE(den);
+    auto check = [&](int64_t n) {
+      if (n < 0 || n > top || n / den >= (int64_t{1} << 31)) return;
+      ASSERT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n;
+      ++checked;
+    };
+    const int64_t quotients = std::min(top / den + 1, int64_t{1} << 31);
+    for (int i = 0; i < 200000; ++i) {
+      const int64_t q = int64_t(rng() % uint64_t(quotients));
+      for (int64_t d = -1; d <= 1; ++d) check(q * den + d);
+      check(q * den + den - 1);
+      check(int64_t(rng() & uint64_t(top)));
+    }
+    for (int64_t n = top; n > top - 1000; --n) check(n);
+  }
+  EXPECT_GT(checked, 5000000);
+  // Exact multiples whose plain product n (1 / den) falls just below q (found by search): the
+  // half in quotient()'s dividend is what keeps them.
+  for (const auto& [n, den] : std::vector<std::pair<int64_t, int64_t>>{{45146348240400, 55005},
+                                                                       {179304661452540, 3225484106},
+                                                                       {7009118030592, 8046},
+                                                                       {3823810524617, 30157}})
+    EXPECT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n << " / " << den;
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
