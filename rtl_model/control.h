@@ -52,9 +52,11 @@ class Control {
   // stages ask several times a sample); farther out, the division.
   // u / P, the column's place in its row among a PE's residue (slice buffers' addressing), for
   // u >= 0: a table over the volume's columns, the division beyond.
+  // Slice s's term in the skew's diagonal u + v + s (the slice axis may run reversed).
+  int diagonalTerm(int s) const { return p_.flip_s ? p_.ns - 1 - s : s; }
   int columnGroup(int u) const { return size_t(u) < columnGroup_.size() ? columnGroup_[size_t(u)] : u / pes_; }
   int owner(int u, int v, int s) const {
-    const int64_t d = int64_t(u) + v + (p_.flip_s ? p_.ns - 1 - s : s);
+    const int64_t d = int64_t(u) + v + diagonalTerm(s);
     const uint64_t i = uint64_t(d + kOwnerMargin);
     return i < ownerOf_.size() ? ownerOf_[i] : floorMod(d, pes_);
   }

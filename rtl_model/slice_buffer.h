@@ -35,9 +35,7 @@ class SliceBuffer {
     for (int t = 0; t < prog.ns; ++t) {
       slotOf_[size_t(t)] = control.sliceOrdinal(t) % slots;
       slotStart_[size_t(t)] = size_t(slotOf_[size_t(t)]) * prog.nv * perRow_ * 3;
-      // The skew's diagonal term of slice t (Control::owner), offset by the table's margin.
-      const int s = control.sliceAt(t);
-      diagonalOf_[size_t(t)] = (prog.flip_s ? prog.ns - 1 - s : s) + kMargin;
+      diagonalOf_[size_t(t)] = control.diagonalTerm(control.sliceAt(t)) + kMargin;
     }
     columnGroupOf_.resize(size_t(prog.nu));
     for (int u = 0; u < prog.nu; ++u) columnGroupOf_[size_t(u)] = control.columnGroup(u);
