@@ -246,6 +246,15 @@ void Composite::passOvers(bool& worked, int& blocked) {
   }
 }
 
+// Whether the pass-over at the head of its stream was issued before the sample at the head of
+// its own, in Interp's slice order (a pass-over of a slice goes before that slice's samples).
+bool Composite::passOverIsOlder() const {
+  const PassOver* o = passed.front();
+  if (!o) return false;
+  const SampleToken* s = samples.front();
+  return !s || (s->level == o->level && !s->marker && s->index >= o->index);
+}
+
 // Arriving rays and deposits are buffer writes: as many a cycle as the write ports allow, the
 // stage's own loop first. Deposit markers write nothing.
 void Composite::acceptInputs(bool& worked) {
@@ -316,6 +325,11 @@ void Composite::evaluate(sim::Cycle) {
   worked |= flushed;
   const Program& p = control_.program();
   int blocked = -1;
+  // Pass-overs take the buffer's read port before the samples. Served after them, they waited
+  // for a cycle without a sample, and their opaque rays' entries reached the next PE late; that
+  // PE, not knowing the ray opaque yet, issued its sample, which then waited for the entry at
+  // the head of the sample stream (docs/architecture.md, "Early termination in the array").
+  if (marks && passOverIsOlder()) passOvers(worked, blocked);
   for (unsigned done = 0; done < params_.throughput;) {
     if (endingLevel_ >= 0) {
       const size_t before = endingPos_;
@@ -360,7 +374,7 @@ void Composite::evaluate(sim::Cycle) {
     worked = true;
     ++done;
   }
-  if (marks) passOvers(worked, blocked);  // after the samples: older, in the pipeline's order
+  if (marks) passOvers(worked, blocked);  // what the read port has left
   flushed |= flushOutputs();
   worked |= flushed;
   if (worked) busy();

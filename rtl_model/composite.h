@@ -82,6 +82,7 @@ class Composite : public sim::Module {
   void write(int level, int m, int n, RayValue value);  // a compositing-buffer write
   void retire(int level, int m, int n, const RayValue& value);
   void passOvers(bool& worked, int& blocked);
+  bool passOverIsOlder() const;
   void moveOn(int level, int m, int n, int dst, sim::Queue<Message>* box, const RayValue& ray);
   void sendContribution(int phase, int level, int m, int n, const RayValue& value);
   bool drainRetirement();

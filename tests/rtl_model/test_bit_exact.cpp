@@ -263,6 +263,30 @@ TEST(EarlyTermination, WithSpaceLeaping) {
   }
 }
 
+// Pass-overs once waited for a cycle in which no sample wanted the compositing buffer's read
+// port. Their opaque rays' entries then reached the next PE late; that PE, not yet knowing the
+// ray opaque, issued the ray's sample, which waited for the entry at the head of the sample
+// stream and held every sample behind it. This 32³ checker took 19 % more render cycles on 16 PEs
+// with termination than without (and the 128³ one of docs/exploration.md 19 % more on 64 PEs).
+// Served in Interp's order, pass-overs and samples alike, termination costs the ring nothing here.
+TEST(EarlyTermination, PassOversDoNotHoldTheRingBack) {
+  auto frame = [](double limit) {
+    return simulateScene(loadScene("", {"volume.generator=\"checker\"", "volume.cube=3", "volume.size=[32,32,32]",
+                                        "camera.eye=[16.0,16.0,-16.0]", "camera.look_at=[16.0,16.0,16.0]",
+                                        "camera.fov_deg=90.0", "camera.image=[32,32]", "render.method=\"er-f2b\"",
+                                        fmt::format("render.early_termination={}", limit), "render.threads=1",
+                                        "arch.pes=16"}),
+                         SimOptions{});
+  };
+  const auto without = frame(0.0), with = frame(0.95);
+  ASSERT_TRUE(without->bit_exact && with->bit_exact) << without->first_difference << with->first_difference;
+  ASSERT_GT(notIssued(with->report), 0);
+  EXPECT_LE(double(with->run.cycles_render), 1.02 * double(without->run.cycles_render));
+  // The cause, counted: samples that found their ray's entry not yet there.
+  EXPECT_LE(counterSum(with->run.stats, ".composite.stall.ray_hazard"),
+            2 * counterSum(without->run.stats, ".composite.stall.ray_hazard") + 500);
+}
+
 // The check still fails with termination on: a flipped bit on a link (a word chosen to reach the
 // frame) and in the baseplane buffer.
 TEST(EarlyTermination, BitExactCheckStillFails) {
