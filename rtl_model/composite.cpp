@@ -73,15 +73,12 @@ void Composite::retire(int level, int m, int n, const RayValue& value) {
         if (target.holds(cm, cn)) sendContribution(phase, ph.to, cm, cn, value);
     return;
   }
-  for (int pn = int(num::floorDiv(n - 1, 2)); pn <= int(num::floorDiv(n + 1, 2)); ++pn)
-    for (int pm = int(num::floorDiv(m - 1, 2)); pm <= int(num::floorDiv(m + 1, 2)); ++pm) {
-      const int a = m - 2 * pm, b = n - 2 * pn;
-      if (a < -1 || a > 1 || b < -1 || b > 1 || !target.holds(pm, pn)) continue;
-      const int w = num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1];
-      RayValue weighted;
-      for (int k = 0; k < num::kRayChannels; ++k) weighted[k] = w * value[k];
-      sendContribution(phase, ph.to, pm, pn, weighted);
-    }
+  num::forEachBartlettParent(m, n, [&](int pm, int pn, int w) {
+    if (!target.holds(pm, pn)) return;
+    RayValue weighted;
+    for (int k = 0; k < num::kRayChannels; ++k) weighted[k] = w * value[k];
+    sendContribution(phase, ph.to, pm, pn, weighted);
+  });
 }
 
 // Moves the retirement's words into their outboxes while they have room; true when all are in.
@@ -182,11 +179,10 @@ void Composite::finishLevel(int level) {
 }
 
 bool Composite::flushOutputs() {
-  bool moved = false;
-  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.pop()); moved = true; }
-  while (!toMerge_.empty() && to_merge.canPush()) { to_merge.push(toMerge_.pop()); moved = true; }
-  while (!loop_.empty() && loop_out.canPush()) { loop_out.push(loop_.pop()); moved = true; }
-  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.pop()); moved = true; }
+  bool moved = sim::flush(toLink_, to_link);
+  moved |= sim::flush(toMerge_, to_merge);
+  moved |= sim::flush(loop_, loop_out);
+  moved |= sim::flush(toReadout_, to_readout);
   return moved;
 }
 

@@ -94,10 +94,8 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   }
   // Merging down to the baseplane: straight on into the next phase's accumulators.
   const LevelRegs& target = control_.program().levels[ph.to - 1];
-  for (int pn = int(num::floorDiv(n - 1, 2)); pn <= int(num::floorDiv(n + 1, 2)); ++pn)
-    for (int pm = int(num::floorDiv(m - 1, 2)); pm <= int(num::floorDiv(m + 1, 2)); ++pm) {
-      const int a = m - 2 * pm, b = n - 2 * pn;
-      if (a < -1 || a > 1 || b < -1 || b > 1 || !target.holds(pm, pn)) continue;
+  num::forEachBartlettParent(m, n, [&](int pm, int pn, int w) {
+      if (!target.holds(pm, pn)) return;
       Message c;
       c.kind = MsgKind::Contribution;
       c.src = int16_t(pe_);
@@ -105,12 +103,11 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
       c.level = phase + 1;
       c.a = pm;
       c.b = pn;
-      const int w = num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1];
       for (int k = 0; k < num::kRayChannels; ++k) c.value[k] = w * v[k];
       Outgoing& o = outgoing_[outCount_++];
       o.kind = c.dst == pe_ ? Outgoing::Local : Outgoing::ToLink;
       o.msg = c;
-    }
+  });
 }
 
 // Places what the last finished accumulator produced; true when all of it is placed.
@@ -165,10 +162,9 @@ bool Merge::endPhase() {
 }
 
 bool Merge::flushOutputs() {
-  bool moved = false;
-  while (!toComposite_.empty() && to_composite.canPush()) { to_composite.push(toComposite_.pop()); moved = true; }
-  while (!toLink_.empty() && to_link.canPush()) { to_link.push(toLink_.pop()); moved = true; }
-  while (!toReadout_.empty() && to_readout.canPush()) { to_readout.push(toReadout_.pop()); moved = true; }
+  bool moved = sim::flush(toComposite_, to_composite);
+  moved |= sim::flush(toLink_, to_link);
+  moved |= sim::flush(toReadout_, to_readout);
   return moved;
 }
 

@@ -107,6 +107,19 @@ constexpr int64_t lerpRound(int64_t a, int64_t b, int64_t f, int fbits) {
 inline constexpr int kBartlettTap[3] = {1, 2, 1};
 inline constexpr int kBartlettShift = 4;  // log2(16)
 
+// The parents of ray (m, n) one level coarser under the 3 x 3 Bartlett merge (§2.3: a parent
+// (pm, pn) sits over child (2 pm, 2 pn)), each with the child's weight in it:
+// visit(pm, pn, kBartlettTap[a] * kBartlettTap[b]). Parents in row order, then column order.
+template <class Visit>
+void forEachBartlettParent(int m, int n, Visit&& visit) {
+  for (int pn = int(floorDiv(n - 1, 2)); pn <= int(floorDiv(n + 1, 2)); ++pn)
+    for (int pm = int(floorDiv(m - 1, 2)); pm <= int(floorDiv(m + 1, 2)); ++pm) {
+      const int a = m - 2 * pm, b = n - 2 * pn;
+      if (a < -1 || a > 1 || b < -1 || b > 1) continue;
+      visit(pm, pn, kBartlettTap[a + 1] * kBartlettTap[b + 1]);
+    }
+}
+
 // Splitting for front-to-back (§2.3): the midpoint of two rays, rounded half up; the centre of four.
 constexpr int64_t midpoint2(int64_t a, int64_t b) { return roundShift(a + b, 1); }
 constexpr int64_t midpoint4(int64_t a, int64_t b, int64_t c, int64_t d) { return roundShift(a + b + c + d, 2); }

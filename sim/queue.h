@@ -124,4 +124,13 @@ private:
   Cycle fullSince_ = 0;
 };
 
+// An outbox's flush: moves the queue's entries onto the channel, oldest first, while it takes
+// them (its width and capacity this cycle). True if any moved.
+template <class T>
+bool flush(Queue<T>& queue, Out<T>& out) {
+  bool moved = false;
+  for (; !queue.empty() && out.canPush(); moved = true) out.push(queue.pop());
+  return moved;
+}
+
 }  // namespace sim
