@@ -20,7 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/kernel.h"
+#include "sim/channel.h"
+#include "sim/module.h"
 
 namespace sim {
 
