@@ -114,7 +114,19 @@ class Array {
 
  private:
   uint64_t hostLoadWords() const;
+  // Fault injection: hooks on the stages and links that strike one word (FaultSpec).
+  struct FaultHook;
   void installFault(const FaultSpec& fault, ArrayResult& result);
+  void installLinkFault(ProcessingElement& pe, const std::shared_ptr<FaultHook>& hook,
+                        const std::shared_ptr<const std::vector<std::vector<char>>>& reaches);
+  void installReadoutFault(ProcessingElement& pe, const std::shared_ptr<FaultHook>& hook);
+  std::vector<std::vector<char>> raysReachingTheFrame() const;
+  // The steps of run().
+  void traceWaveforms(const Waveform& wave);
+  void partitionThreads(bool faulted);
+  sim::Cycle render(sim::Cycle maxCycles, const Progress& progress, size_t& firstUnfinished);
+  std::string unfinishedReport(size_t firstUnfinished, sim::Cycle cycles) const;
+  void readOut(ArrayResult& result);
 
   const Program& program_;
   ArchParams arch_;
