@@ -309,179 +309,166 @@ void writeRenderOutputs(const RenderOutcome& r, const std::filesystem::path& out
   files.commit();
 }
 
-std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
+namespace {
+
+// What the array cannot do: a golden-only method, or a fault on a PE it does not have.
+void checkArrayMethod(const Scene& scene) {
   if (goldenOnly(scene.render.method))
     throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er, "
                             "er-f2b, er-image and er-image-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
-  rtl::ArchParams arch = archParams(scene);
+}
+void checkFaultPe(const SimOptions& options, const rtl::ArchParams& arch) {
   if (options.fault && options.fault->pe >= arch.pes)
     throw Error(fmt::format("--inject-fault: PE {} does not exist (P = {})", options.fault->pe, arch.pes), kExitUsage);
-  auto s = std::make_unique<SimOutcome>();
-  s->render = renderScene(scene, options.reference);
-  const RenderOutcome& g = *s->render;
-  const FrameSetup& frame = g.frame;
-
-  const rtl::Program program = arrayProgram(frame);
-  if (options.fault && rtl::faultFieldBits(options.fault->where, program.datapath) == 0)
+}
+// ... or on a field the frame does not have.
+void checkFaultField(const SimOptions& options, const rtl::Program& program) {
+  if (!options.fault) return;
+  const int bits = rtl::faultFieldBits(options.fault->where, program.datapath);
+  if (bits == 0)
     throw Error(fmt::format("--inject-fault {}: this frame has no such field (it needs render.classification = \"preintegrated\")",
                             rtl::faultSiteName(options.fault->where)),
                 kExitUsage);
-  if (options.fault && options.fault->bit >= rtl::faultFieldBits(options.fault->where, program.datapath))
+  if (options.fault->bit >= bits)
     throw Error(fmt::format("--inject-fault {}: BIT must be below the field's {} bits, got {}", rtl::faultSiteName(options.fault->where),
-                            rtl::faultFieldBits(options.fault->where, program.datapath), options.fault->bit),
+                            bits, options.fault->bit),
                 kExitUsage);
-  arch.entries = checkStorage(program, arch, scene.source);  // "auto" resolved once, here
-  const auto memories = rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
-  const bool tty = options.progress && isatty(fileno(stderr));
-  // A fault may stop the array for good (a lost message leaves a stage waiting): a watchdog of
-  // a hundred times the frame's work per PE (samples, voxels, rays of every level) plus a million
-  // cycles turns that into a hang, never an endless run. A deadlock (every stage asleep) ends at
-  // once: the kernel skips to the limit.
-  uint64_t work = uint64_t(frame.plan.samples()) + g.volume.voxels.size();
+}
+
+// A fault may stop the array for good (a lost message leaves a stage waiting): a watchdog of a
+// hundred times the frame's work per PE (samples, voxels, rays of every level) plus a million
+// cycles turns that into a hang, never an endless run. A deadlock (every stage asleep) ends at
+// once: the kernel skips to the limit.
+sim::Cycle watchdogCycles(const RenderOutcome& g, const rtl::Program& program, const rtl::ArchParams& arch, bool faulted) {
+  if (!faulted) return sim::kNever;
+  uint64_t work = uint64_t(g.frame.plan.samples()) + g.volume.voxels.size();
   for (const auto& l : program.levels) work += uint64_t(std::max(0, l.m_hi - l.m_lo + 1)) * uint64_t(std::max(0, l.n_hi - l.n_lo + 1));
-  const sim::Cycle watchdog = options.fault ? sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000 : sim::kNever;
-  auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
-    rtl::Array array(program, arch, memories);
-    array.setThreads(options.threads);
-    // On a terminal: a bar of the samples composited against the plan's, the cycle and the time
-    // left, redrawn at most four times a second.
-    const auto start = std::chrono::steady_clock::now();
+  return sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000;
+}
+
+// On a terminal: a bar of the samples composited against the plan's, the cycle and the time
+// left, redrawn at most four times a second.
+rtl::Array::Progress terminalProgress(int64_t plannedSamples) {
+  struct Bar {
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
     double drawn = -1;
-    const double planned = double(std::max<int64_t>(1, frame.plan.samples()));
-    rtl::Array::Progress progress;
-    if (tty)
-      progress = [&](sim::Cycle c, uint64_t composited) {
-        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        if (elapsed - drawn < 0.25) return;
-        drawn = elapsed;
-        const double fraction = std::min(1.0, double(composited) / planned);
-        std::fprintf(stderr, "\r  simulating %s %3.0f %%  cycle %llu  %s left   ", progressBar(fraction).c_str(), 100 * fraction,
-                     static_cast<unsigned long long>(c), durationText(timeLeft(elapsed, fraction)).c_str());
-      };
-    return array.run(options.waveform, fault, watchdog, progress);
   };
-  // The bare general link site (`--inject-fault link`) must pick a word that reaches the frame.
-  // Back to front it strikes a front-level ray state, which later opaque samples may cover; front
-  // to back a contribution of the merges down to the baseplane, the last merge's first (the
-  // earlier a merge, the more its roundings can swallow), moving to the merge before when none
-  // of a merge's contributions crosses a link, and last to the rear level's ray states. A masked strike moves on to the next eligible
-  // word, up to kReachAttempts; the report lists the ones passed over.
+  auto bar = std::make_shared<Bar>();
+  const double planned = double(std::max<int64_t>(1, plannedSamples));
+  return [bar, planned](sim::Cycle c, uint64_t composited) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - bar->start).count();
+    if (elapsed - bar->drawn < 0.25) return;
+    bar->drawn = elapsed;
+    const double fraction = std::min(1.0, double(composited) / planned);
+    std::fprintf(stderr, "\r  simulating %s %3.0f %%  cycle %llu  %s left   ", progressBar(fraction).c_str(), 100 * fraction,
+                 static_cast<unsigned long long>(c), durationText(timeLeft(elapsed, fraction)).c_str());
+  };
+}
+
+// The bare general link site (`--inject-fault link`) must pick a word that reaches the frame.
+// Back to front it strikes a front-level ray state, which later opaque samples may cover; front
+// to back a contribution of the merges down to the baseplane, the last merge's first (the
+// earlier a merge, the more its roundings can swallow), moving to the merge before when none of
+// a merge's contributions crosses a link, and last to the rear level's ray states. A masked
+// strike moves on to the next eligible word, up to kReachAttempts; `masked` lists the ones
+// passed over. Other faults, and runs without one, run once.
+template <class RunArray>
+rtl::ArrayResult runChoosingTheStrike(const SimOptions& options, const rtl::Program& program, const RenderOutcome& g,
+                                      RunArray runArray, std::vector<std::string>& masked) {
   constexpr int kReachAttempts = 8;
   const bool choosing = options.fault && options.fault->choose && options.fault->where == rtl::FaultSpec::Where::Link;
   const int levels = program.levelCount();
   const bool mergesDown = !program.backToFront() && levels > 1;
   std::optional<rtl::FaultSpec> fault = options.fault;
   if (choosing && mergesDown) fault->phase = 2 * (levels - 1) - 1;
-  s->run = runArray(fault);
-  for (int attempt = 1; choosing && attempt < kReachAttempts && s->run.hang.empty();) {
-    if (s->run.fault.empty()) {  // nothing eligible crossed a link: the merge before, then ray states
+  rtl::ArrayResult run = runArray(fault);
+  for (int attempt = 1; choosing && attempt < kReachAttempts && run.hang.empty();) {
+    if (run.fault.empty()) {  // nothing eligible crossed a link: the merge before, then ray states
       if (!mergesDown || fault->phase < 0) break;
       fault->phase = fault->phase > levels - 1 ? fault->phase - 1 : -1;
       fault->skip = 0;
-      s->run = runArray(fault);
+      run = runArray(fault);
       continue;
     }
-    if (compareBaseplanes(s->run, g.golden.baseplane, frame.plan.levels.front()).differing_rays != 0) break;
-    s->masked_attempts.push_back(s->run.fault);
+    if (compareBaseplanes(run, g.golden.baseplane, g.frame.plan.levels.front()).differing_rays != 0) break;
+    masked.push_back(run.fault);
     fault->skip = attempt++;
-    s->run = runArray(fault);
+    run = runArray(fault);
   }
-  const std::string hang = s->run.hang;  // names the stuck stage and PE
-  if (!hang.empty()) {
-    const Level& front = frame.plan.levels.front();
-    s->run.width = std::max(0, front.m_hi - front.m_lo + 1);
-    s->run.height = std::max(0, front.n_hi - front.n_lo + 1);
-    s->run.baseplane.assign(size_t(s->run.width) * size_t(s->run.height), rtl::RayValue{0, 0, 0, 0});
-    s->run.baseplane_pe.assign(s->run.baseplane.size(), -1);
-    s->run.baseplane_reads.assign(s->run.baseplane.size(), 0);
-  }
-  if (tty) std::fprintf(stderr, "\r%90s\r", "");
-  const rtl::ArrayResult& run = s->run;
+  return run;
+}
 
-  // Bit-exact comparison of the baseplanes, complete readout included.
-  const FrameComparison cmp = compareBaseplanes(run, g.golden.baseplane, frame.plan.levels.front());
-  s->differing_rays = cmp.differing_rays;
-  s->first_difference = cmp.first_difference;
+// A hung array read nothing out: its baseplane is all zero rays, none read.
+void blankBaseplane(rtl::ArrayResult& run, const Level& front) {
+  run.width = std::max(0, front.m_hi - front.m_lo + 1);
+  run.height = std::max(0, front.n_hi - front.n_lo + 1);
+  run.baseplane.assign(size_t(run.width) * size_t(run.height), rtl::RayValue{0, 0, 0, 0});
+  run.baseplane_pe.assign(run.baseplane.size(), -1);
+  run.baseplane_reads.assign(run.baseplane.size(), 0);
+}
+
+// The bit-exact comparison of the baseplanes, complete readout included, and with a fault what
+// came of it.
+void compareWithGolden(SimOutcome& s, const SimOptions& options) {
+  const RenderOutcome& g = *s.render;
+  const std::string& hang = s.run.hang;  // names the stuck stage and PE
+  const FrameComparison cmp = compareBaseplanes(s.run, g.golden.baseplane, g.frame.plan.levels.front());
+  s.differing_rays = cmp.differing_rays;
+  s.first_difference = cmp.first_difference;
   if (!hang.empty()) {
-    s->first_difference = "the array hung after the fault: " + hang;
-    s->differing_rays = std::max<int64_t>(s->differing_rays, 1);
+    s.first_difference = "the array hung after the fault: " + hang;
+    s.differing_rays = std::max<int64_t>(s.differing_rays, 1);
   }
-  s->bit_exact = s->differing_rays == 0;
+  s.bit_exact = s.differing_rays == 0;
   if (options.fault)
-    s->fault_outcome = !hang.empty() ? "hang" : s->run.fault.empty() ? "did-not-strike" : s->bit_exact ? "masked" : "detected";
-  s->baseplane = arrayBaseplaneImage(run, g.golden.bits);
-  s->image = finalImage(s->baseplane, frame.geometry, scene.camera, frame.plan);
+    s.fault_outcome = !hang.empty() ? "hang" : s.run.fault.empty() ? "did-not-strike" : s.bit_exact ? "masked" : "detected";
+}
 
-  // Report: the render report plus the array's figures.
-  std::map<int, uint64_t> peakBytes;
-  const auto sums = sumOverPes(run.stats, peakBytes);
+nlohmann::json faultReport(const SimOutcome& s, const rtl::FaultSpec& f) {
+  const rtl::ArrayResult& run = s.run;
+  return {{"site", rtl::faultSiteName(f.where)},
+          {"pe", run.fault_pe >= 0 ? nlohmann::json(run.fault_pe) : nlohmann::json(f.pe >= 0 ? f.pe : -1)},
+          {"cycle", run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(run.fault_cycle)},
+          {"bit", run.fault_bit >= 0 ? nlohmann::json(run.fault_bit) : nlohmann::json(nullptr)},
+          {"outcome", s.fault_outcome},
+          {"what", run.fault},
+          {"attempts", s.masked_attempts.size() + 1},
+          {"masked_attempts", s.masked_attempts}};
+}
+
+// Cycles spent in each region (front to back), from when the last PE finished each level.
+nlohmann::json cyclesPerRegion(const rtl::ArrayResult& run, const rtl::Program& program) {
+  nlohmann::json perRegion = nlohmann::json::array();
+  const int L = int(run.level_end.size());
+  for (int i = 0; i < L; ++i) {
+    const int prev = program.backToFront() ? i + 1 : i - 1;
+    const sim::Cycle start = (prev >= 0 && prev < L) ? run.level_end[size_t(prev)] : 0;
+    perRegion.push_back(run.level_end[size_t(i)] >= start ? run.level_end[size_t(i)] - start : 0);
+  }
+  return perRegion;
+}
+
+using PeSums = std::map<std::string, uint64_t>;
+
+// Each stage's busy share of the render's PE-cycles, and its stall cycles by cause.
+void addStageFigures(nlohmann::json& report, const PeSums& sums, uint64_t render, int pes) {
   auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
-  nlohmann::json& report = s->report;
-  report = g.report;
-  if (g.reference) report["error"] = imageErrorReport(s->image, *g.reference, frame.geometry.slices());
-  report["bit_exact"] = s->bit_exact;
-  report["differing_rays"] = s->differing_rays;
-  if (!s->first_difference.empty()) report["first_difference"] = s->first_difference;
-  if (!run.fault.empty()) report["fault_injected"] = run.fault;
-  if (options.fault) {
-    const rtl::FaultSpec& f = *options.fault;
-    const char* site = rtl::faultSiteName(f.where);
-    report["fault"] = {{"site", site},
-                       {"pe", run.fault_pe >= 0 ? nlohmann::json(run.fault_pe) : nlohmann::json(f.pe >= 0 ? f.pe : -1)},
-                       {"cycle", run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(run.fault_cycle)},
-                       {"bit", run.fault_bit >= 0 ? nlohmann::json(run.fault_bit) : nlohmann::json(nullptr)},
-                       {"outcome", s->fault_outcome},
-                       {"what", run.fault},
-                       {"attempts", s->masked_attempts.size() + 1},
-                       {"masked_attempts", s->masked_attempts}};
-  }
-  report["pes"] = arch.pes;
-  report["cycles"] = run.cycles;
-  report["cycles_load"] = run.cycles_load;
-  report["cycles_render"] = run.cycles_render;
-  report["cycles_readout"] = run.cycles_readout;
-  const uint64_t samples = sum("interp.samples");
-  report["samples"] = samples;
-  // Efficiency figures are of the render: the load and readout do not depend on the method.
-  report["samples_per_pe_cycle"] = run.cycles_render ? double(samples) / (double(arch.pes) * run.cycles_render) : 0.0;
-  report["cycles_over_samples_per_pe"] = samples ? double(run.cycles_render) * arch.pes / double(samples) : 0.0;
-  {
-    // Cycles spent in each region (front to back), from when the last PE finished each level.
-    nlohmann::json perRegion = nlohmann::json::array();
-    const int L = int(run.level_end.size());
-    for (int i = 0; i < L; ++i) {
-      const int prev = program.backToFront() ? i + 1 : i - 1;
-      const sim::Cycle start = (prev >= 0 && prev < L) ? run.level_end[size_t(prev)] : 0;
-      perRegion.push_back(run.level_end[size_t(i)] >= start ? run.level_end[size_t(i)] - start : 0);
-    }
-    report["cycles_per_region"] = perRegion;
-  }
   nlohmann::json util = nlohmann::json::object(), stalls = nlohmann::json::object();
   for (const std::string st : {"memory", "fetch", "gradient", "interp", "classify", "shade", "composite", "merge", "link", "readout"}) {
-    util[st] = run.cycles_render ? double(sum(st + ".busy")) / (double(arch.pes) * run.cycles_render) : 0.0;
+    util[st] = render ? double(sum(st + ".busy")) / (double(pes) * render) : 0.0;
     const std::string prefix = st + ".stall.";
     for (const auto& [name, v] : sums)
       if (name.rfind(prefix, 0) == 0 && v > 0) stalls[st + "." + name.substr(prefix.size())] = v;
   }
   report["utilization"] = util;
   report["stall_cycles"] = stalls;
-  report["voxel_reads"] = sum("memory.reads");
-  report["link_words"] = {{"right", sum("link.words_right")}, {"left", sum("link.words_left")}};
-  report["link_bits"] = {{"right", sum("link.bits_right")}, {"left", sum("link.bits_left")}};
-  report["link_relays"] = sum("link.relayed");
-  report["ray_hops"] = sum("composite.ray_hops");
-  report["link"] = linkReport(run, arch);
-  uint64_t reads = 0, writes = 0;
-  for (const auto& [name, v] : sums) {
-    if (name == "memory.reads") continue;
-    if (endsWith(name, ".reads")) reads += v;
-    if (endsWith(name, ".writes")) writes += v;
-  }
-  report["buffer_reads"] = reads;
-  report["buffer_writes"] = writes;
-  report["host_io_words"] = run.host_words_load + run.host_words_readout;
-  report["host_io"] = {{"words_load", run.host_words_load}, {"words_readout", run.host_words_readout},
-                       {"words_per_cycle", arch.host_words_per_cycle}};
+}
+
+// The storage a PE needs at its peak (buffers, queues, LUTs, and the leap and termination
+// tables), and what leaping and termination saved.
+void addStorageFigures(nlohmann::json& report, const PeSums& sums, const rtl::ArrayResult& run, const rtl::Program& program,
+                       const rtl::ArchParams& arch) {
+  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
   const uint64_t lutWords = 4 * (program.classification.size() + program.preintegrated.size()) + 2 * program.shading.size();
   report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
   if (program.leap.block > 0) {
@@ -507,11 +494,90 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   report["peak_buffer_bytes_per_pe"] = peak;
   report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo}, {"composite_buffer", run.entries.composite_buffer},
                               {"accumulators", run.entries.accumulators}, {"readout", run.entries.readout}};
+}
+
+// The render's report plus the array's figures: the check, cycles, samples, stages, traffic,
+// storage and the simulator's own speed.
+nlohmann::json simReport(const SimOutcome& s, const SimOptions& options, const rtl::Program& program,
+                         const rtl::ArchParams& arch) {
+  const RenderOutcome& g = *s.render;
+  const rtl::ArrayResult& run = s.run;
+  std::map<int, uint64_t> peakBytes;
+  const PeSums sums = sumOverPes(run.stats, peakBytes);
+  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
+  nlohmann::json report = g.report;
+  if (g.reference) report["error"] = imageErrorReport(s.image, *g.reference, g.frame.geometry.slices());
+  report["bit_exact"] = s.bit_exact;
+  report["differing_rays"] = s.differing_rays;
+  if (!s.first_difference.empty()) report["first_difference"] = s.first_difference;
+  if (!run.fault.empty()) report["fault_injected"] = run.fault;
+  if (options.fault) report["fault"] = faultReport(s, *options.fault);
+  report["pes"] = arch.pes;
+  report["cycles"] = run.cycles;
+  report["cycles_load"] = run.cycles_load;
+  report["cycles_render"] = run.cycles_render;
+  report["cycles_readout"] = run.cycles_readout;
+  const uint64_t samples = sum("interp.samples");
+  report["samples"] = samples;
+  // Efficiency figures are of the render: the load and readout do not depend on the method.
+  report["samples_per_pe_cycle"] = run.cycles_render ? double(samples) / (double(arch.pes) * run.cycles_render) : 0.0;
+  report["cycles_over_samples_per_pe"] = samples ? double(run.cycles_render) * arch.pes / double(samples) : 0.0;
+  report["cycles_per_region"] = cyclesPerRegion(run, program);
+  addStageFigures(report, sums, run.cycles_render, arch.pes);
+  report["voxel_reads"] = sum("memory.reads");
+  report["link_words"] = {{"right", sum("link.words_right")}, {"left", sum("link.words_left")}};
+  report["link_bits"] = {{"right", sum("link.bits_right")}, {"left", sum("link.bits_left")}};
+  report["link_relays"] = sum("link.relayed");
+  report["ray_hops"] = sum("composite.ray_hops");
+  report["link"] = linkReport(run, arch);
+  uint64_t reads = 0, writes = 0;
+  for (const auto& [name, v] : sums) {
+    if (name == "memory.reads") continue;
+    if (endsWith(name, ".reads")) reads += v;
+    if (endsWith(name, ".writes")) writes += v;
+  }
+  report["buffer_reads"] = reads;
+  report["buffer_writes"] = writes;
+  report["host_io_words"] = run.host_words_load + run.host_words_readout;
+  report["host_io"] = {{"words_load", run.host_words_load}, {"words_readout", run.host_words_readout},
+                       {"words_per_cycle", arch.host_words_per_cycle}};
+  addStorageFigures(report, sums, run, program, arch);
   report["sim_seconds"] = run.sim_seconds;
   report["simulated_cycles_per_s"] = run.sim_seconds > 0 ? double(run.cycles_render) / run.sim_seconds : 0.0;
   report["sim_threads"] = run.threads;  // the load and readout are counted, not simulated
   report["golden_seconds"] = g.golden.counts.seconds;
   report["baseplane_checksum"] = baseplaneChecksum(run.baseplane);
+  return report;
+}
+
+}  // namespace
+
+std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& options) {
+  checkArrayMethod(scene);
+  rtl::ArchParams arch = archParams(scene);
+  checkFaultPe(options, arch);
+  auto s = std::make_unique<SimOutcome>();
+  s->render = renderScene(scene, options.reference);
+  const RenderOutcome& g = *s->render;
+  const FrameSetup& frame = g.frame;
+  const rtl::Program program = arrayProgram(frame);
+  checkFaultField(options, program);
+  arch.entries = checkStorage(program, arch, scene.source);  // "auto" resolved once, here
+  const auto memories = rtl::skewVolume(g.volume.voxels, g.volume.size.x, g.volume.size.y, g.volume.size.z, arch.pes);
+  const bool tty = options.progress && isatty(fileno(stderr));
+  const sim::Cycle watchdog = watchdogCycles(g, program, arch, options.fault.has_value());
+  auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
+    rtl::Array array(program, arch, memories);
+    array.setThreads(options.threads);
+    return array.run(options.waveform, fault, watchdog, tty ? terminalProgress(frame.plan.samples()) : rtl::Array::Progress{});
+  };
+  s->run = runChoosingTheStrike(options, program, g, runArray, s->masked_attempts);
+  if (!s->run.hang.empty()) blankBaseplane(s->run, frame.plan.levels.front());
+  if (tty) std::fprintf(stderr, "\r%90s\r", "");
+  compareWithGolden(*s, options);
+  s->baseplane = arrayBaseplaneImage(s->run, g.golden.bits);
+  s->image = finalImage(s->baseplane, frame.geometry, scene.camera, frame.plan);
+  s->report = simReport(*s, options, program, arch);
   return s;
 }
 
