@@ -272,9 +272,8 @@ struct Reader {
   }
 };
 
-void validate(Scene& s) {
-  const Reader r{s.resolved, s.source};
-  // [volume]
+// [volume]: a generator or a file, its size, type and seed.
+void validateVolume(Scene& s, const Reader& r) {
   s.volume.generator = r.string("volume.generator");
   s.volume.file = r.string("volume.file");
   if (!s.volume.file.empty() && s.source != "<default>" && s.volume.file.is_relative()) {
@@ -323,7 +322,10 @@ void validate(Scene& s) {
   if (s.volume.type != "u8" && s.volume.type != "u12" && s.volume.type != "u16" && s.volume.type != "f32")
     fail(s.source, "volume.type", fmt::format("expected \"u8\", \"u12\", \"u16\" or \"f32\", got \"{}\"", s.volume.type));
   s.volume.seed = static_cast<unsigned>(r.integer("volume.seed", 0, 1 << 30));
-  // [camera]
+}
+
+// [camera]: eye, look-at, up, field of view, near plane and image size.
+void validateCamera(Scene& s, const Reader& r) {
   s.camera.eye = r.vec3("camera.eye");
   s.camera.look_at = r.vec3("camera.look_at");
   s.camera.up = r.vec3("camera.up");
@@ -348,7 +350,10 @@ void validate(Scene& s) {
     fail(s.source, "camera.image",
          fmt::format("{} x {} = {} pixels exceeds the memory limit of {} pixels (kMaxImagePixels, docs/scene-format.md)",
                      s.camera.image.x, s.camera.image.y, int64_t(s.camera.image.x) * s.camera.image.y, kMaxImagePixels));
-  // [render]
+}
+
+// [render]: method, base rate, termination, threads, classification, leaping.
+void validateRender(Scene& s, const Reader& r) {
   s.render.method = parseMethod(r.string("render.method"), originOf(s.source, "render.method") + ": render.method");
   s.render.base_rate = r.number("render.base_rate", 0.125, 8);
   s.render.early_termination = r.number("render.early_termination", 0, 1);
@@ -368,7 +373,10 @@ void validate(Scene& s) {
          "expected false with render.classification = \"preintegrated\" (a skipped segment would lose its ray's last index)");
   if (s.render.space_leaping && s.render.method == Method::Novins)
     fail(s.source, "render.space_leaping", "expected false with render.method = \"novins\" (leaping is built for the slice-order methods)");
-  // [transfer]
+}
+
+// [transfer]: the transfer function's points, in increasing density.
+void validateTransfer(Scene& s) {
   const auto* pts = s.resolved.at_path("transfer.points").as_array();
   if (!pts || pts->size() < 2) fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");
   s.transfer.clear();
@@ -386,14 +394,20 @@ void validate(Scene& s) {
       fail(s.source, "transfer.points", "expected densities in increasing order");
     s.transfer.push_back({v[0], {v[1], v[2], v[3], v[4]}});
   }
-  // [light]
+}
+
+// [light]: direction and the Phong coefficients.
+void validateLight(Scene& s, const Reader& r) {
   s.light.direction = r.vec3("light.direction");
   if (glm::dvec3(0) == s.light.direction) fail(s.source, "light.direction", "expected a non-zero vector");
   s.light.ambient = r.number("light.ambient", 0, 1);
   s.light.diffuse = r.number("light.diffuse", 0, 1);
   s.light.specular = r.number("light.specular", 0, 1);
   s.light.shininess = r.number("light.shininess", 0, 1000);
-  // [datapath]
+}
+
+// [datapath]: the fixed-point widths.
+void validateDatapath(Scene& s, const Reader& r) {
   s.datapath.voxel_bits = r.integer("datapath.voxel_bits", 8, 16);  // what the generators and readers take
   s.datapath.weight_bits = r.integer("datapath.weight_bits", 1, 15);
   s.datapath.color_bits = r.integer("datapath.color_bits", 4, 16);
@@ -405,7 +419,10 @@ void validate(Scene& s) {
   // 0 means post-classification everywhere downstream; the frame caps it at the volume's width.
   const int preintBits = r.integer("datapath.preint_bits", 2, 10);  // 10: a 1 M-entry LUT, built in about 10 s
   s.datapath.preint_bits = s.render.classification == Classification::Preintegrated ? preintBits : 0;
-  // [reference]
+}
+
+// [reference]: the double-precision reference's sampling, filter and integration.
+void validateReference(Scene& s, const Reader& r) {
   s.reference.supersample = r.integer("reference.supersample", 1, 8);
   s.reference.step = r.number("reference.step", 0.01, 1);
   const std::string filter = r.string("reference.filter");
@@ -416,7 +433,10 @@ void validate(Scene& s) {
   if (integration == "segments") s.reference.segments = true;
   else if (integration == "points") s.reference.segments = false;
   else fail(s.source, "reference.integration", fmt::format("expected \"segments\" or \"points\", got \"{}\"", integration));
-  // [arch]: the array model's parameters, checked here too so that a typo fails every command.
+}
+
+// [arch]: the array model's parameters, checked here too so that a typo fails every command.
+void validateArch(Scene& s) {
   if (auto* arch = s.resolved.get_as<toml::table>("arch")) s.arch = *arch;
   // archParams names the scene's source; name the layer (file or -p) that set the [arch] key.
   try {
@@ -435,6 +455,19 @@ void validate(Scene& s) {
     if (key.empty()) throw;
     throw Error(oneLine(originOf(s.source, key) + m.substr(s.source.size())), e.exitCode());
   }
+}
+
+// Every key of the resolved scene, table by table, in the order the errors are reported.
+void validate(Scene& s) {
+  const Reader r{s.resolved, s.source};
+  validateVolume(s, r);
+  validateCamera(s, r);
+  validateRender(s, r);
+  validateTransfer(s);
+  validateLight(s, r);
+  validateDatapath(s, r);
+  validateReference(s, r);
+  validateArch(s);
 }
 
 }  // namespace
