@@ -18,26 +18,24 @@ void addSceneOptions(CLI::App* cmd, ercube::SceneArgs& a) {
   cmd->add_option("--method", a.method, "under | over | er | er-f2b | novins | er-box (same as -p render.method=...)");
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"ercube: cycle-accurate simulator of a Cube-style ER-Perspective volume-rendering array"};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", "ercube 0.1.0");
-
-  ercube::RenderArgs render;
+// Each subcommand: its options, bound to its arguments.
+CLI::App* addRenderCommand(CLI::App& app, ercube::RenderArgs& render) {
   auto* renderCmd = app.add_subcommand("render", "render a scene with the golden model and write images and a report");
   addSceneOptions(renderCmd, render.scene);
   renderCmd->add_flag("--reference", render.reference, "also render the high-quality reference and report the error");
   renderCmd->add_option("--out", render.out, "output folder")->capture_default_str();
+  return renderCmd;
+}
 
-  ercube::InfoArgs info;
+CLI::App* addInfoCommand(CLI::App& app, ercube::InfoArgs& info) {
   auto* infoCmd = app.add_subcommand("info", "print the geometry and predicted sample counts without rendering");
   addSceneOptions(infoCmd, info.scene);
   infoCmd->add_flag("--json", info.json, "one JSON object on standard output");
   infoCmd->add_flag("--arch", info.arch, "print every [arch] key (default, range, unit, meaning) as a Markdown table");
+  return infoCmd;
+}
 
-  ercube::SimArgs simArgs;
+CLI::App* addSimCommand(CLI::App& app, ercube::SimArgs& simArgs) {
   auto* simCmd = app.add_subcommand("sim", "run the cycle-accurate PE array and check it bit for bit against the golden model");
   addSceneOptions(simCmd, simArgs.scene);
   simCmd->add_option("--pes", simArgs.pes, "number of PEs (overrides arch.pes)")->check(CLI::Range(1, 1024));
@@ -49,20 +47,26 @@ int main(int argc, char** argv) {
   simCmd->add_option("--threads", simArgs.threads, "simulate the array on T threads (contiguous groups of PEs; the same cycles and frame for every T)")
       ->capture_default_str()->check(CLI::Range(1, 1024));
   simCmd->add_option("--out", simArgs.out, "output folder")->capture_default_str();
+  return simCmd;
+}
 
-  ercube::SweepArgs sweep;
+CLI::App* addSweepCommand(CLI::App& app, ercube::SweepArgs& sweep) {
   auto* sweepCmd = app.add_subcommand("sweep", "run an architecture-exploration sweep (docs/exploration.md); resumes where it stopped");
   sweepCmd->add_option("sweep", sweep.sweep, "sweep file (TOML)")->required();
   sweepCmd->add_option("--jobs,-j", sweep.jobs, "points run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
   sweepCmd->add_option("--shard", sweep.shard, "run only slice I of N (points with index mod N == I), e.g. 3/8");
   sweepCmd->add_option("--out", sweep.out, "output folder (default out/sweep/<sweep file name>)");
+  return sweepCmd;
+}
 
-  ercube::SweepMergeArgs sweepMerge;
+CLI::App* addMergeCommand(CLI::App& app, ercube::SweepMergeArgs& sweepMerge) {
   auto* mergeCmd = app.add_subcommand("sweep-merge", "merge the output folders of sharded sweep runs into one results.csv/json");
   mergeCmd->add_option("dirs", sweepMerge.dirs, "sweep output folders")->required();
   mergeCmd->add_option("--out", sweepMerge.out, "merged output folder")->required();
+  return mergeCmd;
+}
 
-  ercube::RegressArgs regress;
+CLI::App* addRegressCommand(CLI::App& app, ercube::RegressArgs& regress) {
   auto* regressCmd = app.add_subcommand(
       "regress", "run the regression scenes and compare cycles, counts and baseplane checksums with the records");
   regressCmd->add_flag("--update", regress.update, "rewrite the records from this run (on purpose)");
@@ -70,8 +74,10 @@ int main(int argc, char** argv) {
                          "records file (default traces/golden/records.json under the current directory if it "
                          "holds traces/scenes/regress, else under the source tree)");
   regressCmd->add_option("--scenes", regress.scenes, "scene folder (default traces/scenes/regress, found likewise)");
+  return regressCmd;
+}
 
-  ercube::DifftestArgs difftest;
+CLI::App* addDifftestCommand(CLI::App& app, ercube::DifftestArgs& difftest) {
   auto* difftestCmd = app.add_subcommand(
       "difftest", "random small scenes through the array and the golden model, bit for bit; shrinks a failing case");
   difftestCmd->add_option("--seed", difftest.seed, "first case's seed (case i uses SEED + i)")->capture_default_str();
@@ -82,8 +88,10 @@ int main(int argc, char** argv) {
   difftestCmd->add_option("--sim-threads", difftest.sim_threads, "also run each case's array on T threads: any difference from one thread (cycles, counters, baseplane) is a mismatch")
       ->capture_default_str()->check(CLI::Range(1, 64));
   difftestCmd->add_option("--out", difftest.out, "output folder (summary.json, shrunk failing scenes)")->capture_default_str();
+  return difftestCmd;
+}
 
-  ercube::FaultsArgs faults;
+CLI::App* addFaultsCommand(CLI::App& app, ercube::FaultsArgs& faults) {
   auto* faultsCmd = app.add_subcommand(
       "faults", "a fault campaign: N single-bit faults at random sites, cycles, PEs and bits, each classified; resumes where it stopped");
   addSceneOptions(faultsCmd, faults.scene);
@@ -92,8 +100,10 @@ int main(int argc, char** argv) {
   faultsCmd->add_option("--jobs,-j", faults.jobs, "faults run in parallel (default: all cores)")->check(CLI::Range(1, 4096));
   faultsCmd->add_option("--sites", faults.sites, "comma-separated sites (default: every per-kind site, as for --inject-fault)");
   faultsCmd->add_option("--out", faults.out, "output folder (faults/, faults.csv, summary.csv)")->capture_default_str();
+  return faultsCmd;
+}
 
-  ercube::BenchArgs bench;
+CLI::App* addBenchCommand(CLI::App& app, ercube::BenchArgs& bench) {
   auto* benchCmd = app.add_subcommand(
       "bench", "measure golden-model and array speed and peak memory per scene, each case in its own process (docs/performance.md)");
   benchCmd->add_option("--sizes", bench.sizes, "N of the N³ checker and neuron scenes")->delimiter(',')->capture_default_str()->check(CLI::Range(4, 1024));
@@ -111,7 +121,33 @@ int main(int argc, char** argv) {
   benchCmd->add_flag("--quick", bench.quick, "checker and neuron only, one thread, P = 4 (a smoke run)");
   benchCmd->add_option("--json", bench.json, "write every case's figures as JSON (- for standard output)");
   benchCmd->add_option("--csv", bench.csv, "write every case's figures as CSV (- for standard output)");
+  return benchCmd;
+}
+}  // namespace
 
+int main(int argc, char** argv) {
+  CLI::App app{"ercube: cycle-accurate simulator of a Cube-style ER-Perspective volume-rendering array"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "ercube 0.1.0");
+
+  ercube::RenderArgs render;
+  CLI::App* renderCmd = addRenderCommand(app, render);
+  ercube::InfoArgs info;
+  CLI::App* infoCmd = addInfoCommand(app, info);
+  ercube::SimArgs simArgs;
+  CLI::App* simCmd = addSimCommand(app, simArgs);
+  ercube::SweepArgs sweep;
+  CLI::App* sweepCmd = addSweepCommand(app, sweep);
+  ercube::SweepMergeArgs sweepMerge;
+  CLI::App* mergeCmd = addMergeCommand(app, sweepMerge);
+  ercube::RegressArgs regress;
+  CLI::App* regressCmd = addRegressCommand(app, regress);
+  ercube::DifftestArgs difftest;
+  CLI::App* difftestCmd = addDifftestCommand(app, difftest);
+  ercube::FaultsArgs faults;
+  CLI::App* faultsCmd = addFaultsCommand(app, faults);
+  ercube::BenchArgs bench;
+  CLI::App* benchCmd = addBenchCommand(app, bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
