@@ -552,7 +552,12 @@ std::pair<int, int> parseShard(const std::string& text) {
   throw Error(fmt::format("--shard {}: expected I/N with 0 <= I < N, e.g. --shard 3/8", text), kExitUsage);
 }
 
-SweepSpec loadSweep(const fs::path& file) {
+namespace {
+
+using RawPoint = std::vector<std::pair<std::string, std::string>>;  // (key, value text)
+
+// The sweep file as a TOML table, or a one-line error naming the file (and line and column).
+toml::table parseSweepFile(const fs::path& file) {
   const std::string src = file.string();
   std::error_code ec;
   if (!fs::is_regular_file(file, ec))
@@ -564,10 +569,13 @@ SweepSpec loadSweep(const fs::path& file) {
   } catch (const toml::parse_error& e) {
     throw Error(fmt::format("{}:{}:{}: {}", src, e.source().begin.line, e.source().begin.column, e.description()));
   }
-  SweepSpec spec;
-  spec.file = file;
-  spec.energy = defaultEnergyTable();
-  const fs::path dir = file.parent_path();
+  return t;
+}
+
+// The top-level keys: base, reference, clock_mhz, energy; the others' types (set, grid, points).
+// Returns the base scene as the sweep names it (for the points' ids).
+std::string readSweepKeys(const toml::table& t, const std::string& src, SweepSpec& spec) {
+  const fs::path dir = spec.file.parent_path();
   std::string baseText = "<default>";
   for (auto&& [k, v] : t) {
     const std::string key(k.str());
@@ -602,58 +610,59 @@ SweepSpec loadSweep(const fs::path& file) {
                                                "clock_mhz", "energy"})));
     }
   }
-  if (t.contains("grid") && t.contains("points"))
-    throw Error(fmt::format("{}: points: give either [grid] or [[points]], not both", src));
+  return baseText;
+}
 
-  std::vector<std::pair<std::string, const toml::node*>> setLeaves;
-  if (const auto* s = t["set"].as_table()) flatten(*s, "", setLeaves);
-  for (const auto& [k, v] : setLeaves) spec.set.push_back(k + "=" + valueText(*v));
-
-  // Each point: its (key, value text) list, and where each value came from for messages.
-  std::vector<std::vector<std::pair<std::string, std::string>>> raw;
-  std::vector<std::string> where;
-  if (const auto* g = t["grid"].as_table()) {
-    std::vector<std::pair<std::string, const toml::node*>> leaves;
-    flatten(*g, "", leaves);
-    std::vector<std::pair<std::string, std::vector<std::string>>> axes;
-    for (const auto& [k, v] : leaves) {
-      const auto* a = v->as_array();
-      if (!a || a->empty()) throw Error(fmt::format("{}: grid.{}: expected a non-empty array of values", src, k));
-      std::vector<std::string> vals;
-      for (auto&& x : *a) vals.push_back(valueText(x));
-      axes.emplace_back(k, vals);
-      spec.keys.push_back(k);
-    }
-    raw.push_back({});
-    for (const auto& [k, vals] : axes) {  // the last key varies fastest
-      std::vector<std::vector<std::pair<std::string, std::string>>> next;
-      for (const auto& r : raw)
-        for (const auto& val : vals) {
-          auto x = r;
-          x.emplace_back(k, val);
-          next.push_back(std::move(x));
-        }
-      raw = std::move(next);
-    }
-    where.assign(raw.size(), "grid");
-  } else if (const auto* ps = t["points"].as_array()) {
-    int i = 0;
-    for (auto&& n : *ps) {
-      std::vector<std::pair<std::string, const toml::node*>> leaves;
-      flatten(*n.as_table(), "", leaves);
-      std::vector<std::pair<std::string, std::string>> r;
-      for (const auto& [k, v] : leaves) {
-        r.emplace_back(k, valueText(*v));
-        if (std::find(spec.keys.begin(), spec.keys.end(), k) == spec.keys.end()) spec.keys.push_back(k);
-      }
-      raw.push_back(std::move(r));
-      where.push_back(fmt::format("points[{}]", i++));
-    }
-  } else {
-    raw.push_back({});
-    where.push_back("set");
+// [grid]: every combination of the axes' values, the last key varying fastest.
+std::vector<RawPoint> gridPoints(const toml::table& g, const std::string& src, SweepSpec& spec) {
+  std::vector<RawPoint> raw;
+  std::vector<std::pair<std::string, const toml::node*>> leaves;
+  flatten(g, "", leaves);
+  std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+  for (const auto& [k, v] : leaves) {
+    const auto* a = v->as_array();
+    if (!a || a->empty()) throw Error(fmt::format("{}: grid.{}: expected a non-empty array of values", src, k));
+    std::vector<std::string> vals;
+    for (auto&& x : *a) vals.push_back(valueText(x));
+    axes.emplace_back(k, vals);
+    spec.keys.push_back(k);
   }
+  raw.push_back({});
+  for (const auto& [k, vals] : axes) {  // the last key varies fastest
+    std::vector<RawPoint> next;
+    for (const auto& r : raw)
+      for (const auto& val : vals) {
+        auto x = r;
+        x.emplace_back(k, val);
+        next.push_back(std::move(x));
+      }
+    raw = std::move(next);
+  }
+  return raw;
+}
 
+// [[points]]: each table a point; the keys in the order they first appear.
+std::vector<RawPoint> listedPoints(const toml::array& ps, SweepSpec& spec, std::vector<std::string>& where) {
+  std::vector<RawPoint> raw;
+  int i = 0;
+  for (auto&& n : ps) {
+    std::vector<std::pair<std::string, const toml::node*>> leaves;
+    flatten(*n.as_table(), "", leaves);
+    RawPoint r;
+    for (const auto& [k, v] : leaves) {
+      r.emplace_back(k, valueText(*v));
+      if (std::find(spec.keys.begin(), spec.keys.end(), k) == spec.keys.end()) spec.keys.push_back(k);
+    }
+    raw.push_back(std::move(r));
+    where.push_back(fmt::format("points[{}]", i++));
+  }
+  return raw;
+}
+
+// A point's overrides, its id (a hash of the base and every override), and a check that its scene
+// loads (no volume is read), so a typo fails before any run.
+void addPoints(const std::vector<RawPoint>& raw, const std::vector<std::string>& where, const std::string& baseText,
+               const std::string& src, SweepSpec& spec) {
   std::set<std::string> ids;
   for (size_t i = 0; i < raw.size(); ++i) {
     SweepPoint p;
@@ -678,6 +687,35 @@ SweepSpec loadSweep(const fs::path& file) {
     }
     spec.points.push_back(std::move(p));
   }
+}
+
+}  // namespace
+
+SweepSpec loadSweep(const fs::path& file) {
+  const std::string src = file.string();
+  const toml::table t = parseSweepFile(file);
+  SweepSpec spec;
+  spec.file = file;
+  spec.energy = defaultEnergyTable();
+  const std::string baseText = readSweepKeys(t, src, spec);
+  if (t.contains("grid") && t.contains("points"))
+    throw Error(fmt::format("{}: points: give either [grid] or [[points]], not both", src));
+  std::vector<std::pair<std::string, const toml::node*>> setLeaves;
+  if (const auto* s = t["set"].as_table()) flatten(*s, "", setLeaves);
+  for (const auto& [k, v] : setLeaves) spec.set.push_back(k + "=" + valueText(*v));
+  // Each point: its (key, value text) list, and where each value came from for messages.
+  std::vector<RawPoint> raw;
+  std::vector<std::string> where;
+  if (const auto* g = t["grid"].as_table()) {
+    raw = gridPoints(*g, src, spec);
+    where.assign(raw.size(), "grid");
+  } else if (const auto* ps = t["points"].as_array()) {
+    raw = listedPoints(*ps, spec, where);
+  } else {
+    raw.push_back({});
+    where.push_back("set");
+  }
+  addPoints(raw, where, baseText, src, spec);
   return spec;
 }
 
