@@ -94,59 +94,69 @@ struct Tracer {
   }
 };
 
-}  // namespace
 
-ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const ReferenceSettings& settings, int threads) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::optional<SegmentIntegrator> integrator;
-  if (settings.segments) integrator.emplace(f.transfer);
-  const Tracer tracer{f, SliceView(*f.volume, f.geometry.frame), double(num::unormMax(f.volume->bits)),
-                      integrator ? &*integrator : nullptr};
-  const CameraBasis basis = cameraBasis(camera, "");
-  const int W = camera.image.x, H = camera.image.y, ss = settings.supersample;
-  std::vector<glm::dvec3> pixels(size_t(W) * H);
-  ReferenceImage ref;
-  ref.mean_depth.assign(pixels.size(), -1);
-  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+// Rows [0, rows) on `threads` threads, each taking the next row until none is left; row(y,
+// samples) adds the samples it traced to its thread's count. Returns their sum.
+template <class Row>
+int64_t forEachRow(int rows, int threads, Row row) {
   std::atomic<int> nextRow{0};
   std::atomic<int64_t> samples{0};
-  auto worker = [&] {
-    int64_t local = 0;
-    for (int y; (y = nextRow++) < H;) {
-      for (int x = 0; x < W; ++x) {
-        glm::dvec3 sum(0);
-        double depthSum = 0, weightSum = 0;
-        for (int sy = 0; sy < ss; ++sy)
-          for (int sx = 0; sx < ss; ++sx) {
-            const glm::dvec3 dir = basis.direction(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss, camera.image);
-            sum += tracer.trace(f.geometry.eye_slice, f.geometry.frame.dirToSlice(dir), settings.step, depthSum, weightSum, local);
-          }
-        pixels[size_t(y) * W + x] = sum / double(ss * ss);
-        if (weightSum > 1e-6) ref.mean_depth[size_t(y) * W + x] = depthSum / weightSum;
-      }
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k)
+    pool.emplace_back([&] {
+      int64_t local = 0;
+      for (int y; (y = nextRow++) < rows;) row(y, local);
+      samples += local;
+    });
+  for (auto& t : pool) t.join();
+  return samples;
+}
+
+// The rays of one frame: from the eye through a point of the image plane (in pixels).
+struct RayCaster {
+  const FrameSetup& f;
+  const Tracer& tracer;
+  const CameraBasis& basis;
+  const Camera& camera;
+  double step;
+  glm::dvec3 trace(double px, double py, double& depthSum, double& weightSum, int64_t& samples) const {
+    const glm::dvec3 dir = basis.direction(px, py, camera.image);
+    return tracer.trace(f.geometry.eye_slice, f.geometry.frame.dirToSlice(dir), step, depthSum, weightSum, samples);
+  }
+};
+
+// Box: each pixel the mean of its s x s rays, and of their depths weighted by opacity.
+int64_t boxPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels, std::vector<double>& depth) {
+  const int W = rays.camera.image.x, H = rays.camera.image.y;
+  return forEachRow(H, threads, [&](int y, int64_t& samples) {
+    for (int x = 0; x < W; ++x) {
+      glm::dvec3 sum(0);
+      double depthSum = 0, weightSum = 0;
+      for (int sy = 0; sy < ss; ++sy)
+        for (int sx = 0; sx < ss; ++sx) sum += rays.trace(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss, depthSum, weightSum, samples);
+      pixels[size_t(y) * W + x] = sum / double(ss * ss);
+      if (weightSum > 1e-6) depth[size_t(y) * W + x] = depthSum / weightSum;
     }
-    samples += local;
-  };
-  // Gaussian: one grid of s rays per pixel along each axis over the image plus a one-pixel border
-  // (the footprint of an edge pixel), traced once; each pixel then gathers the rays within one
-  // pixel of its centre along x and y, weighted exp(-r^2 / (2 sigma^2)), sigma = 0.5 pixel.
+  });
+}
+
+// Gaussian: one grid of s rays per pixel along each axis over the image plus a one-pixel border
+// (the footprint of an edge pixel), traced once; each pixel then gathers the rays within one
+// pixel of its centre along x and y, weighted exp(-r^2 / (2 sigma^2)), sigma = 0.5 pixel.
+int64_t gaussianPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels, std::vector<double>& depth) {
   struct Ray {
     float r, g, b, depthSum, weightSum;
   };
+  const int W = rays.camera.image.x, H = rays.camera.image.y;
   const int GW = (W + 2) * ss, GH = (H + 2) * ss;
-  std::vector<Ray> grid;
-  auto gridWorker = [&] {
-    int64_t local = 0;
-    for (int gy; (gy = nextRow++) < GH;) {
-      for (int gx = 0; gx < GW; ++gx) {
-        double depthSum = 0, weightSum = 0;
-        const glm::dvec3 dir = basis.direction((gx + 0.5) / ss - 1, (gy + 0.5) / ss - 1, camera.image);
-        const glm::dvec3 c = tracer.trace(f.geometry.eye_slice, f.geometry.frame.dirToSlice(dir), settings.step, depthSum, weightSum, local);
-        grid[size_t(gy) * GW + gx] = {float(c.r), float(c.g), float(c.b), float(depthSum), float(weightSum)};
-      }
+  std::vector<Ray> grid(size_t(GW) * GH);
+  const int64_t samples = forEachRow(GH, threads, [&](int gy, int64_t& local) {
+    for (int gx = 0; gx < GW; ++gx) {
+      double depthSum = 0, weightSum = 0;
+      const glm::dvec3 c = rays.trace((gx + 0.5) / ss - 1, (gy + 0.5) / ss - 1, depthSum, weightSum, local);
+      grid[size_t(gy) * GW + gx] = {float(c.r), float(c.g), float(c.b), float(depthSum), float(weightSum)};
     }
-    samples += local;
-  };
+  });
   // Grid column x s + j lies (j + 0.5) / s - 1.5 pixels from pixel x's centre (likewise rows): the
   // footprint is the j with |offset| < 1, 2s of them for even s, 2s - 1 for odd s (symmetric).
   std::vector<int> taps;
@@ -158,38 +168,44 @@ ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const 
     taps.push_back(j);
     w1.push_back(std::exp(-d * d / (2 * sigma * sigma)));
   }
-  auto gatherWorker = [&] {
-    for (int y; (y = nextRow++) < H;) {
-      for (int x = 0; x < W; ++x) {
-        glm::dvec3 sum(0);
-        double wsum = 0, depthSum = 0, weightSum = 0;
-        for (size_t ky = 0; ky < taps.size(); ++ky)
-          for (size_t kx = 0; kx < taps.size(); ++kx) {
-            const Ray& r = grid[size_t(y * ss + taps[ky]) * GW + size_t(x * ss + taps[kx])];
-            const double w = w1[kx] * w1[ky];
-            sum += w * glm::dvec3(r.r, r.g, r.b);
-            wsum += w;
-            depthSum += w * r.depthSum;
-            weightSum += w * r.weightSum;
-          }
-        pixels[size_t(y) * W + x] = sum / wsum;
-        if (weightSum > 1e-6 * wsum) ref.mean_depth[size_t(y) * W + x] = depthSum / weightSum;
-      }
+  forEachRow(H, threads, [&](int y, int64_t&) {
+    for (int x = 0; x < W; ++x) {
+      glm::dvec3 sum(0);
+      double wsum = 0, depthSum = 0, weightSum = 0;
+      for (size_t ky = 0; ky < taps.size(); ++ky)
+        for (size_t kx = 0; kx < taps.size(); ++kx) {
+          const Ray& r = grid[size_t(y * ss + taps[ky]) * GW + size_t(x * ss + taps[kx])];
+          const double w = w1[kx] * w1[ky];
+          sum += w * glm::dvec3(r.r, r.g, r.b);
+          wsum += w;
+          depthSum += w * r.depthSum;
+          weightSum += w * r.weightSum;
+        }
+      pixels[size_t(y) * W + x] = sum / wsum;
+      if (weightSum > 1e-6 * wsum) depth[size_t(y) * W + x] = depthSum / weightSum;
     }
-  };
-  auto runPool = [&](auto fn) {
-    nextRow = 0;
-    std::vector<std::thread> pool;
-    for (int k = 0; k < threads; ++k) pool.emplace_back(fn);
-    for (auto& t : pool) t.join();
-  };
-  if (settings.filter == ReferenceFilter::Box) {
-    runPool(worker);
-  } else {
-    grid.resize(size_t(GW) * GH);
-    runPool(gridWorker);
-    runPool(gatherWorker);
-  }
+  });
+  return samples;
+}
+
+}  // namespace
+
+ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const ReferenceSettings& settings, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<SegmentIntegrator> integrator;
+  if (settings.segments) integrator.emplace(f.transfer);
+  const Tracer tracer{f, SliceView(*f.volume, f.geometry.frame), double(num::unormMax(f.volume->bits)),
+                      integrator ? &*integrator : nullptr};
+  const CameraBasis basis = cameraBasis(camera, "");
+  const RayCaster rays{f, tracer, basis, camera, settings.step};
+  const int W = camera.image.x, H = camera.image.y;
+  std::vector<glm::dvec3> pixels(size_t(W) * H);
+  ReferenceImage ref;
+  ref.mean_depth.assign(pixels.size(), -1);
+  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  ref.samples = settings.filter == ReferenceFilter::Box
+                    ? boxPixels(rays, settings.supersample, threads, pixels, ref.mean_depth)
+                    : gaussianPixels(rays, settings.supersample, threads, pixels, ref.mean_depth);
   ref.image = OIIO::ImageBuf(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -197,7 +213,6 @@ ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const 
       const float px[3] = {float(c.r), float(c.g), float(c.b)};
       ref.image.setpixel(x, y, px, 3);
     }
-  ref.samples = samples;
   ref.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return ref;
 }
