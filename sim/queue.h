@@ -126,9 +126,11 @@ private:
 };
 
 // An outbox's flush: moves the queue's entries onto the channel, oldest first, while it takes
-// them (its width and capacity this cycle). True if any moved.
+// them (its width and capacity this cycle). True if any moved. Always inlined: a stage flushes
+// every cycle, and called out of line the flush cost the array 3 % more instructions
+// (callgrind, Array::run of host/scripts/profile_array.sh's 48³ frame: 1,370 M against 1,325 M).
 template <class T>
-bool flush(Queue<T>& queue, Out<T>& out) {
+[[gnu::always_inline]] inline bool flush(Queue<T>& queue, Out<T>& out) {
   bool moved = false;
   for (; !queue.empty() && out.canPush(); moved = true) out.push(queue.pop());
   return moved;
