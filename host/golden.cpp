@@ -145,6 +145,7 @@ struct SampleCount {
 struct Slab {
   int pitch = 0;
   std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
+  bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
   explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
@@ -154,29 +155,63 @@ struct Slab {
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
   }
+  // Row v of slice s: each voxel's density and central differences, a neighbour outside the
+  // volume counting as zero (SliceView::at). Away from the volume's faces every neighbour is
+  // inside: those voxels are addressed by stride with no test (vol.at() tests each of the seven
+  // reads; that was three quarters of a voxel's cost), and where u has unit stride the AVX2 build
+  // takes eight at a time. A row on a face (v or s at the volume's edge), and the first and last
+  // voxel of every row, test only the neighbours that can be outside. All give the same values.
   void fillRow(const SliceView& vol, int s, int v) {
     const glm::ivec3 d = vol.dims;
-    // Away from the volume's faces every neighbour is inside: address them by stride, with no
-    // bounds test (vol.at() tests each of the seven reads; that was three quarters of a
-    // voxel's cost). The faces take the tested path; both give the same values.
-    const bool inner = v >= 1 && v + 1 < d.y && s >= 1 && s + 1 < d.z;
-    const int lo = inner ? std::min(1, d.x) : d.x, hi = inner ? std::max(lo, d.x - 1) : d.x;
-    for (int u = 0; u < lo; ++u) fillTested(vol, s, v, u);
-    if (lo < hi) {
-      const uint16_t* p = vol.data + vol.offset + int64_t(v) * vol.stride_v + int64_t(s) * vol.stride_s;
-      const int64_t su = vol.stride_u, sv = vol.stride_v, ss = vol.stride_s;
-      int i = index(lo, v);
-      for (int u = lo; u < hi; ++u, ++i) {
-        const uint16_t* c = p + int64_t(u) * su;
-        cell[size_t(i)] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
-      }
+    const int64_t su = vol.stride_u, sv = vol.stride_v, ss = vol.stride_s;
+    const uint16_t* p = vol.data + vol.offset + int64_t(v) * sv + int64_t(s) * ss;  // voxel (0, v, s)
+    std::array<int32_t, 4>* out = &cell[size_t(index(0, v))];
+    const bool vm = v >= 1, vp = v + 1 < d.y, sm = s >= 1, sp = s + 1 < d.z;
+    auto face = [&](int u) {
+      const uint16_t* c = p + int64_t(u) * su;
+      out[u] = {c[0], int32_t(u + 1 < d.x ? c[su] : 0) - int32_t(u >= 1 ? c[-su] : 0),
+                int32_t(vp ? c[sv] : 0) - int32_t(vm ? c[-sv] : 0), int32_t(sp ? c[ss] : 0) - int32_t(sm ? c[-ss] : 0)};
+    };
+    if (!(vm && vp && sm && sp) || d.x < 3) {
+      for (int u = 0; u < d.x; ++u) face(u);
+      return;
     }
-    for (int u = std::max(lo, hi); u < d.x; ++u) fillTested(vol, s, v, u);
+    face(0);
+    int u = 1;
+    if (avx2 && su == 1) u = fillUnitStrideAvx2(p, sv, ss, out, d.x - 1);
+    for (; u < d.x - 1; ++u) {
+      const uint16_t* c = p + int64_t(u) * su;
+      out[u] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
+    }
+    face(d.x - 1);
   }
-  void fillTested(const SliceView& vol, int s, int v, int u) {
-    const int i = index(u, v);
-    cell[size_t(i)] = {vol.at(u, v, s), vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+  // Voxels u = 1, 9, 17, ... of an inner row with unit stride along u, eight at a time while all
+  // eight and their neighbours along u are before `end`; returns the first voxel not filled.
+  [[gnu::target("avx2")]] static int fillUnitStrideAvx2(const uint16_t* p, int64_t sv, int64_t ss, std::array<int32_t, 4>* out,
+                                                         int end) {
+    int u = 1;
+    for (; u + 8 <= end; u += 8) {
+      const uint16_t* c = p + u;
+      const __m256i density = widen8(c);
+      const __m256i gu = _mm256_sub_epi32(widen8(c + 1), widen8(c - 1));
+      const __m256i gv = _mm256_sub_epi32(widen8(c + sv), widen8(c - sv));
+      const __m256i gs = _mm256_sub_epi32(widen8(c + ss), widen8(c - ss));
+      // 4 x 8 transpose into eight cells (density, gu, gv, gs).
+      const __m256i du0 = _mm256_unpacklo_epi32(density, gu), du1 = _mm256_unpackhi_epi32(density, gu);  // voxels 0 1 | 4 5, 2 3 | 6 7
+      const __m256i vs0 = _mm256_unpacklo_epi32(gv, gs), vs1 = _mm256_unpackhi_epi32(gv, gs);
+      const __m256i c0 = _mm256_unpacklo_epi64(du0, vs0), c1 = _mm256_unpackhi_epi64(du0, vs0);  // cells 0 | 4, 1 | 5
+      const __m256i c2 = _mm256_unpacklo_epi64(du1, vs1), c3 = _mm256_unpackhi_epi64(du1, vs1);  // cells 2 | 6, 3 | 7
+      __m256i* o = reinterpret_cast<__m256i*>(out + u);
+      _mm256_storeu_si256(o, _mm256_permute2x128_si256(c0, c1, 0x20));
+      _mm256_storeu_si256(o + 1, _mm256_permute2x128_si256(c2, c3, 0x20));
+      _mm256_storeu_si256(o + 2, _mm256_permute2x128_si256(c0, c1, 0x31));
+      _mm256_storeu_si256(o + 3, _mm256_permute2x128_si256(c2, c3, 0x31));
+    }
+    return u;
+  }
+  // Eight 16-bit voxels from q, as 32-bit lanes.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i widen8(const uint16_t* q) {
+    return _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q)));
   }
 };
 
@@ -899,6 +934,7 @@ Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCou
   const int L = static_cast<int>(levels.size());
   const SliceView view(*f.volume, f.geometry.frame);
   Slab slab(f.geometry.frame.dims);
+  slab.avx2 = batch && batch->avx2;
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
