@@ -709,10 +709,14 @@ struct BatchedRows {
   // 2^40; under: c (mb - r_a) < 2^48). A full batch of neighbouring rays, the dense case, loads
   // and stores each channel as one vector; any other batch gathers its lanes' rays and writes
   // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
+  template <bool kAvx2>
   [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
     const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
     const int first = b.m[0] - m_lo;
+    if constexpr (kAvx2) {
+      if (neighbours) return compositeNeighboursAvx2(b, ch, first, frontToBack);
+    }
     if (neighbours) {
       for (int k = 0; k < 4; ++k)
         for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][first + l]);
@@ -739,15 +743,51 @@ struct BatchedRows {
         for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
   }
+  // composite() on a full batch of neighbouring rays in the AVX2 build: four lanes at a time, all
+  // four channels of a lane group in registers from the load to the store (the loop over all 16
+  // lanes and 4 channels at once kept 16 registers of rays and spilled them). The same operations
+  // on the same exact doubles: every product and sum below 2^51 is an integer or half-integer, so
+  // a fused multiply-add rounds as the multiply and add do (not at all), and the truncation is
+  // quotient()'s.
+  [[gnu::target("avx2,fma")]] void compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
+    const __m256d vmb = _mm256_set1_pd(mb);
+    auto load = [](const int32_t* p) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)); };
+    auto store = [](int32_t* p, __m128i x) { _mm_storeu_si128(reinterpret_cast<__m128i*>(p), x); };
+    if (frontToBack) {
+      const __m256d bias = _mm256_set1_pd(biasB), inv = _mm256_set1_pd(invB);
+      for (int g = 0; g < kLanes; g += 4) {
+        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(ch[3] + first + g)));
+        for (int k = 0; k < 4; ++k) {
+          const __m256d r = _mm256_cvtepi32_pd(load(ch[k] + first + g));
+          const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
+          store(ch[k] + first + g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q))));
+        }
+      }
+    } else {
+      const __m256d vma = _mm256_set1_pd(ma), bias = _mm256_set1_pd(biasA), inv = _mm256_set1_pd(invA);
+      for (int g = 0; g < kLanes; g += 4) {
+        const __m256d keep = _mm256_sub_pd(vma, _mm256_cvtepi32_pd(load(b.alpha + g)));
+        for (int k = 0; k < 4; ++k) {
+          const __m256d r = _mm256_cvtepi32_pd(load(ch[k] + first + g));
+          const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(r, keep, bias), inv));
+          store(ch[k] + first + g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(_mm256_loadu_pd(b.c[k] + g), q))));
+        }
+      }
+    }
+  }
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256d truncate(__m256d x) {
+    return _mm256_round_pd(x, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+  }
 };
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
+template <bool kAvx2>
 [[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
                                                      bool frontToBack) {
   B.shadingIndices(b);
   B.light(b);
-  B.composite(b, ch, m_lo, frontToBack);
+  B.composite<kAvx2>(b, ch, m_lo, frontToBack);
 }
 
 template <bool kAvx2>
@@ -757,7 +797,7 @@ template <bool kAvx2>
   if (all.count == 0) return;
   all.padFromFirst();
   if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
-    shadeAndComposite(B, all, ch, m_lo, frontToBack);
+    shadeAndComposite<kAvx2>(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
   }
@@ -772,7 +812,7 @@ template <bool kAvx2>
   all.count = 0;
   if (visible.count == 0) return;
   visible.padFromFirst();
-  shadeAndComposite(B, visible, ch, m_lo, frontToBack);
+  shadeAndComposite<kAvx2>(B, visible, ch, m_lo, frontToBack);
 }
 
 // Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
