@@ -518,9 +518,10 @@ struct BatchedRows {
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
-  // The LUTs as 32-bit words, two 16-bit entries in each: what a vector gather loads (there is no
-  // 16-bit gather), one gather for two entries. Opacity comes with blue: both are needed first.
-  std::vector<uint32_t> blueAlpha, redGreen;  // by density: blue | alpha << 16, red | green << 16
+  // The LUTs as words of 16-bit entries: what a vector gather loads (there is no 16-bit gather).
+  // A density's four entries are one 64-bit word, loaded once for the opacity (interpolate) and
+  // kept for the lighting; a cube-map index's two one 32-bit word.
+  std::vector<uint64_t> rgba;                 // by density: red | green << 16 | blue << 32 | alpha << 48
   std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
 
   explicit BatchedRows(const FixedArith& arith)
@@ -529,8 +530,7 @@ struct BatchedRows {
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
     for (const auto& e : arith.f.classification.rgba) {
-      blueAlpha.push_back(pack(e[2], e[3]));
-      redGreen.push_back(pack(e[0], e[1]));
+      rgba.push_back(uint64_t(pack(e[0], e[1])) | uint64_t(pack(e[2], e[3])) << 32);
     }
     for (const auto& e : arith.f.shading.entries) shade.push_back(pack(e[0], e[1]));
   }
@@ -565,20 +565,21 @@ struct BatchedRows {
     int32_t density[kLanes], alpha[kLanes];
     int32_t g0[kLanes], g1[kLanes], g2[kLanes];
     int32_t blue[kLanes], shade[kLanes];
+    uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back.
     void padFromFirst() {
       for (int l = count; l < kLanes; ++l) {
         m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0];
+        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0], redGreen[l] = redGreen[0];
         g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
       }
     }
   };
 
   // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
-  // classification opacity (and blue). The gradient is interpolated for every sample, visible or
+  // classification entry (opacity, and the colour for light()). The gradient is interpolated for every sample, visible or
   // not: it comes with the density's loads (Slab::cell), and a batch is compacted after it.
   // Returns whether every lane is visible (the padded lanes repeat lane 0).
   template <bool kAvx2>
@@ -592,10 +593,11 @@ struct BatchedRows {
       interpolateComponent(slab, b, 2, fv, b.g1);
       interpolateComponent(slab, b, 3, fv, b.g2);
     }
-    const uint32_t* ba = blueAlpha.data();
+    const uint64_t* lut = rgba.data();
     for (int l = 0; l < kLanes; ++l) {
-      const uint32_t e = ba[b.density[l]];
-      b.blue[l] = low(e), b.alpha[l] = high(e);
+      const uint64_t e = lut[b.density[l]];
+      b.redGreen[l] = uint32_t(e);
+      b.blue[l] = low(uint32_t(e >> 32)), b.alpha[l] = high(uint32_t(e >> 32));
     }
     return noneZero(b.alpha);
   }
@@ -690,10 +692,9 @@ struct BatchedRows {
   }
   // FixedArith::light: lit, premultiplied colour at buffer precision.
   [[gnu::always_inline]] void light(Batch& b) const {
-    const uint32_t *rg = redGreen.data(), *sh = shade.data();
+    const uint32_t* sh = shade.data();
     for (int l = 0; l < kLanes; ++l) {
-      const int d = b.density[l], i = b.shade[l];
-      const uint32_t redGreen = rg[d], factors = sh[i];
+      const uint32_t redGreen = b.redGreen[l], factors = sh[b.shade[l]];
       const double a = b.alpha[l], diffuse = low(factors), specular = high(factors), amb = a * mb;
       const double litR = std::min(mc, quotient(double(low(redGreen)) * diffuse + biasC, invC) + specular);
       const double litG = std::min(mc, quotient(double(high(redGreen)) * diffuse + biasC, invC) + specular);
@@ -807,6 +808,7 @@ template <bool kAvx2>
     const int k = visible.count++;
     visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
     visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
+    visible.redGreen[k] = all.redGreen[l];
     visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
