@@ -518,6 +518,10 @@ struct BatchedRows {
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
+  // The lighting's first division (by mc) in single precision, eight lanes a register, where
+  // floatQuotient() is exact for it (floatLightExact): colour codes of at most 11 bits.
+  bool floatLight = false;
+  float mcF, biasCF, invCF;
   // The LUTs as words of 16-bit entries: what a vector gather loads (there is no 16-bit gather).
   // A density's four entries are one 64-bit word, loaded once for the opacity (interpolate) and
   // kept for the lighting; a cube-map index's two one 32-bit word.
@@ -528,7 +532,8 @@ struct BatchedRows {
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
         ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
-        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
+        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), floatLight(floatLightExact(arith.f.datapath)),
+        mcF(float(arith.mc)), biasCF(float(arith.mc / 2) + 0.5f), invCF(1 / float(arith.mc)) {
     for (const auto& e : arith.f.classification.rgba) {
       rgba.push_back(uint64_t(pack(e[0], e[1])) | uint64_t(pack(e[2], e[3])) << 32);
     }
@@ -555,6 +560,20 @@ struct BatchedRows {
   // product truncates to q: one multiply and a conversion (an earlier form corrected the product
   // by the exact remainder, two compares and three adds more a quotient).
   [[gnu::always_inline]] static double quotient(double x, double inv) { return double(int32_t(x * inv)); }
+  // The same in single precision (24-bit significand, unit roundoff 2^-24): floor(N / den) for an
+  // integer 0 <= N < 2^22, given x = N + 1/2 (exact: below 2^22, a float's ulp is at most 1/4) and
+  // inv = 1 / den rounded to float. As above, x / den lies at least 1 / (2 den) from every
+  // integer, and the two roundings move it by at most (x / den) 2^-23 (1 + 2^-25), which is below
+  // 1 / (2 den) when x (1 + 2^-25) < 2^22, true for x <= 2^22 - 1/2. So the product truncates to
+  // q. docs/performance.md (2026-12-21, tenth session) gives the argument;
+  // GoldenBatch.FloatQuotientIsTheIntegerQuotientBelow2To22 checks it and that it fails above.
+  [[gnu::always_inline]] static float floatQuotient(float x, float inv) { return float(int32_t(x * inv)); }
+  // The lighting's first division, scaleRound(c, diffuse, mc) = floor((c diffuse + floor(mc / 2)) / mc)
+  // with c, diffuse <= mc (colour codes and the shading LUT's factors): the dividend is at most
+  // mc^2 + mc / 2, below 2^22 for mc <= 2047, colour codes of at most 11 bits. The operands
+  // (codes below 2^11), their product and sum (below 2^22, plus a half) are exact floats, and
+  // the specular term added after (below 2^12) too.
+  static bool floatLightExact(const num::Datapath& dp) { return dp.color_bits <= 11; }
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
@@ -691,7 +710,11 @@ struct BatchedRows {
     }
   }
   // FixedArith::light: lit, premultiplied colour at buffer precision.
+  template <bool kAvx2>
   [[gnu::always_inline]] void light(Batch& b) const {
+    if constexpr (kAvx2) {
+      if (floatLight) return lightFloatAvx2(b);
+    }
     const uint32_t* sh = shade.data();
     for (int l = 0; l < kLanes; ++l) {
       const uint32_t redGreen = b.redGreen[l], factors = sh[b.shade[l]];
@@ -744,6 +767,41 @@ struct BatchedRows {
         for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
   }
+  // light() in the AVX2 build where floatLight: eight lanes at a time, the first division (by mc)
+  // in single precision (floatQuotient, exact there), the second (by mc ma, dividends up to 2^44)
+  // and the opacity's in double precision, four lanes a register, as light() does them.
+  [[gnu::target("avx2,fma")]] void lightFloatAvx2(Batch& b) const {
+    const uint32_t* sh = shade.data();
+    const __m256i low16 = _mm256_set1_epi32(0xffff);
+    const __m256 vmc = _mm256_set1_ps(mcF), vbiasC = _mm256_set1_ps(biasCF), vinvC = _mm256_set1_ps(invCF);
+    const __m256d vmb = _mm256_set1_pd(mb), vbiasCA = _mm256_set1_pd(biasCA), vinvCA = _mm256_set1_pd(invCA);
+    const __m256d vbiasA = _mm256_set1_pd(biasA), vinvA = _mm256_set1_pd(invA);
+    for (int g = 0; g < kLanes; g += 8) {
+      const int32_t* i = b.shade + g;
+      const __m256i factors = _mm256_setr_epi32(int32_t(sh[i[0]]), int32_t(sh[i[1]]), int32_t(sh[i[2]]), int32_t(sh[i[3]]),
+                                                int32_t(sh[i[4]]), int32_t(sh[i[5]]), int32_t(sh[i[6]]), int32_t(sh[i[7]]));
+      const __m256i rg = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.redGreen + g));
+      const __m256 diffuse = _mm256_cvtepi32_ps(_mm256_and_si256(factors, low16));
+      const __m256 specular = _mm256_cvtepi32_ps(_mm256_srli_epi32(factors, 16));
+      const __m256i colour[3] = {_mm256_and_si256(rg, low16), _mm256_srli_epi32(rg, 16),
+                                 _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.blue + g))};
+      __m256 lit[3];
+      for (int k = 0; k < 3; ++k) {
+        const __m256 q = _mm256_round_ps(_mm256_mul_ps(_mm256_fmadd_ps(_mm256_cvtepi32_ps(colour[k]), diffuse, vbiasC), vinvC),
+                                         _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+        lit[k] = _mm256_min_ps(vmc, _mm256_add_ps(q, specular));
+      }
+      const __m256i alpha = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.alpha + g));
+      for (int h = 0; h < 2; ++h) {
+        const __m256d amb = _mm256_mul_pd(_mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(alpha, 1) : _mm256_castsi256_si128(alpha)), vmb);
+        for (int k = 0; k < 3; ++k) {
+          const __m256d l = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(lit[k], 1) : _mm256_castps256_ps128(lit[k]));
+          _mm256_storeu_pd(b.c[k] + g + 4 * h, truncate(_mm256_mul_pd(_mm256_fmadd_pd(l, amb, vbiasCA), vinvCA)));
+        }
+        _mm256_storeu_pd(b.c[3] + g + 4 * h, truncate(_mm256_mul_pd(_mm256_add_pd(amb, vbiasA), vinvA)));
+      }
+    }
+  }
   // composite() on a full batch of neighbouring rays in the AVX2 build: four lanes at a time, all
   // four channels of a lane group in registers from the load to the store (the loop over all 16
   // lanes and 4 channels at once kept 16 registers of rays and spilled them). The same operations
@@ -787,7 +845,7 @@ template <bool kAvx2>
 [[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
                                                      bool frontToBack) {
   B.shadingIndices(b);
-  B.light(b);
+  B.light<kAvx2>(b);
   B.composite<kAvx2>(b, ch, m_lo, frontToBack);
 }
 
@@ -1089,6 +1147,10 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
 }
 
 int64_t reciprocalQuotient(int64_t n, int64_t den) { return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den))); }
+int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
+  return int64_t(BatchedRows::floatQuotient(float(n) + 0.5f, 1 / float(den)));
+}
+bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

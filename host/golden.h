@@ -81,5 +81,9 @@ std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, in
 // The batched rows' division by a frame constant (BatchedRows::quotient, host/golden.cpp), exposed
 // for its test: floor(n / den) for 0 <= n < 2^51 and a quotient below 2^31, in double precision.
 int64_t reciprocalQuotient(int64_t n, int64_t den);
+// Its single-precision form (BatchedRows::floatQuotient): floor(n / den) for 0 <= n < 2^22; and
+// whether the lighting's first division takes it for this datapath (colour codes of at most 11 bits).
+int64_t floatReciprocalQuotient(int64_t n, int64_t den);
+bool floatLightExact(const num::Datapath& dp);
 
 }  // namespace ercube

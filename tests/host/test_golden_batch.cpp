@@ -168,6 +168,63 @@ TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
     EXPECT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n << " / " << den;
 }
 
+// The lighting's first division in single precision (BatchedRows::floatQuotient, where
+// floatLightExact: colour codes of at most 11 bits): floor(n / den) for every n < 2^22, checked
+// exhaustively for the colour maxima that take it (2^b - 1, b = 4..11) and at random elsewhere.
+// The bound is needed: for 12-bit colour (den 4095, dividends up to 4095^2 + 2047) the float
+// quotient is wrong for some dividends, which is why floatLightExact stops at 11 bits.
+TEST(GoldenBatch, FloatQuotientIsTheIntegerQuotientBelow2To22) {
+  const int64_t top = (int64_t{1} << 22) - 1;
+  for (int b = 4; b <= 11; ++b) {
+    const int64_t den = (int64_t{1} << b) - 1;
+    SCOPED_TRACE(den);
+    int64_t wrong = 0;
+    for (int64_t n = 0; n <= top; ++n) wrong += ercube::floatReciprocalQuotient(n, den) != n / den;
+    EXPECT_EQ(wrong, 0);
+  }
+  std::mt19937_64 rng(22);
+  int64_t wrong = 0;
+  for (int i = 0; i < 2000000; ++i) {
+    const int64_t den = 1 + int64_t(rng() % uint64_t(top)), n = int64_t(rng() & uint64_t(top));
+    wrong += ercube::floatReciprocalQuotient(n, den) != n / den;
+  }
+  EXPECT_EQ(wrong, 0);
+  int64_t wrongAbove = 0;
+  for (int64_t n = 0; n <= 4095 * 4095 + 2047; ++n) wrongAbove += ercube::floatReciprocalQuotient(n, 4095) != n / 4095;
+  EXPECT_GT(wrongAbove, 0);
+  ercube::num::Datapath dp;
+  EXPECT_TRUE(ercube::floatLightExact(dp));  // the default, 8-bit colour
+  dp.color_bits = 11;
+  EXPECT_TRUE(ercube::floatLightExact(dp));
+  dp.color_bits = 12;
+  EXPECT_FALSE(ercube::floatLightExact(dp));
+}
+
+// At the float lighting's widest colour (11 bits) the batched rows still equal the scalar loop,
+// back to front and front to back, with every sample visible and with air.
+TEST(GoldenBatch, ElevenBitColourEqualsTheScalarLoop) {
+  const int N = 20;
+  int frames = 0;
+  for (const std::string kind : {"sphere", "checker"})
+    for (size_t view = 0; view < 3; ++view)
+      for (Method m : {Method::Er, Method::ErFrontToBack}) {
+        SCOPED_TRACE(fmt::format("{}, view {}, {}", kind, view, ercube::methodName(m)));
+        std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]", "datapath.color_bits=11"};
+        if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+        const auto cam = cameras(N)[view];
+        o.insert(o.end(), cam.begin(), cam.end());
+        const Volume vol = volume(kind, N, 8);
+        const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+        ASSERT_TRUE(ercube::floatLightExact(f.datapath));
+        const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+        const auto batched = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Auto);
+        ASSERT_EQ(batched.kernel, GoldenKernel::Auto);
+        ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+        ++frames;
+      }
+  EXPECT_EQ(frames, 2 * 3 * 2);
+}
+
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
 // another frame.
 TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
