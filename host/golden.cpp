@@ -521,6 +521,7 @@ struct BatchedRows {
   // The lighting's first division (by mc) in single precision, eight lanes a register, where
   // floatQuotient() is exact for it (floatLightExact): colour codes of at most 11 bits.
   bool floatLight = false;
+  bool floatIndex = false;  // the cube-map index's divisions in single precision (floatIndexExact)
   float mcF, biasCF, invCF;
   // The LUTs as words of 16-bit entries: what a vector gather loads (there is no 16-bit gather).
   // A density's four entries are one 64-bit word, loaded once for the opacity (interpolate) and
@@ -533,6 +534,7 @@ struct BatchedRows {
         ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
         invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), floatLight(floatLightExact(arith.f.datapath)),
+        floatIndex(floatIndexExact(arith.f.datapath)),
         mcF(float(arith.mc)), biasCF(float(arith.mc / 2) + 0.5f), invCF(1 / float(arith.mc)) {
     for (const auto& e : arith.f.classification.rgba) {
       rgba.push_back(uint64_t(pack(e[0], e[1])) | uint64_t(pack(e[2], e[3])) << 32);
@@ -574,6 +576,12 @@ struct BatchedRows {
   // (codes below 2^11), their product and sum (below 2^22, plus a half) are exact floats, and
   // the specular term added after (below 2^12) too.
   static bool floatLightExact(const num::Datapath& dp) { return dp.color_bits <= 11; }
+  // The cube-map index's divisions, floor(((g + m) (2^n - 1) + m) / (2 m)) with |g| <= m (the
+  // largest magnitude of the interpolated gradient, m <= 2^v - 1: a difference of two voxels,
+  // and bilinear interpolation stays within its corners): the dividend is below
+  // 2^(v + 1) (2^n - 1) + 2^v <= 2^(v + 1 + n), so below 2^22 when v + 1 + n <= 22; the operands,
+  // the product and the sum (plus a half) are exact floats, and 1 / (2 m) is the float reciprocal.
+  static bool floatIndexExact(const num::Datapath& dp) { return dp.voxel_bits + 1 + dp.normal_bits <= 22; }
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
@@ -688,9 +696,11 @@ struct BatchedRows {
     return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
   }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
+  // Real: double, or float where floatIndexExact (the dividends below 2^22: floatQuotient).
+  template <class Real>
   [[gnu::always_inline]] void shadingIndices(Batch& b) const {
     const int32_t cells = int32_t{1} << A.nbits;
-    const double steps = cells - 1;
+    const Real steps = Real(cells - 1);
     for (int l = 0; l < kLanes; ++l) {
       const int32_t g0 = b.g0[l], g1 = b.g1[l], g2 = b.g2[l];
       const int32_t m0 = g0 < 0 ? -g0 : g0, m1 = g1 < 0 ? -g1 : g1, m2 = g2 < 0 ? -g2 : g2;
@@ -700,10 +710,11 @@ struct BatchedRows {
       const int32_t m = z ? m2 : best, axis = z ? 2 : (y ? 1 : 0);
       const int32_t major = z ? g2 : (y ? g1 : g0);
       const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
-      const double twoM = double(m == 0 ? 1 : 2 * m);
-      const double inv = 1 / twoM;  // one division for both quotients
-      const int32_t ia = int32_t(quotient(double(a + m) * steps + (m + 0.5), inv));
-      const int32_t ib = int32_t(quotient(double(c + m) * steps + (m + 0.5), inv));
+      const Real twoM = Real(m == 0 ? 1 : 2 * m);
+      const Real inv = 1 / twoM;  // one division for both quotients
+      const Real half = Real(m) + Real(0.5);
+      const int32_t ia = int32_t((Real(a + m) * steps + half) * inv);
+      const int32_t ib = int32_t((Real(c + m) * steps + half) * inv);
       const int32_t face = 2 * axis + (major < 0 ? 1 : 0);
       const int32_t index = 1 + (face * cells + ia) * cells + ib;
       b.shade[l] = m == 0 ? 0 : index;
@@ -844,7 +855,7 @@ struct BatchedRows {
 template <bool kAvx2>
 [[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
                                                      bool frontToBack) {
-  B.shadingIndices(b);
+  if (B.floatIndex) B.shadingIndices<float>(b); else B.shadingIndices<double>(b);
   B.light<kAvx2>(b);
   B.composite<kAvx2>(b, ch, m_lo, frontToBack);
 }
@@ -1151,6 +1162,7 @@ int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
   return int64_t(BatchedRows::floatQuotient(float(n) + 0.5f, 1 / float(den)));
 }
 bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
+bool floatIndexExact(const num::Datapath& dp) { return BatchedRows::floatIndexExact(dp); }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

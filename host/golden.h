@@ -85,5 +85,7 @@ int64_t reciprocalQuotient(int64_t n, int64_t den);
 // whether the lighting's first division takes it for this datapath (colour codes of at most 11 bits).
 int64_t floatReciprocalQuotient(int64_t n, int64_t den);
 bool floatLightExact(const num::Datapath& dp);
+// Whether the cube-map index's two divisions take it (voxel_bits + 1 + normal_bits <= 22).
+bool floatIndexExact(const num::Datapath& dp);
 
 }  // namespace ercube

@@ -200,29 +200,54 @@ TEST(GoldenBatch, FloatQuotientIsTheIntegerQuotientBelow2To22) {
   EXPECT_FALSE(ercube::floatLightExact(dp));
 }
 
-// At the float lighting's widest colour (11 bits) the batched rows still equal the scalar loop,
-// back to front and front to back, with every sample visible and with air.
-TEST(GoldenBatch, ElevenBitColourEqualsTheScalarLoop) {
+// The cube-map index's divisions in single precision (where floatIndexExact: voxel_bits + 1 +
+// normal_bits <= 22): floor(n / (2 m)) for every dividend n < 2^(v + 1 + n) the default widths
+// give (m < 2^8, 5-bit normals), and the datapaths the condition takes and refuses.
+TEST(GoldenBatch, FloatIndexQuotientIsTheIntegerQuotient) {
+  int64_t wrong = 0;
+  for (int64_t m = 1; m < 256; ++m)
+    for (int64_t n = 0; n < (int64_t{1} << 14); ++n) wrong += ercube::floatReciprocalQuotient(n, 2 * m) != n / (2 * m);
+  EXPECT_EQ(wrong, 0);
+  ercube::num::Datapath dp;
+  EXPECT_TRUE(ercube::floatIndexExact(dp));  // 8 + 1 + 5
+  dp.voxel_bits = 16;
+  EXPECT_TRUE(ercube::floatIndexExact(dp));  // 16 + 1 + 5 = 22
+  dp.normal_bits = 6;
+  EXPECT_FALSE(ercube::floatIndexExact(dp));
+}
+
+// At the float paths' widest datapaths (11-bit colour; 16-bit voxels with 5-bit normals) the
+// batched rows still equal the scalar loop, back to front and front to back, with every sample
+// visible and with air.
+TEST(GoldenBatch, TheFloatPathsWidestDatapathsEqualTheScalarLoop) {
   const int N = 20;
   int frames = 0;
-  for (const std::string kind : {"sphere", "checker"})
-    for (size_t view = 0; view < 3; ++view)
-      for (Method m : {Method::Er, Method::ErFrontToBack}) {
-        SCOPED_TRACE(fmt::format("{}, view {}, {}", kind, view, ercube::methodName(m)));
-        std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]", "datapath.color_bits=11"};
-        if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
-        const auto cam = cameras(N)[view];
-        o.insert(o.end(), cam.begin(), cam.end());
-        const Volume vol = volume(kind, N, 8);
-        const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
-        ASSERT_TRUE(ercube::floatLightExact(f.datapath));
-        const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
-        const auto batched = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Auto);
-        ASSERT_EQ(batched.kernel, GoldenKernel::Auto);
-        ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
-        ++frames;
-      }
-  EXPECT_EQ(frames, 2 * 3 * 2);
+  const std::vector<std::pair<std::vector<std::string>, int>> widths = {
+      {{"datapath.color_bits=11"}, 8},
+      {{"datapath.voxel_bits=16", "datapath.weight_bits=13", "datapath.normal_bits=5", "datapath.color_bits=11"}, 16}};
+  for (const auto& [keys, bits] : widths)
+    for (const std::string kind : {"sphere", "checker"})
+      for (size_t view = 0; view < 3; ++view)
+        for (Method m : {Method::Er, Method::ErFrontToBack}) {
+          SCOPED_TRACE(fmt::format("{} voxel bits, {}, view {}, {}", bits, kind, view, ercube::methodName(m)));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]"};
+          o.insert(o.end(), keys.begin(), keys.end());
+          if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume(kind, N, bits);
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          ASSERT_TRUE(ercube::floatLightExact(f.datapath));
+          ASSERT_TRUE(ercube::floatIndexExact(f.datapath));
+          const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+            const auto batched = ercube::renderGolden(f, 1, nullptr, k);
+            ASSERT_EQ(batched.kernel, k);
+            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          }
+          ++frames;
+        }
+  EXPECT_EQ(frames, 2 * 2 * 3 * 2);
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
