@@ -1,6 +1,7 @@
 #include "host/golden.h"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <climits>
 #include <chrono>
@@ -912,6 +913,18 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
   b.count = BatchedRows::kLanes;
 }
 
+// Bit l set where x[l] < code, for the kLanes words from x (SSE2: the baseline has it).
+[[gnu::always_inline]] inline uint32_t belowMask(const int32_t* x, int32_t code) {
+  static_assert(BatchedRows::kLanes == 16);
+  const __m128i c = _mm_set1_epi32(code);
+  uint32_t mask = 0;
+  for (int q = 0; q < 4; ++q) {
+    const __m128i below = _mm_cmplt_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), c);
+    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(below))) << (4 * q);
+  }
+  return mask;
+}
+
 template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
@@ -926,13 +939,45 @@ template <bool kAvx2>
   SampleCount count;
   Batch all, visible;
   int m = ss.m_lo;
-  if (!leap && !(frontToBack && A.opaqueCode > 0) && ss.step >= 0 && ss.step < kMaxLaneStep) {
-    // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
-    // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
-    for (; m + K - 1 <= ss.m_hi; m += K) {
-      neighbourPositions(all, slab.index(0, iv), ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
-      count.taken += K;
-      runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+  const bool terminates = frontToBack && A.opaqueCode > 0;
+  if (ss.step >= 0 && ss.step < kMaxLaneStep) {
+    const int rowIndex = slab.index(0, iv);
+    if (!leap && !terminates) {
+      // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
+      // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+      for (; m + K - 1 <= ss.m_hi; m += K) {
+        neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+        count.taken += K;
+        runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+      }
+    } else {
+      // Rows where some rays may not take their sample (terminated, or in a leapt block): a
+      // group of kLanes neighbouring rays' positions in lanes, then which of them take it, as
+      // the loop below decides ray by ray (termination first, then leaping). A group whose rays
+      // all take it is a batch of neighbours as above; the rays that take it of any other group
+      // join `all`, which runs when full.
+      Batch group;
+      for (; m + K - 1 <= ss.m_hi; m += K) {
+        neighbourPositions(group, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+        // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
+        const uint32_t live = terminates ? belowMask(ch[3] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
+        if (live == 0) continue;  // every ray of the group has ended
+        uint32_t takes = live;
+        if (leap) {
+          for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
+          count.leapt += std::popcount(live & ~takes);
+        }
+        count.taken += std::popcount(takes);
+        if (takes == live && live == (1u << K) - 1) {
+          runBatch<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack);
+          continue;
+        }
+        for (uint32_t t = takes; t != 0; t &= t - 1) {
+          const int l = std::countr_zero(t), k = all.count++;
+          all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
+          if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+        }
+      }
     }
   }
   for (; m <= ss.m_hi; ++m) {

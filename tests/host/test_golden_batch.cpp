@@ -14,6 +14,7 @@
 
 #include "host/frame.h"
 #include "host/golden.h"
+#include "host/leap.h"
 #include "host/scene.h"
 #include "host/volume.h"
 
@@ -248,6 +249,52 @@ TEST(GoldenBatch, TheFloatPathsWidestDatapathsEqualTheScalarLoop) {
           ++frames;
         }
   EXPECT_EQ(frames, 2 * 2 * 3 * 2);
+}
+
+// Rows with leapt or terminated rays take groups of neighbouring rays' positions in lanes and
+// pick the rays that take their sample (batchedRowBody). A leap table whose blocks of one voxel
+// are marked transparent in a scattered pattern, over a volume where every sample is visible,
+// makes neighbouring lanes differ: taking a leapt lane's sample, or dropping a live one, changes
+// the frame. Low termination thresholds end neighbouring rays at different depths.
+TEST(GoldenBatch, LeaptAndTerminatedLanesEqualTheScalarLoop) {
+  const int N = 40;
+  int frames = 0;
+  for (size_t view = 0; view < 3; ++view)
+    for (Method m : {Method::Er, Method::ErFrontToBack, Method::Under})
+      for (double et : {0.0, 0.3, 0.7}) {
+        if (et > 0 && m != Method::ErFrontToBack) continue;
+        SCOPED_TRACE(fmt::format("view {}, {}, termination {}", view, ercube::methodName(m), et));
+        std::vector<std::string> o = {"render.threads=1", "camera.image=[64,64]",
+                                      "transfer.points=[[0,1,0.5,0.2,0.05],[1,1,1,1,0.3]]"};
+        if (et > 0) o.push_back(fmt::format("render.early_termination={}", et));
+        const auto cam = cameras(N)[view];
+        o.insert(o.end(), cam.begin(), cam.end());
+        const Volume vol = volume("checker", N, 8);
+        const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+        ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), 1, f.classification);
+        ASSERT_EQ(table.transparent_blocks, 0);  // every sample visible: leaping by the real table skips nothing
+        std::mt19937 rng(uint32_t(view * 10 + frames));
+        for (auto& t : table.transparent) t = rng() % 3 == 0;
+        const auto plain = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+        const auto scalar = ercube::renderGolden(f, 1, &table, GoldenKernel::Scalar);
+        ASSERT_GT(scalar.counts.samples_leapt, 0);
+        ASSERT_NE(scalar.baseplane.rays, plain.baseplane.rays);  // the leapt samples were visible
+        for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+          const auto batched = ercube::renderGolden(f, 1, &table, k);
+          ASSERT_EQ(batched.kernel, k);
+          ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+          EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+          EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+          if (et > 0) {  // termination alone, without the table
+            const auto t = ercube::renderGolden(f, 1, nullptr, k);
+            ASSERT_EQ(t.baseplane.rays, plain.baseplane.rays);
+            EXPECT_EQ(t.counts.samples, plain.counts.samples);
+          }
+        }
+        ++frames;
+      }
+  EXPECT_EQ(frames, 3 * 5);
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
