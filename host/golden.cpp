@@ -752,6 +752,7 @@ struct BatchedRows {
     const int first = b.m[0] - m_lo;
     if constexpr (kAvx2) {
       if (neighbours) return compositeNeighboursAvx2(b, ch, first, frontToBack);
+      return compositeGatheredAvx2(b, ch, m_lo, frontToBack);
     }
     if (neighbours) {
       for (int k = 0; k < 4; ++k)
@@ -821,27 +822,55 @@ struct BatchedRows {
   // a fused multiply-add rounds as the multiply and add do (not at all), and the truncation is
   // quotient()'s.
   [[gnu::target("avx2,fma")]] void compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
+    compositeLanesAvx2<true>(b, ch, first, frontToBack);
+  }
+  // The same for any other batch (rays gathered by m, as after leaping, termination or a
+  // compaction): each lane group's rays gathered into a register and its real lanes (below
+  // count; the padded ones repeat lane 0) written back one by one. `first` is -m_lo here.
+  [[gnu::target("avx2,fma")]] void compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+    compositeLanesAvx2<false>(b, ch, -m_lo, frontToBack);
+  }
+  template <bool kNeighbours>
+  [[gnu::target("avx2,fma"), gnu::always_inline]] void compositeLanesAvx2(const Batch& b, int32_t* const* ch, int first,
+                                                                          bool frontToBack) const {
     const __m256d vmb = _mm256_set1_pd(mb);
-    auto load = [](const int32_t* p) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)); };
-    auto store = [](int32_t* p, __m128i x) { _mm_storeu_si128(reinterpret_cast<__m128i*>(p), x); };
+    const int lanes = kNeighbours ? kLanes : b.count;
+    auto load = [&](int k, int g) {
+      if constexpr (kNeighbours) {
+        return _mm_loadu_si128(reinterpret_cast<const __m128i*>(ch[k] + first + g));
+      } else {
+        const int32_t* c = ch[k] + first;
+        return _mm_setr_epi32(c[b.m[g]], c[b.m[g + 1]], c[b.m[g + 2]], c[b.m[g + 3]]);
+      }
+    };
+    auto store = [&](int k, int g, __m128i x) {
+      if constexpr (kNeighbours) {
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(ch[k] + first + g), x);
+      } else {
+        alignas(16) int32_t w[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(w), x);
+        int32_t* c = ch[k] + first;
+        for (int j = 0; j < 4 && g + j < lanes; ++j) c[b.m[g + j]] = w[j];
+      }
+    };
     if (frontToBack) {
       const __m256d bias = _mm256_set1_pd(biasB), inv = _mm256_set1_pd(invB);
-      for (int g = 0; g < kLanes; g += 4) {
-        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(ch[3] + first + g)));
+      for (int g = 0; g < lanes; g += 4) {
+        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(3, g)));
         for (int k = 0; k < 4; ++k) {
-          const __m256d r = _mm256_cvtepi32_pd(load(ch[k] + first + g));
+          const __m256d r = _mm256_cvtepi32_pd(load(k, g));
           const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
-          store(ch[k] + first + g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q))));
+          store(k, g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q))));
         }
       }
     } else {
       const __m256d vma = _mm256_set1_pd(ma), bias = _mm256_set1_pd(biasA), inv = _mm256_set1_pd(invA);
-      for (int g = 0; g < kLanes; g += 4) {
-        const __m256d keep = _mm256_sub_pd(vma, _mm256_cvtepi32_pd(load(b.alpha + g)));
+      for (int g = 0; g < lanes; g += 4) {
+        const __m256d keep = _mm256_sub_pd(vma, _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b.alpha + g))));
         for (int k = 0; k < 4; ++k) {
-          const __m256d r = _mm256_cvtepi32_pd(load(ch[k] + first + g));
+          const __m256d r = _mm256_cvtepi32_pd(load(k, g));
           const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(r, keep, bias), inv));
-          store(ch[k] + first + g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(_mm256_loadu_pd(b.c[k] + g), q))));
+          store(k, g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(_mm256_loadu_pd(b.c[k] + g), q))));
         }
       }
     }
