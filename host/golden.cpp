@@ -512,6 +512,10 @@ struct FixedArith {
 //   N < 2^51 and N + 1/2 are exact doubles, and (N + 1/2) times the reciprocal of den, truncated,
 //   is floor(N / den) (quotient()). The cube-map index's two divisions
 //   (dividends below 2^27) share one reciprocal the same way.
+// And two in single precision, where narrower widths make them exact too (floatQuotient(), for
+// dividends below 2^22): the lighting's first division (floatLightExact: colour codes of at most
+// 11 bits, the AVX2 build) and the cube-map index's two (floatIndexExact: voxel_bits + 1 +
+// normal_bits <= 22).
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;
@@ -607,8 +611,9 @@ struct BatchedRows {
   };
 
   // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
-  // classification entry (opacity, and the colour for light()). The gradient is interpolated for every sample, visible or
-  // not: it comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  // classification entry (opacity, and the colour for light()). The gradient is interpolated
+  // for every sample, visible or not: it comes with the density's loads (Slab::cell), and a
+  // batch is compacted after it.
   // Returns whether every lane is visible (the padded lanes repeat lane 0).
   template <bool kAvx2>
   [[gnu::always_inline]] bool interpolate(const Slab& slab, Batch& b, int32_t fv) const {
