@@ -1,6 +1,7 @@
 #include "host/golden.h"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <climits>
 #include <chrono>
@@ -145,6 +146,7 @@ struct SampleCount {
 struct Slab {
   int pitch = 0;
   std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
+  bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
   explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
@@ -154,29 +156,63 @@ struct Slab {
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
   }
+  // Row v of slice s: each voxel's density and central differences, a neighbour outside the
+  // volume counting as zero (SliceView::at). Away from the volume's faces every neighbour is
+  // inside: those voxels are addressed by stride with no test (vol.at() tests each of the seven
+  // reads; that was three quarters of a voxel's cost), and where u has unit stride the AVX2 build
+  // takes eight at a time. A row on a face (v or s at the volume's edge), and the first and last
+  // voxel of every row, test only the neighbours that can be outside. All give the same values.
   void fillRow(const SliceView& vol, int s, int v) {
     const glm::ivec3 d = vol.dims;
-    // Away from the volume's faces every neighbour is inside: address them by stride, with no
-    // bounds test (vol.at() tests each of the seven reads; that was three quarters of a
-    // voxel's cost). The faces take the tested path; both give the same values.
-    const bool inner = v >= 1 && v + 1 < d.y && s >= 1 && s + 1 < d.z;
-    const int lo = inner ? std::min(1, d.x) : d.x, hi = inner ? std::max(lo, d.x - 1) : d.x;
-    for (int u = 0; u < lo; ++u) fillTested(vol, s, v, u);
-    if (lo < hi) {
-      const uint16_t* p = vol.data + vol.offset + int64_t(v) * vol.stride_v + int64_t(s) * vol.stride_s;
-      const int64_t su = vol.stride_u, sv = vol.stride_v, ss = vol.stride_s;
-      int i = index(lo, v);
-      for (int u = lo; u < hi; ++u, ++i) {
-        const uint16_t* c = p + int64_t(u) * su;
-        cell[size_t(i)] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
-      }
+    const int64_t su = vol.stride_u, sv = vol.stride_v, ss = vol.stride_s;
+    const uint16_t* p = vol.data + vol.offset + int64_t(v) * sv + int64_t(s) * ss;  // voxel (0, v, s)
+    std::array<int32_t, 4>* out = &cell[size_t(index(0, v))];
+    const bool vm = v >= 1, vp = v + 1 < d.y, sm = s >= 1, sp = s + 1 < d.z;
+    auto face = [&](int u) {
+      const uint16_t* c = p + int64_t(u) * su;
+      out[u] = {c[0], int32_t(u + 1 < d.x ? c[su] : 0) - int32_t(u >= 1 ? c[-su] : 0),
+                int32_t(vp ? c[sv] : 0) - int32_t(vm ? c[-sv] : 0), int32_t(sp ? c[ss] : 0) - int32_t(sm ? c[-ss] : 0)};
+    };
+    if (!(vm && vp && sm && sp) || d.x < 3) {
+      for (int u = 0; u < d.x; ++u) face(u);
+      return;
     }
-    for (int u = std::max(lo, hi); u < d.x; ++u) fillTested(vol, s, v, u);
+    face(0);
+    int u = 1;
+    if (avx2 && su == 1) u = fillUnitStrideAvx2(p, sv, ss, out, d.x - 1);
+    for (; u < d.x - 1; ++u) {
+      const uint16_t* c = p + int64_t(u) * su;
+      out[u] = {c[0], int32_t(c[su]) - c[-su], int32_t(c[sv]) - c[-sv], int32_t(c[ss]) - c[-ss]};
+    }
+    face(d.x - 1);
   }
-  void fillTested(const SliceView& vol, int s, int v, int u) {
-    const int i = index(u, v);
-    cell[size_t(i)] = {vol.at(u, v, s), vol.at(u + 1, v, s) - vol.at(u - 1, v, s), vol.at(u, v + 1, s) - vol.at(u, v - 1, s),
-                       vol.at(u, v, s + 1) - vol.at(u, v, s - 1)};
+  // Voxels u = 1, 9, 17, ... of an inner row with unit stride along u, eight at a time while all
+  // eight and their neighbours along u are before `end`; returns the first voxel not filled.
+  [[gnu::target("avx2")]] static int fillUnitStrideAvx2(const uint16_t* p, int64_t sv, int64_t ss, std::array<int32_t, 4>* out,
+                                                         int end) {
+    int u = 1;
+    for (; u + 8 <= end; u += 8) {
+      const uint16_t* c = p + u;
+      const __m256i density = widen8(c);
+      const __m256i gu = _mm256_sub_epi32(widen8(c + 1), widen8(c - 1));
+      const __m256i gv = _mm256_sub_epi32(widen8(c + sv), widen8(c - sv));
+      const __m256i gs = _mm256_sub_epi32(widen8(c + ss), widen8(c - ss));
+      // 4 x 8 transpose into eight cells (density, gu, gv, gs).
+      const __m256i du0 = _mm256_unpacklo_epi32(density, gu), du1 = _mm256_unpackhi_epi32(density, gu);  // voxels 0 1 | 4 5, 2 3 | 6 7
+      const __m256i vs0 = _mm256_unpacklo_epi32(gv, gs), vs1 = _mm256_unpackhi_epi32(gv, gs);
+      const __m256i c0 = _mm256_unpacklo_epi64(du0, vs0), c1 = _mm256_unpackhi_epi64(du0, vs0);  // cells 0 | 4, 1 | 5
+      const __m256i c2 = _mm256_unpacklo_epi64(du1, vs1), c3 = _mm256_unpackhi_epi64(du1, vs1);  // cells 2 | 6, 3 | 7
+      __m256i* o = reinterpret_cast<__m256i*>(out + u);
+      _mm256_storeu_si256(o, _mm256_permute2x128_si256(c0, c1, 0x20));
+      _mm256_storeu_si256(o + 1, _mm256_permute2x128_si256(c2, c3, 0x20));
+      _mm256_storeu_si256(o + 2, _mm256_permute2x128_si256(c0, c1, 0x31));
+      _mm256_storeu_si256(o + 3, _mm256_permute2x128_si256(c2, c3, 0x31));
+    }
+    return u;
+  }
+  // Eight 16-bit voxels from q, as 32-bit lanes.
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i widen8(const uint16_t* q) {
+    return _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q)));
   }
 };
 
@@ -476,6 +512,10 @@ struct FixedArith {
 //   N < 2^51 and N + 1/2 are exact doubles, and (N + 1/2) times the reciprocal of den, truncated,
 //   is floor(N / den) (quotient()). The cube-map index's two divisions
 //   (dividends below 2^27) share one reciprocal the same way.
+// And two in single precision, where narrower widths make them exact too (floatQuotient(), for
+// dividends below 2^22): the lighting's first division (floatLightExact: colour codes of at most
+// 11 bits, the AVX2 build) and the cube-map index's two (floatIndexExact: voxel_bits + 1 +
+// normal_bits <= 22).
 struct BatchedRows {
   static constexpr int kLanes = 16;
   const FixedArith& A;
@@ -483,19 +523,26 @@ struct BatchedRows {
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
-  // The LUTs as 32-bit words, two 16-bit entries in each: what a vector gather loads (there is no
-  // 16-bit gather), one gather for two entries. Opacity comes with blue: both are needed first.
-  std::vector<uint32_t> blueAlpha, redGreen;  // by density: blue | alpha << 16, red | green << 16
+  // The lighting's first division (by mc) in single precision, eight lanes a register, where
+  // floatQuotient() is exact for it (floatLightExact): colour codes of at most 11 bits.
+  bool floatLight = false;
+  bool floatIndex = false;  // the cube-map index's divisions in single precision (floatIndexExact)
+  float mcF, biasCF, invCF;
+  // The LUTs as words of 16-bit entries: what a vector gather loads (there is no 16-bit gather).
+  // A density's four entries are one 64-bit word, loaded once for the opacity (interpolate) and
+  // kept for the lighting; a cube-map index's two one 32-bit word.
+  std::vector<uint64_t> rgba;                 // by density: red | green << 16 | blue << 32 | alpha << 48
   std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
         ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
-        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma) {
+        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), floatLight(floatLightExact(arith.f.datapath)),
+        floatIndex(floatIndexExact(arith.f.datapath)),
+        mcF(float(arith.mc)), biasCF(float(arith.mc / 2) + 0.5f), invCF(1 / float(arith.mc)) {
     for (const auto& e : arith.f.classification.rgba) {
-      blueAlpha.push_back(pack(e[2], e[3]));
-      redGreen.push_back(pack(e[0], e[1]));
+      rgba.push_back(uint64_t(pack(e[0], e[1])) | uint64_t(pack(e[2], e[3])) << 32);
     }
     for (const auto& e : arith.f.shading.entries) shade.push_back(pack(e[0], e[1]));
   }
@@ -520,6 +567,26 @@ struct BatchedRows {
   // product truncates to q: one multiply and a conversion (an earlier form corrected the product
   // by the exact remainder, two compares and three adds more a quotient).
   [[gnu::always_inline]] static double quotient(double x, double inv) { return double(int32_t(x * inv)); }
+  // The same in single precision (24-bit significand, unit roundoff 2^-24): floor(N / den) for an
+  // integer 0 <= N < 2^22, given x = N + 1/2 (exact: below 2^22, a float's ulp is at most 1/4) and
+  // inv = 1 / den rounded to float. As above, x / den lies at least 1 / (2 den) from every
+  // integer, and the two roundings move it by at most (x / den) 2^-23 (1 + 2^-25), which is below
+  // 1 / (2 den) when x (1 + 2^-25) < 2^22, true for x <= 2^22 - 1/2. So the product truncates to
+  // q. docs/performance.md (2026-12-21, tenth session) gives the argument;
+  // GoldenBatch.FloatQuotientIsTheIntegerQuotientBelow2To22 checks it and that it fails above.
+  [[gnu::always_inline]] static float floatQuotient(float x, float inv) { return float(int32_t(x * inv)); }
+  // The lighting's first division, scaleRound(c, diffuse, mc) = floor((c diffuse + floor(mc / 2)) / mc)
+  // with c, diffuse <= mc (colour codes and the shading LUT's factors): the dividend is at most
+  // mc^2 + mc / 2, below 2^22 for mc <= 2047, colour codes of at most 11 bits. The operands
+  // (codes below 2^11), their product and sum (below 2^22, plus a half) are exact floats, and
+  // the specular term added after (below 2^12) too.
+  static bool floatLightExact(const num::Datapath& dp) { return dp.color_bits <= 11; }
+  // The cube-map index's divisions, floor(((g + m) (2^n - 1) + m) / (2 m)) with |g| <= m (the
+  // largest magnitude of the interpolated gradient, m <= 2^v - 1: a difference of two voxels,
+  // and bilinear interpolation stays within its corners): the dividend is below
+  // 2^(v + 1) (2^n - 1) + 2^v <= 2^(v + 1 + n), so below 2^22 when v + 1 + n <= 22; the operands,
+  // the product and the sum (plus a half) are exact floats, and 1 / (2 m) is the float reciprocal.
+  static bool floatIndexExact(const num::Datapath& dp) { return dp.voxel_bits + 1 + dp.normal_bits <= 22; }
 
   // The samples of one batch, lane by lane (struct of arrays).
   struct Batch {
@@ -530,21 +597,23 @@ struct BatchedRows {
     int32_t density[kLanes], alpha[kLanes];
     int32_t g0[kLanes], g1[kLanes], g2[kLanes];
     int32_t blue[kLanes], shade[kLanes];
+    uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back.
     void padFromFirst() {
       for (int l = count; l < kLanes; ++l) {
         m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0];
+        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0], redGreen[l] = redGreen[0];
         g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
       }
     }
   };
 
   // Density and gradient (bilinear, FixedArith::bilinear in 32-bit lanes), and the density's
-  // classification opacity (and blue). The gradient is interpolated for every sample, visible or
-  // not: it comes with the density's loads (Slab::cell), and a batch is compacted after it.
+  // classification entry (opacity, and the colour for light()). The gradient is interpolated
+  // for every sample, visible or not: it comes with the density's loads (Slab::cell), and a
+  // batch is compacted after it.
   // Returns whether every lane is visible (the padded lanes repeat lane 0).
   template <bool kAvx2>
   [[gnu::always_inline]] bool interpolate(const Slab& slab, Batch& b, int32_t fv) const {
@@ -557,10 +626,11 @@ struct BatchedRows {
       interpolateComponent(slab, b, 2, fv, b.g1);
       interpolateComponent(slab, b, 3, fv, b.g2);
     }
-    const uint32_t* ba = blueAlpha.data();
+    const uint64_t* lut = rgba.data();
     for (int l = 0; l < kLanes; ++l) {
-      const uint32_t e = ba[b.density[l]];
-      b.blue[l] = low(e), b.alpha[l] = high(e);
+      const uint64_t e = lut[b.density[l]];
+      b.redGreen[l] = uint32_t(e);
+      b.blue[l] = low(uint32_t(e >> 32)), b.alpha[l] = high(uint32_t(e >> 32));
     }
     return noneZero(b.alpha);
   }
@@ -632,9 +702,11 @@ struct BatchedRows {
     return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
   }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
+  // Real: double, or float where floatIndexExact (the dividends below 2^22: floatQuotient).
+  template <class Real>
   [[gnu::always_inline]] void shadingIndices(Batch& b) const {
     const int32_t cells = int32_t{1} << A.nbits;
-    const double steps = cells - 1;
+    const Real steps = Real(cells - 1);
     for (int l = 0; l < kLanes; ++l) {
       const int32_t g0 = b.g0[l], g1 = b.g1[l], g2 = b.g2[l];
       const int32_t m0 = g0 < 0 ? -g0 : g0, m1 = g1 < 0 ? -g1 : g1, m2 = g2 < 0 ? -g2 : g2;
@@ -644,21 +716,25 @@ struct BatchedRows {
       const int32_t m = z ? m2 : best, axis = z ? 2 : (y ? 1 : 0);
       const int32_t major = z ? g2 : (y ? g1 : g0);
       const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
-      const double twoM = double(m == 0 ? 1 : 2 * m);
-      const double inv = 1 / twoM;  // one division for both quotients
-      const int32_t ia = int32_t(quotient(double(a + m) * steps + (m + 0.5), inv));
-      const int32_t ib = int32_t(quotient(double(c + m) * steps + (m + 0.5), inv));
+      const Real twoM = Real(m == 0 ? 1 : 2 * m);
+      const Real inv = 1 / twoM;  // one division for both quotients
+      const Real half = Real(m) + Real(0.5);
+      const int32_t ia = int32_t((Real(a + m) * steps + half) * inv);
+      const int32_t ib = int32_t((Real(c + m) * steps + half) * inv);
       const int32_t face = 2 * axis + (major < 0 ? 1 : 0);
       const int32_t index = 1 + (face * cells + ia) * cells + ib;
       b.shade[l] = m == 0 ? 0 : index;
     }
   }
   // FixedArith::light: lit, premultiplied colour at buffer precision.
+  template <bool kAvx2>
   [[gnu::always_inline]] void light(Batch& b) const {
-    const uint32_t *rg = redGreen.data(), *sh = shade.data();
+    if constexpr (kAvx2) {
+      if (floatLight) return lightFloatAvx2(b);
+    }
+    const uint32_t* sh = shade.data();
     for (int l = 0; l < kLanes; ++l) {
-      const int d = b.density[l], i = b.shade[l];
-      const uint32_t redGreen = rg[d], factors = sh[i];
+      const uint32_t redGreen = b.redGreen[l], factors = sh[b.shade[l]];
       const double a = b.alpha[l], diffuse = low(factors), specular = high(factors), amb = a * mb;
       const double litR = std::min(mc, quotient(double(low(redGreen)) * diffuse + biasC, invC) + specular);
       const double litG = std::min(mc, quotient(double(high(redGreen)) * diffuse + biasC, invC) + specular);
@@ -674,10 +750,15 @@ struct BatchedRows {
   // 2^40; under: c (mb - r_a) < 2^48). A full batch of neighbouring rays, the dense case, loads
   // and stores each channel as one vector; any other batch gathers its lanes' rays and writes
   // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
+  template <bool kAvx2>
   [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
     const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
     const int first = b.m[0] - m_lo;
+    if constexpr (kAvx2) {
+      if (neighbours) return compositeNeighboursAvx2(b, ch, first, frontToBack);
+      return compositeGatheredAvx2(b, ch, m_lo, frontToBack);
+    }
     if (neighbours) {
       for (int k = 0; k < 4; ++k)
         for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][first + l]);
@@ -704,15 +785,114 @@ struct BatchedRows {
         for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
   }
+  // light() in the AVX2 build where floatLight: eight lanes at a time, the first division (by mc)
+  // in single precision (floatQuotient, exact there), the second (by mc ma, dividends up to 2^44)
+  // and the opacity's in double precision, four lanes a register, as light() does them.
+  [[gnu::target("avx2,fma")]] void lightFloatAvx2(Batch& b) const {
+    const uint32_t* sh = shade.data();
+    const __m256i low16 = _mm256_set1_epi32(0xffff);
+    const __m256 vmc = _mm256_set1_ps(mcF), vbiasC = _mm256_set1_ps(biasCF), vinvC = _mm256_set1_ps(invCF);
+    const __m256d vmb = _mm256_set1_pd(mb), vbiasCA = _mm256_set1_pd(biasCA), vinvCA = _mm256_set1_pd(invCA);
+    const __m256d vbiasA = _mm256_set1_pd(biasA), vinvA = _mm256_set1_pd(invA);
+    for (int g = 0; g < kLanes; g += 8) {
+      const int32_t* i = b.shade + g;
+      const __m256i factors = _mm256_setr_epi32(int32_t(sh[i[0]]), int32_t(sh[i[1]]), int32_t(sh[i[2]]), int32_t(sh[i[3]]),
+                                                int32_t(sh[i[4]]), int32_t(sh[i[5]]), int32_t(sh[i[6]]), int32_t(sh[i[7]]));
+      const __m256i rg = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.redGreen + g));
+      const __m256 diffuse = _mm256_cvtepi32_ps(_mm256_and_si256(factors, low16));
+      const __m256 specular = _mm256_cvtepi32_ps(_mm256_srli_epi32(factors, 16));
+      const __m256i colour[3] = {_mm256_and_si256(rg, low16), _mm256_srli_epi32(rg, 16),
+                                 _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.blue + g))};
+      __m256 lit[3];
+      for (int k = 0; k < 3; ++k) {
+        const __m256 q = _mm256_round_ps(_mm256_mul_ps(_mm256_fmadd_ps(_mm256_cvtepi32_ps(colour[k]), diffuse, vbiasC), vinvC),
+                                         _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+        lit[k] = _mm256_min_ps(vmc, _mm256_add_ps(q, specular));
+      }
+      const __m256i alpha = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.alpha + g));
+      for (int h = 0; h < 2; ++h) {
+        const __m256d amb = _mm256_mul_pd(_mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(alpha, 1) : _mm256_castsi256_si128(alpha)), vmb);
+        for (int k = 0; k < 3; ++k) {
+          const __m256d l = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(lit[k], 1) : _mm256_castps256_ps128(lit[k]));
+          _mm256_storeu_pd(b.c[k] + g + 4 * h, truncate(_mm256_mul_pd(_mm256_fmadd_pd(l, amb, vbiasCA), vinvCA)));
+        }
+        _mm256_storeu_pd(b.c[3] + g + 4 * h, truncate(_mm256_mul_pd(_mm256_add_pd(amb, vbiasA), vinvA)));
+      }
+    }
+  }
+  // composite() on a full batch of neighbouring rays in the AVX2 build: four lanes at a time, all
+  // four channels of a lane group in registers from the load to the store (the loop over all 16
+  // lanes and 4 channels at once kept 16 registers of rays and spilled them). The same operations
+  // on the same exact doubles: every product and sum below 2^51 is an integer or half-integer, so
+  // a fused multiply-add rounds as the multiply and add do (not at all), and the truncation is
+  // quotient()'s.
+  [[gnu::target("avx2,fma")]] void compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
+    compositeLanesAvx2<true>(b, ch, first, frontToBack);
+  }
+  // The same for any other batch (rays gathered by m, as after leaping, termination or a
+  // compaction): each lane group's rays gathered into a register and its real lanes (below
+  // count; the padded ones repeat lane 0) written back one by one. `first` is -m_lo here.
+  [[gnu::target("avx2,fma")]] void compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+    compositeLanesAvx2<false>(b, ch, -m_lo, frontToBack);
+  }
+  template <bool kNeighbours>
+  [[gnu::target("avx2,fma"), gnu::always_inline]] void compositeLanesAvx2(const Batch& b, int32_t* const* ch, int first,
+                                                                          bool frontToBack) const {
+    const __m256d vmb = _mm256_set1_pd(mb);
+    const int lanes = kNeighbours ? kLanes : b.count;
+    auto load = [&](int k, int g) {
+      if constexpr (kNeighbours) {
+        return _mm_loadu_si128(reinterpret_cast<const __m128i*>(ch[k] + first + g));
+      } else {
+        const int32_t* c = ch[k] + first;
+        return _mm_setr_epi32(c[b.m[g]], c[b.m[g + 1]], c[b.m[g + 2]], c[b.m[g + 3]]);
+      }
+    };
+    auto store = [&](int k, int g, __m128i x) {
+      if constexpr (kNeighbours) {
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(ch[k] + first + g), x);
+      } else {
+        alignas(16) int32_t w[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(w), x);
+        int32_t* c = ch[k] + first;
+        for (int j = 0; j < 4 && g + j < lanes; ++j) c[b.m[g + j]] = w[j];
+      }
+    };
+    if (frontToBack) {
+      const __m256d bias = _mm256_set1_pd(biasB), inv = _mm256_set1_pd(invB);
+      for (int g = 0; g < lanes; g += 4) {
+        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(3, g)));
+        for (int k = 0; k < 4; ++k) {
+          const __m256d r = _mm256_cvtepi32_pd(load(k, g));
+          const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
+          store(k, g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q))));
+        }
+      }
+    } else {
+      const __m256d vma = _mm256_set1_pd(ma), bias = _mm256_set1_pd(biasA), inv = _mm256_set1_pd(invA);
+      for (int g = 0; g < lanes; g += 4) {
+        const __m256d keep = _mm256_sub_pd(vma, _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b.alpha + g))));
+        for (int k = 0; k < 4; ++k) {
+          const __m256d r = _mm256_cvtepi32_pd(load(k, g));
+          const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(r, keep, bias), inv));
+          store(k, g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(_mm256_loadu_pd(b.c[k] + g), q))));
+        }
+      }
+    }
+  }
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256d truncate(__m256d x) {
+    return _mm256_round_pd(x, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+  }
 };
 
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
+template <bool kAvx2>
 [[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
                                                      bool frontToBack) {
-  B.shadingIndices(b);
-  B.light(b);
-  B.composite(b, ch, m_lo, frontToBack);
+  if (B.floatIndex) B.shadingIndices<float>(b); else B.shadingIndices<double>(b);
+  B.light<kAvx2>(b);
+  B.composite<kAvx2>(b, ch, m_lo, frontToBack);
 }
 
 template <bool kAvx2>
@@ -722,7 +902,7 @@ template <bool kAvx2>
   if (all.count == 0) return;
   all.padFromFirst();
   if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
-    shadeAndComposite(B, all, ch, m_lo, frontToBack);
+    shadeAndComposite<kAvx2>(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
   }
@@ -732,12 +912,13 @@ template <bool kAvx2>
     const int k = visible.count++;
     visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
     visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
+    visible.redGreen[k] = all.redGreen[l];
     visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
   if (visible.count == 0) return;
   visible.padFromFirst();
-  shadeAndComposite(B, visible, ch, m_lo, frontToBack);
+  shadeAndComposite<kAvx2>(B, visible, ch, m_lo, frontToBack);
 }
 
 // Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
@@ -766,6 +947,18 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
   b.count = BatchedRows::kLanes;
 }
 
+// Bit l set where x[l] < code, for the kLanes words from x (SSE2: the baseline has it).
+[[gnu::always_inline]] inline uint32_t belowMask(const int32_t* x, int32_t code) {
+  static_assert(BatchedRows::kLanes == 16);
+  const __m128i c = _mm_set1_epi32(code);
+  uint32_t mask = 0;
+  for (int q = 0; q < 4; ++q) {
+    const __m128i below = _mm_cmplt_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), c);
+    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(below))) << (4 * q);
+  }
+  return mask;
+}
+
 template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
@@ -780,13 +973,45 @@ template <bool kAvx2>
   SampleCount count;
   Batch all, visible;
   int m = ss.m_lo;
-  if (!leap && !(frontToBack && A.opaqueCode > 0) && ss.step >= 0 && ss.step < kMaxLaneStep) {
-    // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
-    // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
-    for (; m + K - 1 <= ss.m_hi; m += K) {
-      neighbourPositions(all, slab.index(0, iv), ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
-      count.taken += K;
-      runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+  const bool terminates = frontToBack && A.opaqueCode > 0;
+  if (ss.step >= 0 && ss.step < kMaxLaneStep) {
+    const int rowIndex = slab.index(0, iv);
+    if (!leap && !terminates) {
+      // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
+      // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+      for (; m + K - 1 <= ss.m_hi; m += K) {
+        neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+        count.taken += K;
+        runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+      }
+    } else {
+      // Rows where some rays may not take their sample (terminated, or in a leapt block): a
+      // group of kLanes neighbouring rays' positions in lanes, then which of them take it, as
+      // the loop below decides ray by ray (termination first, then leaping). A group whose rays
+      // all take it is a batch of neighbours as above; the rays that take it of any other group
+      // join `all`, which runs when full.
+      Batch group;
+      for (; m + K - 1 <= ss.m_hi; m += K) {
+        neighbourPositions(group, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+        // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
+        const uint32_t live = terminates ? belowMask(ch[3] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
+        if (live == 0) continue;  // every ray of the group has ended
+        uint32_t takes = live;
+        if (leap) {
+          for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
+          count.leapt += std::popcount(live & ~takes);
+        }
+        count.taken += std::popcount(takes);
+        if (takes == live && live == (1u << K) - 1) {
+          runBatch<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack);
+          continue;
+        }
+        for (uint32_t t = takes; t != 0; t &= t - 1) {
+          const int l = std::countr_zero(t), k = all.count++;
+          all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
+          if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+        }
+      }
     }
   }
   for (; m <= ss.m_hi; ++m) {
@@ -899,6 +1124,7 @@ Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCou
   const int L = static_cast<int>(levels.size());
   const SliceView view(*f.volume, f.geometry.frame);
   Slab slab(f.geometry.frame.dims);
+  slab.avx2 = batch && batch->avx2;
   counts.samples_per_slice.assign(f.geometry.slices(), 0);
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   RowTeam team(threads);
@@ -1011,6 +1237,11 @@ DoubleResult renderDouble(const FrameSetup& frame, int threads) {
 }
 
 int64_t reciprocalQuotient(int64_t n, int64_t den) { return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den))); }
+int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
+  return int64_t(BatchedRows::floatQuotient(float(n) + 0.5f, 1 / float(den)));
+}
+bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
+bool floatIndexExact(const num::Datapath& dp) { return BatchedRows::floatIndexExact(dp); }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

@@ -14,6 +14,7 @@
 
 #include "host/frame.h"
 #include "host/golden.h"
+#include "host/leap.h"
 #include "host/scene.h"
 #include "host/volume.h"
 
@@ -166,6 +167,134 @@ TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
                                                                        {7009118030592, 8046},
                                                                        {3823810524617, 30157}})
     EXPECT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n << " / " << den;
+}
+
+// The lighting's first division in single precision (BatchedRows::floatQuotient, where
+// floatLightExact: colour codes of at most 11 bits): floor(n / den) for every n < 2^22, checked
+// exhaustively for the colour maxima that take it (2^b - 1, b = 4..11) and at random elsewhere.
+// The bound is needed: for 12-bit colour (den 4095, dividends up to 4095^2 + 2047) the float
+// quotient is wrong for some dividends, which is why floatLightExact stops at 11 bits.
+TEST(GoldenBatch, FloatQuotientIsTheIntegerQuotientBelow2To22) {
+  const int64_t top = (int64_t{1} << 22) - 1;
+  for (int b = 4; b <= 11; ++b) {
+    const int64_t den = (int64_t{1} << b) - 1;
+    SCOPED_TRACE(den);
+    int64_t wrong = 0;
+    for (int64_t n = 0; n <= top; ++n) wrong += ercube::floatReciprocalQuotient(n, den) != n / den;
+    EXPECT_EQ(wrong, 0);
+  }
+  std::mt19937_64 rng(22);
+  int64_t wrong = 0;
+  for (int i = 0; i < 2000000; ++i) {
+    const int64_t den = 1 + int64_t(rng() % uint64_t(top)), n = int64_t(rng() & uint64_t(top));
+    wrong += ercube::floatReciprocalQuotient(n, den) != n / den;
+  }
+  EXPECT_EQ(wrong, 0);
+  int64_t wrongAbove = 0;
+  for (int64_t n = 0; n <= 4095 * 4095 + 2047; ++n) wrongAbove += ercube::floatReciprocalQuotient(n, 4095) != n / 4095;
+  EXPECT_GT(wrongAbove, 0);
+  ercube::num::Datapath dp;
+  EXPECT_TRUE(ercube::floatLightExact(dp));  // the default, 8-bit colour
+  dp.color_bits = 11;
+  EXPECT_TRUE(ercube::floatLightExact(dp));
+  dp.color_bits = 12;
+  EXPECT_FALSE(ercube::floatLightExact(dp));
+}
+
+// The cube-map index's divisions in single precision (where floatIndexExact: voxel_bits + 1 +
+// normal_bits <= 22): floor(n / (2 m)) for every dividend n < 2^(v + 1 + n) the default widths
+// give (m < 2^8, 5-bit normals), and the datapaths the condition takes and refuses.
+TEST(GoldenBatch, FloatIndexQuotientIsTheIntegerQuotient) {
+  int64_t wrong = 0;
+  for (int64_t m = 1; m < 256; ++m)
+    for (int64_t n = 0; n < (int64_t{1} << 14); ++n) wrong += ercube::floatReciprocalQuotient(n, 2 * m) != n / (2 * m);
+  EXPECT_EQ(wrong, 0);
+  ercube::num::Datapath dp;
+  EXPECT_TRUE(ercube::floatIndexExact(dp));  // 8 + 1 + 5
+  dp.voxel_bits = 16;
+  EXPECT_TRUE(ercube::floatIndexExact(dp));  // 16 + 1 + 5 = 22
+  dp.normal_bits = 6;
+  EXPECT_FALSE(ercube::floatIndexExact(dp));
+}
+
+// At the float paths' widest datapaths (11-bit colour; 16-bit voxels with 5-bit normals) the
+// batched rows still equal the scalar loop, back to front and front to back, with every sample
+// visible and with air.
+TEST(GoldenBatch, TheFloatPathsWidestDatapathsEqualTheScalarLoop) {
+  const int N = 20;
+  int frames = 0;
+  const std::vector<std::pair<std::vector<std::string>, int>> widths = {
+      {{"datapath.color_bits=11"}, 8},
+      {{"datapath.voxel_bits=16", "datapath.weight_bits=13", "datapath.normal_bits=5", "datapath.color_bits=11"}, 16}};
+  for (const auto& [keys, bits] : widths)
+    for (const std::string kind : {"sphere", "checker"})
+      for (size_t view = 0; view < 3; ++view)
+        for (Method m : {Method::Er, Method::ErFrontToBack}) {
+          SCOPED_TRACE(fmt::format("{} voxel bits, {}, view {}, {}", bits, kind, view, ercube::methodName(m)));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[40,40]"};
+          o.insert(o.end(), keys.begin(), keys.end());
+          if (kind == "checker") o.push_back("transfer.points=[[0,1,0.5,0.2,0.02],[1,1,1,1,0.3]]");
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume(kind, N, bits);
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          ASSERT_TRUE(ercube::floatLightExact(f.datapath));
+          ASSERT_TRUE(ercube::floatIndexExact(f.datapath));
+          const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+            const auto batched = ercube::renderGolden(f, 1, nullptr, k);
+            ASSERT_EQ(batched.kernel, k);
+            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          }
+          ++frames;
+        }
+  EXPECT_EQ(frames, 2 * 2 * 3 * 2);
+}
+
+// Rows with leapt or terminated rays take groups of neighbouring rays' positions in lanes and
+// pick the rays that take their sample (batchedRowBody). A leap table whose blocks of one voxel
+// are marked transparent in a scattered pattern, over a volume where every sample is visible,
+// makes neighbouring lanes differ: taking a leapt lane's sample, or dropping a live one, changes
+// the frame. Low termination thresholds end neighbouring rays at different depths.
+TEST(GoldenBatch, LeaptAndTerminatedLanesEqualTheScalarLoop) {
+  const int N = 40;
+  int frames = 0;
+  for (size_t view = 0; view < 3; ++view)
+    for (Method m : {Method::Er, Method::ErFrontToBack, Method::Under})
+      for (double et : {0.0, 0.3, 0.7}) {
+        if (et > 0 && m != Method::ErFrontToBack) continue;
+        SCOPED_TRACE(fmt::format("view {}, {}, termination {}", view, ercube::methodName(m), et));
+        std::vector<std::string> o = {"render.threads=1", "camera.image=[64,64]",
+                                      "transfer.points=[[0,1,0.5,0.2,0.05],[1,1,1,1,0.3]]"};
+        if (et > 0) o.push_back(fmt::format("render.early_termination={}", et));
+        const auto cam = cameras(N)[view];
+        o.insert(o.end(), cam.begin(), cam.end());
+        const Volume vol = volume("checker", N, 8);
+        const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+        ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), 1, f.classification);
+        ASSERT_EQ(table.transparent_blocks, 0);  // every sample visible: leaping by the real table skips nothing
+        std::mt19937 rng(uint32_t(view * 10 + frames));
+        for (auto& t : table.transparent) t = rng() % 3 == 0;
+        const auto plain = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+        const auto scalar = ercube::renderGolden(f, 1, &table, GoldenKernel::Scalar);
+        ASSERT_GT(scalar.counts.samples_leapt, 0);
+        ASSERT_NE(scalar.baseplane.rays, plain.baseplane.rays);  // the leapt samples were visible
+        for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+          const auto batched = ercube::renderGolden(f, 1, &table, k);
+          ASSERT_EQ(batched.kernel, k);
+          ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+          EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+          EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+          EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+          if (et > 0) {  // termination alone, without the table
+            const auto t = ercube::renderGolden(f, 1, nullptr, k);
+            ASSERT_EQ(t.baseplane.rays, plain.baseplane.rays);
+            EXPECT_EQ(t.counts.samples, plain.counts.samples);
+          }
+        }
+        ++frames;
+      }
+  EXPECT_EQ(frames, 3 * 5);
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
