@@ -321,10 +321,11 @@ void Composite::evaluate(sim::Cycle) {
   worked |= flushed;
   const Program& p = control_.program();
   int blocked = -1;
-  // Pass-overs take the buffer's read port before the samples. Served after them, they waited
-  // for a cycle without a sample, and their opaque rays' entries reached the next PE late; that
-  // PE, not knowing the ray opaque yet, issued its sample, which then waited for the entry at
-  // the head of the sample stream (docs/architecture.md, "Early termination in the array").
+  // The two streams share the buffer's read port in Interp's order: the pass-over first when it
+  // was issued before the head sample, else after the samples. Served only after them, they
+  // waited for a cycle without a sample, and their opaque rays' entries reached the next PE late;
+  // that PE, not knowing the ray opaque yet, issued its sample, which then waited for the entry
+  // at the head of the sample stream (docs/architecture.md, "Early termination in the array").
   if (marks && passOverIsOlder()) passOvers(worked, blocked);
   for (unsigned done = 0; done < params_.throughput;) {
     if (endingLevel_ >= 0) {
