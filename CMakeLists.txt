@@ -40,7 +40,7 @@ target_include_directories(ercube_nifti INTERFACE ${NIFTI_INCLUDE_DIR})
 target_link_libraries(ercube_nifti INTERFACE ${NIFTIIO_LIBRARY} ${ZNZ_LIBRARY} ZLIB::ZLIB m)
 find_package(Threads REQUIRED)
 
-# Paths in #include are written from the repository root ("sim/kernel.h", "host/scene.h").
+# Paths in #include are written from the repository root ("sim/kernel.h", "host/scene/scene.h").
 set(ERCUBE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 
 # Linked in the dependency direction host -> rtl_model -> sim.

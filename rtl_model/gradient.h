@@ -1,6 +1,6 @@
 #pragma once
 #include <string>
-// Gradient estimation: central differences on the voxel grid (golden model: host/golden.cpp).
+// Gradient estimation: central differences on the voxel grid (golden model: host/golden/golden.cpp).
 // A PE owns voxel (u, v, s); under the skew its six neighbours belong to the PEs on its left and
 // right, which send every voxel they read over the links. Own voxels wait in the slice buffer
 // until the neighbours of the next processed slice have arrived. Records (density and gradient)

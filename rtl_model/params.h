@@ -13,7 +13,7 @@ struct StageParams {
 };
 
 // Entries of each on-chip memory of a PE. 0 means "auto": the host sizes the memory to the frame
-// before the run (host/sim_setup.cpp, storageNeeds) and the report says how large it made it.
+// before the run (host/driver/sim_setup.cpp, storageNeeds) and the report says how large it made it.
 struct MemoryEntries {
   uint64_t voxel_fifo = 0;        // Gradient: own voxels waiting for their neighbours
   uint64_t composite_buffer = 0;  // Composite: rays resident at the PE
@@ -34,7 +34,7 @@ struct ArchParams {
   unsigned buffer_ports = 1;      // read and write ports per cycle of each unbanked buffer
   unsigned host_words_per_cycle = 4;  // 16-bit words per cycle over the host interface
   unsigned slice_lead = 2;        // how many slices fetch may run ahead of gradient (buffer depth)
-  unsigned leap_block = 8;        // space leaping's block edge, voxels (render.space_leaping; host/leap.h)
+  unsigned leap_block = 8;        // space leaping's block edge, voxels (render.space_leaping; host/frame/leap.h)
   MemoryEntries entries;
   StageParams gradient{2, 1};
   StageParams interp{3, 1};

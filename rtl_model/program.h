@@ -31,7 +31,7 @@ struct LevelRegs {
 enum class Order { BackToFront, FrontToBack };
 
 // Space leaping (render.space_leaping): the host's min-max table over blocks of `block` voxels
-// per edge, in slice coordinates (host/leap.h). Block (bu, bv, bs) holds the samples whose
+// per edge, in slice coordinates (host/frame/leap.h). Block (bu, bv, bs) holds the samples whose
 // footprint starts at column c, row r of slice s with ((c + 1) / block, (r + 1) / block,
 // s / block) = (bu, bv, bs), and gives the least and greatest density those footprints read.
 // The PEs derive from it and their classification LUT which blocks are transparent

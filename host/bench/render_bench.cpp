@@ -10,11 +10,11 @@
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
-#include "host/frame.h"
-#include "host/golden.h"
-#include "host/scene.h"
-#include "host/sim_setup.h"
-#include "host/volume.h"
+#include "host/frame/frame.h"
+#include "host/golden/golden.h"
+#include "host/scene/scene.h"
+#include "host/driver/sim_setup.h"
+#include "host/volume/volume.h"
 #include "rtl_model/array.h"
 
 namespace {

@@ -78,7 +78,7 @@ def bench_ercube(binary, scene, label, method, params, repeat, tmp):
     return best
 
 
-# --- the volume, as ercube reads it (host/volume_readers.cpp) -----------------------------------
+# --- the volume, as ercube reads it (host/volume/readers.cpp) -----------------------------------
 
 def read_nifti(path, bits):
     """NIfTI-1 voxels in file order (x fastest), quantised to `bits` the way ercube does: u8

@@ -14,16 +14,16 @@ set(ERCUBE_FUZZ_SAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-
 # (the Debian package otherwise links its uninstrumented shared library).
 # libniftiio, znzlib, zlib and OpenImageIO/libtiff are the system's uninstrumented libraries.
 add_library(ercube_fuzz_volume STATIC
-  ${ERCUBE_ROOT}/host/volume_readers.cpp
-  ${ERCUBE_ROOT}/host/volume_generators.cpp)
+  ${ERCUBE_ROOT}/host/volume/readers.cpp
+  ${ERCUBE_ROOT}/host/volume/generators.cpp)
 target_include_directories(ercube_fuzz_volume PUBLIC ${ERCUBE_ROOT})
 target_compile_options(ercube_fuzz_volume PUBLIC ${ERCUBE_FUZZ_SAN} -fsanitize=fuzzer-no-link)
 target_link_options(ercube_fuzz_volume PUBLIC -fsanitize=address,undefined)
 target_link_libraries(ercube_fuzz_volume PUBLIC glm::glm ercube_oiio fmt::fmt ercube_nifti ZLIB::ZLIB
                       Threads::Threads)
 
-add_library(ercube_fuzz_scene STATIC ${ERCUBE_ROOT}/host/scene.cpp)
-foreach(f error.cpp sim_setup.cpp)  # what scene.cpp calls: didYouMean, the [arch] check
+add_library(ercube_fuzz_scene STATIC ${ERCUBE_ROOT}/host/scene/scene.cpp)
+foreach(f util/error.cpp driver/sim_setup.cpp)  # what scene.cpp calls: didYouMean, the [arch] check
   if(EXISTS ${ERCUBE_ROOT}/host/${f})
     target_sources(ercube_fuzz_scene PRIVATE ${ERCUBE_ROOT}/host/${f})
   endif()

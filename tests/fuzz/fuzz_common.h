@@ -13,7 +13,7 @@
 #include <string>
 #include <system_error>
 
-#include "host/error.h"
+#include "host/util/error.h"
 
 namespace ercube::fuzz {
 

@@ -1,5 +1,5 @@
 // libFuzzer target: the VolPack .den reader (ercube::readDen, and loadVolume's dispatch to it).
-#include "host/volume.h"
+#include "host/volume/volume.h"
 #include "tests/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -6,7 +6,7 @@
 
 #include <zlib.h>
 
-#include "host/volume.h"
+#include "host/volume/volume.h"
 #include "tests/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

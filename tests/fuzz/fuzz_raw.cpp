@@ -3,7 +3,7 @@
 // the sample type (u8, u16, u12, f32 or an unknown name) and the voxel bits; the rest is the file.
 #include <string>
 
-#include "host/volume.h"
+#include "host/volume/volume.h"
 #include "tests/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -1,10 +1,10 @@
-// libFuzzer target: the scene parser, ercube::loadScene (host/scene.h). The first byte picks how
+// libFuzzer target: the scene parser, ercube::loadScene (host/scene/scene.h). The first byte picks how
 // the rest is fed: as a TOML scene file, as one `-p key=value` override, or split at newlines into
 // several overrides. A scene that loads is also written back out (toToml).
 #include <string>
 #include <vector>
 
-#include "host/scene.h"
+#include "host/scene/scene.h"
 #include "tests/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -4,7 +4,7 @@
 
 #include <OpenImageIO/imageio.h>
 
-#include "host/volume.h"
+#include "host/volume/volume.h"
 #include "tests/fuzz/fuzz_common.h"
 
 // OIIO's worker threads make each tiny decode wait for a pool hand-off (~50 ms of wall time per

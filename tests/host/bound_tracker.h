@@ -11,11 +11,11 @@
 
 #include <glm/geometric.hpp>
 
-#include "host/frame.h"
-#include "host/geometry.h"
-#include "host/golden.h"
-#include "host/scene.h"
-#include "host/tables.h"
+#include "host/frame/frame.h"
+#include "host/frame/geometry.h"
+#include "host/golden/golden.h"
+#include "host/scene/scene.h"
+#include "host/frame/tables.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube::test {

@@ -1,5 +1,5 @@
 // The paper's baselines (docs/paper-reproduction.md): novins (image-order adaptive splitting,
-// host/novins.cpp) and er-box (ER with a 2x2 box merge instead of the 3x3 Bartlett).
+// host/baselines/novins.cpp) and er-box (ER with a 2x2 box merge instead of the 3x3 Bartlett).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,13 +8,13 @@
 
 #include <fmt/format.h>
 
-#include "host/error.h"
-#include "host/frame.h"
-#include "host/golden.h"
-#include "host/novins.h"
-#include "host/run.h"
-#include "host/scene.h"
-#include "host/volume.h"
+#include "host/util/error.h"
+#include "host/frame/frame.h"
+#include "host/golden/golden.h"
+#include "host/baselines/novins.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
+#include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
 
 using ercube::Method;

@@ -21,9 +21,9 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imagebuf.h>
 
-#include "host/run.h"
-#include "host/scene.h"
-#include "host/sweep.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
+#include "host/tools/sweep.h"
 
 namespace fs = std::filesystem;
 using namespace ercube;

@@ -1,4 +1,4 @@
-// The difftest case generator and shrinker (host/difftest.h) without running the array: cases are
+// The difftest case generator and shrinker (host/tools/difftest.h) without running the array: cases are
 // reproducible, valid scenes, spread over what the generator promises; shrinking finds the
 // smallest failing neighbour a greedy walk can reach. The array runs are the ctest tests in
 // tests/difftest/.
@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "host/difftest.h"
-#include "host/error.h"
-#include "host/geometry.h"
-#include "host/scene.h"
+#include "host/tools/difftest.h"
+#include "host/util/error.h"
+#include "host/frame/geometry.h"
+#include "host/scene/scene.h"
 
 namespace ercube {
 namespace {

@@ -1,4 +1,4 @@
-// ER-Perspective at the image's resolution (render.method = "er-image", "er-image-f2b"; host/geometry.h):
+// ER-Perspective at the image's resolution (render.method = "er-image", "er-image-f2b"; host/frame/geometry.h):
 // the plan (ER where the image is minified, at least a ray a pixel in front of d* where it is
 // magnified), the magnified views' targets against the other methods, the eye inside the volume,
 // and the near plane.
@@ -12,15 +12,15 @@
 
 #include <fmt/format.h>
 
-#include "host/error.h"
-#include "host/frame.h"
-#include "host/geometry.h"
-#include "host/golden.h"
-#include "host/image.h"
-#include "host/novins.h"
-#include "host/reference.h"
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/util/error.h"
+#include "host/frame/frame.h"
+#include "host/frame/geometry.h"
+#include "host/golden/golden.h"
+#include "host/output/image.h"
+#include "host/baselines/novins.h"
+#include "host/baselines/reference.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 #include "rtl_model/numerics.h"
 #include "tests/host/bound_tracker.h"
 

@@ -4,8 +4,8 @@
 
 #include <filesystem>
 
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 #include "regression_scenes.h"
 
 namespace ercube {

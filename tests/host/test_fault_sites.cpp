@@ -11,10 +11,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "host/commands.h"
-#include "host/error.h"
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/cli/commands.h"
+#include "host/util/error.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 #include "regression_scenes.h"
 
 namespace ercube {

@@ -13,11 +13,11 @@
 
 #include <fmt/format.h>
 
-#include "host/frame.h"
-#include "host/golden.h"
-#include "host/reference.h"
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/frame/frame.h"
+#include "host/golden/golden.h"
+#include "host/baselines/reference.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {

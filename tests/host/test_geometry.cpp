@@ -8,9 +8,9 @@
 
 #include <fmt/format.h>
 
-#include "host/error.h"
-#include "host/geometry.h"
-#include "host/scene.h"
+#include "host/util/error.h"
+#include "host/frame/geometry.h"
+#include "host/scene/scene.h"
 #include "rtl_model/numerics.h"
 
 using ercube::Camera;

@@ -14,12 +14,12 @@
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 
-#include "host/frame.h"
-#include "host/geometry.h"
-#include "host/golden.h"
-#include "host/scene.h"
-#include "host/tables.h"
-#include "host/volume.h"
+#include "host/frame/frame.h"
+#include "host/frame/geometry.h"
+#include "host/golden/golden.h"
+#include "host/scene/scene.h"
+#include "host/frame/tables.h"
+#include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
 #include "bound_tracker.h"
 

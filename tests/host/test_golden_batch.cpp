@@ -1,4 +1,4 @@
-// The golden model's batched rows (BatchedRows in host/golden.cpp: several rays at a time through
+// The golden model's batched rows (BatchedRows in host/golden/golden.cpp: several rays at a time through
 // interpolation, gradient, both LUTs and compositing) against its scalar loop, bit for bit: on
 // volumes with air and with every sample visible, three views, every slice-order method, early
 // termination, space leaping, and datapaths out to the widest the batched path takes (the
@@ -12,11 +12,11 @@
 
 #include <fmt/format.h>
 
-#include "host/frame.h"
-#include "host/golden.h"
-#include "host/leap.h"
-#include "host/scene.h"
-#include "host/volume.h"
+#include "host/frame/frame.h"
+#include "host/golden/golden.h"
+#include "host/frame/leap.h"
+#include "host/scene/scene.h"
+#include "host/volume/volume.h"
 
 using ercube::FrameSetup;
 using ercube::GoldenKernel;

@@ -17,15 +17,15 @@
 #include <fmt/format.h>
 
 #include "bound_tracker.h"
-#include "host/error.h"
-#include "host/frame.h"
-#include "host/geometry.h"
-#include "host/golden.h"
-#include "host/novins.h"
-#include "host/reference.h"
-#include "host/scene.h"
-#include "host/tables.h"
-#include "host/volume.h"
+#include "host/util/error.h"
+#include "host/frame/frame.h"
+#include "host/frame/geometry.h"
+#include "host/golden/golden.h"
+#include "host/baselines/novins.h"
+#include "host/baselines/reference.h"
+#include "host/scene/scene.h"
+#include "host/frame/tables.h"
+#include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
 
 using ercube::FrameSetup;

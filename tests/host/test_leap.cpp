@@ -1,4 +1,4 @@
-// Space leaping (render.space_leaping, host/leap.h): the min-max table against its definition,
+// Space leaping (render.space_leaping, host/frame/leap.h): the min-max table against its definition,
 // the golden model's frame with leaping on against the frame with it off (bit for bit, on
 // blocks at region boundaries, at the volume's faces and across the gradient's one-voxel border),
 // a wrong table caught by that comparison, and the scene keys.
@@ -12,14 +12,14 @@
 
 #include <fmt/format.h>
 
-#include "host/error.h"
-#include "host/frame.h"
-#include "host/geometry.h"
-#include "host/golden.h"
-#include "host/leap.h"
-#include "host/scene.h"
-#include "host/tables.h"
-#include "host/volume.h"
+#include "host/util/error.h"
+#include "host/frame/frame.h"
+#include "host/frame/geometry.h"
+#include "host/golden/golden.h"
+#include "host/frame/leap.h"
+#include "host/scene/scene.h"
+#include "host/frame/tables.h"
+#include "host/volume/volume.h"
 
 using ercube::FrameSetup;
 using ercube::LeapTable;

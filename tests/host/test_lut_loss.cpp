@@ -1,7 +1,7 @@
 // Warnings where the classification LUT loses precision (faint fog that vanishes).
 #include <gtest/gtest.h>
 
-#include "host/tables.h"
+#include "host/frame/tables.h"
 
 namespace ercube {
 namespace {

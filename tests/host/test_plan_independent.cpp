@@ -24,8 +24,8 @@
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
-#include "host/geometry.h"
-#include "host/scene.h"
+#include "host/frame/geometry.h"
+#include "host/scene/scene.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {

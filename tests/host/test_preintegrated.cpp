@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "host/error.h"
-#include "host/golden.h"
-#include "host/run.h"
-#include "host/scene.h"
-#include "host/tables.h"
+#include "host/util/error.h"
+#include "host/golden/golden.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
+#include "host/frame/tables.h"
 #include "rtl_model/storage.h"
 
 namespace ercube {

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "host/progress.h"
+#include "host/util/progress.h"
 
 namespace ercube {
 namespace {

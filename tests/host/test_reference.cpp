@@ -1,4 +1,4 @@
-// The high-quality reference (host/reference.cpp): the "box" pixel filter is unchanged bit for bit,
+// The high-quality reference (host/baselines/reference.cpp): the "box" pixel filter is unchanged bit for bit,
 // and the "gaussian" one (sigma 0.5 pixel over a 2 x 2-pixel footprint) leaves less energy near the
 // pixel Nyquist limit on a checker that is finer than a pixel.
 #include <gtest/gtest.h>
@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 
 namespace {
 
@@ -77,7 +77,7 @@ double highFrequencyShare(const std::vector<float>& g, int n) {
 
 TEST(Reference, BoxIsUnchanged) {
   // The checksum of the box reference with point samples on the 8-bit volume, as
-  // host/reference.cpp rendered it before the filter and integration keys and the 16-bit volume
+  // host/baselines/reference.cpp rendered it before the filter and integration keys and the 16-bit volume
   // (this compiler and libm; a different toolchain may round the transfer or pow differently).
   // renderReference is called on the frame itself, whose volume has the datapath's 8 bits.
   const ercube::Scene scene = ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""}));

@@ -1,4 +1,4 @@
-// Scenes: embedded defaults, TOML files, -p overrides, validation messages (host/scene.h).
+// Scenes: embedded defaults, TOML files, -p overrides, validation messages (host/scene/scene.h).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "host/error.h"
-#include "host/scene.h"
+#include "host/util/error.h"
+#include "host/scene/scene.h"
 
 namespace fs = std::filesystem;
 using ercube::Method;

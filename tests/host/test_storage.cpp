@@ -10,9 +10,9 @@
 
 #include <unistd.h>
 
-#include "host/error.h"
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/util/error.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 #include "regression_scenes.h"
 
 namespace ercube {

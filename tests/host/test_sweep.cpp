@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "host/error.h"
-#include "host/sweep.h"
+#include "host/util/error.h"
+#include "host/tools/sweep.h"
 
 namespace fs = std::filesystem;
 using namespace ercube;

@@ -17,8 +17,8 @@
 #include <nifti1_io.h>
 #include <OpenImageIO/imageio.h>
 
-#include "host/error.h"
-#include "host/volume.h"
+#include "host/util/error.h"
+#include "host/volume/volume.h"
 
 namespace fs = std::filesystem;
 using ercube::Volume;

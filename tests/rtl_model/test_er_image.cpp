@@ -7,8 +7,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "host/run.h"
-#include "host/scene.h"
+#include "host/driver/run.h"
+#include "host/scene/scene.h"
 
 namespace ercube {
 namespace {

@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "host/error.h"
-#include "host/sim_setup.h"
+#include "host/util/error.h"
+#include "host/driver/sim_setup.h"
 #include "rtl_model/skew.h"
 #include "rtl_model/termination.h"
 #include "tests/rtl_model/rtl_test_util.h"
