@@ -1,6 +1,21 @@
-# host/: the driver. Scene and volume loading, the golden model, the double-precision reference,
-# the warp, reports and the command line. Depends on rtl_model/ (and through it sim/).
-set(ERCUBE_HOST_ROOMS cli scene volume frame golden baselines driver output tools util)
+# host/: the driver, in rooms along the data flow scene -> frame -> golden / array / reference ->
+# images -> report (docs/architecture.md, "Folders"). Depends on rtl_model/ (and through it sim/).
+
+# The golden model, a library of its own: the frame (geometry, ray plan, tables, space-leaping
+# table) and the renderer. It links GLM, the numeric formats and fmt (its error messages), and not
+# toml++, OpenImageIO, CLI11 or the array: tests/host/golden/ builds a test against it alone, so
+# the linker refuses any call into the rest of ercube.
+file(GLOB ERCUBE_GOLDEN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/frame/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/golden/*.cpp)
+add_library(ercube_golden STATIC ${ERCUBE_GOLDEN_SOURCES})
+target_include_directories(ercube_golden PUBLIC ${ERCUBE_ROOT})
+target_link_libraries(ercube_golden PUBLIC ercube_numerics glm::glm fmt::fmt Threads::Threads)
+# The golden model's batched rows (BatchedRows in golden.cpp) compare and select doubles; without
+# trapping math GCC may turn those selects into vector blends. No result depends on FP exceptions.
+set_source_files_properties(golden/golden.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+
+# Everything else: the command line, scenes, volumes, baselines, the array's driver, outputs, tools.
+set(ERCUBE_HOST_ROOMS cli scene volume baselines driver output tools util)
 set(ERCUBE_HOST_SOURCES)
 foreach(room IN LISTS ERCUBE_HOST_ROOMS)
   file(GLOB room_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/*.cpp)
@@ -9,7 +24,7 @@ endforeach()
 list(REMOVE_ITEM ERCUBE_HOST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cpp)
 add_library(ercube_host STATIC ${ERCUBE_HOST_SOURCES})
 target_include_directories(ercube_host PUBLIC ${ERCUBE_ROOT})
-target_link_libraries(ercube_host PUBLIC ercube_rtl glm::glm ercube_oiio CLI11::CLI11
+target_link_libraries(ercube_host PUBLIC ercube_golden ercube_rtl glm::glm ercube_oiio CLI11::CLI11
                       tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json ercube_nifti
                       Threads::Threads)
 # ercube regress finds traces/ in the source tree when not run from the repository root.
@@ -21,6 +36,3 @@ target_link_libraries(ercube PRIVATE ercube_host)
 if(ERCUBE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-# The golden model's batched rows (BatchedRows in golden.cpp) compare and select doubles; without
-# trapping math GCC may turn those selects into vector blends. No result depends on FP exceptions.
-set_source_files_properties(golden/golden.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

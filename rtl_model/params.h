@@ -13,7 +13,7 @@ struct StageParams {
 };
 
 // Entries of each on-chip memory of a PE. 0 means "auto": the host sizes the memory to the frame
-// before the run (host/driver/sim_setup.cpp, storageNeeds) and the report says how large it made it.
+// before the run (host/driver/run.cpp, checkStorage, storageNeeds) and the report says how large it made it.
 struct MemoryEntries {
   uint64_t voxel_fifo = 0;        // Gradient: own voxels waiting for their neighbours
   uint64_t composite_buffer = 0;  // Composite: rays resident at the PE

@@ -1,7 +1,7 @@
 #pragma once
 // The entries each memory of a PE needs for a frame, worked out by the host from the register
 // file before the run, as a compiler for the chip would: `arch.<memory>_entries = "auto"` takes
-// these, and a number below them is refused (host/driver/sim_setup.cpp). Each figure is the largest
+// these, and a number below them is refused (host/driver/run.cpp, checkStorage). Each figure is the largest
 // over the PEs, with the PE that needs it.
 #include <cstdint>
 #include <string>

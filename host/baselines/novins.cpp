@@ -29,12 +29,12 @@ struct Voxels {
 // The golden model's per-sample pipeline in fixed point (FixedArith of host/golden/golden.cpp).
 struct NovinsFixed {
   using Ray = std::array<int64_t, 4>;
-  const FrameSetup& f;
+  const Frame& f;
   Voxels vox;
   int wbits, wshift, nbits;
   int64_t mb, mc, ma;
 
-  NovinsFixed(const FrameSetup& frame, const SliceView& view)
+  NovinsFixed(const Frame& frame, const SliceView& view)
       : f(frame), vox{view}, wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
         nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)) {}
@@ -82,11 +82,11 @@ struct NovinsFixed {
 // weights, transfer function and Phong shading, exact compositing and averaging.
 struct NovinsDouble {
   using Ray = glm::dvec4;
-  const FrameSetup& f;
+  const Frame& f;
   Voxels vox;
   double vmax;
 
-  NovinsDouble(const FrameSetup& frame, const SliceView& view)
+  NovinsDouble(const Frame& frame, const SliceView& view)
       : f(frame), vox{view}, vmax(double(num::unormMax(frame.volume->bits))) {}
   Ray zero() const { return Ray(0.0); }
 
@@ -114,7 +114,7 @@ struct NovinsDouble {
 template <class Arith>
 struct Tracer {
   using Ray = typename Arith::Ray;
-  const FrameSetup& f;
+  const Frame& f;
   const Camera& camera;
   CameraBasis basis;
   SliceView view;
@@ -122,7 +122,7 @@ struct Tracer {
   int slices;
   double rate;
 
-  Tracer(const FrameSetup& frame, const Camera& cam)
+  Tracer(const Frame& frame, const Camera& cam)
       : f(frame), camera(cam), basis(cameraBasis(cam, "")), view(*frame.volume, frame.geometry.frame), A(frame, view),
         slices(frame.geometry.slices()), rate(frame.plan.rate) {}
 
@@ -190,7 +190,7 @@ struct Tracer {
 };
 
 template <class Arith>
-NovinsResult runNovins(const FrameSetup& frame, const Camera& camera, int threads) {
+NovinsResult runNovins(const Frame& frame, const Camera& camera, int threads) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
   const Tracer<Arith> tr(frame, camera);
@@ -238,12 +238,12 @@ NovinsResult runNovins(const FrameSetup& frame, const Camera& camera, int thread
 
 }  // namespace
 
-NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int threads) {
-  return runNovins<NovinsFixed>(frame, camera, threads);
+NovinsResult renderNovins(const Frame& frame, int threads) {
+  return runNovins<NovinsFixed>(frame, frame.camera, threads);
 }
 
-NovinsResult renderNovinsDouble(const FrameSetup& frame, const Camera& camera, int threads) {
-  return runNovins<NovinsDouble>(frame, camera, threads);
+NovinsResult renderNovinsDouble(const Frame& frame, int threads) {
+  return runNovins<NovinsDouble>(frame, frame.camera, threads);
 }
 
 }  // namespace ercube

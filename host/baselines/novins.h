@@ -26,9 +26,9 @@ struct NovinsResult {
   int max_split_depth = 0;
 };
 
-NovinsResult renderNovins(const FrameSetup& frame, const Camera& camera, int threads);
+NovinsResult renderNovins(const Frame& frame, int threads);  // frame.camera's image
 // Its double-precision twin: the same rays and splits, exact sample positions, transfer function,
 // Phong shading, compositing and averaging (to measure the fixed-point error, as renderDouble).
-NovinsResult renderNovinsDouble(const FrameSetup& frame, const Camera& camera, int threads);
+NovinsResult renderNovinsDouble(const Frame& frame, int threads);
 
 }  // namespace ercube

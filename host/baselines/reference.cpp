@@ -13,7 +13,7 @@ namespace ercube {
 namespace {
 
 struct Tracer {
-  const FrameSetup& f;
+  const Frame& f;
   SliceView vol;
   double vmax;
   const SegmentIntegrator* segments;  // null: point samples
@@ -114,7 +114,7 @@ int64_t forEachRow(int rows, int threads, Row row) {
 
 // The rays of one frame: from the eye through a point of the image plane (in pixels).
 struct RayCaster {
-  const FrameSetup& f;
+  const Frame& f;
   const Tracer& tracer;
   const CameraBasis& basis;
   const Camera& camera;
@@ -190,7 +190,8 @@ int64_t gaussianPixels(const RayCaster& rays, int ss, int threads, std::vector<g
 
 }  // namespace
 
-ReferenceImage renderReference(const FrameSetup& f, const Camera& camera, const ReferenceSettings& settings, int threads) {
+ReferenceImage renderReference(const Frame& f, const ReferenceSettings& settings, int threads) {
+  const Camera& camera = f.camera;
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<SegmentIntegrator> integrator;
   if (settings.segments) integrator.emplace(f.transfer);

@@ -11,6 +11,7 @@
 #include <OpenImageIO/imagebuf.h>
 
 #include "host/frame/frame.h"
+#include "host/scene/scene.h"
 
 namespace ercube {
 
@@ -25,6 +26,6 @@ struct ReferenceImage {
   double seconds = 0;
 };
 
-ReferenceImage renderReference(const FrameSetup& frame, const Camera& camera, const ReferenceSettings& settings, int threads);
+ReferenceImage renderReference(const Frame& frame, const ReferenceSettings& settings, int threads);
 
 }  // namespace ercube

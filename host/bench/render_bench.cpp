@@ -13,7 +13,9 @@
 #include "host/frame/frame.h"
 #include "host/golden/golden.h"
 #include "host/scene/scene.h"
-#include "host/driver/sim_setup.h"
+#include "host/driver/program.h"
+#include "host/scene/arch.h"
+#include "host/scene/resolve.h"
 #include "host/volume/volume.h"
 #include "rtl_model/array.h"
 
@@ -30,7 +32,7 @@ ercube::Scene fig6Scene(int n, int pes) {
 void BM_Golden(benchmark::State& state) {
   const ercube::Scene scene = fig6Scene(int(state.range(0)), 16);
   const ercube::Volume volume = ercube::loadVolume(scene.volume, scene.datapath.voxel_bits);
-  const ercube::FrameSetup frame = ercube::prepareFrame(scene, volume, scene.render.method);
+  const ercube::Frame frame = ercube::prepareFrame(scene, volume, scene.render.method);
   int64_t samples = 0;
   for (auto _ : state) {
     const ercube::GoldenResult g = ercube::renderGolden(frame, int(state.range(1)));
@@ -46,7 +48,7 @@ void BM_Array(benchmark::State& state) {
   const int pes = int(state.range(1));
   const ercube::Scene scene = fig6Scene(int(state.range(0)), pes);
   const ercube::Volume volume = ercube::loadVolume(scene.volume, scene.datapath.voxel_bits);
-  const ercube::FrameSetup frame = ercube::prepareFrame(scene, volume, scene.render.method);
+  const ercube::Frame frame = ercube::prepareFrame(scene, volume, scene.render.method);
   const ercube::rtl::Program program = ercube::arrayProgram(frame);
   const ercube::rtl::ArchParams arch = ercube::archParams(scene);
   int64_t cycles = 0;

@@ -11,7 +11,8 @@
 #include "host/output/image.h"
 #include "host/output/report.h"
 #include "host/driver/run.h"
-#include "host/driver/sim_setup.h"
+#include "host/driver/program.h"
+#include "host/scene/arch.h"
 #include "rtl_model/storage.h"
 
 namespace ercube {
@@ -66,8 +67,9 @@ int runInfo(const InfoArgs& args) {
     size = v.size;
     voxelBits = v.bits;
   }
-  const Geometry g = computeGeometry(scene.camera, size, scene.source, scene.render.method);
-  const RayPlan plan = planRays(g, scene.camera, scene.render.method, scene.render.base_rate);
+  const FramePlan frame = planFrame(scene, size, scene.render.method);
+  const Geometry& g = frame.geometry;
+  const RayPlan& plan = frame.plan;
   nlohmann::json j = geometryReport(g, plan);
   j["predicted_samples_by_method"] = predictionsByMethod(g, scene.render.base_rate);
   nlohmann::json planned;
@@ -90,7 +92,7 @@ int runInfo(const InfoArgs& args) {
   if (arrayMethod) {
     Volume shape;  // the size is all the register file needs
     shape.size = size;
-    FrameSetup f;
+    Frame f;
     f.volume = &shape;
     f.geometry = g;
     f.plan = plan;

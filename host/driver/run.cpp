@@ -16,7 +16,9 @@
 #include "host/util/progress.h"
 #include "host/baselines/novins.h"
 #include "host/output/report.h"
-#include "host/driver/sim_setup.h"
+#include "host/driver/program.h"
+#include "host/scene/arch.h"
+#include "host/scene/resolve.h"
 #include "rtl_model/storage.h"
 #include "rtl_model/termination.h"
 
@@ -208,15 +210,18 @@ nlohmann::json imageErrorReport(const OIIO::ImageBuf& image, const ReferenceImag
 std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   auto r = std::make_unique<RenderOutcome>();
   r->scene = scene;
-  // A generated volume's size is known: refuse an eye inside it or an absurd plan before making it.
-  if (!scene.volume.generator.empty()) checkFrame(scene, scene.volume.size, scene.render.method);
-  r->volume = loadVolume(scene.volume, scene.datapath.voxel_bits);
   const Method method = scene.render.method;
-  r->frame = prepareFrame(scene, r->volume, method);
+  // A generated volume's size is known: plan the frame (and refuse an eye inside the volume or an
+  // absurd plan) before making it. A read volume's size is known once it is read.
+  std::optional<FramePlan> plan;
+  if (!scene.volume.generator.empty()) plan = planFrame(scene, scene.volume.size, method);
+  r->volume = loadVolume(scene.volume, scene.datapath.voxel_bits);
+  if (!plan) plan = planFrame(scene, r->volume.size, method);
+  r->frame = prepareFrame(scene, r->volume, std::move(*plan));
   std::optional<NovinsResult> novins;
   if (method == Method::Novins) {
     // Image order: the renderer writes the final image itself; it stands in for the baseplane.
-    novins = renderNovins(r->frame, scene.camera, scene.render.threads);
+    novins = renderNovins(r->frame, scene.render.threads);
     r->golden.counts = novins->counts;
     r->golden.bits = scene.datapath.buffer_bits;
     r->golden.baseplane.width = scene.camera.image.x;
@@ -226,7 +231,7 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   } else {
     r->golden = renderGolden(r->frame, scene.render.threads);
     r->baseplane = baseplaneImage(r->golden.baseplane, r->golden.bits);
-    r->image = finalImage(r->baseplane, r->frame.geometry, scene.camera, r->frame.plan);
+    r->image = finalImage(r->baseplane, r->frame);
   }
 
   nlohmann::json& report = r->report;
@@ -254,12 +259,12 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
     // The reference sees the volume at its source's precision (16 bits), not at the datapath's
     // voxel_bits: rounding the voxels is an error of the datapath, and the reference measures it.
     std::optional<Volume> fine;
-    FrameSetup truth = r->frame;
+    Frame truth = r->frame;
     if (r->volume.bits < kReferenceVoxelBits) {
       fine = loadVolume(scene.volume, kReferenceVoxelBits);
       truth.volume = &*fine;
     }
-    r->reference = renderReference(truth, scene.camera, scene.reference, scene.render.threads);
+    r->reference = renderReference(truth, scene.reference, scene.render.threads);
     report["error"] = imageErrorReport(r->image, *r->reference, r->frame.geometry.slices());
     report["reference"] = {{"seconds", r->reference->seconds}, {"samples", r->reference->samples},
                            {"supersample", scene.reference.supersample}, {"step", scene.reference.step},
@@ -559,7 +564,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   auto s = std::make_unique<SimOutcome>();
   s->render = renderScene(scene, options.reference);
   const RenderOutcome& g = *s->render;
-  const FrameSetup& frame = g.frame;
+  const Frame& frame = g.frame;
   const rtl::Program program = arrayProgram(frame);
   checkFaultField(options, program);
   arch.entries = checkStorage(program, arch, scene.source);  // "auto" resolved once, here
@@ -576,7 +581,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   if (tty) std::fprintf(stderr, "\r%90s\r", "");
   compareWithGolden(*s, options);
   s->baseplane = arrayBaseplaneImage(s->run, g.golden.bits);
-  s->image = finalImage(s->baseplane, frame.geometry, scene.camera, frame.plan);
+  s->image = finalImage(s->baseplane, frame);
   s->report = simReport(*s, options, program, arch);
   return s;
 }

@@ -14,6 +14,7 @@
 #include "host/frame/frame.h"
 #include "host/golden/golden.h"
 #include "host/baselines/reference.h"
+#include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/volume/volume.h"
 #include "rtl_model/array.h"
@@ -28,7 +29,7 @@ bool perPeCounter(const std::string& name, int& pe, std::string_view& rest);
 struct RenderOutcome {
   Scene scene;
   Volume volume;
-  FrameSetup frame;
+  Frame frame;
   GoldenResult golden;
   OIIO::ImageBuf baseplane, image;       // the golden model's
   std::optional<ReferenceImage> reference;

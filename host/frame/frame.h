@@ -1,17 +1,19 @@
 #pragma once
-// Everything the host computes once per frame before rendering: geometry, ray plan and tables.
-// The golden model, the double-precision renderer and the array are all driven from one of these.
+// The frame: everything the host resolves once from the scene before rendering (geometry, ray plan,
+// tables, camera). The golden model, the array's program, the reference, the baselines and the final
+// warp are all driven from one of these (host/scene/resolve.h makes it).
 #include <cstdint>
 
 #include "host/frame/geometry.h"
-#include "host/scene/scene.h"
 #include "host/frame/tables.h"
+#include "host/frame/view.h"
 #include "host/volume/volume.h"
 
 namespace ercube {
 
-struct FrameSetup {
+struct Frame {
   const Volume* volume = nullptr;
+  Camera camera;  // the view the geometry was computed from; the warp and the reference use it too
   Geometry geometry;
   RayPlan plan;
   ClassificationLut classification;
@@ -26,17 +28,10 @@ struct FrameSetup {
   int leap_block = 0;
 };
 
-FrameSetup prepareFrame(const Scene& scene, const Volume& volume, Method method);
-
 // Largest compositing buffer (rays of one level, the baseplane among them) a frame may need: the
 // golden model and the array hold 4 words per ray, several levels at once (docs/scene-format.md,
 // "Limits").
 inline constexpr int64_t kMaxLevelRays = int64_t{1} << 26;
-
-// The geometry and ray plan of `scene` for a volume of `size`, refused (Error naming the key to
-// change) when the eye is inside the volume or a level's buffer exceeds kMaxLevelRays. Cheap: run
-// before a volume is generated, so an absurd scene allocates nothing.
-void checkFrame(const Scene& scene, glm::ivec3 size, Method method);
 
 // Slice-coordinate access to the volume by strides: the index permutation and flip of the slice
 // frame, applied to addresses, never to the data (§1: no volume rotation).

@@ -27,7 +27,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
-#include "host/scene/scene.h"
+#include "host/frame/view.h"
 
 namespace ercube {
 

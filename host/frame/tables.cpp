@@ -28,11 +28,11 @@ glm::dvec2 PhongModel::factors(glm::dvec3 n) const {
   return {std::min(diffuse, 1.0), std::min(specular, 1.0)};
 }
 
-PhongModel phongModel(const Scene& scene, const Geometry& g) {
+PhongModel phongModel(const Light& light, const Camera& camera, const Geometry& g) {
   PhongModel p;
-  p.params = scene.light;
-  p.light = glm::normalize(g.frame.dirToSlice(scene.light.direction));
-  const glm::dvec3 toEye = -glm::normalize(g.frame.dirToSlice(scene.camera.look_at - scene.camera.eye));
+  p.params = light;
+  p.light = glm::normalize(g.frame.dirToSlice(light.direction));
+  const glm::dvec3 toEye = -glm::normalize(g.frame.dirToSlice(camera.look_at - camera.eye));
   p.half = glm::normalize(p.light + toEye);
   return p;
 }

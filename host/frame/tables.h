@@ -13,7 +13,7 @@
 #include <glm/vec4.hpp>
 
 #include "host/frame/geometry.h"
-#include "host/scene/scene.h"
+#include "host/frame/view.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {
@@ -29,7 +29,7 @@ struct PhongModel {
   glm::dvec2 factors(glm::dvec3 unit_normal) const;  // (ambient + diffuse, specular)
   glm::dvec2 ambientOnly() const { return {params.ambient, 0}; }
 };
-PhongModel phongModel(const Scene& scene, const Geometry& g);
+PhongModel phongModel(const Light& light, const Camera& camera, const Geometry& g);
 
 struct ClassificationLut {
   std::vector<std::array<uint16_t, 4>> rgba;  // [2^voxel_bits]: r, g, b in color_bits, a in alpha_bits

@@ -6,12 +6,8 @@
 #include <climits>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstring>
-#include <functional>
-#include <mutex>
 #include <optional>
-#include <thread>
 #include <type_traits>
 #include <vector>
 
@@ -20,113 +16,11 @@
 #include <glm/geometric.hpp>
 
 #include "host/frame/leap.h"
+#include "host/util/parallel.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {
 namespace {
-
-// A team of worker threads kept for a whole render. Each parallel step hands worker k one
-// contiguous block of rows and waits for all of them. Starting threads per step instead (twice a
-// slice) cost more than the second core gave back: every start maps a stack and every exit
-// unmaps it, with a TLB shoot-down across the cores, 2 N times a frame.
-class RowTeam {
- public:
-  explicit RowTeam(int threads) : size_(std::max(1, threads)) {
-    for (int k = 1; k < size_; ++k) workers_.emplace_back([this, k] { work(k); });
-  }
-  ~RowTeam() {
-    {
-      std::lock_guard lock(mu_);
-      stop_ = true;
-      ++generation_;
-    }
-    wake_.notify_all();
-    for (auto& t : workers_) t.join();
-  }
-  RowTeam(const RowTeam&) = delete;
-  RowTeam& operator=(const RowTeam&) = delete;
-
-  int size() const { return size_; }
-
-  // Runs job(k) for k = 0 .. t-1 (t <= size()), k = 0 on the calling thread, and returns when all
-  // have finished.
-  void run(int t, const std::function<void(int)>& job) {
-    if (t <= 1) {
-      job(0);
-      return;
-    }
-    {
-      std::lock_guard lock(mu_);
-      job_ = &job;
-      active_ = t;
-      pending_ = t - 1;
-      ++generation_;
-    }
-    wake_.notify_all();
-    job(0);
-    std::unique_lock lock(mu_);
-    done_.wait(lock, [&] { return pending_ == 0; });
-  }
-
- private:
-  void work(int k) {
-    uint64_t seen = 0;
-    for (;;) {
-      const std::function<void(int)>* job = nullptr;
-      {
-        std::unique_lock lock(mu_);
-        wake_.wait(lock, [&] { return generation_ != seen; });
-        seen = generation_;
-        if (stop_) return;
-        if (k >= active_) continue;  // not needed for this step
-        job = job_;
-      }
-      (*job)(k);
-      std::lock_guard lock(mu_);
-      if (--pending_ == 0) done_.notify_one();
-    }
-  }
-
-  const int size_;
-  std::vector<std::thread> workers_;
-  std::mutex mu_;
-  std::condition_variable wake_, done_;
-  const std::function<void(int)>* job_ = nullptr;
-  uint64_t generation_ = 0;
-  int active_ = 0, pending_ = 0;
-  bool stop_ = false;
-};
-
-// Runs fn(row, count) for rows lo..hi on up to team.size() threads, each with its own sample
-// counter and a contiguous block of rows. `work` (items in all rows) decides how many threads
-// are worth waking: one per kMinWorkPerThread items, so small slices stay on one thread. The
-// blocks depend only on the row range and the thread count, and each row is computed the same
-// way on any thread, so the output does not depend on the thread count.
-constexpr int64_t kMinWorkPerThread = 32768;
-
-template <class Count = int64_t, class F>
-Count parallelRows(RowTeam& team, int lo, int hi, int64_t work, F&& fn) {
-  const int rows = hi - lo + 1;
-  if (rows <= 0) return Count{};
-  const int t = int(std::max<int64_t>(1, std::min<int64_t>({team.size(), rows / 4, work / kMinWorkPerThread})));
-  if (t == 1) {
-    Count count{};
-    for (int n = lo; n <= hi; ++n) fn(n, count);
-    return count;
-  }
-  // Each thread counts locally: per-sample writes to a shared cache line (neighbouring counters,
-  // interleaved rows) would cost more than the thread gains.
-  std::vector<Count> counts(size_t(t), Count{});
-  team.run(t, [&](int k) {
-    Count count{};
-    const int begin = lo + int(int64_t(rows) * k / t), end = lo + int(int64_t(rows) * (k + 1) / t);
-    for (int n = begin; n < end; ++n) fn(n, count);
-    counts[size_t(k)] = count;
-  });
-  Count total{};
-  for (const Count& c : counts) total += c;
-  return total;
-}
 
 // What a row of samples did: taken (interpolated and classified, composited if not transparent)
 // and leapt (skipped in a transparent block, render.space_leaping).
@@ -242,7 +136,7 @@ struct RayBuffer {
 // stores a channel as one vector. 32 bits hold every value: colour and opacity are unorm codes
 // of buffer_bits <= 24 (scene.cpp) and the last index one of preint_bits, as in the array's ray
 // words (rtl_model/messages.h). Reads and writes give and take whole rays (64-bit channels), so
-// the merges and splits below take either buffer; tests/host/test_golden_batch.cpp compares the
+// the merges and splits below take either buffer; tests/host/golden/test_golden_batch.cpp compares the
 // frames of both.
 struct ChannelBuffer {
   using Ray = std::array<int64_t, num::kRayChannels>;
@@ -395,7 +289,7 @@ struct FixedArith {
   using Ray = std::array<int64_t, num::kRayChannels>;
   struct Sample { std::array<int64_t, 4> c; int64_t alpha; int64_t index = 0; };
 
-  const FrameSetup& f;
+  const Frame& f;
   int wbits, wshift, nbits, vbits, pbits;
   bool frontToBack;
   int64_t mb, mc, ma, opaqueCode;
@@ -403,7 +297,7 @@ struct FixedArith {
   // integers; the 64-bit divisions were half the time of a shaded sample, docs/performance.md).
   num::Divisor byC, byCA, byA, byB;
 
-  explicit FixedArith(const FrameSetup& frame)
+  explicit FixedArith(const Frame& frame)
       : f(frame), wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
         nbits(frame.datapath.normal_bits), vbits(frame.datapath.voxel_bits), pbits(frame.datapath.preint_bits),
         frontToBack(isFrontToBack(frame.plan.method)), mb(num::unormMax(frame.datapath.buffer_bits)),
@@ -503,7 +397,7 @@ struct FixedArith {
 // FixedArith::sample and over / under as a loop over the batch's lanes that the compiler turns
 // into vector instructions (gathers for the LUTs; the AVX2 build loads the slab's corners by
 // transposes, interpolateAvx2), on rays kept by channel (ChannelBuffer). The same integers as the
-// scalar path, which stays the readable definition; tests/host/test_golden_batch.cpp holds them
+// scalar path, which stays the readable definition; tests/host/golden/test_golden_batch.cpp holds them
 // equal. (docs/performance.md, "The golden model several rays at a time", says what each step
 // gave and what was tried and dropped.)
 // Two changes of representation, each exact where eligible() allows it:
@@ -1051,11 +945,11 @@ struct DoubleArith {
   };
   struct Sample { glm::dvec4 c; double alpha; double density = 0; };
 
-  const FrameSetup& f;
+  const Frame& f;
   double vmax;
   bool frontToBack;
 
-  explicit DoubleArith(const FrameSetup& frame)
+  explicit DoubleArith(const Frame& frame)
       : f(frame), vmax(double(num::unormMax(frame.volume->bits))), frontToBack(isFrontToBack(frame.plan.method)) {}
   Ray zero() const { return Ray{}; }
 
@@ -1116,7 +1010,7 @@ struct DoubleArith {
 // scalar loop below, which it equals.
 // The buffer is RayBuffer for the scalar loop, ChannelBuffer for BatchedRows (then `batch` is set).
 template <class Arith, class Buffer = RayBuffer<typename Arith::Ray>>
-Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCounts& counts, const LeapTable* leap = nullptr,
+Buffer runSliceOrder(const Frame& f, const Arith& A, int threads, RenderCounts& counts, const LeapTable* leap = nullptr,
                      const BatchedRows* batch = nullptr) {
   using Ray = typename Arith::Ray;
   const auto t0 = std::chrono::steady_clock::now();
@@ -1188,7 +1082,7 @@ Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCou
 
 }  // namespace
 
-GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table, GoldenKernel kernel) {
+GoldenResult renderGolden(const Frame& frame, int threads, const LeapTable* table, GoldenKernel kernel) {
   GoldenResult result;
   const FixedArith arith(frame);
   LeapTable built;
@@ -1225,7 +1119,7 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   return result;
 }
 
-DoubleResult renderDouble(const FrameSetup& frame, int threads) {
+DoubleResult renderDouble(const Frame& frame, int threads) {
   DoubleResult result;
   const DoubleArith arith(frame);
   const auto buf = runSliceOrder(frame, arith, threads, result.counts);

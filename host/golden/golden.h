@@ -58,14 +58,14 @@ struct GoldenResult {
 };
 // With frame.leap_block > 0 it builds the frame's leap table and skips transparent blocks;
 // `table` (tests) leaps by that table instead, whatever frame.leap_block says.
-GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable* table = nullptr,
+GoldenResult renderGolden(const Frame& frame, int threads, const LeapTable* table = nullptr,
                           GoldenKernel kernel = GoldenKernel::Auto);
 
 struct DoubleResult {
   RealBaseplane baseplane;
   RenderCounts counts;
 };
-DoubleResult renderDouble(const FrameSetup& frame, int threads);
+DoubleResult renderDouble(const Frame& frame, int threads);
 
 // 3x3 Bartlett merge of one compositing buffer into the next coarser one (§2.3), on unorm codes:
 // exposed for the tests of §3.1 and Eq. 7. `child` holds width x height rays starting at index

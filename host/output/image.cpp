@@ -150,7 +150,10 @@ std::vector<uint8_t> pixelsSeeingBaseplane(const glm::dmat3& imageToBase, glm::i
 
 }  // namespace
 
-OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, const Camera& camera, const RayPlan& plan) {
+OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Frame& frame) {
+  const Geometry& g = frame.geometry;
+  const Camera& camera = frame.camera;
+  const RayPlan& plan = frame.plan;
   OIIO::ImageBuf source = baseplane;
   if (plan.method == Method::Er || plan.method == Method::ErFrontToBack || followsImage(plan.method) ||
       plan.method == Method::OverBartlett) {

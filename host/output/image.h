@@ -22,8 +22,7 @@ OIIO::ImageBuf baseplaneImage(const RealBaseplane& b);
 
 // The final image: for ER methods the last 3x3 Bartlett merge on the baseplane (§2.4), then the
 // projective warp of the front-face plane onto the image plane. RGB, black background.
-OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Geometry& g, const Camera& camera,
-                          const RayPlan& plan);
+OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Frame& frame);
 
 struct ImageError {
   double rmse = 0, psnr_db = 0, max_abs = 0;  // on a 0..255 scale, over RGB

@@ -11,7 +11,7 @@
 #include <glm/geometric.hpp>
 
 #include "host/util/error.h"
-#include "host/driver/sim_setup.h"
+#include "host/scene/arch.h"
 
 namespace ercube {
 namespace {
@@ -472,27 +472,6 @@ void validate(Scene& s) {
 
 }  // namespace
 
-std::string methodName(Method m) {
-  switch (m) {
-    case Method::Under: return "under";
-    case Method::Over: return "over";
-    case Method::Er: return "er";
-    case Method::ErFrontToBack: return "er-f2b";
-    case Method::Novins: return "novins";
-    case Method::ErBox: return "er-box";
-    case Method::ErImage: return "er-image";
-    case Method::ErImageFrontToBack: return "er-image-f2b";
-    case Method::OverBartlett: return "over-bartlett";
-  }
-  return "?";
-}
-
-bool goldenOnly(Method m) { return m == Method::Novins || m == Method::ErBox || m == Method::OverBartlett; }
-
-bool isFrontToBack(Method m) { return m == Method::ErFrontToBack || m == Method::ErImageFrontToBack; }
-
-bool followsImage(Method m) { return m == Method::ErImage || m == Method::ErImageFrontToBack; }
-
 Method parseMethod(const std::string& name, const std::string& where) {
   for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox,
                    Method::ErImage, Method::ErImageFrontToBack, Method::OverBartlett})
@@ -537,7 +516,7 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
 }
 
 std::string toToml(const Scene& scene) {
-  // [arch] with every key of the declaration (host/driver/sim_setup.cpp), the defaults filled in.
+  // [arch] with every key of the declaration (host/scene/arch.cpp), the defaults filled in.
   toml::table resolved = scene.resolved;
   if (!resolved.contains("arch")) resolved.insert("arch", toml::table{});
   toml::table& arch = *resolved.get_as<toml::table>("arch");

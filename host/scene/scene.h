@@ -7,48 +7,13 @@
 #include <string>
 #include <vector>
 
-#include <glm/vec2.hpp>
-#include <glm/vec3.hpp>
-#include <glm/vec4.hpp>
 #include <toml++/toml.h>
 
+#include "host/frame/view.h"
 #include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
 
 namespace ercube {
-
-// Novins and ErBox are baselines of the golden model only (docs/paper-reproduction.md): novins is
-// image-order adaptive splitting (host/baselines/novins.h), er-box ER with a 2x2 box merge; the array refuses both.
-// ErImage and ErImageFrontToBack are ER at the image's resolution (host/frame/geometry.h): rays at least
-// one per pixel in front of the depth where a pixel covers a voxel, the paper's regions behind it.
-// OverBartlett is §3.1's comparator, also golden-only: every slice sampled on ER's rear lattice,
-// then one Bartlett filter as wide as ER's cascade of merges (2^k for k merges).
-enum class Method { Under, Over, Er, ErFrontToBack, Novins, ErBox, ErImage, ErImageFrontToBack, OverBartlett };
-std::string methodName(Method m);
-Method parseMethod(const std::string& name, const std::string& where);  // throws Error
-// The golden model's baselines, which the array does not implement (novins, er-box, over-bartlett).
-bool goldenOnly(Method m);
-// Front to back: rays split between levels and may terminate early (er-f2b, er-image-f2b).
-bool isFrontToBack(Method m);
-// The methods whose lattices follow the image as well as the voxels, and may so have the eye
-// inside the volume (every other slice-order method needs it outside).
-bool followsImage(Method m);
-
-struct TransferPoint {
-  double density;    // normalised density, 0..1
-  glm::dvec4 rgba;   // colour and opacity, each 0..1
-};
-
-struct Camera {
-  glm::dvec3 eye{0, 0, -64};
-  glm::dvec3 look_at{0, 0, 0};
-  glm::dvec3 up{0, 1, 0};
-  double fov_deg = 90;          // full vertical field of view
-  glm::ivec2 image{256, 256};   // final image width, height in pixels
-  // Slices nearer to the eye than this, along the major axis, are clipped (voxels). Only matters
-  // when the eye is that close to (or inside) the volume.
-  double near = 1;
-};
 
 // Post-classification looks each sample's density up; pre-integrated classification looks up
 // the segment between a ray's consecutive samples (docs/numerics.md).
@@ -61,14 +26,6 @@ struct RenderSettings {
   double early_termination = 0;  // front-to-back: stop a ray at this opacity (0 = never)
   bool space_leaping = false;    // skip transparent blocks of arch.leap_block voxels (host/frame/leap.h)
   int threads = 0;               // golden and reference renderers (0 = all cores)
-};
-
-struct Light {
-  glm::dvec3 direction{0.3, 0.5, -1};  // toward the light, world coordinates
-  double ambient = 0.25;
-  double diffuse = 0.65;
-  double specular = 0.35;
-  double shininess = 24;
 };
 
 // The reference's pixel filter: Box averages the s x s rays inside the pixel; Gaussian weights rays
@@ -85,6 +42,9 @@ struct ReferenceSettings {
   // that features thinner than a step are not missed.
   bool segments = true;
 };
+
+// The method named `name` ("er", "er-f2b", ...); throws Error starting with `where` for any other.
+Method parseMethod(const std::string& name, const std::string& where);
 
 struct Scene {
   std::string source;            // file name, or "<default>", for messages

@@ -133,7 +133,7 @@ W("* **over-bartlett** (golden fixed point and double, `host/frame/geometry.cpp`
   "(oversampling at ER's rear rate, so the rear region's samples are ER's own), and the composite passes one Bartlett "
   "filter of width W = 2^k (k = ER's merges; weights (W - |a|)(W - |b|), rounded once) onto ER's front lattice, then "
   "the same last 3x3 merge and warp as ER. On the same rays it equals ER's cascade of k merges to rounding "
-  "(tests/host/test_fig8.cpp). `ercube sim` refuses it.\n")
+  "(tests/host/golden/test_fig8.cpp). `ercube sim` refuses it.\n")
 
 # ---------------------------------------------------------------- Fig 1
 W("## 1. Fig 1: the neuron, undersampling vs ER, a region blown up 4x\n")
@@ -208,7 +208,7 @@ W("## 4. Fig 8: ER minus oversampling, Fig 7's test volume\n")
 W("Two comparators. *over*: ercube's oversampling (one level, rays 1/base_rate apart at the rear slice, no filter). "
   "*over-bartlett*: the paper's (§3.1), every slice sampled on ER's rear-region lattice and then one Bartlett filter "
   "of width 2^k (k = ER's merges) onto ER's front lattice, rounded once (`render.method = \"over-bartlett\"`, "
-  "golden model only; tests/host/test_fig8.cpp).\n")
+  "golden model only; tests/host/golden/test_fig8.cpp).\n")
 a, b = png(f"{out}/fig7-left-er/image.png"), png(f"{out}/fig7-left-over/image.png")
 grey = np.abs(a - b).mean(axis=2)
 greyB = np.abs(a - png(f"{out}/fig7-left-over-bartlett/image.png")).mean(axis=2)
@@ -483,7 +483,7 @@ W("The one-filter column is over-bartlett on the same volume: every slice on the
   "region (one region deeper than the impulse's, since the volume runs to slice 2z - 1, so its rays are half as far "
   "apart there) and one Bartlett filter of 2^(k+1) of those rays, the same width in voxels. Its remaining difference "
   "from the cascade is that lattice's sample positions, not the filter: on the same rays the cascade and the one "
-  "filter agree to rounding (tests/host/test_fig8.cpp, Fig8.CascadeOfMergesIsOneWideBartlettFilter).\n")
+  "filter agree to rounding (tests/host/golden/test_fig8.cpp, Fig8.CascadeOfMergesIsOneWideBartlettFilter).\n")
 W("The measured-vs-Bartlett gap is the bilinear tent (sample rays are h < 1 voxel apart inside a region), not the "
   "cascade: with the exact sample positions the cascade matches to fixed-point rounding. test_golden "
   "(Bartlett.TwoMergesGiveEquationSeven) checks the merge weights themselves exactly.\n")

@@ -23,7 +23,7 @@
 #include "host/util/progress.h"
 #include "host/driver/run.h"
 #include "host/scene/scene.h"
-#include "host/driver/sim_setup.h"
+#include "host/scene/arch.h"
 
 namespace ercube {
 namespace fs = std::filesystem;

@@ -23,7 +23,7 @@ target_link_libraries(ercube_fuzz_volume PUBLIC glm::glm ercube_oiio fmt::fmt er
                       Threads::Threads)
 
 add_library(ercube_fuzz_scene STATIC ${ERCUBE_ROOT}/host/scene/scene.cpp)
-foreach(f util/error.cpp driver/sim_setup.cpp)  # what scene.cpp calls: didYouMean, the [arch] check
+foreach(f util/error.cpp scene/arch.cpp)  # what scene.cpp calls: didYouMean, the [arch] check
   if(EXISTS ${ERCUBE_ROOT}/host/${f})
     target_sources(ercube_fuzz_scene PRIVATE ${ERCUBE_ROOT}/host/${f})
   endif()

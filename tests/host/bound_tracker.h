@@ -1,6 +1,6 @@
 #pragma once
 // The error bound of docs/numerics.md section 9, evaluated along every ray: shared by
-// tests/host/test_golden.cpp (the bound on ordinary scenes) and tests/host/test_hard_cases.cpp
+// tests/host/golden/test_golden.cpp (the bound on ordinary scenes) and tests/host/golden/test_hard_cases.cpp
 // (the bound on the hard cases of section 9.6).
 #include <gtest/gtest.h>
 
@@ -43,7 +43,7 @@ struct RayBounds {
 
 class BoundTracker {
  public:
-  explicit BoundTracker(const FrameSetup& f)
+  explicit BoundTracker(const Frame& f)
       : f_(f), view_(*f.volume, f.geometry.frame), dims_(f.geometry.frame.dims),
         vmax_(double(num::unormMax(f.volume->bits))), mc_(double(num::unormMax(f.datapath.color_bits))),
         ma_(double(num::unormMax(f.datapath.alpha_bits))), mb_(double(num::unormMax(f.datapath.buffer_bits))) {
@@ -282,7 +282,7 @@ class BoundTracker {
     return c;
   }
 
-  const FrameSetup& f_;
+  const Frame& f_;
   SliceView view_;
   glm::ivec3 dims_;
   double vmax_, mc_, ma_, mb_;

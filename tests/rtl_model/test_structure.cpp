@@ -9,7 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "host/util/error.h"
-#include "host/driver/sim_setup.h"
+#include "host/driver/program.h"
+#include "host/scene/arch.h"
 #include "rtl_model/skew.h"
 #include "rtl_model/termination.h"
 #include "tests/rtl_model/rtl_test_util.h"

@@ -17,11 +17,12 @@
 #include "host/frame/geometry.h"
 #include "host/golden/golden.h"
 #include "host/frame/leap.h"
+#include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/frame/tables.h"
 #include "host/volume/volume.h"
 
-using ercube::FrameSetup;
+using ercube::Frame;
 using ercube::LeapTable;
 using ercube::Method;
 using ercube::Scene;
@@ -140,9 +141,9 @@ TEST(Leap, SkippedSamplesGiveTheSameFrame) {
           for (int block : {1, 3, 8}) {
             SCOPED_TRACE(fmt::format("{}, {}, {}, termination {}, block {}", c.name, v.name, ercube::methodName(m), et, block));
             Scene sc = leapScene(v, m, et, block);
-            const FrameSetup off = ercube::prepareFrame(sc, c.volume, m);
+            const Frame off = ercube::prepareFrame(sc, c.volume, m);
             sc.render.space_leaping = true;
-            const FrameSetup on = ercube::prepareFrame(sc, c.volume, m);
+            const Frame on = ercube::prepareFrame(sc, c.volume, m);
             ASSERT_EQ(off.leap_block, 0);
             ASSERT_EQ(on.leap_block, block);
             const auto a = ercube::renderGolden(off, 2), b = ercube::renderGolden(on, 2);
@@ -165,7 +166,7 @@ TEST(Leap, AWrongTableChangesTheFrame) {
   const Volume vol = ercube::makeSphere({N, N, N}, 8);
   Scene sc = leapScene(views(N)[0], Method::Er, 0, 4);
   sc.render.space_leaping = true;
-  const FrameSetup f = ercube::prepareFrame(sc, vol, Method::Er);
+  const Frame f = ercube::prepareFrame(sc, vol, Method::Er);
   const LeapTable right = ercube::buildLeapTable(SliceView(vol, f.geometry.frame), 4, f.classification);
   const auto reference = ercube::renderGolden(f, 2, &right);
   int tried = 0, changed = 0;

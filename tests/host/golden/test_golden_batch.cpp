@@ -15,10 +15,11 @@
 #include "host/frame/frame.h"
 #include "host/golden/golden.h"
 #include "host/frame/leap.h"
+#include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/volume/volume.h"
 
-using ercube::FrameSetup;
+using ercube::Frame;
 using ercube::GoldenKernel;
 using ercube::Method;
 using ercube::Scene;
@@ -80,7 +81,7 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
             o.insert(o.end(), cam.begin(), cam.end());
             const Scene sc = ercube::loadScene({}, o);
             const Volume vol = volume(kind, N, dp.voxel_bits);
-            const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+            const Frame f = ercube::prepareFrame(sc, vol, m);
             const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);
             ASSERT_EQ(scalar.kernel, GoldenKernel::Scalar);
             // Both builds of the batched rows: AVX2 (where the machine has it) and the baseline.
@@ -122,7 +123,7 @@ TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
           const auto cam = cameras(N)[view];
           o.insert(o.end(), cam.begin(), cam.end());
           const Volume vol = volume(kind, N, 8);  // the frame points to it
-          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
           wideFrames += f.plan.wide_k > 0;  // the views with more than one level
           const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
           const auto batched = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Auto);
@@ -237,7 +238,7 @@ TEST(GoldenBatch, TheFloatPathsWidestDatapathsEqualTheScalarLoop) {
           const auto cam = cameras(N)[view];
           o.insert(o.end(), cam.begin(), cam.end());
           const Volume vol = volume(kind, N, bits);
-          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
           ASSERT_TRUE(ercube::floatLightExact(f.datapath));
           ASSERT_TRUE(ercube::floatIndexExact(f.datapath));
           const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
@@ -270,7 +271,7 @@ TEST(GoldenBatch, LeaptAndTerminatedLanesEqualTheScalarLoop) {
         const auto cam = cameras(N)[view];
         o.insert(o.end(), cam.begin(), cam.end());
         const Volume vol = volume("checker", N, 8);
-        const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+        const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
         ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), 1, f.classification);
         ASSERT_EQ(table.transparent_blocks, 0);  // every sample visible: leaping by the real table skips nothing
         std::mt19937 rng(uint32_t(view * 10 + frames));
@@ -304,11 +305,11 @@ TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
   const Scene sc = ercube::loadScene({}, {"render.threads=2", "camera.image=[40,40]", cameras(N)[0][0], cameras(N)[0][1],
                                           cameras(N)[0][2]});
   const Volume vol = ercube::makeSphere({N, N, N}, 8);
-  const FrameSetup f = ercube::prepareFrame(sc, vol, Method::Er);
+  const Frame f = ercube::prepareFrame(sc, vol, Method::Er);
   const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);
   int changed = 0;
   for (size_t i = 1; i < f.shading.entries.size() && changed == 0; i += 97) {
-    FrameSetup g = f;
+    Frame g = f;
     g.shading.entries[i][0] = uint16_t(g.shading.entries[i][0] ^ 1);
     changed += ercube::renderGolden(g, 2, nullptr, GoldenKernel::Auto).baseplane.rays != scalar.baseplane.rays;
   }

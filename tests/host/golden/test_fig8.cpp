@@ -25,7 +25,7 @@ namespace {
 
 // The baseplane ray (m, n) of a frame, in the frame's front-level indices (nullptr outside).
 template <class Rays>
-auto rayAt(const FrameSetup& f, const Rays& rays, int width, int m, int n) -> decltype(&rays[0]) {
+auto rayAt(const Frame& f, const Rays& rays, int width, int m, int n) -> decltype(&rays[0]) {
   const Level& l = f.plan.levels[0];
   if (m < l.m_lo || m > l.m_hi || n < l.n_lo || n > l.n_hi) return nullptr;
   return &rays[size_t(n - l.n_lo) * width + (m - l.m_lo)];
@@ -47,7 +47,7 @@ TEST(Fig8, CascadeOfMergesIsOneWideBartlettFilter) {
   vol.voxels.assign(size_t(48) * 48 * 60, 0);
   for (auto [x, y] : {std::pair{20, 23}, {29, 31}, {12, 9}, {40, 36}})
     vol.voxels[vol.index(x, y, 50)] = 255;  // slice 50: region 3 of [0,3], [4,11], [12,27], [28,59]
-  const FrameSetup er = prepareFrame(scene, vol, Method::Er), ob = prepareFrame(scene, vol, Method::OverBartlett);
+  const Frame er = prepareFrame(scene, vol, Method::Er), ob = prepareFrame(scene, vol, Method::OverBartlett);
   ASSERT_EQ(er.plan.levels.size(), 4u);
   ASSERT_EQ(ob.plan.wide_k, 3);
   ASSERT_EQ(ob.plan.levels.size(), 2u);

@@ -1,17 +1,15 @@
 #pragma once
-// From a scene to a programmed array: the register file and LUTs (rtl::Program) from the host's
-// frame set-up, the skewed memory images, and the architecture parameters from [arch].
+// The scene's [arch] table: the array's architecture parameters (rtl::ArchParams), each key
+// declared once with its range, unit and documentation.
 #include <functional>
 #include <string>
 #include <vector>
 
-#include "host/frame/frame.h"
+#include "host/scene/scene.h"
 #include "rtl_model/params.h"
-#include "rtl_model/program.h"
 
 namespace ercube {
 
-rtl::Program arrayProgram(const FrameSetup& frame);
 // One [arch] key: its name, the string it also accepts ("auto": the host sizes the memory), its
 // range and unit, a line of documentation, and how it sets and reads rtl::ArchParams.
 struct ArchKey {

@@ -82,10 +82,10 @@ TEST(Reference, BoxIsUnchanged) {
   // renderReference is called on the frame itself, whose volume has the datapath's 8 bits.
   const ercube::Scene scene = ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""}));
   const auto r = ercube::renderScene(scene, false);
-  const auto def = ercube::renderReference(r->frame, scene.camera, scene.reference, 0);
+  const auto def = ercube::renderReference(r->frame, scene.reference, 0);
   const ercube::Scene boxScene =
       ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""}));
-  const auto box = ercube::renderReference(r->frame, boxScene.camera, boxScene.reference, 0);
+  const auto box = ercube::renderReference(r->frame, boxScene.reference, 0);
   EXPECT_EQ(fnv(def), fnv(box));
   EXPECT_EQ(fnv(box), 0x2a623a32654b086dull) << std::hex << fnv(box);
 }

@@ -15,7 +15,7 @@
 #include "host/util/error.h"
 #include "host/driver/run.h"
 #include "host/scene/scene.h"
-#include "regression_scenes.h"
+#include "tests/host/regression_scenes.h"
 
 namespace ercube {
 namespace {

@@ -105,8 +105,8 @@ TEST(Baselines, NovinsFixedMatchesDouble) {
     const Scene sc = scene(extra);
     ercube::Volume vol = ercube::loadVolume(sc.volume, sc.datapath.voxel_bits);
     const auto f = ercube::prepareFrame(sc, vol, Method::Novins);
-    const auto g = ercube::renderNovins(f, sc.camera, 2);
-    const auto d = ercube::renderNovinsDouble(f, sc.camera, 2);
+    const auto g = ercube::renderNovins(f, 2);
+    const auto d = ercube::renderNovinsDouble(f, 2);
     EXPECT_EQ(g.rays, d.rays);
     EXPECT_EQ(g.counts.samples, d.counts.samples);
     EXPECT_GT(g.max_split_depth, 0);

@@ -77,7 +77,7 @@ TEST(ErImage, MinifiedViewIsThePapersEr) {
       SCOPED_TRACE(fmt::format("{} {}", o[1], methodName(image)));
       const Scene scene = sceneOf(o);
       const Volume vol = loadVolume(scene.volume, 8);
-      const FrameSetup a = prepareFrame(scene, vol, image), b = prepareFrame(scene, vol, paper);
+      const Frame a = prepareFrame(scene, vol, image), b = prepareFrame(scene, vol, paper);
       EXPECT_FALSE(a.plan.image_level);
       EXPECT_LE(2 * a.plan.region_start, 2 * a.geometry.e_z * (1 + 1e-12));
       ASSERT_EQ(a.plan.levels.size(), b.plan.levels.size());
@@ -95,8 +95,8 @@ TEST(ErImage, MinifiedViewIsThePapersEr) {
       }
       const GoldenResult ga = renderGolden(a, 2), gb = renderGolden(b, 2);
       EXPECT_EQ(ga.baseplane.rays, gb.baseplane.rays);
-      const auto ia = finalImage(baseplaneImage(ga.baseplane, ga.bits), a.geometry, scene.camera, a.plan);
-      const auto ib = finalImage(baseplaneImage(gb.baseplane, gb.bits), b.geometry, scene.camera, b.plan);
+      const auto ia = finalImage(baseplaneImage(ga.baseplane, ga.bits), a);
+      const auto ib = finalImage(baseplaneImage(gb.baseplane, gb.bits), b);
       EXPECT_EQ(compareImages(ia, ib).max_abs, 0.0);
     }
 }
@@ -147,22 +147,22 @@ TEST(ErImage, MagnifiedViewsOnTheParetoFront) {
     const Scene base = sceneOf(with(v.overrides, {"render.threads=2"}));
     const Volume vol = loadVolume(base.volume, 8);
     const Volume fine = loadVolume(base.volume, kReferenceVoxelBits);
-    FrameSetup truth = prepareFrame(base, vol, Method::Er);
+    Frame truth = prepareFrame(base, vol, Method::Er);
     truth.volume = &fine;
-    const ReferenceImage ref = renderReference(truth, base.camera, base.reference, 2);
+    const ReferenceImage ref = renderReference(truth, base.reference, 2);
     struct Point { std::string name; int64_t samples; double rmse; };
     auto measure = [&](Method m, double rate) {
       const Scene s = sceneOf(with(v.overrides, {"render.threads=2", fmt::format("render.base_rate={}", rate)}));
-      const FrameSetup f = prepareFrame(s, vol, m);
+      const Frame f = prepareFrame(s, vol, m);
       OIIO::ImageBuf image;
       int64_t samples = 0;
       if (m == Method::Novins) {
-        const NovinsResult n = renderNovins(f, s.camera, 2);
+        const NovinsResult n = renderNovins(f, 2);
         image = n.image;
         samples = n.counts.samples;
       } else {
         const GoldenResult gr = renderGolden(f, 2);
-        image = finalImage(baseplaneImage(gr.baseplane, gr.bits), f.geometry, s.camera, f.plan);
+        image = finalImage(baseplaneImage(gr.baseplane, gr.bits), f);
         samples = gr.counts.samples;
       }
       return Point{fmt::format("{} at {}", methodName(m), rate), samples, compareImages(image, ref.image).rmse};
@@ -212,7 +212,7 @@ TEST(ErImage, EyeInsideTheVolume) {
                                                      "camera.fov_deg=60", "camera.image=[32,32]", "render.threads=2",
                                                      kCavityTransfer}));
       const Volume vol = loadVolume(scene.volume, 8);
-      const FrameSetup f = prepareFrame(scene, vol, m);
+      const Frame f = prepareFrame(scene, vol, m);
       EXPECT_TRUE(f.geometry.eye_inside);
       EXPECT_LT(f.geometry.e_z, 0);
       // No slice nearer than camera.near is sampled, and the ones behind it are.
@@ -230,8 +230,8 @@ TEST(ErImage, EyeInsideTheVolume) {
       // Against the reference: the wall is seen, and where the slice-order frame and the reference
       // differ it is by the slices' sampling along the major axis: a few codes, 8 on the diagonal,
       // whose corner rays run 70 degrees off the major axis (docs/exploration.md).
-      const auto image = finalImage(baseplaneImage(golden.baseplane, golden.bits), f.geometry, scene.camera, f.plan);
-      const ReferenceImage ref = renderReference(f, scene.camera, scene.reference, 2);
+      const auto image = finalImage(baseplaneImage(golden.baseplane, golden.bits), f);
+      const ReferenceImage ref = renderReference(f, scene.reference, 2);
       const ImageError e = compareImages(image, ref.image);
       EXPECT_LT(e.rmse, 10.0);
       if (std::getenv("ERCUBE_NUMERICS_TABLE"))
@@ -277,7 +277,7 @@ TEST(CameraNear, ClipsTheSlicesInFrontOfIt) {
     SCOPED_TRACE(methodName(m));
     const Scene open = sceneOf(o), clipped = sceneOf(with(o, {"camera.near=8"}));
     const Volume vol = loadVolume(open.volume, 8);
-    const FrameSetup a = prepareFrame(open, vol, m), b = prepareFrame(clipped, vol, m);
+    const Frame a = prepareFrame(open, vol, m), b = prepareFrame(clipped, vol, m);
     const GoldenResult ga = renderGolden(a, 2), gb = renderGolden(b, 2);
     for (int s = 0; s < 6; ++s) {
       EXPECT_GT(ga.counts.samples_per_slice[size_t(s)], 0) << s;
@@ -287,9 +287,9 @@ TEST(CameraNear, ClipsTheSlicesInFrontOfIt) {
   }
   const Scene open = sceneOf(o), clipped = sceneOf(with(o, {"camera.near=8"}));
   const Volume vol = loadVolume(open.volume, 16);
-  const FrameSetup a = prepareFrame(open, vol, Method::Er), b = prepareFrame(clipped, vol, Method::Er);
-  const ReferenceImage ra = renderReference(a, open.camera, open.reference, 2);
-  const ReferenceImage rb = renderReference(b, clipped.camera, clipped.reference, 2);
+  const Frame a = prepareFrame(open, vol, Method::Er), b = prepareFrame(clipped, vol, Method::Er);
+  const ReferenceImage ra = renderReference(a, open.reference, 2);
+  const ReferenceImage rb = renderReference(b, clipped.reference, 2);
   EXPECT_GT(compareImages(ra.image, rb.image).rmse, 10.0);
   const Scene openImage = sceneOf(with(o, {"render.method=\"er-image\""}));
   const Scene clippedImage = sceneOf(with(o, {"render.method=\"er-image\"", "camera.near=8"}));

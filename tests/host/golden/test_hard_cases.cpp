@@ -16,19 +16,20 @@
 
 #include <fmt/format.h>
 
-#include "bound_tracker.h"
+#include "tests/host/bound_tracker.h"
 #include "host/util/error.h"
 #include "host/frame/frame.h"
 #include "host/frame/geometry.h"
 #include "host/golden/golden.h"
 #include "host/baselines/novins.h"
 #include "host/baselines/reference.h"
+#include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/frame/tables.h"
 #include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
 
-using ercube::FrameSetup;
+using ercube::Frame;
 using ercube::Method;
 using ercube::Scene;
 using ercube::Volume;
@@ -78,7 +79,7 @@ void expectRegionsPartition(const ercube::Geometry& g) {
 // slice window, lies in [0, (dims - 1) 2^16] (section 9.6: the range of the ray positions); the
 // step is positive and within half a Q16 unit of d / (D rate). Catches a wrapped or saturated
 // position and a window computed past the volume.
-void expectPositionsInRange(const FrameSetup& f) {
+void expectPositionsInRange(const Frame& f) {
   const auto& g = f.geometry;
   const int64_t uMax = int64_t(g.frame.dims.x - 1) << num::kPositionFracBits;
   const int64_t vMax = int64_t(g.frame.dims.y - 1) << num::kPositionFracBits;
@@ -110,7 +111,7 @@ struct Checked {
 };
 
 // Golden against double within the bound of section 9, plus the saturation and finiteness checks.
-Checked checkWithinBound(const std::string& name, const FrameSetup& f) {
+Checked checkWithinBound(const std::string& name, const Frame& f) {
   SCOPED_TRACE(name + " " + ercube::methodName(f.plan.method));
   Checked c;
   c.golden = ercube::renderGolden(f, 2);
@@ -148,11 +149,11 @@ Checked checkWithinBound(const std::string& name, const FrameSetup& f) {
 
 // The image-order reference of the same frame (coarse settings: this checks for NaN and infinity,
 // not quality): every pixel finite and in [0, 1].
-void expectFiniteReference(const FrameSetup& f, const Scene& sc) {
+void expectFiniteReference(const Frame& f) {
   ercube::ReferenceSettings rs;
   rs.supersample = 1;
   rs.step = 0.5;
-  const auto ref = ercube::renderReference(f, sc.camera, rs, 2);
+  const auto ref = ercube::renderReference(f, rs, 2);
   int64_t bad = 0;
   const int W = ref.image.spec().width, H = ref.image.spec().height;
   for (int y = 0; y < H; ++y)
@@ -167,10 +168,10 @@ void expectFiniteReference(const FrameSetup& f, const Scene& sc) {
 
 // The checks every view case makes: positions in range, fixed point within the bound, and for
 // er the reference finite.
-Checked checkView(const std::string& name, const FrameSetup& f, const Scene& sc) {
+Checked checkView(const std::string& name, const Frame& f) {
   expectPositionsInRange(f);
   Checked c = checkWithinBound(name, f);
-  if (f.plan.method == Method::Er) expectFiniteReference(f, sc);
+  if (f.plan.method == Method::Er) expectFiniteReference(f);
   return c;
 }
 
@@ -188,12 +189,12 @@ TEST(HardCases, TinyEzManyRegions) {
     const Scene sc = scene({"volume.size=[48,48,48]", "camera.eye=" + vec(eye), "camera.look_at=[23.5,23.5,23.5]",
                             "camera.fov_deg=60", "camera.image=[32,32]"});
     for (Method m : kBoundMethods) {
-      const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+      const Frame f = ercube::prepareFrame(sc, vol, m);
       EXPECT_DOUBLE_EQ(f.geometry.e_z, e_z);
       ASSERT_EQ(int(f.geometry.regions.size()), expectedRegions(e_z, 48));
       EXPECT_EQ(f.geometry.regions.size(), 8u);
       expectRegionsPartition(f.geometry);
-      checkView(fmt::format("tiny e_z {}", e_z), f, sc);
+      checkView(fmt::format("tiny e_z {}", e_z), f);
     }
   }
 }
@@ -212,14 +213,14 @@ TEST(HardCases, HugeEzNearlyParallelRays) {
                             "camera.look_at=[15.5,15.5,15.5]", fmt::format("camera.fov_deg={}", fov),
                             "camera.image=[32,32]"});
     for (Method m : kBoundMethods) {
-      const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+      const Frame f = ercube::prepareFrame(sc, vol, m);
       EXPECT_DOUBLE_EQ(f.geometry.e_z, e_z);
       ASSERT_EQ(f.geometry.regions.size(), 1u);
       EXPECT_EQ(expectedRegions(e_z, 32), 1);
       expectRegionsPartition(f.geometry);
       // The whole volume is in view: every slice samples rays.
       for (const auto& ss : f.plan.levels[0].slices) EXPECT_GT(ss.samples(), 0) << "slice " << ss.slice;
-      const Checked c = checkView(fmt::format("huge e_z {}", e_z), f, sc);
+      const Checked c = checkView(fmt::format("huge e_z {}", e_z), f);
       EXPECT_GT(c.golden.counts.samples, 0);
     }
   }
@@ -236,7 +237,7 @@ TEST(HardCases, EyeOnRegionBoundaryAndHalfVoxel) {
   const Scene sc = scene({"volume.size=[22,22,22]", "camera.eye=[10.5,10.5,-3]", "camera.look_at=[10.5,10.5,10.5]",
                           "camera.fov_deg=90", "camera.image=[32,32]"});
   for (Method m : kBoundMethods) {
-    const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+    const Frame f = ercube::prepareFrame(sc, vol, m);
     const auto& g = f.geometry;
     EXPECT_DOUBLE_EQ(g.e_z, 3);
     ASSERT_EQ(g.regions.size(), 4u);
@@ -252,7 +253,7 @@ TEST(HardCases, EyeOnRegionBoundaryAndHalfVoxel) {
     if (m == Method::Er || m == Method::ErFrontToBack)
       for (const auto& ss : f.plan.levels[2].slices)
         if (ss.slice == 9) { EXPECT_EQ(ss.step, num::kPositionOne / 2); }
-    checkView("boundary e_z 3, eye x.5", f, sc);
+    checkView("boundary e_z 3, eye x.5", f);
   }
 }
 
@@ -266,7 +267,7 @@ TEST(HardCases, RaysSteeperThan45Degrees) {
   const Scene sc = scene({"volume.size=[32,32,32]", "camera.eye=[4.3,27.6,-2.2]", "camera.look_at=[12,20,16]",
                           "camera.fov_deg=150", "camera.image=[40,40]"});
   for (Method m : kBoundMethods) {
-    const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+    const Frame f = ercube::prepareFrame(sc, vol, m);
     EXPECT_EQ(f.geometry.major_axis, 2);
     // Largest lateral slope of a sampled ray, voxels per slice: (m / rate + phase) / D.
     double slope = 0;
@@ -277,7 +278,7 @@ TEST(HardCases, RaysSteeperThan45Degrees) {
         for (int nn : {ss.n_lo, ss.n_hi}) slope = std::max(slope, std::abs(nn + l.phase.y) / l.lattice_depth);
       }
     EXPECT_GT(slope, 1.0) << "no ray steeper than 45 degrees";
-    checkView("steep fov 150", f, sc);
+    checkView("steep fov 150", f);
   }
 }
 
@@ -295,7 +296,7 @@ TEST(HardCases, OpacitySaturatesEarly) {
   const uint32_t B = uint32_t(num::unormMax(16));
   int64_t erSamples = 0;
   for (Method m : kBoundMethods) {
-    const FrameSetup f = ercube::prepareFrame(scene(base), vol, m);
+    const Frame f = ercube::prepareFrame(scene(base), vol, m);
     const Checked c = checkWithinBound("alpha 1", f);
     // Without merges (under, over) every ray that took a sample is exactly opaque; with merges
     // the rays whose 3x3 (or split) neighbourhood lies inside the buffer are.
@@ -314,7 +315,7 @@ TEST(HardCases, OpacitySaturatesEarly) {
     SCOPED_TRACE(fmt::format("early_termination {}", et));
     auto o = base;
     o.push_back(fmt::format("render.early_termination={}", et));
-    const FrameSetup f = ercube::prepareFrame(scene(o), vol, Method::ErFrontToBack);
+    const Frame f = ercube::prepareFrame(scene(o), vol, Method::ErFrontToBack);
     const Checked c = checkWithinBound(fmt::format("alpha 1, et {}", et), f);
     EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples);
     EXPECT_LT(c.golden.counts.samples, erSamples / 4) << "early termination did not stop the opaque rays";
@@ -338,7 +339,7 @@ TEST(HardCases, ThinSlabAtTheRear) {
                           "light.ambient=1", "light.diffuse=0", "light.specular=0"});
   for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErBox, Method::ErFrontToBack}) {
     SCOPED_TRACE(ercube::methodName(m));
-    const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+    const Frame f = ercube::prepareFrame(sc, vol, m);
     EXPECT_EQ(f.geometry.regions.back().last_slice, N - 1);
     const auto& front = f.plan.levels[0];
     ASSERT_EQ(front.phase, glm::dvec2(0));
@@ -353,8 +354,8 @@ TEST(HardCases, ThinSlabAtTheRear) {
     if (m != Method::ErBox) checkWithinBound("thin rear slab", f);  // the tracker has no box merge
   }
   // The image-order methods see it too: Novins (fixed point and double) and the reference.
-  const FrameSetup f = ercube::prepareFrame(sc, vol, Method::Novins);
-  const auto nov = ercube::renderNovins(f, sc.camera, 2), novd = ercube::renderNovinsDouble(f, sc.camera, 2);
+  const Frame f = ercube::prepareFrame(sc, vol, Method::Novins);
+  const auto nov = ercube::renderNovins(f, 2), novd = ercube::renderNovinsDouble(f, 2);
   float px[3], pd[3];
   nov.image.getpixel(16, 16, px, 3);
   novd.image.getpixel(16, 16, pd, 3);
@@ -362,11 +363,11 @@ TEST(HardCases, ThinSlabAtTheRear) {
   EXPECT_GT(pd[0], 0.3f);
   EXPECT_TRUE(std::isfinite(pd[0]) && std::isfinite(pd[1]) && std::isfinite(pd[2]));
   ercube::ReferenceSettings rs;
-  const auto ref = ercube::renderReference(f, sc.camera, rs, 2);
+  const auto ref = ercube::renderReference(f, rs, 2);
   float pr[3];
   ref.image.getpixel(16, 16, pr, 3);
   EXPECT_GT(pr[0], 0.1f);
-  expectFiniteReference(f, sc);
+  expectFiniteReference(f);
 }
 
 // The largest table values at the widest formats: 16-bit voxels, transfer 1.0 everywhere, light
@@ -390,7 +391,7 @@ TEST(HardCases, LargestLutValuesAtWidestFormats) {
                           "datapath.alpha_bits=16", "datapath.buffer_bits=24", "datapath.weight_bits=15",
                           "datapath.normal_bits=8"});
   for (Method m : kBoundMethods) {
-    const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+    const Frame f = ercube::prepareFrame(sc, vol, m);
     ASSERT_EQ(f.datapath.voxel_bits, 16);
     if (m == Method::Under) {
       ASSERT_EQ(f.classification.rgba.size(), 65536u);
@@ -428,7 +429,7 @@ TEST(HardCases, EightMergesInNarrowestWidths) {
                           "camera.near=0.25", "camera.fov_deg=60", "camera.image=[32,32]", "datapath.color_bits=4", "datapath.alpha_bits=4",
                           "datapath.buffer_bits=8", "datapath.weight_bits=1"});
   for (Method m : {Method::Er, Method::ErFrontToBack}) {
-    const FrameSetup f = ercube::prepareFrame(sc, vol, m);
+    const Frame f = ercube::prepareFrame(sc, vol, m);
     ASSERT_EQ(f.geometry.regions.size(), 9u);
     EXPECT_EQ(expectedRegions(0.25, N), 9);
     expectRegionsPartition(f.geometry);

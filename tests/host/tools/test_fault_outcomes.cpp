@@ -6,7 +6,7 @@
 
 #include "host/driver/run.h"
 #include "host/scene/scene.h"
-#include "regression_scenes.h"
+#include "tests/host/regression_scenes.h"
 
 namespace ercube {
 namespace {

@@ -17,13 +17,14 @@
 #include "host/frame/frame.h"
 #include "host/frame/geometry.h"
 #include "host/golden/golden.h"
+#include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/frame/tables.h"
 #include "host/volume/volume.h"
 #include "rtl_model/numerics.h"
-#include "bound_tracker.h"
+#include "tests/host/bound_tracker.h"
 
-using ercube::FrameSetup;
+using ercube::Frame;
 using ercube::Method;
 using ercube::Scene;
 using ercube::Volume;
@@ -203,7 +204,7 @@ TEST(Bartlett, ImpulseFootprintThroughTheRenderer) {
     Volume vol = ercube::makeImpulse({N, N, N}, 8);
     std::fill(vol.voxels.begin(), vol.voxels.end(), 0);
     vol.voxels[vol.index(16, 16, z)] = 255;
-    const FrameSetup f = ercube::prepareFrame(sc, vol, Method::Er);
+    const Frame f = ercube::prepareFrame(sc, vol, Method::Er);
     ASSERT_EQ(f.geometry.regions.size(), 4u);
     int region = -1;
     for (size_t i = 0; i < f.geometry.regions.size(); ++i)
@@ -269,7 +270,7 @@ TEST(Numerics, FixedPointWithinDerivedBound) {
     const Scene sc = scene(c.overrides);
     for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack}) {
       SCOPED_TRACE(c.name + " " + ercube::methodName(m));
-      const FrameSetup f = ercube::prepareFrame(sc, c.volume, m);
+      const Frame f = ercube::prepareFrame(sc, c.volume, m);
       const auto golden = ercube::renderGolden(f, 2);
       const auto real = ercube::renderDouble(f, 2);
       BoundTracker tracker(f);
@@ -307,7 +308,7 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
     auto measure = [&](std::vector<std::string> extra, Method m) {
       auto o = c.overrides;
       o.insert(o.end(), extra.begin(), extra.end());
-      const FrameSetup f = ercube::prepareFrame(scene(o), c.volume, m);
+      const Frame f = ercube::prepareFrame(scene(o), c.volume, m);
       BoundTracker t(f);
       const RayBounds b = t.run();
       return compare(normalised(ercube::renderGolden(f, 2)), ercube::renderDouble(f, 2).baseplane.rays, b);
@@ -332,7 +333,7 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
     }
     // A wrong datapath: the double renderer with the transfer function's opacities 5% higher,
     // or its densities shifted by 2 codes, against the golden model of the true scene.
-    const FrameSetup f = ercube::prepareFrame(scene(c.overrides), c.volume, Method::Er);
+    const Frame f = ercube::prepareFrame(scene(c.overrides), c.volume, Method::Er);
     BoundTracker t(f);
     const RayBounds b = t.run();
     const auto golden = normalised(ercube::renderGolden(f, 2));
@@ -341,16 +342,16 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
     // errors of a few % are invisible on the opaque sphere, whose rays saturate, so that one is
     // required of the semi-transparent checker walls only.)
     const bool checker = c.name.rfind("checker", 0) == 0;
-    struct Wrong { const char* what; bool required; std::function<void(FrameSetup&)> change; };
+    struct Wrong { const char* what; bool required; std::function<void(Frame&)> change; };
     const Wrong wrongs[] = {
-        {"opacity x1.05", checker, [](FrameSetup& w) { for (auto& p : w.transfer) p.rgba.a = std::min(1.0, p.rgba.a * 1.05); }},
-        {"density +2 codes", true, [](FrameSetup& w) { for (auto& p : w.transfer) p.density += 2.0 / 255; }},
-        {"no specular", true, [](FrameSetup& w) { w.phong.params.specular = 0; }},
-        {"diffuse x0.8", true, [](FrameSetup& w) { w.phong.params.diffuse *= 0.8; }},
-        {"no ambient", true, [](FrameSetup& w) { w.phong.params.ambient = 0; }},
+        {"opacity x1.05", checker, [](Frame& w) { for (auto& p : w.transfer) p.rgba.a = std::min(1.0, p.rgba.a * 1.05); }},
+        {"density +2 codes", true, [](Frame& w) { for (auto& p : w.transfer) p.density += 2.0 / 255; }},
+        {"no specular", true, [](Frame& w) { w.phong.params.specular = 0; }},
+        {"diffuse x0.8", true, [](Frame& w) { w.phong.params.diffuse *= 0.8; }},
+        {"no ambient", true, [](Frame& w) { w.phong.params.ambient = 0; }},
     };
     for (const Wrong& w : wrongs) {
-      FrameSetup g = f;
+      Frame g = f;
       w.change(g);
       const Comparison cw = compare(golden, ercube::renderDouble(g, 2).baseplane.rays, b);
       if (w.required) {
@@ -391,7 +392,7 @@ TEST(MajorAxis, SixSidesOfASphere) {
                                            "camera.image=[48,48]"};
     auto lit = base;
     lit.push_back("light.direction=" + vec(eye - c));
-    const FrameSetup f = ercube::prepareFrame(scene(lit), vol, Method::Er);
+    const Frame f = ercube::prepareFrame(scene(lit), vol, Method::Er);
     EXPECT_EQ(f.geometry.major_axis, v.axis);
     EXPECT_EQ(f.geometry.frame.flip_s, v.flip);
     EXPECT_DOUBLE_EQ(f.geometry.e_z, 24);
