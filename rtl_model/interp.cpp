@@ -58,10 +58,10 @@ const RecordWord* Interp::corner(int t, int u, int v, bool& missing, int& reads)
   return r;
 }
 
-void Interp::evaluate(sim::Cycle) {
-  bool worked = false;
-  // The record buffer has one write port per bank: the records of the left neighbour, this PE
-  // and the right neighbour live in different banks.
+// The record buffer has one write port per bank: the records of the left neighbour, this PE
+// and the right neighbour live in different banks. Always inlined: called out of line it cost
+// Array::run 0.3 % more instructions (callgrind, the 48³ checker on 16 PEs).
+[[gnu::always_inline]] inline void Interp::acceptRecords(bool& worked) {
   bool bankWritten[3] = {false, false, false};
   int turn = 0;
   for (sim::In<VoxelRecord>* in : {&own, &neighbours})
@@ -82,6 +82,81 @@ void Interp::evaluate(sim::Cycle) {
       in->drop();
       worked = true;
     }
+}
+
+// The end-of-level marker, then the next level's first slice; false while `out` is full.
+inline bool Interp::emitMarker() {
+  if (!out.canPush()) return false;
+  SampleToken marker;
+  marker.marker = true;
+  marker.level = levelOrder_[levelPos_];
+  out.push(marker);
+  markerPending_ = false;
+  ++levelPos_;
+  index_ = -1;
+  enterSlice();
+  return true;
+}
+
+// An opaque ray: the sample is not issued but passed over, without an issue slot, like the
+// leapt ones; Composite moves the ray's entry on (termination.h). False while `passed_out` is full.
+inline bool Interp::passOver(int level, int m, int n) {
+  if (!passed_out.canPush()) return false;
+  passed_out.push({level, index_, m, n});
+  terminatedCount_->add();
+  ++next_;
+  return true;
+}
+
+// §2.4: the sample at (u, v) from its four corner records q (c, r), (c+1, r), (c, r+1),
+// (c+1, r+1), density and gradient with the same weights, along u first and then along v
+// (docs/numerics.md).
+inline SampleToken Interp::interpolate(int level, int m, int n, const RecordWord* const (&q)[4], int64_t u,
+                                       int64_t v) const {
+  const num::Datapath& dp = control_.program().datapath;
+  const int wshift = num::kPositionFracBits - dp.weight_bits;
+  const int64_t fu = (u & (num::kPositionOne - 1)) >> wshift, fv = (v & (num::kPositionOne - 1)) >> wshift;
+  auto bilinear = [&](auto field) {
+    const int64_t r0 = num::lerpRound(field(*q[0]), field(*q[1]), fu, dp.weight_bits);
+    const int64_t r1 = num::lerpRound(field(*q[2]), field(*q[3]), fu, dp.weight_bits);
+    return num::lerpRound(r0, r1, fv, dp.weight_bits);
+  };
+  SampleToken s;
+  s.level = level;
+  s.index = index_;
+  s.m = m;
+  s.n = n;
+  s.density = int32_t(bilinear([](const RecordWord& x) { return int64_t(x.density); }));
+  for (int k = 0; k < 3; ++k)
+    s.gradient[k] = int32_t(bilinear([k](const RecordWord& x) { return int64_t(x.gradient[k]); }));
+  return s;
+}
+
+// Issues sample (m, n) of the current slice; false, with `blocked` set, while one of its corner
+// records has not arrived or `out` is full (nothing is read or counted then). Left to the compiler,
+// which calls it: forced inline into evaluate it cost Array::run 0.7 % more instructions.
+inline bool Interp::issueSample(int level, int m, int n, int& blocked) {
+  const SliceRegs& sr = control_.program().levels[level].slices[index_];
+  const int64_t u = sr.origin_u + m * sr.step, v = sr.origin_v + n * sr.step;
+  const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
+  const int t = control_.sliceOrder(sr.slice);
+  bool missing = false;
+  int reads = 0;
+  const RecordWord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
+                             corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
+  if (missing) { blocked = operandStall_; return false; }
+  if (!out.canPush()) { blocked = outStall_; return false; }
+  records_.countReads(uint64_t(reads));
+  out.push(interpolate(level, m, n, q, u, v));
+  if (marks) marks->issued(level, m, n);
+  sampleCount_.add();
+  ++next_;
+  return true;
+}
+
+void Interp::evaluate(sim::Cycle) {
+  bool worked = false;
+  acceptRecords(worked);
   const bool inputsWaiting = own.anyVisible() || neighbours.anyVisible();
   if (!started_) {
     started_ = true;
@@ -90,19 +165,9 @@ void Interp::evaluate(sim::Cycle) {
   int blocked = -1;
   unsigned passedNow = 0;
   bool passWidth = false;
-  const num::Datapath& dp = control_.program().datapath;
-  const int wshift = num::kPositionFracBits - dp.weight_bits;
   for (unsigned issued = 0; issued < params_.throughput && !done();) {
     if (markerPending_) {
-      if (!out.canPush()) { blocked = outStall_; break; }
-      SampleToken marker;
-      marker.marker = true;
-      marker.level = levelOrder_[levelPos_];
-      out.push(marker);
-      markerPending_ = false;
-      ++levelPos_;
-      index_ = -1;
-      enterSlice();
+      if (!emitMarker()) { blocked = outStall_; break; }
       worked = true;
       ++issued;
       continue;
@@ -112,50 +177,18 @@ void Interp::evaluate(sim::Cycle) {
       continue;
     }
     const int level = levelOrder_[levelPos_];
-    const SliceRegs& sr = control_.program().levels[level].slices[index_];
     const auto [m, n] = samples_[next_];
     if (marks && marks->passable(level, m, n, now())) {
-      // An opaque ray: the sample is not issued but passed over, without an issue slot, like the
-      // leapt ones; Composite moves the ray's entry on (termination.h).
-      if (!passed_out.canPush()) {
+      if (!passOver(level, m, n)) {
         blocked = outStall_;
         passWidth = passedNow > 0;  // the channel's width this cycle, not its capacity: no event
         break;
       }
-      passed_out.push({level, index_, m, n});
       ++passedNow;
-      terminatedCount_->add();
-      ++next_;
       worked = true;
       continue;
     }
-    const int64_t u = sr.origin_u + m * sr.step, v = sr.origin_v + n * sr.step;
-    const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
-    const int t = control_.sliceOrder(sr.slice);
-    bool missing = false;
-    int reads = 0;
-    const RecordWord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
-                               corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
-    if (missing) { blocked = operandStall_; break; }
-    if (!out.canPush()) { blocked = outStall_; break; }
-    records_.countReads(uint64_t(reads));
-    const int64_t fu = (u & (num::kPositionOne - 1)) >> wshift, fv = (v & (num::kPositionOne - 1)) >> wshift;
-    auto bilinear = [&](auto field) {
-      const int64_t r0 = num::lerpRound(field(*q[0]), field(*q[1]), fu, dp.weight_bits);
-      const int64_t r1 = num::lerpRound(field(*q[2]), field(*q[3]), fu, dp.weight_bits);
-      return num::lerpRound(r0, r1, fv, dp.weight_bits);
-    };
-    SampleToken s;
-    s.level = level;
-    s.index = index_;
-    s.m = m;
-    s.n = n;
-    s.density = int32_t(bilinear([](const RecordWord& x) { return int64_t(x.density); }));
-    for (int k = 0; k < 3; ++k) s.gradient[k] = int32_t(bilinear([k](const RecordWord& x) { return int64_t(x.gradient[k]); }));
-    out.push(s);
-    if (marks) marks->issued(level, m, n);
-    sampleCount_.add();
-    ++next_;
+    if (!issueSample(level, m, n, blocked)) break;
     worked = true;
     ++issued;
   }

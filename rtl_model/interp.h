@@ -49,6 +49,12 @@ class Interp : public sim::Module {
  private:
   void enterSlice();
   const RecordWord* corner(int t, int u, int v, bool& missing, int& reads);
+  // The steps of a cycle (evaluate), in the order it takes them.
+  void acceptRecords(bool& worked);
+  bool emitMarker();
+  bool passOver(int level, int m, int n);
+  bool issueSample(int level, int m, int n, int& blocked);
+  SampleToken interpolate(int level, int m, int n, const RecordWord* const (&q)[4], int64_t u, int64_t v) const;
 
   const Control& control_;
   int pe_;
