@@ -314,12 +314,55 @@ int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, st
   return a;
 }
 
+// The read-modify-write of sample s into its ray's entry (composite), which then moves on to the
+// ray's next sample. False while the ray's outbox is full or its entry is still on its way
+// (`blocked` says which), or while the read port is taken this cycle. Always inlined: called out
+// of line it cost Array::run 0.3 % more instructions (callgrind, the 48³ checker on 16 PEs).
+[[gnu::always_inline]] inline bool Composite::compositeSample(const SampleToken& s, int& blocked) {
+  // Where the ray goes next, to check its outbox before the read-modify-write.
+  const int next = control_.nextSample(s.level, s.index, s.m, s.n);
+  const int dst = next >= 0 ? control_.samplePe(control_.program().levels[s.level].slices[next], s.m, s.n) : -1;
+  sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
+  if (box && box->full()) { blocked = box->fullCause(); return false; }
+  if (!ports_.canRead(now())) return false;
+  RayValue ray{};
+  if (!buffer_.take(control_.compositeAddress(s.level, s.m, s.n), uint8_t(s.level), ray) &&
+      !control_.firstSample(s.level, s.index, s.m, s.n)) {
+    blocked = hazardStall_;  // the ray's previous update is still on its way
+    return false;
+  }
+  ports_.read(now());
+  const bool wasOpaque = terminated_ && control_.opaque(ray);
+  composite(s, ray);
+  composited_.add();
+  if (marks) marks->composited(s.level, s.m, s.n, now());
+  if (terminated_ && !wasOpaque && control_.opaque(ray)) terminated_->add();
+  moveOn(s.level, s.m, s.n, dst, box, ray);
+  return true;
+}
+
+// Sleep only when nothing can change before an input arrives or a full output drains: with
+// inputs behind a used port, a level end in progress, or an output that moved this cycle (an
+// outbox with room again, or one that merely reached its channel's width), stay awake.
+inline void Composite::sleepOrStall(bool worked, bool flushed, int blocked) {
+  const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
+  const bool pendingOut = retiringPos_ < retiringCount_;
+  const bool inputsWaiting = loop_in.anyVisible() || rays.anyVisible() || deposits.anyVisible() || passed.anyVisible();
+  const bool walking = endingLevel_ >= 0 && blocked < 0;
+  if (inputsWaiting || walking || (flushed && (pendingOut || !outputsEmpty || blocked >= 0))) {
+    if (blocked >= 0) stall(blocked);
+  } else if (blocked >= 0) {
+    sleepStalled(blocked);
+  } else if (!worked) {
+    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
+  }
+}
+
 void Composite::evaluate(sim::Cycle) {
   bool worked = false;
   acceptInputs(worked);
   bool flushed = flushOutputs();
   worked |= flushed;
-  const Program& p = control_.program();
   int blocked = -1;
   // The two streams share the buffer's read port in Interp's order: the pass-over first when it
   // was issued before the head sample, else after the samples. Served only after them, they
@@ -345,50 +388,18 @@ void Composite::evaluate(sim::Cycle) {
       // The level's passed-over samples go first (they reach this stage before the marker).
       if (const PassOver* o = passed.front(); o && o->level == s.level) break;
       beginLevelEnd(s.level);
-      samples.drop();
-      worked = true;
-      continue;
+    } else {
+      if (!compositeSample(s, blocked)) break;
+      ++done;  // a sample takes a slot, the marker none
     }
-    // Where the ray goes next, to check its outbox before the read-modify-write.
-    const int next = control_.nextSample(s.level, s.index, s.m, s.n);
-    const int dst = next >= 0 ? control_.samplePe(p.levels[s.level].slices[next], s.m, s.n) : -1;
-    sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
-    if (box && box->full()) { blocked = box->fullCause(); break; }
-    if (!ports_.canRead(now())) break;
-    RayValue ray{};
-    if (!buffer_.take(control_.compositeAddress(s.level, s.m, s.n), uint8_t(s.level), ray) && !control_.firstSample(s.level, s.index, s.m, s.n)) {
-      blocked = hazardStall_;  // the ray's previous update is still on its way
-      break;
-    }
-    ports_.read(now());
-    const bool wasOpaque = terminated_ && control_.opaque(ray);
-    composite(s, ray);
-    composited_.add();
-    if (marks) marks->composited(s.level, s.m, s.n, now());
-    if (terminated_ && !wasOpaque && control_.opaque(ray)) terminated_->add();
-    moveOn(s.level, s.m, s.n, dst, box, ray);
     samples.drop();
     worked = true;
-    ++done;
   }
   if (marks) passOvers(worked, blocked);  // what the read port has left
   flushed |= flushOutputs();
   worked |= flushed;
   if (worked) busy();
-  // Sleep only when nothing can change before an input arrives or a full output drains: with
-  // inputs behind a used port, a level end in progress, or an output that moved this cycle (an
-  // outbox with room again, or one that merely reached its channel's width), stay awake.
-  const bool outputsEmpty = toLink_.empty() && toMerge_.empty() && loop_.empty() && toReadout_.empty();
-  const bool pendingOut = retiringPos_ < retiringCount_;
-  const bool inputsWaiting = loop_in.anyVisible() || rays.anyVisible() || deposits.anyVisible() || passed.anyVisible();
-  const bool walking = endingLevel_ >= 0 && blocked < 0;
-  if (inputsWaiting || walking || (flushed && (pendingOut || !outputsEmpty || blocked >= 0))) {
-    if (blocked >= 0) stall(blocked);
-  } else if (blocked >= 0) {
-    sleepStalled(blocked);
-  } else if (!worked) {
-    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
-  }
+  sleepOrStall(worked, flushed, blocked);
 }
 
 }  // namespace ercube::rtl

@@ -91,6 +91,8 @@ class Composite : public sim::Module {
   bool stepLevelEnd(int& blocked);
   void finishLevel(int level);
   void composite(const SampleToken& s, RayValue& ray) const;
+  bool compositeSample(const SampleToken& s, int& blocked);  // a sample's step of evaluate
+  void sleepOrStall(bool worked, bool flushed, int blocked);  // how evaluate's cycle ends
   int64_t classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour) const;
 
   const Control& control_;
