@@ -47,6 +47,11 @@ class Gradient : public sim::Module {
  private:
   int32_t density(int t, int u, int v);  // a neighbour's voxel, or 0 outside; -1 if not arrived
   void advanceSlice(int t);
+  // A voxel's steps of evaluate, in the order it takes them.
+  int runAheadStall(const VoxelWord& w, int slowestNeighbour);
+  bool recordWanted(const VoxelWord& w) const;
+  bool emitRecord(const VoxelWord& w, int& blocked);
+  void countOperandReads(const VoxelWord& w, int ahead);
 
   const Control& control_;
   Params params_;
