@@ -429,85 +429,100 @@ class LockStep {
 // barriers the master delivers the wake-ups sent across partitions, advances the clock (over a
 // stretch in which nothing is active anywhere, in one step, as runTo does), snapshots the
 // channels between partitions and asks `done`. A partition's exception stops every thread at
-// the next barrier; the lowest partition's is rethrown.
+// the next barrier; the lowest partition's is rethrown. The steps first, then runParallel.
+void Simulator::evaluatePhase(Partition& p) {
+  if (p.error) return;
+  try {
+    wakeDue(p);
+    evaluateActive(p);
+  } catch (...) {
+    current_ = nullptr;
+    p.error = std::current_exception();
+  }
+}
+
+void Simulator::updatePhase(Partition& p) {
+  if (p.error) return;
+  try {
+    for (detail::Updatable* u : p.dirty) u->commit();
+    p.dirty.clear();
+    if (!p.sleepers.empty()) processSleepers(p);
+  } catch (...) {
+    current_ = nullptr;
+    p.error = std::current_exception();
+  }
+}
+
+bool Simulator::anyPartitionFailed() const {
+  for (const Partition& p : parts_)
+    if (p.error) return true;
+  return false;
+}
+
+bool Simulator::anythingDue() {
+  bool due = false;
+  for (Partition& p : parts_) {
+    while (!p.heap.empty() && p.heap.front().cycle <= now_) {
+      const Wake& w = p.heap.front();
+      if (w.m->asleep_ && w.m->wake_ == w.cycle) break;
+      std::pop_heap(p.heap.begin(), p.heap.end(), laterWake);
+      p.heap.pop_back();
+    }
+    due = due || !p.active.empty() || (!p.heap.empty() && p.heap.front().cycle <= now_);
+  }
+  return due;
+}
+
+bool Simulator::advanceParallel(Cycle end, const std::function<bool()>* done, bool executed,
+                                const std::vector<detail::ChannelBase*>& cross) {
+  try {
+    for (Partition& p : parts_) {
+      for (const Wake& w : p.remote)
+        if (w.m->asleep_) schedule(w.m, w.cycle);
+      p.remote.clear();
+    }
+    if (executed) {
+      ++now_;
+      if (done && (*done)()) return true;
+    }
+    while (now_ < end && !anythingDue()) {
+      Cycle next = end;
+      for (const Partition& p : parts_)
+        if (!p.heap.empty()) next = std::min(next, p.heap.front().cycle);
+      if (vcd_) vcdCover(now_, next);
+      skipped_ += next - now_;
+      now_ = next;
+      if (done && (*done)()) return true;
+    }
+    if (now_ >= end) return true;
+    for (detail::ChannelBase* c : cross) {
+      c->headSnap_ = c->head_;
+      c->tailSnap_ = c->tail_;
+    }
+    if (vcd_) vcdCover(now_, now_ + 1);
+    return false;
+  } catch (...) {
+    if (!parts_[0].error) parts_[0].error = std::current_exception();
+    return true;
+  }
+}
+
+void Simulator::rethrowPartitionError() {
+  for (Partition& p : parts_)
+    if (p.error) {
+      std::exception_ptr e = p.error;
+      for (Partition& q : parts_) q.error = nullptr;
+      std::rethrow_exception(e);
+    }
+}
+
 void Simulator::runParallel(Cycle end, const std::function<bool()>* done) {
   const unsigned count = unsigned(parts_.size());
   std::vector<detail::ChannelBase*> cross;
   for (detail::ChannelBase* c : channels_)
     if (c->cross_) cross.push_back(c);
   LockStep step(count - 1);
-  bool stop = false;  // written by the master between barriers only
-  auto guarded = [](Partition& p, auto&& work) {
-    if (p.error) return;
-    try {
-      work();
-    } catch (...) {
-      current_ = nullptr;
-      p.error = std::current_exception();
-    }
-  };
-  auto evaluatePhase = [&](Partition& p) { guarded(p, [&] { wakeDue(p); evaluateActive(p); }); };
-  auto updatePhase = [&](Partition& p) {
-    guarded(p, [&] {
-      for (detail::Updatable* u : p.dirty) u->commit();
-      p.dirty.clear();
-      if (!p.sleepers.empty()) processSleepers(p);
-    });
-  };
-  auto failed = [&] {
-    for (Partition& p : parts_)
-      if (p.error) return true;
-    return false;
-  };
-  // Serial: is anything due in this cycle in any partition? (Stale wake-ups are dropped here,
-  // so that a stretch is skipped exactly when one thread would skip it.)
-  auto anythingDue = [&] {
-      bool due = false;
-    for (Partition& p : parts_) {
-      while (!p.heap.empty() && p.heap.front().cycle <= now_) {
-        const Wake& w = p.heap.front();
-        if (w.m->asleep_ && w.m->wake_ == w.cycle) break;
-        std::pop_heap(p.heap.begin(), p.heap.end(), laterWake);
-        p.heap.pop_back();
-      }
-      due = due || !p.active.empty() || (!p.heap.empty() && p.heap.front().cycle <= now_);
-    }
-    return due;
-  };
-  // Serial: from the state after a cycle (or at the start) to the next cycle that executes.
-  auto advance = [&](bool executed) {
-    try {
-      for (Partition& p : parts_) {
-        for (const Wake& w : p.remote)
-          if (w.m->asleep_) schedule(w.m, w.cycle);
-        p.remote.clear();
-      }
-      if (executed) {
-        ++now_;
-        if (done && (*done)()) return true;
-      }
-      while (now_ < end && !anythingDue()) {
-        Cycle next = end;
-        for (const Partition& p : parts_)
-          if (!p.heap.empty()) next = std::min(next, p.heap.front().cycle);
-        if (vcd_) vcdCover(now_, next);
-        skipped_ += next - now_;
-        now_ = next;
-        if (done && (*done)()) return true;
-      }
-      if (now_ >= end) return true;
-      for (detail::ChannelBase* c : cross) {
-        c->headSnap_ = c->head_;
-        c->tailSnap_ = c->tail_;
-      }
-      if (vcd_) vcdCover(now_, now_ + 1);
-      return false;
-    } catch (...) {
-      if (!parts_[0].error) parts_[0].error = std::current_exception();
-      return true;
-    }
-  };
-  stop = advance(false);
+  bool stop = advanceParallel(end, done, false, cross);  // written by the master between barriers only
   std::vector<std::thread> workers;
   workers.reserve(count - 1);
   for (unsigned i = 1; i < count; ++i)
@@ -528,21 +543,16 @@ void Simulator::runParallel(Cycle end, const std::function<bool()>* done) {
     if (stop) break;
     evaluatePhase(parts_[0]);
     step.waitForWorkers();
-    stop = failed();
+    stop = anyPartitionFailed();
     step.release();
     if (stop) break;
     updatePhase(parts_[0]);
     step.waitForWorkers();
-    stop = failed() || advance(true);
+    stop = anyPartitionFailed() || advanceParallel(end, done, true, cross);
   }
   for (std::thread& t : workers) t.join();
   current_ = nullptr;
-  for (Partition& p : parts_)
-    if (p.error) {
-      std::exception_ptr e = p.error;
-      for (Partition& q : parts_) q.error = nullptr;
-      std::rethrow_exception(e);
-    }
+  rethrowPartitionError();
 }
 
 // ---------------------------------------------------------------------------------------- VCD --

@@ -124,6 +124,17 @@ private:
   void gatherSchedule(std::vector<Module*>& active, std::vector<Wake>& heap);
   void runTo(Cycle end, const std::function<bool()>* done);
   void runParallel(Cycle end, const std::function<bool()>* done);
+  // runParallel's steps. A partition's phase keeps any exception in its `error` (the threads meet
+  // at the barrier either way); the serial steps run on the master between barriers.
+  void evaluatePhase(Partition& p);
+  void updatePhase(Partition& p);
+  bool anyPartitionFailed() const;
+  bool anythingDue();  // drops stale wake-ups, so a stretch is skipped exactly as on one thread
+  // From the state after a cycle (executed) or at the start to the next cycle that executes;
+  // true when the run stops there (end reached, done, or an error kept in partition 0).
+  bool advanceParallel(Cycle end, const std::function<bool()>* done, bool executed,
+                       const std::vector<detail::ChannelBase*>& cross);
+  void rethrowPartitionError();
   void applyPartitions();
   void schedule(Module* m, Cycle c) {
     if (c < m->wake_) {
