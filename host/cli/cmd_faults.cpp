@@ -98,6 +98,145 @@ std::string csvField(const std::string& s) {
   return q + "\"";
 }
 
+// What the clean run tells the campaign: the render cycles the faults are drawn from, and the PEs.
+struct CleanRun {
+  sim::Cycle cycles = 0;
+  int pes = 0;
+};
+
+// The clean run: the frame must be bit-exact before faults mean anything, and its render
+// cycles bound the cycles the faults are drawn from.
+CleanRun runClean(const Scene& scene) {
+  const auto clean = simulateScene(scene, SimOptions{});
+  if (!clean->bit_exact)
+    throw Error(fmt::format("{}: the clean run is not bit-exact ({}); a fault campaign needs a frame that passes",
+                            scene.source, clean->first_difference),
+                kExitMismatch);
+  return {clean->run.cycles_render, clean->report["pes"].get<int>()};
+}
+
+fs::path faultFile(const fs::path& dir, int i) { return dir / fmt::format("{:06}.json", i); }
+
+// Every fault of the campaign, its result where OUT/faults/ already holds it, and the ones to run.
+struct Campaign {
+  std::vector<PlannedFault> planned;
+  std::vector<nlohmann::json> results;
+  std::vector<int> todo;
+  int resumed = 0;
+};
+
+// Reads fault f's file of an earlier run into `result`; true when it is this campaign's fault.
+bool readEarlierResult(const fs::path& file, const PlannedFault& f, nlohmann::json& result) {
+  if (!fs::exists(file)) return false;
+  try {
+    std::ifstream in(file);
+    result = nlohmann::json::parse(in);
+    if (result.value("site", "") == rtl::faultSiteName(f.spec.where) &&
+        result.value("cycle", sim::Cycle(0)) == f.spec.cycle)
+      return true;
+  } catch (const std::exception&) {
+  }
+  // A file from another campaign (other seed or scene) or a broken one: run it again.
+  return false;
+}
+
+Campaign planCampaign(const FaultsArgs& args, const std::vector<const rtl::FaultSite*>& sites, const CleanRun& clean,
+                      const num::Datapath& dp, const fs::path& dir) {
+  Campaign c;
+  c.results.resize(size_t(args.count));
+  for (int i = 0; i < args.count; ++i) {
+    c.planned.push_back(planFault(args.seed, i, sites, clean.cycles, clean.pes, dp));
+    if (readEarlierResult(faultFile(dir, i), c.planned.back(), c.results[size_t(i)])) {
+      ++c.resumed;
+      continue;
+    }
+    c.todo.push_back(i);
+  }
+  return c;
+}
+
+// Runs the campaign's remaining faults on `jobs` threads, each result written to its file as soon
+// as it is known; the first error stops the others and is thrown here.
+void runRemainingFaults(const Scene& scene, Campaign& c, const fs::path& dir, int jobs) {
+  std::atomic<size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex mu;
+  std::exception_ptr error;
+  const auto t0 = Clock::now();
+  auto worker = [&] {
+    for (size_t k; !interrupted() && (k = next++) < c.todo.size();) {
+      const int i = c.todo[k];
+      try {
+        nlohmann::json r = runFault(scene, c.planned[size_t(i)]);
+        writeTextFile(r.dump() + "\n", faultFile(dir, i));
+        c.results[size_t(i)] = std::move(r);
+      } catch (...) {
+        std::lock_guard lock(mu);
+        if (!error) error = std::current_exception();
+        next = c.todo.size();
+        return;
+      }
+      const int n = ++done;
+      if (n % 50 == 0 || n == int(c.todo.size())) {
+        std::lock_guard lock(mu);
+        std::fprintf(stderr, "ercube faults: %d/%zu run, %.1f s\n", n, c.todo.size(),
+                     std::chrono::duration<double>(Clock::now() - t0).count());
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+struct Tally {
+  int injected = 0, struck = 0, detected = 0, masked = 0, hang = 0, missed = 0;
+  void add(const std::string& outcome) {
+    ++injected;
+    struck += outcome != "did-not-strike";
+    detected += outcome == "detected";
+    masked += outcome == "masked";
+    hang += outcome == "hang";
+    missed += outcome == "did-not-strike";
+  }
+};
+
+struct Tallies {
+  std::map<std::string, Tally> bySite;
+  Tally all;
+};
+
+// faults.csv: one row per fault; and the tally per site as the rows go by.
+std::string faultsCsv(const std::vector<nlohmann::json>& results, Tallies& tallies) {
+  std::string csv = "index,site,cycle,pe,bit,outcome,struck_cycle,differing_rays,what\n";
+  for (const nlohmann::json& r : results) {
+    const std::string site = r["site"], outcome = r["outcome"];
+    csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", r["index"].get<int>(), site, r["cycle"].get<uint64_t>(),
+                       r["pe"].get<int>(), r["bit"].get<int>(), outcome,
+                       r["struck_cycle"].is_null() ? "" : std::to_string(r["struck_cycle"].get<uint64_t>()),
+                       r["differing_rays"].get<int64_t>(), csvField(r["what"].get<std::string>()));
+    tallies.bySite[site].add(outcome);
+    tallies.all.add(outcome);
+  }
+  return csv;
+}
+
+// Prints the tally per site and returns it as summary.csv.
+std::string printSummary(const Tallies& tallies, sim::Cycle cleanCycles) {
+  std::string summary = "site,injected,struck,detected,masked,hang,did_not_strike,clean_cycles_render\n";
+  std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "site", "injected", "struck", "detected", "masked", "hang", "missed");
+  auto row = [&](const std::string& name, const Tally& t) {
+    summary += fmt::format("{},{},{},{},{},{},{},{}\n", name, t.injected, t.struck, t.detected, t.masked, t.hang,
+                           t.missed, cleanCycles);
+    std::printf("%-20s %8d %8d %8d %8d %8d %8d\n", name.c_str(), t.injected, t.struck, t.detected, t.masked, t.hang,
+                t.missed);
+  };
+  for (const auto& [name, t] : tallies.bySite) row(name, t);
+  row("all", tallies.all);
+  return summary;
+}
+
 }  // namespace
 
 int runFaults(const FaultsArgs& args) {
@@ -107,107 +246,25 @@ int runFaults(const FaultsArgs& args) {
   const fs::path dir = args.out / "faults";
   fs::create_directories(dir);
 
-  // The clean run: the frame must be bit-exact before faults mean anything, and its render
-  // cycles bound the cycles the faults are drawn from.
-  const auto clean = simulateScene(scene, SimOptions{});
-  if (!clean->bit_exact)
-    throw Error(fmt::format("{}: the clean run is not bit-exact ({}); a fault campaign needs a frame that passes", scene.source,
-                            clean->first_difference),
-                kExitMismatch);
-  const sim::Cycle cycles = clean->run.cycles_render;
-  const int pes = clean->report["pes"].get<int>();
-  const num::Datapath dp = scene.datapath;
+  const CleanRun clean = runClean(scene);
+  Campaign campaign = planCampaign(args, sites, clean, scene.datapath, dir);
+  std::fprintf(stderr,
+               "ercube faults: clean run %llu render cycles on %d PEs; %d faults, %d already done, %zu to run\n",
+               static_cast<unsigned long long>(clean.cycles), clean.pes, args.count, campaign.resumed,
+               campaign.todo.size());
 
-  std::vector<PlannedFault> planned;
-  std::vector<nlohmann::json> results(size_t(args.count));
-  std::vector<int> todo;
-  int resumed = 0;
-  for (int i = 0; i < args.count; ++i) {
-    planned.push_back(planFault(args.seed, i, sites, cycles, pes, dp));
-    const fs::path file = dir / fmt::format("{:06}.json", i);
-    if (fs::exists(file)) {
-      try {
-        std::ifstream in(file);
-        results[size_t(i)] = nlohmann::json::parse(in);
-        if (results[size_t(i)].value("site", "") == rtl::faultSiteName(planned.back().spec.where) &&
-            results[size_t(i)].value("cycle", sim::Cycle(0)) == planned.back().spec.cycle) {
-          ++resumed;
-          continue;
-        }
-      } catch (const std::exception&) {
-      }
-      // A file from another campaign (other seed or scene) or a broken one: run it again.
-    }
-    todo.push_back(i);
-  }
-  std::fprintf(stderr, "ercube faults: clean run %llu render cycles on %d PEs; %d faults, %d already done, %zu to run\n",
-               static_cast<unsigned long long>(cycles), pes, args.count, resumed, todo.size());
-
-  const int jobs = std::max(1, std::min<int>(args.jobs > 0 ? args.jobs : int(std::max(1u, std::thread::hardware_concurrency())),
-                                             int(std::max<size_t>(1, todo.size()))));
-  std::atomic<size_t> next{0};
-  std::atomic<int> done{0};
-  std::mutex mu;
-  std::exception_ptr error;
-  const auto t0 = Clock::now();
-  auto worker = [&] {
-    for (size_t k; !interrupted() && (k = next++) < todo.size();) {
-      const int i = todo[k];
-      try {
-        nlohmann::json r = runFault(scene, planned[size_t(i)]);
-        writeTextFile(r.dump() + "\n", dir / fmt::format("{:06}.json", i));
-        results[size_t(i)] = std::move(r);
-      } catch (...) {
-        std::lock_guard lock(mu);
-        if (!error) error = std::current_exception();
-        next = todo.size();
-        return;
-      }
-      const int n = ++done;
-      if (n % 50 == 0 || n == int(todo.size())) {
-        std::lock_guard lock(mu);
-        std::fprintf(stderr, "ercube faults: %d/%zu run, %.1f s\n", n, todo.size(),
-                     std::chrono::duration<double>(Clock::now() - t0).count());
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = std::max(1, std::min<int>(args.jobs > 0 ? args.jobs : cores,
+                                             int(std::max<size_t>(1, campaign.todo.size()))));
+  runRemainingFaults(scene, campaign, dir, jobs);
   throwIfInterrupted();  // what ran is in OUT/faults/: the next run resumes
 
-  // One row per fault, and the tally per site.
-  std::string csv = "index,site,cycle,pe,bit,outcome,struck_cycle,differing_rays,what\n";
-  struct Tally {
-    int injected = 0, struck = 0, detected = 0, masked = 0, hang = 0, missed = 0;
-  };
-  std::map<std::string, Tally> bySite;
-  Tally all;
-  for (const nlohmann::json& r : results) {
-    const std::string site = r["site"], outcome = r["outcome"];
-    csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", r["index"].get<int>(), site, r["cycle"].get<uint64_t>(), r["pe"].get<int>(),
-                       r["bit"].get<int>(), outcome, r["struck_cycle"].is_null() ? "" : std::to_string(r["struck_cycle"].get<uint64_t>()),
-                       r["differing_rays"].get<int64_t>(), csvField(r["what"].get<std::string>()));
-    for (Tally* t : {&bySite[site], &all}) {
-      ++t->injected;
-      t->struck += outcome != "did-not-strike";
-      t->detected += outcome == "detected";
-      t->masked += outcome == "masked";
-      t->hang += outcome == "hang";
-      t->missed += outcome == "did-not-strike";
-    }
-  }
-  std::string summary = "site,injected,struck,detected,masked,hang,did_not_strike,clean_cycles_render\n";
-  std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "site", "injected", "struck", "detected", "masked", "hang", "missed");
-  auto row = [&](const std::string& name, const Tally& t) {
-    summary += fmt::format("{},{},{},{},{},{},{},{}\n", name, t.injected, t.struck, t.detected, t.masked, t.hang, t.missed, cycles);
-    std::printf("%-20s %8d %8d %8d %8d %8d %8d\n", name.c_str(), t.injected, t.struck, t.detected, t.masked, t.hang, t.missed);
-  };
-  for (const auto& [name, t] : bySite) row(name, t);
-  row("all", all);
-  std::printf("clean run: %llu render cycles on %d PEs (%s); per-fault rows in %s\n", static_cast<unsigned long long>(cycles), pes,
-              scene.source.c_str(), (args.out / "faults.csv").string().c_str());
+  Tallies tallies;
+  const std::string csv = faultsCsv(campaign.results, tallies);
+  const std::string summary = printSummary(tallies, clean.cycles);
+  std::printf("clean run: %llu render cycles on %d PEs (%s); per-fault rows in %s\n",
+              static_cast<unsigned long long>(clean.cycles), clean.pes, scene.source.c_str(),
+              (args.out / "faults.csv").string().c_str());
   writeTextFile(csv, args.out / "faults.csv");
   writeTextFile(summary, args.out / "summary.csv");
   return 0;
