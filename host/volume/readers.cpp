@@ -304,42 +304,44 @@ bool isTiffName(const fs::path& p) {
   const std::string e = lower(p.extension().string());
   return e == ".tif" || e == ".tiff";
 }
-}  // namespace
 
-Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
-  checkBits(fileOrFolder, bits);
+// A folder's .tif/.tiff files sorted by name, the first subimage of each a slice.
+std::vector<Slice> folderSlices(const fs::path& folder) {
   std::error_code ec;
-  if (!fs::exists(fileOrFolder, ec)) fail(fileOrFolder, "no such file");
-
-  // Pass 1: every slice's spec, so sizes are checked before anything big is allocated.
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(folder, ec))
+    if (e.is_regular_file() && isTiffName(e.path())) files.push_back(e.path());
+  if (ec) fail(folder, "cannot list folder (" + ec.message() + ")");
+  if (files.empty()) fail(folder, "folder holds no .tif or .tiff files");
+  std::sort(files.begin(), files.end(),
+            [](const fs::path& a, const fs::path& b) { return a.filename().string() < b.filename().string(); });
   std::vector<Slice> slices;
-  if (fs::is_directory(fileOrFolder, ec)) {
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(fileOrFolder, ec))
-      if (e.is_regular_file() && isTiffName(e.path())) files.push_back(e.path());
-    if (ec) fail(fileOrFolder, "cannot list folder (" + ec.message() + ")");
-    if (files.empty()) fail(fileOrFolder, "folder holds no .tif or .tiff files");
-    std::sort(files.begin(), files.end(),
-              [](const fs::path& a, const fs::path& b) { return a.filename().string() < b.filename().string(); });
-    for (const auto& f : files) {
-      auto in = openImage(f);
-      slices.push_back({f, 0, in->spec()});
-      in->close();
-    }
-  } else {
-    auto in = openImage(fileOrFolder);
-    for (int s = 0; in->seek_subimage(s, 0); ++s) {
-      slices.push_back({fileOrFolder, s, in->spec()});
-      if (slices.size() > 65535) fail(fileOrFolder, "more than 65535 pages");
-    }
-    (void)in->geterror();
-    if (slices.empty()) fail(fileOrFolder, "TIFF holds no images");
+  for (const auto& f : files) {
+    auto in = openImage(f);
+    slices.push_back({f, 0, in->spec()});
+    in->close();
   }
+  return slices;
+}
 
-  // Plausibility before anything is allocated: the decoded samples a file's pages claim (all
-  // channels, at the stored bits per sample) must fit in the file when uncompressed, and be at most
-  // kMaxTiffExpansion times the file size when compressed (deflate stops near 1032:1, LZW near
-  // 1400:1), so a few-byte header cannot make the reader allocate gigabytes.
+// A multi-page TIFF's pages, each a slice.
+std::vector<Slice> pageSlices(const fs::path& file) {
+  std::vector<Slice> slices;
+  auto in = openImage(file);
+  for (int s = 0; in->seek_subimage(s, 0); ++s) {
+    slices.push_back({file, s, in->spec()});
+    if (slices.size() > 65535) fail(file, "more than 65535 pages");
+  }
+  (void)in->geterror();
+  if (slices.empty()) fail(file, "TIFF holds no images");
+  return slices;
+}
+
+// Plausibility before anything is allocated: the decoded samples a file's pages claim (all
+// channels, at the stored bits per sample) must fit in the file when uncompressed, and be at most
+// kMaxTiffExpansion times the file size when compressed (deflate stops near 1032:1, LZW near
+// 1400:1), so a few-byte header cannot make the reader allocate gigabytes.
+void checkClaimedSizes(const std::vector<Slice>& slices) {
   for (size_t i = 0; i < slices.size();) {
     const fs::path& f = slices[i].file;
     std::error_code sizeEc;
@@ -362,9 +364,13 @@ Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
       fail(f, fmt::format("TIFF pages claim {:.0f} bytes of samples, impossible for a {} byte file "
                           "(at most {}:1 compression)", claimed, fileBytes, kMaxTiffExpansion));
   }
+}
 
+// Every slice a 2-D image with channels, the size of the first. Returns whether every slice is
+// u8 or u16, to be read as u16 and quantised by the integer rule.
+bool checkSlicesAgree(const std::vector<Slice>& slices) {
   const OIIO::ImageSpec& first = slices.front().spec;
-  bool integer16 = true;  // every slice u8 or u16: read as u16 and use the integer rule
+  bool integer16 = true;
   for (const Slice& s : slices) {
     const std::string where = s.subimage ? fmt::format("page {}: ", s.subimage) : std::string();
     if (s.spec.depth != 1) fail(s.file, where + fmt::format("expected a 2-D slice, got depth {}", s.spec.depth));
@@ -374,10 +380,13 @@ Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
     if (s.spec.nchannels < 1) fail(s.file, where + "slice has no channels");
     if (s.spec.format != OIIO::TypeDesc::UINT8 && s.spec.format != OIIO::TypeDesc::UINT16) integer16 = false;
   }
-  Volume v = allocate(fileOrFolder, first.width, first.height, int64_t(slices.size()), bits);
+  return integer16;
+}
 
-  // Pass 2: read channel 0 of each slice. Like every other reader this keeps file order: image
-  // row r (OIIO's rows run top first) is y = r, pixel column c is x = c.
+// Pass 2: channel 0 of each slice into v. Like every other reader this keeps file order: image
+// row r (OIIO's rows run top first) is y = r, pixel column c is x = c.
+void readSlices(const std::vector<Slice>& slices, bool integer16, Volume& v) {
+  const OIIO::ImageSpec& first = slices.front().spec;
   const size_t plane = size_t(first.width) * size_t(first.height);
   std::vector<uint16_t> ints(integer16 ? v.count() : 0);
   std::vector<float> floats(integer16 ? 0 : v.count());
@@ -399,6 +408,21 @@ Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
   }
   if (integer16) quantiseInteger(v, 16, [&](size_t i) { return ints[i]; });
   else quantiseRange(v, [&](size_t i) { return double(floats[i]); });
+}
+}  // namespace
+
+Volume readTiffStack(const fs::path& fileOrFolder, int bits) {
+  checkBits(fileOrFolder, bits);
+  std::error_code ec;
+  if (!fs::exists(fileOrFolder, ec)) fail(fileOrFolder, "no such file");
+  // Pass 1: every slice's spec, so sizes are checked before anything big is allocated.
+  const std::vector<Slice> slices =
+      fs::is_directory(fileOrFolder, ec) ? folderSlices(fileOrFolder) : pageSlices(fileOrFolder);
+  checkClaimedSizes(slices);
+  const bool integer16 = checkSlicesAgree(slices);
+  const OIIO::ImageSpec& first = slices.front().spec;
+  Volume v = allocate(fileOrFolder, first.width, first.height, int64_t(slices.size()), bits);
+  readSlices(slices, integer16, v);
   return v;
 }
 
