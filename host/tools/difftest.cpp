@@ -71,19 +71,23 @@ glm::dvec3 unitVector(Draw& d) {
   }
 }
 
-}  // namespace
+// The draws of a case, in the order randomCase makes them: a seed's case depends on that order.
 
-DiffCase randomCase(uint64_t seed) {
-  Draw d(seed);
-  DiffCase c;
-  c.seed = seed;
+void drawVolume(Draw& d, DiffCase& c) {
   c.size = {d.integer(4, 48), d.integer(4, 48), d.integer(4, 48)};
   c.generator = d.pick<std::string>({"checker", "checker", "neuron", "neuron", "impulse", "sphere"});
   c.cube = d.integer(1, 8);
   c.neuron_seed = unsigned(d.integer(1, 1 << 20));
+}
+
+void drawMethod(Draw& d, DiffCase& c) {
   c.method = d.pick<std::string>({"under", "over", "er", "er-f2b"});
   if (c.method == "er-f2b" && d.chance(0.5)) c.early_termination = d.real(0.3, 1.0);
   if (d.chance(0.3)) c.base_rate = d.pick<double>({0.5, 1.5, 2.0});
+}
+
+// The eye outside the volume: the face it looks through and its distance e_z.
+void drawOutsideEye(Draw& d, DiffCase& c) {
   c.axis = d.integer(0, 2);
   c.positive = d.chance(0.5);
   // A fifth of the eyes closer than a voxel (many regions), the rest log-uniform out to far
@@ -95,6 +99,10 @@ DiffCase randomCase(uint64_t seed) {
   const int widest = std::max(c.size.x, std::max(c.size.y, c.size.z));
   while (predictedSamples(parseMethod(c.method, "difftest"), c.ez, widest, c.base_rate) > kCaseSampleBudget)
     c.ez = std::ceil(c.ez * 1.5 * 1024) / 1024;
+}
+
+// Where across the face the eye is, where it looks, its up vector, field of view and image.
+void drawView(Draw& d, DiffCase& c) {
   c.across = {d.real(-0.5, 1.5), d.real(-0.5, 1.5)};
   c.look_jitter = {d.real(-0.25, 0.25), d.real(-0.25, 0.25), d.real(-0.25, 0.25)};
   const glm::dvec3 view = glm::normalize(lookAtOf(c) - eyeOf(c));
@@ -102,66 +110,92 @@ DiffCase randomCase(uint64_t seed) {
   while (glm::length(glm::cross(glm::normalize(c.up), view)) < 0.3);
   c.fov_deg = d.chance(0.25) ? d.real(120, 150) : d.real(10, 150);
   c.image = {d.integer(4, 40), d.integer(4, 40)};
-  if (d.chance(0.7)) {
-    const int points = d.integer(2, 5);
-    std::vector<double> density;
-    for (int i = 0; i < points; ++i) density.push_back(d.real(0, 1));
-    std::sort(density.begin(), density.end());
-    for (double x : density) {
-      // Some opacities near 1: rays that saturate early.
-      const double alpha = d.chance(0.3) ? d.real(0.9, 1.0) : d.real(0, 1);
-      c.transfer.push_back({x, d.real(0, 1), d.real(0, 1), d.real(0, 1), alpha});
-    }
+}
+
+void drawTransfer(Draw& d, DiffCase& c) {
+  if (!d.chance(0.7)) return;
+  const int points = d.integer(2, 5);
+  std::vector<double> density;
+  for (int i = 0; i < points; ++i) density.push_back(d.real(0, 1));
+  std::sort(density.begin(), density.end());
+  for (double x : density) {
+    // Some opacities near 1: rays that saturate early.
+    const double alpha = d.chance(0.3) ? d.real(0.9, 1.0) : d.real(0, 1);
+    c.transfer.push_back({x, d.real(0, 1), d.real(0, 1), d.real(0, 1), alpha});
   }
-  if (d.chance(0.5)) {
-    c.voxel_bits = d.integer(8, 16);
-    c.weight_bits = d.integer(1, 15);
-    c.color_bits = d.integer(4, 16);
-    c.alpha_bits = d.integer(4, 16);
-    c.buffer_bits = d.integer(std::max(8, std::max(c.color_bits, c.alpha_bits)), 24);
-    c.normal_bits = d.integer(1, 8);
-  }
-  if (d.chance(0.4)) {
-    c.custom_light = true;
-    c.light_direction = unitVector(d);
-    c.ambient = d.real(0, 1);
-    c.diffuse = d.real(0, 1);
-    c.specular = d.real(0, 1);
-    c.shininess = d.real(1, 100);
-  }
+}
+
+void drawWidths(Draw& d, DiffCase& c) {
+  if (!d.chance(0.5)) return;
+  c.voxel_bits = d.integer(8, 16);
+  c.weight_bits = d.integer(1, 15);
+  c.color_bits = d.integer(4, 16);
+  c.alpha_bits = d.integer(4, 16);
+  c.buffer_bits = d.integer(std::max(8, std::max(c.color_bits, c.alpha_bits)), 24);
+  c.normal_bits = d.integer(1, 8);
+}
+
+void drawLight(Draw& d, DiffCase& c) {
+  if (!d.chance(0.4)) return;
+  c.custom_light = true;
+  c.light_direction = unitVector(d);
+  c.ambient = d.real(0, 1);
+  c.diffuse = d.real(0, 1);
+  c.specular = d.real(0, 1);
+  c.shininess = d.real(1, 100);
+}
+
+void drawArch(Draw& d, DiffCase& c) {
   c.pes = std::clamp(int(std::lround(std::exp2(d.real(0, 6)))), 1, 64);
-  if (d.chance(0.4)) {
-    c.link_width = d.integer(1, 4);
-    c.link_latency = d.integer(1, 3);
-    c.memory_latency = d.integer(1, 8);
-    c.fifo_depth = d.integer(2, 16);
-    // The bounded queues and links at and near their smallest (issue: the smallest capacities
-    // must give the same bits as the defaults).
-    c.outbox_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
-    c.link_queue_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
-    c.link_word_bits = d.chance(0.5) ? 8 : 8 << d.integer(0, 3);
-    c.buffer_ports = d.integer(1, 2);
-  }
+  if (!d.chance(0.4)) return;
+  c.link_width = d.integer(1, 4);
+  c.link_latency = d.integer(1, 3);
+  c.memory_latency = d.integer(1, 8);
+  c.fifo_depth = d.integer(2, 16);
+  // The bounded queues and links at and near their smallest (issue: the smallest capacities
+  // must give the same bits as the defaults).
+  c.outbox_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
+  c.link_queue_depth = d.chance(0.5) ? 1 : d.integer(1, 8);
+  c.link_word_bits = d.chance(0.5) ? 8 : 8 << d.integer(0, 3);
+  c.buffer_ports = d.integer(1, 2);
+}
+
+// A third of the ER cases at the image's resolution, and a third of those from inside the
+// volume, looking within about 25 degrees of an axis with a field of view that keeps every
+// pixel's ray going forward along it (slice order needs that).
+void drawImageLevel(Draw& d, DiffCase& c) {
+  if (!((c.method == "er" || c.method == "er-f2b") && d.chance(1.0 / 3))) return;
+  c.method = c.method == "er" ? "er-image" : "er-image-f2b";
+  if (!d.chance(1.0 / 3)) return;
+  c.inside = true;
+  c.inside_at = {d.real(0.1, 0.9), d.real(0.1, 0.9), d.real(0.1, 0.9)};
+  glm::dvec3 view{d.real(-0.3, 0.3), d.real(-0.3, 0.3), d.real(-0.3, 0.3)};
+  // Toward the farther face, so that at least half the extent (1.5 voxels) lies past the eye.
+  c.positive = c.inside_at[c.axis] <= 0.5;
+  view[c.axis] = c.positive ? 1 : -1;
+  c.inside_view = view;
+  c.fov_deg = d.real(10, 60);
+  const glm::dvec3 forward = glm::normalize(view);
+  while (glm::length(glm::cross(glm::normalize(c.up), forward)) < 0.3) c.up = unitVector(d);
+}
+
+}  // namespace
+
+DiffCase randomCase(uint64_t seed) {
+  Draw d(seed);
+  DiffCase c;
+  c.seed = seed;
+  drawVolume(d, c);
+  drawMethod(d, c);
+  drawOutsideEye(d, c);
+  drawView(d, c);
+  drawTransfer(d, c);
+  drawWidths(d, c);
+  drawLight(d, c);
+  drawArch(d, c);
   // Drawn last, so that every earlier draw of a seed stays what it was.
   if (d.chance(0.25)) c.preint_bits = d.integer(2, 8);
-  // A third of the ER cases at the image's resolution, and a third of those from inside the
-  // volume, looking within about 25 degrees of an axis with a field of view that keeps every
-  // pixel's ray going forward along it (slice order needs that).
-  if ((c.method == "er" || c.method == "er-f2b") && d.chance(1.0 / 3)) {
-    c.method = c.method == "er" ? "er-image" : "er-image-f2b";
-    if (d.chance(1.0 / 3)) {
-      c.inside = true;
-      c.inside_at = {d.real(0.1, 0.9), d.real(0.1, 0.9), d.real(0.1, 0.9)};
-      glm::dvec3 view{d.real(-0.3, 0.3), d.real(-0.3, 0.3), d.real(-0.3, 0.3)};
-      // Toward the farther face, so that at least half the extent (1.5 voxels) lies past the eye.
-      c.positive = c.inside_at[c.axis] <= 0.5;
-      view[c.axis] = c.positive ? 1 : -1;
-      c.inside_view = view;
-      c.fov_deg = d.real(10, 60);
-      const glm::dvec3 forward = glm::normalize(view);
-      while (glm::length(glm::cross(glm::normalize(c.up), forward)) < 0.3) c.up = unitVector(d);
-    }
-  }
+  drawImageLevel(d, c);
   // Space leaping in a third of the post-classified cases, with blocks from one voxel (a block
   // edge between every two voxels) to 16. Drawn last, as above.
   if (c.preint_bits == 0 && d.chance(1.0 / 3)) c.leap_block = d.integer(1, 16);
