@@ -203,14 +203,14 @@ void hull(Level& l, int m_lo, int m_hi, int n_lo, int n_hi) {
   l.n_lo = std::min(l.n_lo, n_lo); l.n_hi = std::max(l.n_hi, n_hi);
 }
 
-}  // namespace
+// One level of a method's lattice before any merge rule: the depth its rays are spaced for, and
+// the slices it samples.
+struct Span { double depth; int first, last; };
 
-RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double rate) {
-  RayPlan plan;
-  plan.method = method;
-  plan.rate = rate;
+// The levels a method casts, rear depth and slices each. er-image also sets where its regions
+// start and whether its front level is at the image's density.
+std::vector<Span> levelSpans(const Geometry& g, const Camera& camera, Method method, double rate, RayPlan& plan) {
   const int n = g.slices();
-  struct Span { double depth; int first, last; };
   std::vector<Span> spans;
   switch (method) {
     case Method::Under:
@@ -220,7 +220,7 @@ RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double 
     case Method::Er:
     case Method::ErBox:  // the same regions and lattice as ER; only the merge filter differs
     case Method::ErFrontToBack:
-    case Method::OverBartlett:  // ER's lattices, rearranged below
+    case Method::OverBartlett:  // ER's lattices, rearranged in bartlettLevels
       for (const Region& r : g.regions) spans.push_back({r.rear_depth, r.first_slice, r.last_slice});
       break;
     case Method::ErImage:
@@ -235,23 +235,21 @@ RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double 
       break;
     }
   }
-  if (!followsImage(method)) plan.region_start = g.e_z;
-  // The rear level's rays start on voxel coordinates (§2.4); the phase halves level by level so
-  // that the centre ray of every merge continues exactly as the merged ray.
-  const glm::dvec2 eye{g.eye_slice.x, g.eye_slice.y};
-  const glm::dvec2 rearPhase = (glm::round(eye * rate) - eye * rate) / rate;
-  const int levels = static_cast<int>(spans.size());
-  for (int i = 0; i < levels; ++i) {
-    Level l;
-    l.lattice_depth = spans[i].depth;
-    l.phase = rearPhase * std::ldexp(1.0, i - (levels - 1));
-    for (int s = spans[i].last; s >= spans[i].first; --s) {
-      l.slices.push_back(setupSlice(g, camera, l, rate, s));
-      const auto& ss = l.slices.back();
-      hull(l, ss.m_lo, ss.m_hi, ss.n_lo, ss.n_hi);
-    }
-    plan.levels.push_back(std::move(l));
+  return spans;
+}
+
+// Slices last .. first of level l, rear to front, each window added to the level's hull.
+void addSlices(Level& l, const Geometry& g, const Camera& camera, double rate, int first, int last) {
+  for (int s = last; s >= first; --s) {
+    l.slices.push_back(setupSlice(g, camera, l, rate, s));
+    const auto& ss = l.slices.back();
+    hull(l, ss.m_lo, ss.m_hi, ss.n_lo, ss.n_hi);
   }
+}
+
+// The rays each level must hold beyond its own samples, so that the rays next to it find theirs.
+void keepNeighbourRays(RayPlan& plan, Method method) {
+  const int levels = static_cast<int>(plan.levels.size());
   if (method == Method::Er || method == Method::ErBox || method == Method::ErImage) {
     // A merged ray collects children 2m-1 .. 2m+1: keep every parent of a ray that holds samples.
     for (int i = levels - 1; i > 0; --i) {
@@ -268,32 +266,55 @@ RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double 
       hull(plan.levels[i], 2 * p.m_lo - 1, 2 * p.m_hi + 1, 2 * p.n_lo - 1, 2 * p.n_hi + 1);
     }
   }
-  if (method == Method::OverBartlett && levels > 1) {
-    // §3.1's comparator: every slice on ER's rear lattice (oversampling at ER's rear rate), then
-    // one Bartlett filter of width W = 2^k onto ER's front lattice, whose ray m is rear ray W m.
-    Level rear = plan.levels.back(), front = plan.levels.front();
-    rear.slices.clear();
-    rear.m_lo = rear.n_lo = 0;
-    rear.m_hi = rear.n_hi = -1;
-    for (int s = n - 1; s >= 0; --s) {
-      rear.slices.push_back(setupSlice(g, camera, rear, rate, s));
-      const auto& ss = rear.slices.back();
-      hull(rear, ss.m_lo, ss.m_hi, ss.n_lo, ss.n_hi);
-    }
-    plan.wide_k = levels - 1;
-    const int W = 1 << plan.wide_k;
-    front.slices.clear();
-    front.m_lo = front.n_lo = 0;
-    front.m_hi = front.n_hi = -1;
-    if (rear.m_lo <= rear.m_hi)  // every parent whose filter (|a| < W) reaches a rear ray
-      hull(front, int(num::ceilDiv(rear.m_lo - W + 1, W)), int(num::floorDiv(rear.m_hi + W - 1, W)),
-           int(num::ceilDiv(rear.n_lo - W + 1, W)), int(num::floorDiv(rear.n_hi + W - 1, W)));
-    plan.levels = {std::move(front), std::move(rear)};
+}
+
+// §3.1's comparator: every slice on ER's rear lattice (oversampling at ER's rear rate), then
+// one Bartlett filter of width W = 2^k onto ER's front lattice, whose ray m is rear ray W m.
+void bartlettLevels(RayPlan& plan, const Geometry& g, const Camera& camera, double rate) {
+  const int levels = static_cast<int>(plan.levels.size());
+  Level rear = plan.levels.back(), front = plan.levels.front();
+  rear.slices.clear();
+  rear.m_lo = rear.n_lo = 0;
+  rear.m_hi = rear.n_hi = -1;
+  addSlices(rear, g, camera, rate, 0, g.slices() - 1);
+  plan.wide_k = levels - 1;
+  const int W = 1 << plan.wide_k;
+  front.slices.clear();
+  front.m_lo = front.n_lo = 0;
+  front.m_hi = front.n_hi = -1;
+  if (rear.m_lo <= rear.m_hi)  // every parent whose filter (|a| < W) reaches a rear ray
+    hull(front, int(num::ceilDiv(rear.m_lo - W + 1, W)), int(num::floorDiv(rear.m_hi + W - 1, W)),
+         int(num::ceilDiv(rear.n_lo - W + 1, W)), int(num::floorDiv(rear.n_hi + W - 1, W)));
+  plan.levels = {std::move(front), std::move(rear)};
+}
+
+}  // namespace
+
+RayPlan planRays(const Geometry& g, const Camera& camera, Method method, double rate) {
+  RayPlan plan;
+  plan.method = method;
+  plan.rate = rate;
+  const std::vector<Span> spans = levelSpans(g, camera, method, rate, plan);
+  if (!followsImage(method)) plan.region_start = g.e_z;
+  // The rear level's rays start on voxel coordinates (§2.4); the phase halves level by level so
+  // that the centre ray of every merge continues exactly as the merged ray.
+  const glm::dvec2 eye{g.eye_slice.x, g.eye_slice.y};
+  const glm::dvec2 rearPhase = (glm::round(eye * rate) - eye * rate) / rate;
+  const int levels = static_cast<int>(spans.size());
+  for (int i = 0; i < levels; ++i) {
+    Level l;
+    l.lattice_depth = spans[i].depth;
+    l.phase = rearPhase * std::ldexp(1.0, i - (levels - 1));
+    addSlices(l, g, camera, rate, spans[i].first, spans[i].last);
+    plan.levels.push_back(std::move(l));
   }
+  keepNeighbourRays(plan, method);
+  if (method == Method::OverBartlett && levels > 1) bartlettLevels(plan, g, camera, rate);
   const Level& front = plan.levels.front();
   plan.baseplaneDepth = g.frontDepth();
   plan.baseplaneSpacing = plan.baseplaneDepth / (front.lattice_depth * rate);
-  plan.baseplaneOrigin = eye + (glm::dvec2(front.m_lo, front.n_lo) / rate + front.phase) * (plan.baseplaneDepth / front.lattice_depth);
+  plan.baseplaneOrigin =
+      eye + (glm::dvec2(front.m_lo, front.n_lo) / rate + front.phase) * (plan.baseplaneDepth / front.lattice_depth);
   return plan;
 }
 
