@@ -165,18 +165,19 @@ uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
   return most + lutBytes;
 }
 
-void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec, nlohmann::json& row, nlohmann::json& detail) {
-  const auto& rep = s.report;
-  const int P = rep["pes"].get<int>();
-  // Bandwidths are per render cycle (the links and voxel memories work while the PEs render);
-  // power is per frame of a loaded volume, render and readout, as frames_per_s.
-  const double cycles = std::max<double>(1, rep["cycles_render"].get<double>());
-  const double frameCycles = std::max<double>(1, rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>());
-  const double samples = rep["samples"].get<double>();
-  struct Buf { uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0; };
-  std::map<std::string, Buf> bufs;                 // stage.buffer -> max over PEs / sums
+// What one PE's counters say about a buffer of its stages (stage.buffer): its peak, the most over
+// PEs; its accesses, summed over PEs.
+struct BufferUse { uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0; };
+
+struct ArrayTraffic {
+  std::map<std::string, BufferUse> bufs;  // stage.buffer -> max over PEs / sums
   std::map<int, uint64_t> rightByPe, leftByPe;
-  for (const auto& [name, c] : s.run.stats.counters()) {
+};
+
+ArrayTraffic arrayTraffic(const sim::Stats& stats) {
+  ArrayTraffic t;
+  auto& bufs = t.bufs;
+  for (const auto& [name, c] : stats.counters()) {
     int pe = 0;
     std::string_view restView;
     if (!perPeCounter(name, pe, restView)) continue;
@@ -184,23 +185,26 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
     const uint64_t v = c.value();
     auto suffix = [&](const char* sfx) {
       const std::string x(sfx);
-      return rest.size() > x.size() && rest.compare(rest.size() - x.size(), x.size(), x) == 0 ? rest.substr(0, rest.size() - x.size()) : std::string();
+      return rest.size() > x.size() && rest.compare(rest.size() - x.size(), x.size(), x) == 0
+                 ? rest.substr(0, rest.size() - x.size())
+                 : std::string();
     };
     if (auto b = suffix(".peak_bytes"); !b.empty()) bufs[b].peakBytes = std::max(bufs[b].peakBytes, v);
     else if (auto b2 = suffix(".peak_entries"); !b2.empty()) bufs[b2].peakEntries = std::max(bufs[b2].peakEntries, v);
-    else if (rest == "link.words_right") rightByPe[pe] = v;
-    else if (rest == "link.words_left") leftByPe[pe] = v;
+    else if (rest == "link.words_right") t.rightByPe[pe] = v;
+    else if (rest == "link.words_left") t.leftByPe[pe] = v;
     else if (rest != "memory.reads") {
       if (auto b3 = suffix(".reads"); !b3.empty()) bufs[b3].reads += v;
       else if (auto b4 = suffix(".writes"); !b4.empty()) bufs[b4].writes += v;
     }
   }
-  const uint64_t lutBytes = rep["storage_per_pe"]["luts"].get<uint64_t>();
-  const EnergyTable& E = spec.energy;
-  const num::Datapath& dp = scene.datapath;
+  return t;
+}
 
+// The buffers' energy: each buffer's peak as a row column, and its figures in `storage`.
+double bufferEnergy(const std::map<std::string, BufferUse>& bufs, const EnergyTable& E, nlohmann::json& row,
+                    nlohmann::json& storage) {
   double sramPj = 0;
-  nlohmann::json storage = nlohmann::json::object();
   for (const auto& [name, b] : bufs) {
     if (b.peakBytes == 0 && b.reads == 0 && b.writes == 0) continue;
     const double entryBits = b.peakEntries ? 8.0 * double(b.peakBytes) / double(b.peakEntries) : 64.0;
@@ -211,35 +215,78 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
     storage[name] = {{"peak_bytes_per_pe", b.peakBytes}, {"entry_bits", entryBits}, {"reads", b.reads},
                      {"writes", b.writes}, {"pj_per_access", access}, {"energy_pj", pj}};
   }
+  return sramPj;
+}
+
+// Multiplies per sample (docs/exploration.md): interpolation 3 lerps x 4 fields (density and
+// the three gradient components) = 12; shading 3; premultiplying colour by opacity 4;
+// compositing 4.
+struct Multiplies {
+  double interp, shade, premul, comp;
+  explicit Multiplies(double samples)
+      : interp(12 * samples), shade(3 * samples), premul(4 * samples), comp(4 * samples) {}
+  double total() const { return interp + shade + premul + comp; }
+  double energyPj(const EnergyTable& E, const num::Datapath& dp) const {
+    return interp * E.multPj(dp.weight_bits, dp.voxel_bits + 1) + shade * E.multPj(dp.color_bits, dp.color_bits) +
+           premul * E.multPj(dp.color_bits, dp.alpha_bits) + comp * E.multPj(dp.buffer_bits, dp.alpha_bits);
+  }
+};
+
+// One PE's voxel memory module: its share of the volume, in bytes.
+double voxelModuleBytes(const nlohmann::json& rep, const num::Datapath& dp, int P) {
+  const auto& vs = rep["volume_size"];
+  return vs[0].get<double>() * vs[1].get<double>() * vs[2].get<double>() / P * std::ceil(dp.voxel_bits / 8.0);
+}
+
+double voxelMemoryPj(double voxelReads, double moduleBytes, const EnergyTable& E, const num::Datapath& dp) {
+  return voxelReads * (E.voxel_memory == "dram" ? E.dram_pj_64bit * dp.voxel_bits / 64.0
+                                                : E.sramPj(moduleBytes, dp.voxel_bits));
+}
+
+uint64_t busiest(const std::map<int, uint64_t>& byPe) {
+  uint64_t most = 0;
+  for (const auto& [pe, v] : byPe) most = std::max(most, v);
+  return most;
+}
+
+void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec, nlohmann::json& row,
+                 nlohmann::json& detail) {
+  const auto& rep = s.report;
+  const int P = rep["pes"].get<int>();
+  // Bandwidths are per render cycle (the links and voxel memories work while the PEs render);
+  // power is per frame of a loaded volume, render and readout, as frames_per_s.
+  const double cycles = std::max<double>(1, rep["cycles_render"].get<double>());
+  const double frameCycles =
+      std::max<double>(1, rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>());
+  const double samples = rep["samples"].get<double>();
+  const ArrayTraffic traffic = arrayTraffic(s.run.stats);
+  const uint64_t lutBytes = rep["storage_per_pe"]["luts"].get<uint64_t>();
+  const EnergyTable& E = spec.energy;
+  const num::Datapath& dp = scene.datapath;
+
+  nlohmann::json storage = nlohmann::json::object();
+  const double sramPj = bufferEnergy(traffic.bufs, E, row, storage);
   row["storage.luts"] = lutBytes;
   // One classification and one shading LUT read per sample, 32-bit entries, half the LUT bytes each.
   const double lutPj = 2 * samples * E.sramPj(lutBytes / 2.0, 32);
   storage["luts"] = {{"peak_bytes_per_pe", lutBytes}, {"reads", uint64_t(2 * samples)}, {"energy_pj", lutPj}};
 
-  // Multiplies per sample (docs/exploration.md): interpolation 3 lerps x 4 fields (density and
-  // the three gradient components) = 12; shading 3; premultiplying colour by opacity 4;
-  // compositing 4.
-  const double interpMul = 12 * samples, shadeMul = 3 * samples, premulMul = 4 * samples, compMul = 4 * samples;
-  const double multPj = interpMul * E.multPj(dp.weight_bits, dp.voxel_bits + 1) + shadeMul * E.multPj(dp.color_bits, dp.color_bits) +
-                        premulMul * E.multPj(dp.color_bits, dp.alpha_bits) + compMul * E.multPj(dp.buffer_bits, dp.alpha_bits);
+  const Multiplies mul(samples);
+  const double multPj = mul.energyPj(E, dp);
   const double right = rep["link_words"]["right"].get<double>(), left = rep["link_words"]["left"].get<double>();
   const double linkPj = (right + left) * E.link_word_pj;
   const double voxelReads = rep["voxel_reads"].get<double>();
-  const auto& vs = rep["volume_size"];
-  const double moduleBytes = vs[0].get<double>() * vs[1].get<double>() * vs[2].get<double>() / P * std::ceil(dp.voxel_bits / 8.0);
-  const double voxelPj = voxelReads * (E.voxel_memory == "dram" ? E.dram_pj_64bit * dp.voxel_bits / 64.0 : E.sramPj(moduleBytes, dp.voxel_bits));
+  const double moduleBytes = voxelModuleBytes(rep, dp, P);
+  const double voxelPj = voxelMemoryPj(voxelReads, moduleBytes, E, dp);
   const double totalPj = sramPj + lutPj + multPj + linkPj + voxelPj;
 
-  uint64_t maxRight = 0, maxLeft = 0;
-  for (const auto& [pe, v] : rightByPe) maxRight = std::max(maxRight, v);
-  for (const auto& [pe, v] : leftByPe) maxLeft = std::max(maxLeft, v);
   row["voxel_memory_bytes_per_pe"] = moduleBytes;
   row["link_bw_right"] = right / cycles / P;   // words per cycle per link, averaged over links
   row["link_bw_left"] = left / cycles / P;
-  row["link_bw_right_max"] = double(maxRight) / cycles;  // the busiest link's average
-  row["link_bw_left_max"] = double(maxLeft) / cycles;
+  row["link_bw_right_max"] = double(busiest(traffic.rightByPe)) / cycles;  // the busiest link's average
+  row["link_bw_left_max"] = double(busiest(traffic.leftByPe)) / cycles;
   row["voxel_bw"] = voxelReads / cycles / P;   // voxel reads per cycle per memory module
-  row["multiplies"] = interpMul + shadeMul + premulMul + compMul;
+  row["multiplies"] = mul.total();
   row["energy_pj.buffers"] = sramPj;
   row["energy_pj.luts"] = lutPj;
   row["energy_pj.multiply"] = multPj;
@@ -249,8 +296,8 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   row["energy_pj_per_sample"] = samples > 0 ? totalPj / samples : 0.0;
   row["power_mw"] = totalPj * 1e-12 * (spec.clock_mhz * 1e6 / frameCycles) * 1e3;
   detail["storage"] = storage;
-  detail["multiplies"] = {{"interp", interpMul}, {"shade", shadeMul}, {"premultiply", premulMul}, {"composite", compMul},
-                          {"per_sample", 23}};
+  detail["multiplies"] = {{"interp", mul.interp}, {"shade", mul.shade}, {"premultiply", mul.premul},
+                          {"composite", mul.comp}, {"per_sample", 23}};
   detail["energy_table"] = {{"file", E.file}, {"source", E.source}};
 }
 
@@ -268,7 +315,8 @@ void frameColumns(nlohmann::json& row, const nlohmann::json& rep, const Scene& s
   }
 }
 
-nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::path& pointsDir) {
+// A point file's fields that say which point it is, before anything has run.
+nlohmann::json pointIdentity(const SweepSpec& spec, const SweepPoint& p) {
   nlohmann::json j;
   j["index"] = p.index;
   j["id"] = p.id;
@@ -279,75 +327,93 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
   j["overrides"] = p.overrides;
   j["base"] = spec.base.empty() ? "<default>" : spec.base.string();
   j["ercube_version"] = kErcubeVersion;
+  return j;
+}
+
+// The baselines the array does not implement: the golden model's figures only (the array's
+// columns stay empty), so that a map of speed against error can hold every method.
+void runGoldenPoint(const SweepSpec& spec, const Scene& scene, nlohmann::json& row, nlohmann::json& j) {
+  const auto r = renderScene(scene, spec.reference);
+  const auto& rep = r->report;
+  frameColumns(row, rep, scene);
+  row["samples"] = rep["samples_total"];
+  j["report"] = rep;
+  row["golden_seconds"] = rep["seconds"];
+}
+
+// The array's cycles, throughput and traffic.
+void arrayColumns(nlohmann::json& row, const nlohmann::json& rep, const SweepSpec& spec, const sim::Stats& stats) {
+  row["pes"] = rep["pes"];
+  row["cycles"] = rep["cycles"];
+  row["cycles_load"] = rep["cycles_load"];
+  row["cycles_render"] = rep["cycles_render"];
+  row["cycles_readout"] = rep["cycles_readout"];
+  // A new view re-renders the loaded volume: frames/s counts the render and the readout.
+  const double cycles = rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>();
+  row["frames_per_s"] = cycles > 0 ? spec.clock_mhz * 1e6 / cycles : 0.0;
+  row["samples"] = rep["samples"];
+  row["samples_per_pe_cycle"] = rep["samples_per_pe_cycle"];
+  row["bit_exact"] = rep["bit_exact"];
+  row["voxel_reads"] = rep["voxel_reads"];
+  row["link_words_right"] = rep["link_words"]["right"];
+  row["link_words_left"] = rep["link_words"]["left"];
+  row["buffer_reads"] = rep["buffer_reads"];
+  row["buffer_writes"] = rep["buffer_writes"];
+  row["peak_buffer_bytes_per_pe"] = rep["peak_buffer_bytes_per_pe"];
+  // The tables every PE holds: the LUTs and, with space leaping, the leap table; with early
+  // termination, the terminated rays' bits.
+  const uint64_t leapBytes = rep["storage_per_pe"].value("leap_table", uint64_t{0});
+  const uint64_t markBytes = rep["storage_per_pe"].value("termination_table", uint64_t{0});
+  row["capacity_bytes_per_pe"] =
+      capacityBytesPerPe(stats, rep["storage_per_pe"]["luts"].get<uint64_t>() + leapBytes + markBytes);
+}
+
+// The columns of early termination and space leaping when the frame used them, and the stalls.
+void featureColumns(nlohmann::json& row, const nlohmann::json& rep) {
+  if (rep.contains("early_termination")) {
+    const auto& t = rep["early_termination"];
+    row["term.samples_not_issued"] = t["array_samples_not_issued"];
+    row["term.rays_terminated"] = t["rays_terminated"];
+    row["term.table_bytes_per_pe"] = t["table_bytes_per_pe"];
+  }
+  if (rep.contains("space_leaping")) {
+    const auto& l = rep["space_leaping"];
+    row["leap.samples_leapt"] = l["array_samples_leapt"];
+    row["leap.voxels_leapt"] = l["array_voxels_leapt"];
+    row["leap.transparent_blocks"] = l["transparent_blocks"];
+    row["leap.blocks"] = l["blocks"];
+    row["leap.table_bytes_per_pe"] = l["table_bytes_per_pe"];
+    row["leap.table_load_words"] = l["table_load_words"];
+  }
+  for (auto it = rep["stall_cycles"].begin(); it != rep["stall_cycles"].end(); ++it) row["stall." + it.key()] = *it;
+}
+
+void runArrayPoint(const SweepSpec& spec, const Scene& scene, nlohmann::json& row, nlohmann::json& j) {
+  SimOptions options;
+  options.reference = spec.reference;
+  auto s = simulateScene(scene, options);
+  const auto& rep = s->report;
+  frameColumns(row, rep, scene);
+  arrayColumns(row, rep, spec, s->run.stats);
+  featureColumns(row, rep);
+  nlohmann::json detail;
+  vlsiFigures(*s, scene, spec, row, detail);
+  j["vlsi"] = detail;
+  j["report"] = rep;
+  row["sim_seconds"] = rep["sim_seconds"];
+  row["golden_seconds"] = rep["golden_seconds"];
+}
+
+nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::path& pointsDir) {
+  nlohmann::json j = pointIdentity(spec, p);
   nlohmann::json row = nlohmann::json::object();
   const auto t0 = std::chrono::steady_clock::now();
   try {
     const Scene scene = loadScene(spec.base, p.overrides);
     j["scene_toml"] = toToml(scene);
     writeAtomically(pointsDir / (p.id + ".scene.toml"), toToml(scene));
-    if (goldenOnly(scene.render.method)) {
-      // The baselines the array does not implement: the golden model's figures only (the array's
-      // columns stay empty), so that a map of speed against error can hold every method.
-      const auto r = renderScene(scene, spec.reference);
-      const auto& rep = r->report;
-      frameColumns(row, rep, scene);
-      row["samples"] = rep["samples_total"];
-      j["report"] = rep;
-      row["golden_seconds"] = rep["seconds"];
-      row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      j["row"] = row;
-      return j;
-    }
-    SimOptions options;
-    options.reference = spec.reference;
-    auto s = simulateScene(scene, options);
-    const auto& rep = s->report;
-    frameColumns(row, rep, scene);
-    row["pes"] = rep["pes"];
-    row["cycles"] = rep["cycles"];
-    row["cycles_load"] = rep["cycles_load"];
-    row["cycles_render"] = rep["cycles_render"];
-    row["cycles_readout"] = rep["cycles_readout"];
-    // A new view re-renders the loaded volume: frames/s counts the render and the readout.
-    const double cycles = rep["cycles_render"].get<double>() + rep["cycles_readout"].get<double>();
-    row["frames_per_s"] = cycles > 0 ? spec.clock_mhz * 1e6 / cycles : 0.0;
-    row["samples"] = rep["samples"];
-    row["samples_per_pe_cycle"] = rep["samples_per_pe_cycle"];
-    row["bit_exact"] = rep["bit_exact"];
-    row["voxel_reads"] = rep["voxel_reads"];
-    row["link_words_right"] = rep["link_words"]["right"];
-    row["link_words_left"] = rep["link_words"]["left"];
-    row["buffer_reads"] = rep["buffer_reads"];
-    row["buffer_writes"] = rep["buffer_writes"];
-    row["peak_buffer_bytes_per_pe"] = rep["peak_buffer_bytes_per_pe"];
-    // The tables every PE holds: the LUTs and, with space leaping, the leap table; with early
-    // termination, the terminated rays' bits.
-    const uint64_t leapBytes = rep["storage_per_pe"].value("leap_table", uint64_t{0});
-    const uint64_t markBytes = rep["storage_per_pe"].value("termination_table", uint64_t{0});
-    row["capacity_bytes_per_pe"] =
-        capacityBytesPerPe(s->run.stats, rep["storage_per_pe"]["luts"].get<uint64_t>() + leapBytes + markBytes);
-    if (rep.contains("early_termination")) {
-      const auto& t = rep["early_termination"];
-      row["term.samples_not_issued"] = t["array_samples_not_issued"];
-      row["term.rays_terminated"] = t["rays_terminated"];
-      row["term.table_bytes_per_pe"] = t["table_bytes_per_pe"];
-    }
-    if (rep.contains("space_leaping")) {
-      const auto& l = rep["space_leaping"];
-      row["leap.samples_leapt"] = l["array_samples_leapt"];
-      row["leap.voxels_leapt"] = l["array_voxels_leapt"];
-      row["leap.transparent_blocks"] = l["transparent_blocks"];
-      row["leap.blocks"] = l["blocks"];
-      row["leap.table_bytes_per_pe"] = l["table_bytes_per_pe"];
-      row["leap.table_load_words"] = l["table_load_words"];
-    }
-    for (auto it = rep["stall_cycles"].begin(); it != rep["stall_cycles"].end(); ++it) row["stall." + it.key()] = *it;
-    nlohmann::json detail;
-    vlsiFigures(*s, scene, spec, row, detail);
-    j["vlsi"] = detail;
-    j["report"] = rep;
-    row["sim_seconds"] = rep["sim_seconds"];
-    row["golden_seconds"] = rep["golden_seconds"];
+    if (goldenOnly(scene.render.method)) runGoldenPoint(spec, scene, row, j);
+    else runArrayPoint(spec, scene, row, j);
   } catch (const Error& e) {
     j["error"] = e.what();
   } catch (const std::exception& e) {
