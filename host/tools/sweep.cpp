@@ -785,46 +785,46 @@ SweepSpec loadSweep(const fs::path& file) {
   return spec;
 }
 
-SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
-  if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards)
-    throw Error(fmt::format("--shard {}/{}: expected I/N with 0 <= I < N", options.shard, options.shards), kExitUsage);
-  const fs::path pointsDir = options.out / "points";
-  fs::create_directories(pointsDir);
-  {
-    std::error_code ec;
-    fs::copy_file(spec.file, options.out / "sweep.toml", fs::copy_options::overwrite_existing, ec);
-  }
-  SweepRunResult res;
-  std::vector<const SweepPoint*> todo, mine;
+namespace {
+
+// The shard's points, and those of them that have no point file yet.
+struct ShardWork {
+  std::vector<const SweepPoint*> mine, todo;
+  int skipped = 0;  // mine with a point file already
+};
+
+ShardWork shardWork(const SweepSpec& spec, const SweepRunOptions& options, const fs::path& pointsDir) {
+  ShardWork w;
   for (const auto& p : spec.points) {
     if (p.index % options.shards != options.shard) continue;
-    mine.push_back(&p);
-    if (fs::exists(pointsDir / (p.id + ".json"))) ++res.skipped;
-    else todo.push_back(&p);
+    w.mine.push_back(&p);
+    if (fs::exists(pointsDir / (p.id + ".json"))) ++w.skipped;
+    else w.todo.push_back(&p);
   }
-  res.total = int(mine.size());
-  int jobs = options.jobs > 0 ? options.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
-  jobs = std::max(1, std::min<int>(jobs, int(todo.size())));
-  const bool tty = !options.quiet && isatty(fileno(stderr));
-  if (!options.quiet)
-    std::fprintf(stderr, "ercube sweep: %zu points in this shard, %d already done, %zu to run on %d jobs\n", mine.size(),
-                 res.skipped, todo.size(), todo.empty() ? 0 : jobs);
+  return w;
+}
 
-  std::atomic<size_t> next{0};
-  std::mutex mu;
-  int done = 0, failedNow = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto report = [&](const SweepPoint& p, const nlohmann::json& j) {
-    // Called with mu held.
+// Each finished point on stderr: a progress bar on a terminal, else one line a point; nothing
+// when quiet.
+struct SweepProgress {
+  bool quiet, tty;
+  int skipped;
+  size_t shardSize, toRun;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  int done = 0;
+
+  // Called with the workers' mutex held.
+  void report(const SweepPoint& p, const nlohmann::json& j) {
     ++done;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double eta = el / done * double(todo.size() - done);
-    if (options.quiet) return;
+    const double eta = el / done * double(toRun - done);
+    if (quiet) return;
     if (tty) {
-      const double fraction = double(res.skipped + done) / double(std::max<size_t>(1, mine.size()));
-      std::fprintf(stderr, "\r%s %d/%zu points, ETA %s   ", progressBar(fraction).c_str(), res.skipped + done, mine.size(),
+      const double fraction = double(skipped + done) / double(std::max<size_t>(1, shardSize));
+      std::fprintf(stderr, "\r%s %d/%zu points, ETA %s   ", progressBar(fraction).c_str(), skipped + done, shardSize,
                    durationText(eta).c_str());
-      if (j.contains("error")) std::fprintf(stderr, "\npoint %d failed: %s\n", p.index, j["error"].get<std::string>().c_str());
+      if (j.contains("error"))
+        std::fprintf(stderr, "\npoint %d failed: %s\n", p.index, j["error"].get<std::string>().c_str());
     } else {
       std::string what = j.contains("error")          ? "FAILED: " + j["error"].get<std::string>()
                          : j["row"].contains("cycles") ? fmt::format("{} cycles", j["row"]["cycles"].get<uint64_t>())
@@ -832,11 +832,19 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
                                                                      j["row"].value("samples", int64_t{0}));
       std::string vals;
       for (const auto& [k, v] : p.values) vals += " " + k + "=" + v;
-      std::fprintf(stderr, "ercube sweep: [%d/%zu] point %d (%s)%s: %s, %.1f s\n", res.skipped + done, mine.size(), p.index,
+      std::fprintf(stderr, "ercube sweep: [%d/%zu] point %d (%s)%s: %s, %.1f s\n", skipped + done, shardSize, p.index,
                    p.id.c_str(), vals.c_str(), what.c_str(), j["row"].value("wall_seconds", 0.0));
     }
-  };
-  std::exception_ptr writeError;  // the first point file that could not be written: stops the sweep
+  }
+};
+
+// Runs the points on `jobs` threads, each written to its point file as it finishes. The first
+// point file that cannot be written stops the sweep and is thrown here.
+void runPoints(const SweepSpec& spec, const std::vector<const SweepPoint*>& todo, const fs::path& pointsDir, int jobs,
+               SweepProgress& progress) {
+  std::atomic<size_t> next{0};
+  std::mutex mu;
+  std::exception_ptr writeError;
   auto worker = [&] {
     for (size_t i; (i = next++) < todo.size();) {
       const SweepPoint& p = *todo[i];
@@ -850,25 +858,54 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
         return;
       }
       std::lock_guard<std::mutex> lock(mu);
-      if (j.contains("error")) ++failedNow;
-      report(p, j);
+      progress.report(p, j);
     }
   };
   std::vector<std::thread> threads;
   for (int i = 0; i < jobs && !todo.empty(); ++i) threads.emplace_back(worker);
   for (auto& th : threads) th.join();
   if (writeError) std::rethrow_exception(writeError);
-  if (tty && !todo.empty()) std::fprintf(stderr, "\n");
-  res.ran = done;
+}
 
+// The shard's point files, this run's and earlier ones; `failed` counts those holding an error.
+std::vector<nlohmann::json> readShardPoints(const std::vector<const SweepPoint*>& mine, const fs::path& pointsDir,
+                                            int& failed) {
   std::vector<nlohmann::json> points;
   for (const SweepPoint* p : mine) {
     auto j = nlohmann::json::parse(readText(pointsDir / (p->id + ".json")));
-    if (j.contains("error")) ++res.failed;
+    if (j.contains("error")) ++failed;
     points.push_back(std::move(j));
   }
-  (void)failedNow;
-  writeResults(std::move(points), options.out);
+  return points;
+}
+
+}  // namespace
+
+SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
+  if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards)
+    throw Error(fmt::format("--shard {}/{}: expected I/N with 0 <= I < N", options.shard, options.shards), kExitUsage);
+  const fs::path pointsDir = options.out / "points";
+  fs::create_directories(pointsDir);
+  {
+    std::error_code ec;
+    fs::copy_file(spec.file, options.out / "sweep.toml", fs::copy_options::overwrite_existing, ec);
+  }
+  SweepRunResult res;
+  const ShardWork work = shardWork(spec, options, pointsDir);
+  res.skipped = work.skipped;
+  res.total = int(work.mine.size());
+  int jobs = options.jobs > 0 ? options.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
+  jobs = std::max(1, std::min<int>(jobs, int(work.todo.size())));
+  const bool tty = !options.quiet && isatty(fileno(stderr));
+  if (!options.quiet)
+    std::fprintf(stderr, "ercube sweep: %zu points in this shard, %d already done, %zu to run on %d jobs\n",
+                 work.mine.size(), res.skipped, work.todo.size(), work.todo.empty() ? 0 : jobs);
+
+  SweepProgress progress{options.quiet, tty, res.skipped, work.mine.size(), work.todo.size()};
+  runPoints(spec, work.todo, pointsDir, jobs, progress);
+  if (tty && !work.todo.empty()) std::fprintf(stderr, "\n");
+  res.ran = progress.done;
+  writeResults(readShardPoints(work.mine, pointsDir, res.failed), options.out);
   return res;
 }
 
