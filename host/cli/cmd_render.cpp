@@ -53,71 +53,73 @@ int runRender(const RenderArgs& args) {
   return 0;
 }
 
-int runInfo(const InfoArgs& args) {
-  if (args.arch) {
-    std::cout << archKeyTable();
-    return 0;
-  }
-  const Scene scene = sceneFrom(args.scene, {});
-  // Only the volume's size is needed; a file is opened just to read it.
-  glm::ivec3 size = scene.volume.size;
-  int voxelBits = scene.datapath.voxel_bits;
-  if (!scene.volume.file.empty()) {
-    const Volume v = loadVolume(scene.volume, scene.datapath.voxel_bits);
-    size = v.size;
-    voxelBits = v.bits;
-  }
-  const FramePlan frame = planFrame(scene, size, scene.render.method);
-  const Geometry& g = frame.geometry;
-  const RayPlan& plan = frame.plan;
-  nlohmann::json j = geometryReport(g, plan);
-  j["predicted_samples_by_method"] = predictionsByMethod(g, scene.render.base_rate);
+namespace {
+
+// What `ercube info` needs of the volume: its size and voxel width. A file is opened just to
+// read them.
+struct VolumeShape {
+  glm::ivec3 size;
+  int voxelBits;
+};
+
+VolumeShape volumeShape(const Scene& scene) {
+  if (scene.volume.file.empty()) return {scene.volume.size, scene.datapath.voxel_bits};
+  const Volume v = loadVolume(scene.volume, scene.datapath.voxel_bits);
+  return {v.size, v.bits};
+}
+
+// The samples each of `methods` would plan for this frame (null when there are none).
+nlohmann::json plannedSamples(const Geometry& g, const Scene& scene, const std::vector<Method>& methods) {
   nlohmann::json planned;
-  // The paper's three methods for comparison (not when the eye is inside: they cannot render it).
-  std::vector<Method> compared;
-  if (!g.eye_inside) compared = {Method::Under, Method::Over, Method::Er};
-  for (Method m : compared) planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
-  j["planned_samples_by_method"] = planned;
-  // Precision the classification LUT loses (the volume's width when a file was read).
-  num::Datapath dp = scene.datapath;
-  dp.voxel_bits = voxelBits;
-  const LutLoss loss = classificationLoss(scene.transfer, dp);
-  addLutReport(j, loss);
-  const std::vector<std::string> warnings = lutWarnings(loss, dp, scene.source);
-  // What the array's memories need for this frame (rtl_model/storage.h), without rendering.
-  const Method method = scene.render.method;
-  const bool arrayMethod = !goldenOnly(method);
-  std::vector<rtl::StorageNeed> needs;
-  const rtl::ArchParams arch = archParams(scene);
-  if (arrayMethod) {
-    Volume shape;  // the size is all the register file needs
-    shape.size = size;
-    Frame f;
-    f.volume = &shape;
-    f.geometry = g;
-    f.plan = plan;
-    f.datapath = scene.datapath;
-    const rtl::Program program = arrayProgram(f);
-    needs = rtl::storageNeeds(rtl::Control(program, arch.pes), arch.slice_lead);
-    nlohmann::json m = nlohmann::json::object();
-    for (const auto& n : needs)
-      m[n.memory] = {{"entries", n.entries}, {"pe", n.pe}, {"bytes", n.entries * n.entry_bytes}, {"layout", n.layout}};
-    j["array_memory_needs"] = m;
-    j["array_pes"] = arch.pes;
+  for (Method m : methods) planned[methodName(m)] = planRays(g, scene.camera, m, scene.render.base_rate).samples();
+  return planned;
+}
+
+// What the array's memories need for this frame (rtl_model/storage.h), without rendering.
+std::vector<rtl::StorageNeed> arrayMemoryNeeds(const Scene& scene, const FramePlan& frame, glm::ivec3 size,
+                                               const rtl::ArchParams& arch) {
+  Volume shape;  // the size is all the register file needs
+  shape.size = size;
+  Frame f;
+  f.volume = &shape;
+  f.geometry = frame.geometry;
+  f.plan = frame.plan;
+  f.datapath = scene.datapath;
+  const rtl::Program program = arrayProgram(f);
+  return rtl::storageNeeds(rtl::Control(program, arch.pes), arch.slice_lead);
+}
+
+nlohmann::json memoryNeedsJson(const std::vector<rtl::StorageNeed>& needs) {
+  nlohmann::json m = nlohmann::json::object();
+  for (const auto& n : needs)
+    m[n.memory] = {{"entries", n.entries}, {"pe", n.pe}, {"bytes", n.entries * n.entry_bytes}, {"layout", n.layout}};
+  return m;
+}
+
+// The tables every PE holds, in 16-bit host words as the array loads them (rtl::Array counts
+// 4 a classification or pre-integrated entry, 2 a shading entry).
+struct LutSizes {
+  bool preint;
+  int64_t classEntries, preintEntries, shadeEntries;
+  int64_t hostWords() const { return 4 * (classEntries + preintEntries) + 2 * shadeEntries; }
+  nlohmann::json json() const {
+    return {{"classification_entries", classEntries}, {"preintegrated_entries", preintEntries},
+            {"shading_entries", shadeEntries}, {"host_words", hostWords()}};
   }
-  // The tables every PE holds, in 16-bit host words as the array loads them (rtl::Array counts
-  // 4 a classification or pre-integrated entry, 2 a shading entry).
+};
+
+LutSizes lutSizes(const Scene& scene, const num::Datapath& dp, int voxelBits) {
   const bool preint = scene.render.classification == Classification::Preintegrated;
   const int preintBits = preint ? std::min(dp.preint_bits, voxelBits) : 0;
-  const int64_t classEntries = preint ? 0 : int64_t{1} << voxelBits, preintEntries = preint ? int64_t{1} << (2 * preintBits) : 0;
-  const int64_t shadeEntries = num::shadingLutSize(dp.normal_bits);
-  j["luts"] = {{"classification_entries", classEntries}, {"preintegrated_entries", preintEntries},
-               {"shading_entries", shadeEntries}, {"host_words", 4 * (classEntries + preintEntries) + 2 * shadeEntries}};
-  printWarnings(warnings);
-  if (args.json) {
-    std::cout << j.dump() << "\n";
-    return 0;
-  }
+  return {preint, preint ? 0 : int64_t{1} << voxelBits, preint ? int64_t{1} << (2 * preintBits) : 0,
+          num::shadingLutSize(dp.normal_bits)};
+}
+
+// The frame's geometry and the samples of the compared methods (and of an er-image method).
+void printFrame(glm::ivec3 size, const FramePlan& frame, Method method, const std::vector<Method>& compared,
+                const nlohmann::json& j) {
+  const Geometry& g = frame.geometry;
+  const RayPlan& plan = frame.plan;
   std::cout << fmt::format("volume       {} x {} x {}\n", size.x, size.y, size.z)
             << fmt::format("major axis   {}{}\n", axisName(g.major_axis), g.frame.flip_s ? " (flipped)" : "")
             << fmt::format("e_z          {}\n", g.e_z) << fmt::format("regions      {}:", g.regions.size());
@@ -125,21 +127,69 @@ int runInfo(const InfoArgs& args) {
   std::cout << "\nsamples      predicted (Eqs. 10-12)   planned\n";
   for (Method m : compared)
     std::cout << fmt::format("  {:<6}     {:>20.0f}   {:>10}\n", methodName(m),
-                             j["predicted_samples_by_method"][methodName(m)].get<double>(), planned[methodName(m)].get<int64_t>());
+                             j["predicted_samples_by_method"][methodName(m)].get<double>(),
+                             j["planned_samples_by_method"][methodName(m)].get<int64_t>());
   if (followsImage(method))
     std::cout << fmt::format("  {:<12}{:>19.0f}   {:>10}   (regions from depth {:.4g}{})\n", methodName(method),
                              j["predicted_samples_total"].get<double>(), plan.samples(), plan.region_start,
                              plan.image_level ? ", rays at the image's density in front" : ": the paper's ER");
+}
+
+// The LUTs a PE holds and, for a method the array runs, its memories on the busiest PE.
+void printStorage(const LutSizes& luts, Method method, bool arrayMethod, int pes,
+                  const std::vector<rtl::StorageNeed>& needs) {
   std::cout << fmt::format("LUTs a PE    {} {} entries, shading {} entries: {} host words\n",
-                           preint ? "pre-integrated" : "classification", preint ? preintEntries : classEntries, shadeEntries,
-                           j["luts"]["host_words"].get<int64_t>());
-  if (arrayMethod) {
-    std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
-                             methodName(method), arch.pes);
-    for (const auto& n : needs)
-      std::cout << fmt::format("  {:<18} {:>10} entries  {:>10} bytes  (pe[{}]; {})\n", n.memory, n.entries,
-                               n.entries * n.entry_bytes, n.pe, n.layout);
+                           luts.preint ? "pre-integrated" : "classification",
+                           luts.preint ? luts.preintEntries : luts.classEntries, luts.shadeEntries, luts.hostWords());
+  if (!arrayMethod) return;
+  std::cout << fmt::format("array memories for {} on {} PEs (entries on the busiest PE; arch.<memory>_entries):\n",
+                           methodName(method), pes);
+  for (const auto& n : needs)
+    std::cout << fmt::format("  {:<18} {:>10} entries  {:>10} bytes  (pe[{}]; {})\n", n.memory, n.entries,
+                             n.entries * n.entry_bytes, n.pe, n.layout);
+}
+
+}  // namespace
+
+int runInfo(const InfoArgs& args) {
+  if (args.arch) {
+    std::cout << archKeyTable();
+    return 0;
   }
+  const Scene scene = sceneFrom(args.scene, {});
+  const VolumeShape volume = volumeShape(scene);
+  const FramePlan frame = planFrame(scene, volume.size, scene.render.method);
+  const Geometry& g = frame.geometry;
+  nlohmann::json j = geometryReport(g, frame.plan);
+  j["predicted_samples_by_method"] = predictionsByMethod(g, scene.render.base_rate);
+  // The paper's three methods for comparison (not when the eye is inside: they cannot render it).
+  std::vector<Method> compared;
+  if (!g.eye_inside) compared = {Method::Under, Method::Over, Method::Er};
+  j["planned_samples_by_method"] = plannedSamples(g, scene, compared);
+  // Precision the classification LUT loses (the volume's width when a file was read).
+  num::Datapath dp = scene.datapath;
+  dp.voxel_bits = volume.voxelBits;
+  const LutLoss loss = classificationLoss(scene.transfer, dp);
+  addLutReport(j, loss);
+  const std::vector<std::string> warnings = lutWarnings(loss, dp, scene.source);
+  const Method method = scene.render.method;
+  const bool arrayMethod = !goldenOnly(method);
+  std::vector<rtl::StorageNeed> needs;
+  const rtl::ArchParams arch = archParams(scene);
+  if (arrayMethod) {
+    needs = arrayMemoryNeeds(scene, frame, volume.size, arch);
+    j["array_memory_needs"] = memoryNeedsJson(needs);
+    j["array_pes"] = arch.pes;
+  }
+  const LutSizes luts = lutSizes(scene, dp, volume.voxelBits);
+  j["luts"] = luts.json();
+  printWarnings(warnings);
+  if (args.json) {
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  printFrame(volume.size, frame, method, compared, j);
+  printStorage(luts, method, arrayMethod, arch.pes, needs);
   return 0;
 }
 
