@@ -77,25 +77,21 @@ const char* kindName(DiffVerdict::Kind k) {
 
 rtl::FaultSpec parseFault(const std::string& spec);  // host/cli/cmd_sim.cpp
 
-int runDifftest(const DifftestArgs& args) {
-  if (args.count < 1) throw Error(fmt::format("--count {}: expected at least 1", args.count));
-  std::optional<rtl::FaultSpec> fault;
-  if (!args.fault.empty()) fault = parseFault(args.fault);
-  const int jobs = args.jobs > 0 ? args.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
+namespace {
 
-  std::vector<DiffCase> cases(size_t(args.count));
-  std::vector<DiffVerdict> verdicts(cases.size());
-  for (size_t i = 0; i < cases.size(); ++i) cases[i] = randomCase(args.seed + i);
-
-  if (args.list) {
-    for (const DiffCase& c : cases) {
-      std::string command = "ercube sim";
-      for (const auto& o : caseOverrides(c)) command += " -p '" + o + "'";
-      std::printf("%s\n  %s\n", describeCase(c).c_str(), command.c_str());
-    }
-    return 0;
+// --list: each case's description and the `ercube sim` command that runs it.
+void listCases(const std::vector<DiffCase>& cases) {
+  for (const DiffCase& c : cases) {
+    std::string command = "ercube sim";
+    for (const auto& o : caseOverrides(c)) command += " -p '" + o + "'";
+    std::printf("%s\n  %s\n", describeCase(c).c_str(), command.c_str());
   }
+}
 
+// Runs every case on `jobs` threads, with progress on stderr; returns the verdicts.
+std::vector<DiffVerdict> runCases(const std::vector<DiffCase>& cases, const std::optional<rtl::FaultSpec>& fault,
+                                  const DifftestArgs& args, int jobs) {
+  std::vector<DiffVerdict> verdicts(cases.size());
   const auto t0 = Clock::now();
   std::atomic<size_t> next{0}, done{0}, failed{0};
   std::mutex progressMutex;
@@ -114,6 +110,61 @@ int runDifftest(const DifftestArgs& args) {
   std::vector<std::thread> threads;
   for (int j = 0; j < std::min<int>(jobs, args.count); ++j) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
+  return verdicts;
+}
+
+// A failing case shrunk to a simpler one that still fails, written as a scene file `ercube sim`
+// reruns; the shrunk case, the file and the command go into the failure's entry `f`.
+void shrinkAndWrite(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault, const DifftestArgs& args,
+                    nlohmann::json& f) {
+  std::fprintf(stderr, "difftest: shrinking seed %llu...\n", static_cast<unsigned long long>(c.seed));
+  const DiffCase small = shrinkCase(c, [&](const DiffCase& s) { return runCase(s, fault, args.sim_threads).failed(); });
+  const fs::path file = args.out / fmt::format("case-{}.toml", c.seed);
+  writeTextFile(toToml(loadScene("", caseOverrides(small))), file);
+  const std::string rerun =
+      fmt::format("ercube sim {}{}{}", file.string(), args.fault.empty() ? "" : " --inject-fault " + args.fault,
+                  args.sim_threads > 1 ? fmt::format(" --threads {}", args.sim_threads) : "");
+  std::printf("  shrunk to %s\n  wrote %s; rerun: %s\n", describeCase(small).c_str(), file.string().c_str(),
+              rerun.c_str());
+  f["shrunk"] = describeCase(small);
+  f["scene_file"] = file.string();
+  f["rerun"] = rerun;
+}
+
+// Each failing case on stdout and as an entry of summary.json; the first few shrunk.
+nlohmann::json reportFailures(const std::vector<DiffCase>& cases, const std::vector<DiffVerdict>& verdicts,
+                              const std::vector<size_t>& failing, const std::optional<rtl::FaultSpec>& fault,
+                              const DifftestArgs& args) {
+  nlohmann::json failures = nlohmann::json::array();
+  int shrunk = 0;
+  for (size_t i : failing) {
+    const DiffCase& c = cases[i];
+    const DiffVerdict& v = verdicts[i];
+    nlohmann::json f = {{"seed", c.seed}, {"kind", kindName(v.kind)}, {"detail", v.detail}, {"case", describeCase(c)}};
+    std::printf("difftest: case %s: %s: %s\n", describeCase(c).c_str(), kindName(v.kind), v.detail.c_str());
+    if (v.kind != DiffVerdict::Kind::Invalid && shrunk++ < kShrinkAtMost) shrinkAndWrite(c, fault, args, f);
+    failures.push_back(f);
+  }
+  return failures;
+}
+
+}  // namespace
+
+int runDifftest(const DifftestArgs& args) {
+  if (args.count < 1) throw Error(fmt::format("--count {}: expected at least 1", args.count));
+  std::optional<rtl::FaultSpec> fault;
+  if (!args.fault.empty()) fault = parseFault(args.fault);
+  const int jobs = args.jobs > 0 ? args.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
+
+  std::vector<DiffCase> cases(size_t(args.count));
+  for (size_t i = 0; i < cases.size(); ++i) cases[i] = randomCase(args.seed + i);
+  if (args.list) {
+    listCases(cases);
+    return 0;
+  }
+
+  const auto t0 = Clock::now();
+  const std::vector<DiffVerdict> verdicts = runCases(cases, fault, args, jobs);
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
 
   Tally tally;
@@ -125,32 +176,12 @@ int runDifftest(const DifftestArgs& args) {
 
   nlohmann::json summary = {{"seed", args.seed}, {"count", args.count}, {"jobs", jobs},
                             {"injected_fault", args.fault}, {"seconds", seconds}, {"coverage", tally.json()}};
-  nlohmann::json failures = nlohmann::json::array();
   fs::create_directories(args.out);
-  int shrunk = 0;
-  for (size_t i : failing) {
-    const DiffCase& c = cases[i];
-    const DiffVerdict& v = verdicts[i];
-    nlohmann::json f = {{"seed", c.seed}, {"kind", kindName(v.kind)}, {"detail", v.detail}, {"case", describeCase(c)}};
-    std::printf("difftest: case %s: %s: %s\n", describeCase(c).c_str(), kindName(v.kind), v.detail.c_str());
-    if (v.kind != DiffVerdict::Kind::Invalid && shrunk++ < kShrinkAtMost) {
-      std::fprintf(stderr, "difftest: shrinking seed %llu...\n", static_cast<unsigned long long>(c.seed));
-      const DiffCase small = shrinkCase(c, [&](const DiffCase& s) { return runCase(s, fault, args.sim_threads).failed(); });
-      const fs::path file = args.out / fmt::format("case-{}.toml", c.seed);
-      writeTextFile(toToml(loadScene("", caseOverrides(small))), file);
-      const std::string rerun = fmt::format("ercube sim {}{}{}", file.string(), args.fault.empty() ? "" : " --inject-fault " + args.fault,
-                                            args.sim_threads > 1 ? fmt::format(" --threads {}", args.sim_threads) : "");
-      std::printf("  shrunk to %s\n  wrote %s; rerun: %s\n", describeCase(small).c_str(), file.string().c_str(), rerun.c_str());
-      f["shrunk"] = describeCase(small);
-      f["scene_file"] = file.string();
-      f["rerun"] = rerun;
-    }
-    failures.push_back(f);
-  }
-  summary["failures"] = failures;
+  summary["failures"] = reportFailures(cases, verdicts, failing, fault, args);
   writeTextFile(summary.dump(2) + "\n", args.out / "summary.json");
 
-  std::printf("difftest: %d cases (seeds %llu..%llu), %zu failing; %lld samples, %llu cycles; %.1f s on %d jobs; wrote %s\n",
+  std::printf("difftest: %d cases (seeds %llu..%llu), %zu failing; %lld samples, %llu cycles; %.1f s on %d jobs; "
+              "wrote %s\n",
               args.count, static_cast<unsigned long long>(args.seed),
               static_cast<unsigned long long>(args.seed + uint64_t(args.count) - 1), failing.size(),
               static_cast<long long>(tally.samples), static_cast<unsigned long long>(tally.cycles), seconds, jobs,
