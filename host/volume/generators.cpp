@@ -124,26 +124,26 @@ Volume makeSphere(glm::ivec3 size, int bits) {
   return v;
 }
 
-Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
-  Volume v = blankVolume("neuron", size, bits);
-  std::vector<float> density(v.count(), 0.0f);
-  std::mt19937 rng(seed);
-  const glm::vec3 fsize(size);
-  const float minSize = float(std::min({size.x, size.y, size.z}));
+namespace {
 
-  // Soma: a ball near the front centre (small z; the viewer looks along +z).
-  const glm::vec3 soma(fsize.x * uniformIn(rng, 0.45f, 0.55f), fsize.y * uniformIn(rng, 0.45f, 0.55f),
-                       fsize.z * uniformIn(rng, 0.18f, 0.24f));
-  const float somaR = std::max(1.5f, 0.06f * minSize);
-  drawTube(density, size, soma, somaR, soma, somaR, 1.0f);
+// The neuron as it grows: the densities drawn so far, and what every branch is drawn against.
+struct NeuronCanvas {
+  std::vector<float>& density;
+  glm::ivec3 size;
+  glm::vec3 fsize;
+  float minSize;
+};
 
-  struct Branch {
-    glm::vec3 pos, dir;
-    float radius;
-    float budget;   // remaining length, voxels
-    int depth;
-    bool rear;      // keeps heading to large z until it gets there
-  };
+struct Branch {
+  glm::vec3 pos, dir;
+  float radius;
+  float budget;   // remaining length, voxels
+  int depth;
+  bool rear;      // keeps heading to large z until it gets there
+};
+
+// The dendrites leaving the soma (centre soma, radius somaR).
+std::vector<Branch> primaryBranches(std::mt19937& rng, const NeuronCanvas& n, glm::vec3 soma, float somaR) {
   std::vector<Branch> stack;
   const int primaries = 6 + int(rng() % 4);
   for (int i = 0; i < primaries; ++i) {
@@ -153,55 +153,87 @@ Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
                    : randomUnit(rng);
     b.pos = soma + b.dir * (somaR * 0.8f);
     b.radius = uniformIn(rng, 1.2f, 1.5f);
-    b.budget = b.rear ? 2.0f * fsize.z : uniformIn(rng, 0.2f, 0.4f) * minSize;
+    b.budget = b.rear ? 2.0f * n.fsize.z : uniformIn(rng, 0.2f, 0.4f) * n.minSize;
     b.depth = 0;
     stack.push_back(b);
   }
+  return stack;
+}
 
-  const glm::vec3 lo(1.0f), hi = fsize - 2.0f;
+// The end of branch b's next segment of length len in direction dir (both updated), kept inside
+// [lo, hi]. Returns true when the segment reached a face of the volume.
+bool segmentEnd(const Branch& b, float len, glm::vec3& dir, glm::vec3 lo, glm::vec3 hi, glm::vec3& next) {
+  next = b.pos + dir * len;
+  bool leaves = false;
+  for (int a = 0; a < 3; ++a)
+    if (next[a] < lo[a] || next[a] > hi[a]) {
+      if (b.rear && a < 2) {  // a rear-bound dendrite bounces off the side faces
+        dir[a] = -dir[a];
+        next[a] = b.pos[a] + dir[a] * len;
+      } else {
+        leaves = true;
+      }
+      next[a] = std::min(hi[a], std::max(lo[a], next[a]));
+    }
+  return leaves;
+}
+
+// Grows branch b segment by segment until its length runs out or it leaves the volume, pushing
+// the side branches it forks onto `stack`. Counts the segments drawn in `segments`.
+void growBranch(Branch b, std::mt19937& rng, NeuronCanvas& n, std::vector<Branch>& stack, int& segments) {
+  const glm::vec3 lo(1.0f), hi = n.fsize - 2.0f;
+  while (b.budget > 0) {
+    const float len = uniformIn(rng, 2.5f, 5.0f);
+    glm::vec3 dir = b.dir + 0.25f * randomUnit(rng);
+    if (b.rear) dir.z = std::max(dir.z, 0.6f);
+    dir = glm::normalize(dir);
+    glm::vec3 next;
+    const bool leaves = segmentEnd(b, len, dir, lo, hi, next);
+    const float r1 = std::max(0.6f, b.radius * 0.95f);
+    drawTube(n.density, n.size, b.pos, b.radius, next, r1, 0.9f);
+    ++segments;
+    b.pos = next;
+    b.dir = dir;
+    b.radius = r1;
+    b.budget -= len;
+    if (b.rear && b.pos.z >= std::min(0.9f * n.fsize.z, hi.z - 1.0f)) {
+      b.rear = false;  // arrived: wander a little further, then stop
+      b.budget = std::min(b.budget, 4.0f);
+    }
+    if (leaves) break;  // reached a face of the volume
+    if (b.depth < 3 && uniform01(rng) < (b.rear ? 0.08f : 0.12f)) {  // fork a thinner side branch
+      Branch c = b;
+      c.rear = false;
+      c.dir = glm::normalize(b.dir + 0.9f * randomUnit(rng));
+      c.radius = std::max(0.6f, b.radius * 0.8f);
+      c.budget = uniformIn(rng, 0.08f, 0.25f) * n.minSize;
+      c.depth = b.depth + 1;
+      stack.push_back(c);
+    }
+  }
+}
+
+}  // namespace
+
+Volume makeNeuron(glm::ivec3 size, unsigned seed, int bits) {
+  Volume v = blankVolume("neuron", size, bits);
+  std::vector<float> density(v.count(), 0.0f);
+  std::mt19937 rng(seed);
+  NeuronCanvas canvas{density, size, glm::vec3(size), float(std::min({size.x, size.y, size.z}))};
+  const glm::vec3 fsize = canvas.fsize;
+
+  // Soma: a ball near the front centre (small z; the viewer looks along +z).
+  const glm::vec3 soma(fsize.x * uniformIn(rng, 0.45f, 0.55f), fsize.y * uniformIn(rng, 0.45f, 0.55f),
+                       fsize.z * uniformIn(rng, 0.18f, 0.24f));
+  const float somaR = std::max(1.5f, 0.06f * canvas.minSize);
+  drawTube(density, size, soma, somaR, soma, somaR, 1.0f);
+
+  std::vector<Branch> stack = primaryBranches(rng, canvas, soma, somaR);
   int segments = 0;
   while (!stack.empty() && segments < 20000) {
     Branch b = stack.back();
     stack.pop_back();
-    while (b.budget > 0) {
-      const float len = uniformIn(rng, 2.5f, 5.0f);
-      glm::vec3 dir = b.dir + 0.25f * randomUnit(rng);
-      if (b.rear) dir.z = std::max(dir.z, 0.6f);
-      dir = glm::normalize(dir);
-      glm::vec3 next = b.pos + dir * len;
-      bool leaves = false;
-      for (int a = 0; a < 3; ++a)
-        if (next[a] < lo[a] || next[a] > hi[a]) {
-          if (b.rear && a < 2) {  // a rear-bound dendrite bounces off the side faces
-            dir[a] = -dir[a];
-            next[a] = b.pos[a] + dir[a] * len;
-          } else {
-            leaves = true;
-          }
-          next[a] = std::min(hi[a], std::max(lo[a], next[a]));
-        }
-      const float r1 = std::max(0.6f, b.radius * 0.95f);
-      drawTube(density, size, b.pos, b.radius, next, r1, 0.9f);
-      ++segments;
-      b.pos = next;
-      b.dir = dir;
-      b.radius = r1;
-      b.budget -= len;
-      if (b.rear && b.pos.z >= std::min(0.9f * fsize.z, hi.z - 1.0f)) {
-        b.rear = false;  // arrived: wander a little further, then stop
-        b.budget = std::min(b.budget, 4.0f);
-      }
-      if (leaves) break;  // reached a face of the volume
-      if (b.depth < 3 && uniform01(rng) < (b.rear ? 0.08f : 0.12f)) {  // fork a thinner side branch
-        Branch c = b;
-        c.rear = false;
-        c.dir = glm::normalize(b.dir + 0.9f * randomUnit(rng));
-        c.radius = std::max(0.6f, b.radius * 0.8f);
-        c.budget = uniformIn(rng, 0.08f, 0.25f) * minSize;
-        c.depth = b.depth + 1;
-        stack.push_back(c);
-      }
-    }
+    growBranch(b, rng, canvas, stack, segments);
   }
   storeDensities(v, density);
   return v;
