@@ -63,46 +63,43 @@ rtl::Waveform parseWaveform(const SimArgs& a) {
   return w;
 }
 
-}  // namespace
-
-int runSim(const SimArgs& args) {
-  std::vector<std::string> extra;
-  if (args.pes) extra.push_back(fmt::format("arch.pes={}", *args.pes));
-  const Scene scene = sceneFrom(args.scene, extra);
+SimOptions simOptions(const SimArgs& args) {
   SimOptions options;
   if (!args.fault.empty()) options.fault = parseFault(args.fault);
   options.waveform = parseWaveform(args);
   options.reference = args.reference;
   options.progress = true;
   options.threads = args.threads;
-  checkOutputFolder(args.out);  // before the work, not after it
-  if (!args.vcd.empty()) {
-    // The waveform is written as the array runs: check it can be, and drop it on Ctrl-C.
-    checkOutputFolder(args.vcd.parent_path());
-    std::error_code ec;
-    if (std::filesystem::is_directory(args.vcd, ec))
-      throw Error(fmt::format("--vcd {}: is a folder, expected a file name", args.vcd.string()), kExitUsage);
-    removeOnInterrupt(args.vcd);
-  }
-  // Bad input fails before anything is printed: the only stderr line is then the error.
-  auto s = simulateScene(scene, options);
-  printWarnings(s->render->warnings);
-  s->report["command"] = "sim";
-  writeSimOutputs(*s, args.out);
-  const auto& rep = s->report;
-  std::printf("%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s simulated "
-              "(%.0f cycles/s%s)\n",
-              methodName(scene.render.method).c_str(), rep["pes"].get<int>(), static_cast<unsigned long long>(s->run.cycles),
-              static_cast<unsigned long long>(s->run.cycles_load), static_cast<unsigned long long>(s->run.cycles_render),
-              rep["cycles_over_samples_per_pe"].get<double>(), static_cast<unsigned long long>(s->run.cycles_readout),
-              s->bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s->run.sim_seconds,
+  return options;
+}
+
+// The waveform is written as the array runs: check it can be, and drop it on Ctrl-C.
+void prepareWaveformFile(const std::filesystem::path& vcd) {
+  checkOutputFolder(vcd.parent_path());
+  std::error_code ec;
+  if (std::filesystem::is_directory(vcd, ec))
+    throw Error(fmt::format("--vcd {}: is a folder, expected a file name", vcd.string()), kExitUsage);
+  removeOnInterrupt(vcd);
+}
+
+// The run's cycles and verdict, and what space leaping and early termination left out.
+void printRun(const Scene& scene, const SimOutcome& s) {
+  const auto& rep = s.report;
+  std::printf("%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s "
+              "simulated (%.0f cycles/s%s)\n",
+              methodName(scene.render.method).c_str(), rep["pes"].get<int>(),
+              static_cast<unsigned long long>(s.run.cycles), static_cast<unsigned long long>(s.run.cycles_load),
+              static_cast<unsigned long long>(s.run.cycles_render), rep["cycles_over_samples_per_pe"].get<double>(),
+              static_cast<unsigned long long>(s.run.cycles_readout),
+              s.bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s.run.sim_seconds,
               rep["simulated_cycles_per_s"].get<double>(),
-              s->run.threads > 1 ? fmt::format(" on {} threads", s->run.threads).c_str() : "");
+              s.run.threads > 1 ? fmt::format(" on {} threads", s.run.threads).c_str() : "");
   if (rep.contains("space_leaping")) {
     // The render's ratio above counts the samples taken; say what leaping left out.
     const auto& l = rep["space_leaping"];
     const double leapt = l["array_samples_leapt"].get<double>(), taken = rep["samples"].get<double>();
-    std::printf("space leaping: %.0f of %.0f samples leapt (%.0f %%), %llu voxel reads saved; table %llu bytes a PE, %llu load words\n",
+    std::printf("space leaping: %.0f of %.0f samples leapt (%.0f %%), %llu voxel reads saved; table %llu bytes a PE, "
+                "%llu load words\n",
                 leapt, leapt + taken, leapt + taken > 0 ? 100 * leapt / (leapt + taken) : 0.0,
                 static_cast<unsigned long long>(l["array_voxels_leapt"].get<uint64_t>()),
                 static_cast<unsigned long long>(l["table_bytes_per_pe"].get<uint64_t>()),
@@ -111,25 +108,28 @@ int runSim(const SimArgs& args) {
   if (rep.contains("early_termination")) {
     const auto& t = rep["early_termination"];
     const double skipped = t["array_samples_not_issued"].get<double>(), issued = rep["samples"].get<double>();
-    std::printf("early termination: %llu rays terminated; %.0f of %.0f samples not issued (%.0f %%); table %llu bytes a PE\n",
+    std::printf("early termination: %llu rays terminated; %.0f of %.0f samples not issued (%.0f %%); table %llu "
+                "bytes a PE\n",
                 static_cast<unsigned long long>(t["rays_terminated"].get<uint64_t>()), skipped, skipped + issued,
                 skipped + issued > 0 ? 100 * skipped / (skipped + issued) : 0.0,
                 static_cast<unsigned long long>(t["table_bytes_per_pe"].get<uint64_t>()));
   }
-  if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
-  if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
-  std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",
-              args.out.string().c_str(), args.reference ? ", reference.png, difference.png" : "");
-  if (!s->bit_exact) {
-    std::fprintf(stderr, "ercube sim: %s (%lld rays differ)\n", s->first_difference.c_str(), static_cast<long long>(s->differing_rays));
+}
+
+// A frame that differs fails; so does a fault that struck and left the frame bit-exact, or never
+// struck: neither is a pass.
+int simExitCode(const SimOutcome& s, const SimOptions& options) {
+  if (!s.bit_exact) {
+    std::fprintf(stderr, "ercube sim: %s (%lld rays differ)\n", s.first_difference.c_str(),
+                 static_cast<long long>(s.differing_rays));
     return kExitMismatch;
   }
-  // A fault that struck and left the frame bit-exact, or never struck, is not a pass.
-  if (s->fault_outcome == "masked") {
-    std::fprintf(stderr, "ercube sim: the fault struck (%s) but was masked: the frame is bit-exact\n", s->run.fault.c_str());
+  if (s.fault_outcome == "masked") {
+    std::fprintf(stderr, "ercube sim: the fault struck (%s) but was masked: the frame is bit-exact\n",
+                 s.run.fault.c_str());
     return kExitFaultMasked;
   }
-  if (s->fault_outcome == "did-not-strike") {
+  if (s.fault_outcome == "did-not-strike") {
     std::fprintf(stderr, "ercube sim: the fault did not strike (no %s word at or after cycle %llu%s)\n",
                  rtl::faultSiteName(options.fault->where),
                  static_cast<unsigned long long>(options.fault->cycle),
@@ -137,6 +137,28 @@ int runSim(const SimArgs& args) {
     return kExitFaultDidNotStrike;
   }
   return 0;
+}
+
+}  // namespace
+
+int runSim(const SimArgs& args) {
+  std::vector<std::string> extra;
+  if (args.pes) extra.push_back(fmt::format("arch.pes={}", *args.pes));
+  const Scene scene = sceneFrom(args.scene, extra);
+  const SimOptions options = simOptions(args);
+  checkOutputFolder(args.out);  // before the work, not after it
+  if (!args.vcd.empty()) prepareWaveformFile(args.vcd);
+  // Bad input fails before anything is printed: the only stderr line is then the error.
+  auto s = simulateScene(scene, options);
+  printWarnings(s->render->warnings);
+  s->report["command"] = "sim";
+  writeSimOutputs(*s, args.out);
+  printRun(scene, *s);
+  if (!s->run.fault.empty()) std::printf("fault injected: %s\n", s->run.fault.c_str());
+  if (options.fault) std::printf("fault outcome: %s\n", s->fault_outcome.c_str());
+  std::printf("wrote %s/: image.png, baseplane.png, scene.toml, report.json, report.csv, stats.json%s\n",
+              args.out.string().c_str(), args.reference ? ", reference.png, difference.png" : "");
+  return simExitCode(*s, options);
 }
 
 }  // namespace ercube
