@@ -97,7 +97,13 @@ void drawOutsideEye(Draw& d, DiffCase& c) {
   // Oversampling with a close eye asks for ((N + e_z) / e_z)^2 rays per voxel at the front (Eq. 10):
   // move such eyes back until the case fits the budget, so the run stays small.
   const int widest = std::max(c.size.x, std::max(c.size.y, c.size.z));
-  while (predictedSamples(parseMethod(c.method, "difftest"), c.ez, widest, c.base_rate) > kCaseSampleBudget)
+  const Method method = parseMethod(c.method, "difftest");
+  // Far back the samples tend to widest^3 (k rate)^2, k = 2 for ER's one region (Eq. 12), which can
+  // exceed the budget by itself (ER at rate 2 on a 48-voxel edge): lower the rate first, or the eye
+  // would move back to infinity (seed 4492 did).
+  while (c.base_rate > 0.5 && predictedSamples(method, 1e6 * widest, widest, c.base_rate) > kCaseSampleBudget)
+    c.base_rate /= 2;
+  while (predictedSamples(method, c.ez, widest, c.base_rate) > kCaseSampleBudget)
     c.ez = std::ceil(c.ez * 1.5 * 1024) / 1024;
 }
 

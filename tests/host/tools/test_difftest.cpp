@@ -2,6 +2,7 @@
 // reproducible, valid scenes, spread over what the generator promises; shrinking finds the
 // smallest failing neighbour a greedy walk can reach. The array runs are the ctest tests in
 // tests/difftest/.
+#include <cmath>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -18,6 +19,22 @@ TEST(Difftest, SameSeedSameCase) {
   for (uint64_t seed : {1ull, 2ull, 977ull, 123456789ull}) {
     EXPECT_EQ(caseOverrides(randomCase(seed)), caseOverrides(randomCase(seed)));
     EXPECT_NE(caseOverrides(randomCase(seed)), caseOverrides(randomCase(seed + 1)));
+  }
+}
+
+// Far back, ER's samples tend to N^3 (2 rate)^2, over the budget for a 48-voxel edge at rate 2: the
+// draw lowers the rate there instead of moving the eye back to infinity (seed 4492 ran out of memory
+// in regionBoundaries with an infinite e_z). Every outside eye of 20,000 seeds is finite and fits.
+TEST(Difftest, EveryOutsideEyeIsFiniteAndFitsTheBudget) {
+  for (uint64_t seed = 1; seed <= 20000; ++seed) {
+    DiffCase c;
+    ASSERT_NO_THROW(c = randomCase(seed)) << "seed " << seed;
+    if (c.inside) continue;
+    ASSERT_TRUE(std::isfinite(c.ez)) << "seed " << seed;
+    ASSERT_LE(predictedSamples(ercube::parseMethod(c.method, "test"), c.ez, std::max({c.size.x, c.size.y, c.size.z}),
+                               c.base_rate),
+              kCaseSampleBudget)
+        << "seed " << seed;
   }
 }
 
