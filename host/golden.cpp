@@ -390,6 +390,78 @@ Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
   return out;
 }
 
+// The same split on the batched rows' channel buffer, plane by plane and row by row (through
+// get() and set(), ray by ray with each parent's bounds tested, it was a tenth of the f2b frame
+// with leaping). For child row n (parent row pn = floor(n / 2)) a row of parents is summed down
+// the column first, p(pm, pn) alone for an even n, p(pm, pn) + p(pm, pn + 1) for an odd one, over
+// every pm the row's children reach, zero where the parent is outside the buffer (get()'s empty
+// ray); then child 2 pm is that sum and child 2 pm + 1 the sum of pm's and pm + 1's, each
+// rounded by one shift: 0, 1 (mid2) or 2 (mid4) for 1, 2 or 4 parents. The same integers as
+// FixedArith's mid2 and mid4, roundShift(a + b, 1) and roundShift(a + b + c + d, 2), in another
+// order. Sums of four 24-bit codes fit 32 bits. Channel 4 (the last index) is 0 in every ray of
+// this buffer (post-classification: BatchedRows::eligible) and stays as the constructor set it.
+template <class Arith>
+ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, const Arith&) {
+  ChannelBuffer out(child, parent.zero);
+  assert(parent.zero == ChannelBuffer::Ray{});
+  assert(std::all_of(parent.channel[num::kDensityChannel].begin(), parent.channel[num::kDensityChannel].end(),
+                     [](int32_t x) { return x == 0; }));
+  if (out.width == 0 || out.height == 0) return out;
+  const int childMHi = child.m_lo + out.width - 1;
+  // Parents pm0 .. pm1 are the ones the row's children read: floor(m / 2) and, for an odd m, the next.
+  const int pm0 = int(num::floorDiv(child.m_lo, 2)), pm1 = int(num::floorDiv(childMHi, 2)) + 1;
+  const int parentMHi = parent.m_lo + parent.width - 1, parentNHi = parent.n_lo + parent.height - 1;
+  // Of pm0 .. pm1, those inside the parent buffer (the others stay 0 in `sums`).
+  const int in0 = std::max(pm0, parent.m_lo), in1 = std::min(pm1, parentMHi);
+  std::vector<int32_t> sums(size_t(pm1 - pm0 + 1), 0);  // sums[pm - pm0]
+  const int lo = in0 - pm0, hi = in1 - pm0;
+  const int o0 = child.m_lo - 2 * pm0;  // child m is sums' entry (m - 2 pm0) / 2 (and the next for an odd m)
+  for (int k = 0; k < num::kDensityChannel; ++k) {
+    const std::vector<int32_t>& src = parent.channel[size_t(k)];
+    std::vector<int32_t>& dst = out.channel[size_t(k)];
+    for (int n = child.n_lo; n < child.n_lo + out.height; ++n) {
+      const int pn = int(num::floorDiv(n, 2));
+      const bool oddN = n - 2 * pn;
+      const bool row0 = pn >= parent.n_lo && pn <= parentNHi, row1 = oddN && pn + 1 >= parent.n_lo && pn + 1 <= parentNHi;
+      const int32_t* s = sums.data();
+      if (lo <= hi) {
+        int32_t* in = sums.data() + lo;  // parents in0 .. in1
+        const int32_t* r0 = row0 ? src.data() + parent.index(in0, pn) : nullptr;  // the same parents in row pn
+        const int32_t* r1 = row1 ? src.data() + parent.index(in0, pn + 1) : nullptr;
+        if (r0 && r1) {
+          for (int j = 0; j <= hi - lo; ++j) in[j] = r0[j] + r1[j];
+        } else if (r0 || r1) {
+          const int32_t* r = r0 ? r0 : r1;
+          for (int j = 0; j <= hi - lo; ++j) in[j] = r[j];
+        } else {
+          for (int j = 0; j <= hi - lo; ++j) in[j] = 0;
+        }
+      }
+      const int shift = oddN ? 1 : 0;  // 1 or 2 parents down the column
+      const int32_t half = oddN ? 1 : 0, halfPair = oddN ? 2 : 1;
+      int32_t* row = dst.data() + out.index(child.m_lo, n);
+      auto even = [&](int j) { return (s[j] + half) >> shift; };                   // child 2 (pm0 + j)
+      auto odd = [&](int j) { return (s[j] + s[j + 1] + halfPair) >> (shift + 1); };  // child 2 (pm0 + j) + 1
+      int i = 0, j = 0;
+      if (o0 == 1) row[i++] = odd(j++);  // the row starts at an odd child
+      // Eight children (four pairs) at a time, SSE2 (the baseline has it): interleaving the even
+      // and odd children is what kept gcc from vectorising the loop below.
+      const __m128i vhalf = _mm_set1_epi32(half), vhalfPair = _mm_set1_epi32(halfPair);
+      const __m128i vshift = _mm_cvtsi32_si128(shift), vshiftPair = _mm_cvtsi32_si128(shift + 1);
+      for (; i + 8 <= out.width; i += 8, j += 4) {
+        const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + j));
+        const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + j + 1));
+        const __m128i e = _mm_sra_epi32(_mm_add_epi32(a, vhalf), vshift);
+        const __m128i o = _mm_sra_epi32(_mm_add_epi32(_mm_add_epi32(a, b), vhalfPair), vshiftPair);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(row + i), _mm_unpacklo_epi32(e, o));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(row + i + 4), _mm_unpackhi_epi32(e, o));
+      }
+      for (; i < out.width; ++i) row[i] = (o0 + i) & 1 ? odd(j++) : even(j);
+    }
+  }
+  return out;
+}
+
 // Fixed-point datapath arithmetic (docs/numerics.md).
 struct FixedArith {
   using Ray = std::array<int64_t, num::kRayChannels>;
@@ -1242,6 +1314,45 @@ int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
 }
 bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
 bool floatIndexExact(const num::Datapath& dp) { return BatchedRows::floatIndexExact(dp); }
+
+std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
+                                                  int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi) {
+  struct Mid {  // FixedArith's mid2 and mid4
+    using Ray = std::array<int64_t, num::kRayChannels>;
+    Ray mid2(const Ray& a, const Ray& b) const {
+      Ray r;
+      for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint2(a[k], b[k]);
+      return r;
+    }
+    Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
+      Ray r;
+      for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
+      return r;
+    }
+  };
+  Level parentLevel, childLevel;
+  parentLevel.m_lo = m_lo; parentLevel.m_hi = m_lo + width - 1;
+  parentLevel.n_lo = n_lo; parentLevel.n_hi = n_lo + height - 1;
+  childLevel.m_lo = cm_lo; childLevel.m_hi = cm_hi;
+  childLevel.n_lo = cn_lo; childLevel.n_hi = cn_hi;
+  auto split = [&](auto buffer) {
+    for (int n = n_lo; n < n_lo + height; ++n)
+      for (int m = m_lo; m < m_lo + width; ++m) {
+        Mid::Ray r{};
+        for (size_t k = 0; k < 4; ++k) r[k] = parent[size_t(n - n_lo) * size_t(width) + size_t(m - m_lo)][k];
+        buffer.set(m, n, r);
+      }
+    const auto out = bilinearSplit(buffer, childLevel, Mid{});
+    std::vector<std::array<int64_t, 4>> rays;
+    for (int n = cn_lo; n <= cn_hi; ++n)
+      for (int m = cm_lo; m <= cm_hi; ++m) {
+        const Mid::Ray r = out.get(m, n);
+        rays.push_back({r[0], r[1], r[2], r[3]});
+      }
+    return rays;
+  };
+  return channelBuffer ? split(ChannelBuffer(parentLevel, Mid::Ray{})) : split(RayBuffer<Mid::Ray>(parentLevel, Mid::Ray{}));
+}
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

@@ -78,6 +78,13 @@ std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n
 std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
                                  int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 
+// The front-to-back split (§2.3) of a buffer of width x height rays from (m_lo, n_lo) (colour and
+// opacity codes; the last index 0) into the finer level's rays [cm_lo, cm_hi] x [cn_lo, cn_hi],
+// row-major: on the scalar loop's ray buffer, or (channelBuffer) on the batched rows' channel
+// buffer, plane by plane. Exposed for the test that the two are the same.
+std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
+                                                  int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi);
+
 // The batched rows' division by a frame constant (BatchedRows::quotient, host/golden.cpp), exposed
 // for its test: floor(n / den) for 0 <= n < 2^51 and a quotient below 2^31, in double precision.
 int64_t reciprocalQuotient(int64_t n, int64_t den);

@@ -134,6 +134,38 @@ TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
   EXPECT_GE(wideFrames, 4);
 }
 
+// The batched rows' channel buffer splits front to back plane by plane and row by row (four
+// children a parent, eight at a time in SSE2); the ray buffer ray by ray through get(), each parent
+// bounds-tested. The same children on random buffers: parents at either parity and sign of their
+// first index, children that reach past the parents' edges (the empty ray), rows of every length
+// around the eight-child step, and codes up to 2^24 - 1 (buffer_bits 24), where the sums of four
+// take 26 bits. The frames above split too; these reach the buffers' edges in every way.
+TEST(GoldenBatch, ChannelBufferSplitsAsTheRayBuffer) {
+  std::mt19937 rng(18);
+  auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  int vectorRows = 0, pastEdges = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int width = uniform(0, 24), height = uniform(0, 6), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
+    const int bits = trial % 2 ? 24 : 16;
+    std::vector<std::array<int64_t, 4>> parent(size_t(width) * size_t(height));
+    for (auto& r : parent)
+      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    // The children the parents reach (2 m_lo .. 2 (m_lo + width - 1)), widened or narrowed by up to 3.
+    const int cm_lo = 2 * m_lo + uniform(-3, 3), cm_hi = std::max(cm_lo - 1, 2 * (m_lo + width - 1) + uniform(-3, 3));
+    const int cn_lo = 2 * n_lo + uniform(-3, 3), cn_hi = std::max(cn_lo - 1, 2 * (n_lo + height - 1) + uniform(-3, 3));
+    SCOPED_TRACE(fmt::format("trial {}: parents {} x {} from ({}, {}), children [{}, {}] x [{}, {}]", trial, width, height, m_lo,
+                             n_lo, cm_lo, cm_hi, cn_lo, cn_hi));
+    const auto rays = ercube::bilinearSplit(false, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
+    const auto channels = ercube::bilinearSplit(true, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
+    ASSERT_EQ(rays.size(), size_t(cm_hi - cm_lo + 1) * size_t(cn_hi - cn_lo + 1));
+    ASSERT_EQ(channels, rays);
+    vectorRows += cm_hi - cm_lo + 1 >= 8;
+    pastEdges += width > 0 && (cm_lo < 2 * m_lo || cm_hi > 2 * (m_lo + width - 1) || cn_lo < 2 * n_lo);
+  }
+  EXPECT_GT(vectorRows, 1500);
+  EXPECT_GT(pastEdges, 1500);
+}
+
 // The batched rows divide by the format maxima with one multiply by the reciprocal and a
 // truncation (BatchedRows::quotient): floor(n / den) for every n < 2^51, whatever den. Checked on
 // the divisors of the widest datapaths, around multiples of den (where a quotient changes), and at
