@@ -1064,14 +1064,32 @@ template <bool kAvx2>
       // join `all`, which runs when full.
       Batch group;
       for (; m + K - 1 <= ss.m_hi; m += K) {
-        neighbourPositions(group, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
         // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
         const uint32_t live = terminates ? belowMask(ch[3] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
         if (live == 0) continue;  // every ray of the group has ended
+        const int64_t u0 = ss.origin_u + int64_t(m) * ss.step;
         uint32_t takes = live;
         if (leap) {
-          for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
-          count.leapt += std::popcount(live & ~takes);
+          // The group's footprints start at iu = u >> 16 from lane 0's to lane K - 1's (step >= 0),
+          // so they lie in the row's blocks from blockU(first) to blockU(last): when every block of
+          // that run is transparent every lane leaps, when none is no lane does (the lanes' own
+          // blocks being among them), and only a run of both kinds is tested lane by lane.
+          const int b0 = leap->blockU(int(u0 >> num::kPositionFracBits));
+          const int b1 = leap->blockU(int((u0 + int64_t(K - 1) * ss.step) >> num::kPositionFracBits));
+          const uint8_t* clear = leap->transparent.data() + leapRow;
+          int clearBlocks = 0;
+          for (int bu = b0; bu <= b1; ++bu) clearBlocks += clear[bu];
+          if (clearBlocks == b1 - b0 + 1) {
+            count.leapt += std::popcount(live);
+            continue;
+          }
+          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
+          if (clearBlocks > 0) {
+            for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
+            count.leapt += std::popcount(live & ~takes);
+          }
+        } else {
+          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
         }
         count.taken += std::popcount(takes);
         if (takes == live && live == (1u << K) - 1) {

@@ -329,6 +329,49 @@ TEST(GoldenBatch, LeaptAndTerminatedLanesEqualTheScalarLoop) {
   EXPECT_EQ(frames, 3 * 5);
 }
 
+// The batched rows test a group of kLanes neighbouring rays against the leap table by the run of
+// blocks their footprints start in: every block of the run transparent, the group leaps whole;
+// none, it takes its samples without a test per lane; otherwise lane by lane. Blocks of 2, 4 and 8
+// voxels, half of them marked transparent at random over a volume where every sample is visible,
+// give all three kinds of run (and a group whose lanes step over a block, in the wide view); a
+// wrong run test leaps a visible sample or takes a leapt one, and changes the frame or the counts.
+TEST(GoldenBatch, LeapRunsEqualTheScalarLoop) {
+  const int N = 40;
+  int frames = 0;
+  for (int block : {2, 4, 8})
+    for (size_t view = 0; view < 3; ++view)
+      for (Method m : {Method::Er, Method::ErFrontToBack})
+        for (double et : {0.0, 0.7}) {
+          if (et > 0 && m != Method::ErFrontToBack) continue;
+          SCOPED_TRACE(fmt::format("block {}, view {}, {}, termination {}", block, view, ercube::methodName(m), et));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[64,64]",
+                                        "transfer.points=[[0,1,0.5,0.2,0.05],[1,1,1,1,0.3]]"};
+          if (et > 0) o.push_back(fmt::format("render.early_termination={}", et));
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume("checker", N, 8);
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), block, f.classification);
+          ASSERT_EQ(table.transparent_blocks, 0);
+          std::mt19937 rng(uint32_t(block * 100 + frames));
+          for (auto& t : table.transparent) t = rng() % 2 == 0;
+          const auto plain = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          const auto scalar = ercube::renderGolden(f, 1, &table, GoldenKernel::Scalar);
+          ASSERT_GT(scalar.counts.samples_leapt, 0);
+          ASSERT_NE(scalar.baseplane.rays, plain.baseplane.rays);
+          for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+            const auto batched = ercube::renderGolden(f, 1, &table, k);
+            ASSERT_EQ(batched.kernel, k);
+            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+            EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+            EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+            EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+          }
+          ++frames;
+        }
+  EXPECT_EQ(frames, 3 * 3 * 3);
+}
+
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
 // another frame.
 TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
