@@ -672,13 +672,32 @@ struct BatchedRows {
     uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
-    // addresses, and nothing writes those lanes' results back.
-    void padFromFirst() {
-      for (int l = count; l < kLanes; ++l) {
-        m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0], redGreen[l] = redGreen[0];
-        g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
-      }
+    // addresses, and nothing writes those lanes' results back. Those of interpolation (which
+    // writes every lane of the rest), or those of shading and compositing, for a compacted batch.
+    void padInputs() {
+      if (count == kLanes) return;
+      pad(m), pad(i00), pad(fu);
+    }
+    void padShading() {
+      if (count == kLanes) return;
+      pad(m), pad(alpha), pad(blue), pad(redGreen), pad(g0), pad(g1), pad(g2);
+    }
+    // One array's lanes from `count` on set to lane 0's, as a select in each half of eight lanes
+    // (gcc's vector types: a loop from count was 19 M instructions of the head's f2b frame).
+    template <class T>
+    [[gnu::always_inline]] void pad(T* x) const {
+      static_assert(sizeof(T) == 4 && kLanes == 16);
+      using Half = int32_t __attribute__((vector_size(32)));
+      const Half lane = {0, 1, 2, 3, 4, 5, 6, 7};
+      int32_t first;
+      std::memcpy(&first, x, 4);
+      Half lo, hi;
+      std::memcpy(&lo, x, sizeof lo);
+      std::memcpy(&hi, x + 8, sizeof hi);
+      lo = lane < count ? lo : Half{} + first;
+      hi = lane + 8 < count ? hi : Half{} + first;
+      std::memcpy(x, &lo, sizeof lo);
+      std::memcpy(x + 8, &hi, sizeof hi);
     }
   };
 
@@ -957,6 +976,17 @@ struct BatchedRows {
   }
 };
 
+// Bit l set where x[l] == 0, for the kLanes words from x (SSE2).
+[[gnu::always_inline]] inline uint32_t zeroMask(const int32_t* x) {
+  static_assert(BatchedRows::kLanes == 16);
+  uint32_t mask = 0;
+  for (int q = 0; q < 4; ++q) {
+    const __m128i zero = _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), _mm_setzero_si128());
+    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(zero))) << (4 * q);
+  }
+  return mask;
+}
+
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
 template <bool kAvx2>
@@ -972,24 +1002,23 @@ template <bool kAvx2>
                                             BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
                                             bool frontToBack) {
   if (all.count == 0) return;
-  all.padFromFirst();
+  all.padInputs();
   if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
     shadeAndComposite<kAvx2>(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
   }
+  // The visible lanes, by the bits of their nonzero opacity (what shading and compositing read).
   visible.count = 0;
-  for (int l = 0; l < all.count; ++l) {
-    if (all.alpha[l] == 0) continue;
-    const int k = visible.count++;
-    visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
-    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
+  for (uint32_t v = ~zeroMask(all.alpha) & ((1u << all.count) - 1); v != 0; v &= v - 1) {
+    const int l = std::countr_zero(v), k = visible.count++;
+    visible.m[k] = all.m[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
     visible.redGreen[k] = all.redGreen[l];
     visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
   if (visible.count == 0) return;
-  visible.padFromFirst();
+  visible.padShading();
   shadeAndComposite<kAvx2>(B, visible, ch, m_lo, frontToBack);
 }
 
