@@ -294,7 +294,8 @@ Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, i
 // that gcc vectorises. The same sums, added in another order, and the same rounding: the fixed-point
 // model's finishMerge is roundShift(sum, kBartlettShift) on every channel. A sum is below
 // 16 x 2^24 (buffer_bits <= 24): 32 bits hold it. (Through get(), ray by ray, the bounds test of
-// each child was most of a merge's time.)
+// each child was most of a merge's time.) The box merge takes it; the 3x3 Bartlett merge has its
+// own, separable form below.
 template <class Arith, class Weight>
 ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi, Weight weight) {
   ChannelBuffer out(parent, child.zero);
@@ -362,6 +363,65 @@ Buffer wideBartlettBuffer(const Buffer& child, const Level& parent, const Arith&
 template <class Buffer, class Arith>
 Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
   return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
+}
+
+// The same 3x3 merge on the batched rows' channel buffer, separably: for parent row n, the child
+// rows 2n - 1, 2n, 2n + 1 summed down each column with weights 1, 2, 1 (a child outside the buffer
+// is the zero ray), then along the row, parent m = col(2m - 1) + 2 col(2m) + col(2m + 1), four
+// parents at a time in SSE2 (the even and odd columns apart by two shuffles), and rounded once,
+// roundShift(sum, kBartlettShift), as finishMerge. The same sum of the same nine products as
+// weightedMerge's, in another order: below 16 x 2^24, in 32 bits. (weightedMerge's tap-by-tap
+// form, whose stride-2 rows gcc left scalar, was 43 instructions a parent and channel.) Channel 4
+// (the last index) is 0 in this buffer (post-classification) and stays as the constructor set it.
+template <class Arith>
+ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& parent, const Arith&) {
+  ChannelBuffer out(parent, child.zero);
+  assert(child.zero == ChannelBuffer::Ray{});
+  assert(std::all_of(child.channel[num::kDensityChannel].begin(), child.channel[num::kDensityChannel].end(),
+                     [](int32_t x) { return x == 0; }));
+  if (out.width == 0 || out.height == 0) return out;
+  const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
+  // Columns x0 .. x0 + 2 width: the children of parents m_lo .. m_hi, and three more for the last
+  // vector's loads (four parents read nine columns); those inside the child buffer are in0 .. in1.
+  const int x0 = 2 * parent.m_lo - 1, columns = 2 * out.width + 1 + 8;
+  const int in0 = std::max(x0, child.m_lo), in1 = std::min(x0 + 2 * out.width, childMHi);
+  std::vector<int32_t> col(size_t(columns), 0);
+  const std::vector<int32_t> none(size_t(std::max(0, child.width)), 0);  // a child row outside the buffer
+  for (int k = 0; k < num::kDensityChannel; ++k) {
+    const int32_t* src = child.channel[size_t(k)].data();
+    int32_t* dst = out.channel[size_t(k)].data();
+    for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
+      if (in0 <= in1) {
+        const int32_t* r[3];
+        for (int b = 0; b < 3; ++b) {
+          const int y = 2 * n + b - 1;
+          r[b] = (y >= child.n_lo && y <= childNHi ? src + child.index(child.m_lo, y) : none.data()) + (in0 - child.m_lo);
+        }
+        int32_t* c = col.data() + (in0 - x0);
+        for (int j = 0; j <= in1 - in0; ++j) c[j] = r[0][j] + 2 * r[1][j] + r[2][j];
+      }
+      int32_t* parents = dst + out.index(parent.m_lo, n);
+      const __m128i two = _mm_set1_epi32(1 << (num::kBartlettShift - 1));
+      int i = 0;
+      for (; i + 4 <= out.width; i += 4) {
+        const int32_t* c = col.data() + 2 * i;  // parent m_lo + i's columns are c[0], c[1], c[2]
+        const __m128 a = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c)));
+        const __m128 b = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 4)));
+        const __m128 d = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 8)));
+        const __m128i left = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));    // c[0], c[2], c[4], c[6]
+        const __m128i centre = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));  // c[1], c[3], c[5], c[7]
+        // c[2], c[4], c[6], c[8]: left moved on by one lane, with c[8] from d.
+        const __m128i right = _mm_or_si128(_mm_srli_si128(left, 4), _mm_slli_si128(_mm_castps_si128(d), 12));
+        const __m128i sum = _mm_add_epi32(_mm_add_epi32(left, right), _mm_add_epi32(centre, centre));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(parents + i), _mm_srai_epi32(_mm_add_epi32(sum, two), num::kBartlettShift));
+      }
+      for (; i < out.width; ++i) {
+        const int32_t* c = col.data() + 2 * i;
+        parents[i] = int32_t(num::roundShift(c[0] + 2 * c[1] + c[2], num::kBartlettShift));
+      }
+    }
+  }
+  return out;
 }
 
 // The er-box ablation: parent ray (m, n) is the plain average of children (2m + a, 2n + b), a, b in
@@ -1362,43 +1422,69 @@ int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
 bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
 bool floatIndexExact(const num::Datapath& dp) { return BatchedRows::floatIndexExact(dp); }
 
+namespace {
+// The fixed-point model's rounding of splits and merges (FixedArith's mid2, mid4, addWeighted and
+// finishMerge) without a frame, for the tests of the two buffers' splits and merges.
+struct BufferArith {
+  using Ray = std::array<int64_t, num::kRayChannels>;
+  Ray mid2(const Ray& a, const Ray& b) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint2(a[k], b[k]);
+    return r;
+  }
+  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
+    return r;
+  }
+  void addWeighted(Ray& acc, const Ray& x, int w) const { for (size_t k = 0; k < acc.size(); ++k) acc[k] += w * x[k]; }
+  Ray finishMerge(const Ray& sum) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
+    return r;
+  }
+};
+
+// `from`'s rays (width x height from (m_lo, n_lo), four channels) into `Buffer`, through `resample`
+// (a split or a merge) to the rays [to_m_lo, to_m_hi] x [to_n_lo, to_n_hi], row-major.
+template <class Buffer, class Resample>
+std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64_t, 4>>& from, int m_lo, int n_lo, int width,
+                                              int height, int to_m_lo, int to_m_hi, int to_n_lo, int to_n_hi, Resample resample) {
+  Level fromLevel, toLevel;
+  fromLevel.m_lo = m_lo; fromLevel.m_hi = m_lo + width - 1;
+  fromLevel.n_lo = n_lo; fromLevel.n_hi = n_lo + height - 1;
+  toLevel.m_lo = to_m_lo; toLevel.m_hi = to_m_hi;
+  toLevel.n_lo = to_n_lo; toLevel.n_hi = to_n_hi;
+  Buffer buffer(fromLevel, BufferArith::Ray{});
+  for (int n = n_lo; n < n_lo + height; ++n)
+    for (int m = m_lo; m < m_lo + width; ++m) {
+      BufferArith::Ray r{};
+      for (size_t k = 0; k < 4; ++k) r[k] = from[size_t(n - n_lo) * size_t(width) + size_t(m - m_lo)][k];
+      buffer.set(m, n, r);
+    }
+  const Buffer out = resample(buffer, toLevel);
+  std::vector<std::array<int64_t, 4>> rays;
+  for (int n = to_n_lo; n <= to_n_hi; ++n)
+    for (int m = to_m_lo; m <= to_m_hi; ++m) {
+      const BufferArith::Ray r = out.get(m, n);
+      rays.push_back({r[0], r[1], r[2], r[3]});
+    }
+  return rays;
+}
+}  // namespace
+
 std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
                                                   int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi) {
-  struct Mid {  // FixedArith's mid2 and mid4
-    using Ray = std::array<int64_t, num::kRayChannels>;
-    Ray mid2(const Ray& a, const Ray& b) const {
-      Ray r;
-      for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint2(a[k], b[k]);
-      return r;
-    }
-    Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
-      Ray r;
-      for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
-      return r;
-    }
-  };
-  Level parentLevel, childLevel;
-  parentLevel.m_lo = m_lo; parentLevel.m_hi = m_lo + width - 1;
-  parentLevel.n_lo = n_lo; parentLevel.n_hi = n_lo + height - 1;
-  childLevel.m_lo = cm_lo; childLevel.m_hi = cm_hi;
-  childLevel.n_lo = cn_lo; childLevel.n_hi = cn_hi;
-  auto split = [&](auto buffer) {
-    for (int n = n_lo; n < n_lo + height; ++n)
-      for (int m = m_lo; m < m_lo + width; ++m) {
-        Mid::Ray r{};
-        for (size_t k = 0; k < 4; ++k) r[k] = parent[size_t(n - n_lo) * size_t(width) + size_t(m - m_lo)][k];
-        buffer.set(m, n, r);
-      }
-    const auto out = bilinearSplit(buffer, childLevel, Mid{});
-    std::vector<std::array<int64_t, 4>> rays;
-    for (int n = cn_lo; n <= cn_hi; ++n)
-      for (int m = cm_lo; m <= cm_hi; ++m) {
-        const Mid::Ray r = out.get(m, n);
-        rays.push_back({r[0], r[1], r[2], r[3]});
-      }
-    return rays;
-  };
-  return channelBuffer ? split(ChannelBuffer(parentLevel, Mid::Ray{})) : split(RayBuffer<Mid::Ray>(parentLevel, Mid::Ray{}));
+  auto split = [](const auto& buffer, const Level& child) { return bilinearSplit(buffer, child, BufferArith{}); };
+  return channelBuffer ? resampled<ChannelBuffer>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split)
+                       : resampled<RayBuffer<BufferArith::Ray>>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split);
+}
+
+std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child, int m_lo,
+                                                  int n_lo, int width, int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+  auto merge = [](const auto& buffer, const Level& parent) { return bartlettMergeBuffer(buffer, parent, BufferArith{}); };
+  return channelBuffer ? resampled<ChannelBuffer>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge)
+                       : resampled<RayBuffer<BufferArith::Ray>>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge);
 }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,

@@ -84,6 +84,10 @@ std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, in
 // buffer, plane by plane. Exposed for the test that the two are the same.
 std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
                                                   int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi);
+// The 3x3 Bartlett merge (§2.3) the same way: children width x height from (m_lo, n_lo) into the
+// parents [pm_lo, pm_hi] x [pn_lo, pn_hi], on either buffer.
+std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child, int m_lo,
+                                                  int n_lo, int width, int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 
 // The batched rows' division by a frame constant (BatchedRows::quotient, host/golden.cpp), exposed
 // for its test: floor(n / den) for 0 <= n < 2^51 and a quotient below 2^31, in double precision.

@@ -17,6 +17,7 @@
 #include "host/leap.h"
 #include "host/scene.h"
 #include "host/volume.h"
+#include "rtl_model/numerics.h"
 
 using ercube::FrameSetup;
 using ercube::GoldenKernel;
@@ -161,6 +162,38 @@ TEST(GoldenBatch, ChannelBufferSplitsAsTheRayBuffer) {
     ASSERT_EQ(channels, rays);
     vectorRows += cm_hi - cm_lo + 1 >= 8;
     pastEdges += width > 0 && (cm_lo < 2 * m_lo || cm_hi > 2 * (m_lo + width - 1) || cn_lo < 2 * n_lo);
+  }
+  EXPECT_GT(vectorRows, 1500);
+  EXPECT_GT(pastEdges, 1500);
+}
+
+// And the 3x3 Bartlett merge: on the channel buffer separably (columns, then rows four parents at
+// a time in SSE2), on the ray buffer tap by tap through get(). The same parents on random buffers:
+// children at either parity and sign, parents whose children reach past the buffer's edges (the
+// empty ray) or stop short of them, rows of every length around the four-parent step, 24-bit codes.
+TEST(GoldenBatch, ChannelBufferMergesAsTheRayBuffer) {
+  std::mt19937 rng(7);
+  auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  int vectorRows = 0, pastEdges = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int width = uniform(0, 40), height = uniform(0, 9), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
+    const int bits = trial % 2 ? 24 : 16;
+    std::vector<std::array<int64_t, 4>> child(size_t(width) * size_t(height));
+    for (auto& r : child)
+      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    // The parents over the children (m_lo / 2 .. (m_lo + width - 1) / 2), widened or narrowed by up to 2.
+    const int pm_lo = int(ercube::num::floorDiv(m_lo, 2)) + uniform(-2, 2);
+    const int pm_hi = std::max(pm_lo - 1, int(ercube::num::floorDiv(m_lo + width - 1, 2)) + uniform(-2, 2));
+    const int pn_lo = int(ercube::num::floorDiv(n_lo, 2)) + uniform(-2, 2);
+    const int pn_hi = std::max(pn_lo - 1, int(ercube::num::floorDiv(n_lo + height - 1, 2)) + uniform(-2, 2));
+    SCOPED_TRACE(fmt::format("trial {}: children {} x {} from ({}, {}), parents [{}, {}] x [{}, {}]", trial, width, height, m_lo,
+                             n_lo, pm_lo, pm_hi, pn_lo, pn_hi));
+    const auto rays = ercube::bartlettMerge(false, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+    const auto channels = ercube::bartlettMerge(true, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+    ASSERT_EQ(rays.size(), size_t(pm_hi - pm_lo + 1) * size_t(pn_hi - pn_lo + 1));
+    ASSERT_EQ(channels, rays);
+    vectorRows += pm_hi - pm_lo + 1 >= 4;
+    pastEdges += width > 0 && (2 * pm_lo - 1 < m_lo || 2 * pm_hi + 1 > m_lo + width - 1);
   }
   EXPECT_GT(vectorRows, 1500);
   EXPECT_GT(pastEdges, 1500);
