@@ -1,6 +1,7 @@
 #include "host/golden.h"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cassert>
 #include <climits>
@@ -148,13 +149,46 @@ struct Slab {
   std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
   bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2), rows(dims.y), ready(size_t(dims.y)) {
+    cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0});
+  }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
   int32_t density(int i) const { return cell[size_t(i)][0]; }
   int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
 
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
+  }
+
+  // The batched rows fill the slab row by row as they need it (fillRows): with leaping and early
+  // termination, about half the rows of the head's f2b frame hold no sample that is taken, and
+  // the fill is bound by its reads of the volume (a quarter of that frame's time, by perf, when
+  // it filled every row). `ready[v]`: 0 row v not filled for this slice, 1 being filled, 2 filled.
+  // A row of samples is one thread's; two threads may want the same slab row (their blocks of
+  // rows meet), and one fills it while the other waits. Either way the cells are fillRow's.
+  int rows = 0;
+  std::vector<std::atomic<uint8_t>> ready;
+  const SliceView* lazyView = nullptr;
+  int lazySlice = 0;
+  void beginLazy(const SliceView& vol, int s) {
+    lazyView = &vol;
+    lazySlice = s;
+    for (auto& r : ready) r.store(0, std::memory_order_relaxed);
+  }
+  // Slab rows iv and iv + 1 (a footprint starting at row iv; rows -1 and `rows` are the ring of
+  // zeros, never written).
+  [[gnu::noinline]] void fillRows(int iv) {
+    for (int v = std::max(iv, 0); v <= std::min(iv + 1, rows - 1); ++v) {
+      std::atomic<uint8_t>& r = ready[size_t(v)];
+      if (r.load(std::memory_order_acquire) == 2) continue;
+      uint8_t expected = 0;
+      if (r.compare_exchange_strong(expected, 1, std::memory_order_acquire)) {
+        fillRow(*lazyView, lazySlice, v);
+        r.store(2, std::memory_order_release);
+      } else {
+        while (r.load(std::memory_order_acquire) != 2) std::this_thread::yield();
+      }
+    }
   }
   // Row v of slice s: each voxel's density and central differences, a neighbour outside the
   // volume counting as zero (SliceView::at). Away from the volume's faces every neighbour is
@@ -1082,6 +1116,19 @@ template <bool kAvx2>
   shadeAndComposite<kAvx2>(B, visible, ch, m_lo, frontToBack);
 }
 
+// runBatch, the slab rows of the batch's row filled first if they are not yet (`filled`: the row
+// has run a batch). (A lambda here kept gcc from inlining the rows into their AVX2 build.)
+template <bool kAvx2>
+[[gnu::always_inline]] inline void runFilled(const BatchedRows& B, Slab& slab, BatchedRows::Batch& all, BatchedRows::Batch& visible,
+                                             int32_t fv, int32_t* const* ch, int m_lo, bool frontToBack, bool& filled, int iv) {
+  if (all.count == 0) return;
+  if (!filled) {
+    slab.fillRows(iv);
+    filled = true;
+  }
+  runBatch<kAvx2>(B, slab, all, visible, fv, ch, m_lo, frontToBack);
+}
+
 // Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
 // lanes: ray l's u is u0 + l step = (iu0 << 16) + t with t = f0 + l step, f0 = u0's fraction, so
 // its integer part is iu0 + (t >> 16) and its fraction t's low 16 bits; t fits 32 bits when
@@ -1121,7 +1168,7 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
 }
 
 template <bool kAvx2>
-[[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+[[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   using Batch = BatchedRows::Batch;
   constexpr int K = BatchedRows::kLanes;
@@ -1133,6 +1180,7 @@ template <bool kAvx2>
   int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
+  bool filled = false;  // the slab rows this row reads (Slab::fillRows), before its first batch
   int m = ss.m_lo;
   const bool terminates = frontToBack && A.opaqueCode > 0;
   if (ss.step >= 0 && ss.step < kMaxLaneStep) {
@@ -1140,6 +1188,10 @@ template <bool kAvx2>
     if (!leap && !terminates) {
       // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
       // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+      if (m + K - 1 <= ss.m_hi) {
+        slab.fillRows(iv);
+        filled = true;
+      }
       for (; m + K - 1 <= ss.m_hi; m += K) {
         neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
         count.taken += K;
@@ -1182,13 +1234,13 @@ template <bool kAvx2>
         }
         count.taken += std::popcount(takes);
         if (takes == live && live == (1u << K) - 1) {
-          runBatch<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack);
+          runFilled<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
           continue;
         }
         for (uint32_t t = takes; t != 0; t &= t - 1) {
           const int l = std::countr_zero(t), k = all.count++;
           all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
-          if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+          if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
         }
       }
     }
@@ -1206,17 +1258,17 @@ template <bool kAvx2>
     all.m[l] = m;
     all.i00[l] = slab.index(iu, iv);
     all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
   }
-  runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+  runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
   return count;
 }
 
-[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
                                                      ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   return batchedRowBody<true>(B, slab, ss, buf, n, frontToBack, leap);
 }
-SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
+SampleCount batchedRowBaseline(const BatchedRows& B, Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
                                bool frontToBack, const LeapTable* leap) {
   return batchedRowBody<false>(B, slab, ss, buf, n, frontToBack, leap);
 }
@@ -1310,7 +1362,7 @@ Buffer runSliceOrder(const FrameSetup& f, const Arith& A, int threads, RenderCou
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, Buffer& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
-    slab.fill(view, ss.slice, team);
+    if (batch) slab.beginLazy(view, ss.slice); else slab.fill(view, ss.slice, team);
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
       if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
         count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)

@@ -405,6 +405,39 @@ TEST(GoldenBatch, LeapRunsEqualTheScalarLoop) {
   EXPECT_EQ(frames, 3 * 3 * 3);
 }
 
+// The batched rows fill the slab as their rows need it (Slab::fillRows), and two threads whose
+// blocks of rows meet may want the same slab row: one fills it, the other waits. Slices of more
+// than 2 x 32768 samples (parallelRows' share a thread) on two threads, with leaping (whole cells
+// of the checker transparent) and early termination, against the scalar loop on one.
+TEST(GoldenBatch, LazySlabRowsOnTwoThreadsEqualTheScalarLoop) {
+  const Volume vol = ercube::makeChecker({256, 256, 12}, 16, 8);
+  for (Method m : {Method::ErFrontToBack, Method::Er}) {
+    SCOPED_TRACE(ercube::methodName(m));
+    std::vector<std::string> o = {"camera.eye=[128.0, 128.0, -96.0]", "camera.look_at=[128.0, 128.0, 6.0]", "camera.fov_deg=110.0",
+                                  "camera.image=[48, 48]", "render.space_leaping=true",
+                                  "transfer.points=[[0,0,0,0,0],[0.4,0,0,0,0],[0.6,1,0.8,0.5,0.5],[1,1,1,1,0.6]]"};
+    if (m == Method::ErFrontToBack) o.push_back("render.early_termination=0.95");
+    const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+    int64_t wide = 0;
+    for (const auto& level : f.plan.levels)
+      for (const auto& ss : level.slices) wide += ss.samples() >= 2 * 32768;
+    ASSERT_GE(wide, 6);  // slices that two threads share
+    const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+    ASSERT_GT(scalar.counts.samples_leapt, 0);
+    if (m == Method::ErFrontToBack) {  // rays ended: fewer samples taken or leapt than planned
+      ASSERT_LT(scalar.counts.samples + scalar.counts.samples_leapt, f.plan.samples());
+    }
+    for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Auto, GoldenKernel::Baseline}) {
+      const auto batched = ercube::renderGolden(f, 2, nullptr, k);
+      ASSERT_EQ(batched.kernel, k);
+      ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+      EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+      EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+      EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+    }
+  }
+}
+
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
 // another frame.
 TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
