@@ -699,6 +699,18 @@ struct BatchedRows {
   // kept for the lighting; a cube-map index's two one 32-bit word.
   std::vector<uint64_t> rgba;                 // by density: red | green << 16 | blue << 32 | alpha << 48
   std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
+  // With space leaping: in each row of the leap table's blocks (along u; row r starts at block
+  // r blocks.x, LeapTable::rowBase), the number of transparent blocks before each block, so that
+  // a run of blocks is tested by two loads (batchedRowBody). Row r, block bu: r (blocks.x + 1) + bu.
+  std::vector<int32_t> clearBefore;
+  void setLeap(const LeapTable& t) {
+    const int bx = t.blocks.x;
+    const int64_t rows = bx > 0 ? t.blockCount() / bx : 0;
+    clearBefore.assign(size_t(rows * (bx + 1)), 0);
+    for (int64_t r = 0; r < rows; ++r)
+      for (int bu = 0; bu < bx; ++bu)
+        clearBefore[size_t(r * (bx + 1) + bu + 1)] = clearBefore[size_t(r * (bx + 1) + bu)] + (t.transparent[size_t(r * bx + bu)] != 0);
+  }
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
@@ -1177,6 +1189,8 @@ template <bool kAvx2>
   const int iv = int(v >> num::kPositionFracBits);
   const int32_t fv = int32_t((v & fracMask) >> A.wshift);
   const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
+  // The row's transparent blocks before each block (BatchedRows::clearBefore).
+  const int32_t* clearRun = leap ? B.clearBefore.data() + leapRow / leap->blocks.x * (leap->blocks.x + 1) : nullptr;
   int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
@@ -1217,9 +1231,7 @@ template <bool kAvx2>
           // blocks being among them), and only a run of both kinds is tested lane by lane.
           const int b0 = leap->blockU(int(u0 >> num::kPositionFracBits));
           const int b1 = leap->blockU(int((u0 + int64_t(K - 1) * ss.step) >> num::kPositionFracBits));
-          const uint8_t* clear = leap->transparent.data() + leapRow;
-          int clearBlocks = 0;
-          for (int bu = b0; bu <= b1; ++bu) clearBlocks += clear[bu];
+          const int clearBlocks = clearRun[b1 + 1] - clearRun[b0];
           if (clearBlocks == b1 - b0 + 1) {
             count.leapt += std::popcount(live);
             continue;
@@ -1434,6 +1446,7 @@ GoldenResult renderGolden(const FrameSetup& frame, int threads, const LeapTable*
   if (kernel != GoldenKernel::Scalar && BatchedRows::eligible(frame.datapath)) {
     batch.emplace(arith);
     batch->avx2 = kernel == GoldenKernel::Auto && __builtin_cpu_supports("avx2");
+    if (table) batch->setLeap(*table);
   }
   result.kernel = batch ? kernel : GoldenKernel::Scalar;
   result.kernel_name = !batch ? "scalar" : batch->avx2 ? "batched-avx2" : "batched-baseline";
