@@ -28,34 +28,51 @@ LeapTable buildLeapTable(const SliceView& view, int block, const ClassificationL
         if (edgeU || edgeV) t.lo[size_t((int64_t(bs) * t.blocks.y + bv) * t.blocks.x + bu)] = 0;
       }
   // Voxel u is read by footprints starting at u - 1 and u (shifted: u and u + 1): one block, or
-  // two where u + 1 starts a block; the same along v. Each row's range per block along u first,
-  // then into the one or two blocks along v that read the row.
-  std::vector<uint16_t> rowLo(size_t(t.blocks.x)), rowHi(size_t(t.blocks.x));
-  for (int s = 0; s < d.z; ++s) {
-    const int64_t sBase = int64_t(s / block) * t.blocks.y;
-    for (int v = 0; v < d.y; ++v) {
-      std::fill(rowLo.begin(), rowLo.end(), UINT16_MAX);
-      std::fill(rowHi.begin(), rowHi.end(), 0);
-      const uint16_t* row = view.data + view.offset + int64_t(v) * view.stride_v + int64_t(s) * view.stride_s;
-      for (int u = 0, bu = 0, next = block - 1; u < d.x; ++u) {
-        // bu = u / block; voxel u also belongs to block bu + 1 when u + 1 = (bu + 1) * block.
-        const uint16_t x = row[int64_t(u) * view.stride_u];
-        rowLo[size_t(bu)] = std::min(rowLo[size_t(bu)], x);
-        rowHi[size_t(bu)] = std::max(rowHi[size_t(bu)], x);
-        if (u == next) {
-          ++bu;
-          next += block;
-          rowLo[size_t(bu)] = std::min(rowLo[size_t(bu)], x);
-          rowHi[size_t(bu)] = std::max(rowHi[size_t(bu)], x);
+  // two where u + 1 starts a block; the same along v. A slice s feeds the blocks of s / block only.
+  // For each block of slices, each column u's range over the rows that read a block row bv first
+  // (elementwise over whole rows of voxels, which gcc vectorises where u has unit stride), then
+  // each block's range from its columns. (Voxel by voxel into the blocks along u, with a test for
+  // the block boundary at each voxel, this was 21 instructions a voxel, five times the frame's own
+  // slab fill.) The same least and greatest densities, taken in another order.
+  const int W = d.x;
+  std::vector<uint16_t> colLo(size_t(t.blocks.y) * size_t(W)), colHi(size_t(t.blocks.y) * size_t(W));
+  for (int bs = 0; bs < t.blocks.z; ++bs) {
+    std::fill(colLo.begin(), colLo.end(), UINT16_MAX);
+    std::fill(colHi.begin(), colHi.end(), 0);
+    for (int s = bs * block; s < std::min(d.z, (bs + 1) * block); ++s)
+      for (int v = 0; v < d.y; ++v) {
+        const uint16_t* row = view.data + view.offset + int64_t(v) * view.stride_v + int64_t(s) * view.stride_s;
+        const int bv0 = v / block, bv1 = (v + 1) / block;
+        for (int bv = bv0; bv <= bv1; ++bv) {
+          uint16_t* lo = colLo.data() + size_t(bv) * size_t(W);
+          uint16_t* hi = colHi.data() + size_t(bv) * size_t(W);
+          if (view.stride_u == 1) {
+            for (int u = 0; u < W; ++u) {
+              lo[u] = std::min(lo[u], row[u]);
+              hi[u] = std::max(hi[u], row[u]);
+            }
+          } else {
+            for (int u = 0; u < W; ++u) {
+              const uint16_t x = row[int64_t(u) * view.stride_u];
+              lo[u] = std::min(lo[u], x);
+              hi[u] = std::max(hi[u], x);
+            }
+          }
         }
       }
-      const int bv0 = v / block, bv1 = (v + 1) / block;
-      for (int bv = bv0; bv <= bv1; ++bv) {
-        const size_t base = size_t((sBase + bv) * t.blocks.x);
-        for (size_t bu = 0; bu < rowLo.size(); ++bu) {
-          t.lo[base + bu] = std::min(t.lo[base + bu], rowLo[bu]);
-          t.hi[base + bu] = std::max(t.hi[base + bu], rowHi[bu]);
+    // Block bu's columns: bu block - 1 .. bu block + block - 1, those inside the volume.
+    for (int bv = 0; bv < t.blocks.y; ++bv) {
+      const uint16_t* lo = colLo.data() + size_t(bv) * size_t(W);
+      const uint16_t* hi = colHi.data() + size_t(bv) * size_t(W);
+      const size_t base = size_t((int64_t(bs) * t.blocks.y + bv) * t.blocks.x);
+      for (int bu = 0; bu < t.blocks.x; ++bu) {
+        uint16_t l = t.lo[base + size_t(bu)], h = t.hi[base + size_t(bu)];
+        for (int u = std::max(0, bu * block - 1); u <= std::min(W - 1, bu * block + block - 1); ++u) {
+          l = std::min(l, lo[u]);
+          h = std::max(h, hi[u]);
         }
+        t.lo[base + size_t(bu)] = l;
+        t.hi[base + size_t(bu)] = h;
       }
     }
   }
