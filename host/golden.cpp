@@ -274,31 +274,36 @@ struct RayBuffer {
 // The fixed-point model's buffer for the batched rows: the same rays stored by channel (struct of
 // arrays), each channel a plane of 32-bit words, so that a batch of neighbouring rays loads and
 // stores a channel as one vector. 32 bits hold every value: colour and opacity are unorm codes
-// of buffer_bits <= 24 (scene.cpp) and the last index one of preint_bits, as in the array's ray
-// words (rtl_model/messages.h). Reads and writes give and take whole rays (64-bit channels), so
-// the merges and splits below take either buffer; tests/host/test_golden_batch.cpp compares the
-// frames of both.
+// of buffer_bits <= 24 (scene.cpp), as in the array's ray words (rtl_model/messages.h). The last
+// index (channel 4) is 0 in every ray the batched rows see (post-classification only:
+// BatchedRows::eligible), so it has no plane: get() gives 0 for it and set() takes only 0 (its
+// plane was a fifth of the buffers' memory, each page of it faulted in and zeroed for nothing).
+// Reads and writes give and take whole rays (64-bit channels), so the merges and splits below
+// take either buffer; tests/host/test_golden_batch.cpp compares the frames of both.
 struct ChannelBuffer {
   using Ray = std::array<int64_t, num::kRayChannels>;
+  static constexpr int kPlanes = num::kDensityChannel;  // R, G, B, A
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
-  std::array<std::vector<int32_t>, num::kRayChannels> channel;
+  std::array<std::vector<int32_t>, kPlanes> channel;
   Ray zero{};
 
   ChannelBuffer(const Level& l, const Ray& z)
       : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())), zero(z) {
-    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
+    assert(z[num::kDensityChannel] == 0);
+    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
   }
   size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
   int32_t* row(int k, int m, int n) { return channel[size_t(k)].data() + index(m, n); }  // channel k from ray (m, n) on
   Ray get(int m, int n) const {  // rays outside the buffer are empty
     const int x = m - m_lo, y = n - n_lo;
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
-    Ray r;
-    for (int k = 0; k < num::kRayChannels; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
+    Ray r{};
+    for (int k = 0; k < kPlanes; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
     return r;
   }
   void set(int m, int n, const Ray& r) {
-    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
+    assert(r[num::kDensityChannel] == 0);
+    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
   }
   static int32_t narrow(int64_t x) {
     assert(x >= INT32_MIN && x <= INT32_MAX);
@@ -337,7 +342,7 @@ ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, con
   if (out.width == 0 || child.width == 0) return out;
   const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
   std::vector<int32_t> sums(size_t(out.width));
-  for (int k = 0; k < num::kRayChannels; ++k) {
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
     const int32_t* src = child.channel[size_t(k)].data();
     int32_t* dst = out.channel[size_t(k)].data();
     for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
@@ -406,13 +411,11 @@ Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith
 // roundShift(sum, kBartlettShift), as finishMerge. The same sum of the same nine products as
 // weightedMerge's, in another order: below 16 x 2^24, in 32 bits. (weightedMerge's tap-by-tap
 // form, whose stride-2 rows gcc left scalar, was 43 instructions a parent and channel.) Channel 4
-// (the last index) is 0 in this buffer (post-classification) and stays as the constructor set it.
+// (the last index) is 0 in this buffer and has no plane.
 template <class Arith>
 ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& parent, const Arith&) {
   ChannelBuffer out(parent, child.zero);
   assert(child.zero == ChannelBuffer::Ray{});
-  assert(std::all_of(child.channel[num::kDensityChannel].begin(), child.channel[num::kDensityChannel].end(),
-                     [](int32_t x) { return x == 0; }));
   if (out.width == 0 || out.height == 0) return out;
   const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
   // Columns x0 .. x0 + 2 width: the children of parents m_lo .. m_hi, and three more for the last
@@ -421,7 +424,7 @@ ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& paren
   const int in0 = std::max(x0, child.m_lo), in1 = std::min(x0 + 2 * out.width, childMHi);
   std::vector<int32_t> col(size_t(columns), 0);
   const std::vector<int32_t> none(size_t(std::max(0, child.width)), 0);  // a child row outside the buffer
-  for (int k = 0; k < num::kDensityChannel; ++k) {
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
     const int32_t* src = child.channel[size_t(k)].data();
     int32_t* dst = out.channel[size_t(k)].data();
     for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
@@ -493,13 +496,11 @@ Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
 // rounded by one shift: 0, 1 (mid2) or 2 (mid4) for 1, 2 or 4 parents. The same integers as
 // FixedArith's mid2 and mid4, roundShift(a + b, 1) and roundShift(a + b + c + d, 2), in another
 // order. Sums of four 24-bit codes fit 32 bits. Channel 4 (the last index) is 0 in every ray of
-// this buffer (post-classification: BatchedRows::eligible) and stays as the constructor set it.
+// this buffer and has no plane.
 template <class Arith>
 ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, const Arith&) {
   ChannelBuffer out(child, parent.zero);
   assert(parent.zero == ChannelBuffer::Ray{});
-  assert(std::all_of(parent.channel[num::kDensityChannel].begin(), parent.channel[num::kDensityChannel].end(),
-                     [](int32_t x) { return x == 0; }));
   if (out.width == 0 || out.height == 0) return out;
   const int childMHi = child.m_lo + out.width - 1;
   // Parents pm0 .. pm1 are the ones the row's children read: floor(m / 2) and, for an odd m, the next.
@@ -510,7 +511,7 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
   std::vector<int32_t> sums(size_t(pm1 - pm0 + 1), 0);  // sums[pm - pm0]
   const int lo = in0 - pm0, hi = in1 - pm0;
   const int o0 = child.m_lo - 2 * pm0;  // child m is sums' entry (m - 2 pm0) / 2 (and the next for an odd m)
-  for (int k = 0; k < num::kDensityChannel; ++k) {
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
     const std::vector<int32_t>& src = parent.channel[size_t(k)];
     std::vector<int32_t>& dst = out.channel[size_t(k)];
     for (int n = child.n_lo; n < child.n_lo + out.height; ++n) {
