@@ -1,6 +1,7 @@
 #include "host/golden/golden.h"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cassert>
 #include <climits>
@@ -42,13 +43,46 @@ struct Slab {
   std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
   bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2) { cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0}); }
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2), rows(dims.y), ready(size_t(dims.y)) {
+    cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0});
+  }
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
   int32_t density(int i) const { return cell[size_t(i)][0]; }
   int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
 
   void fill(const SliceView& vol, int s, RowTeam& team) {
     parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
+  }
+
+  // The batched rows fill the slab row by row as they need it (fillRows): with leaping and early
+  // termination, about half the rows of the head's f2b frame hold no sample that is taken, and
+  // the fill is bound by its reads of the volume (a quarter of that frame's time, by perf, when
+  // it filled every row). `ready[v]`: 0 row v not filled for this slice, 1 being filled, 2 filled.
+  // A row of samples is one thread's; two threads may want the same slab row (their blocks of
+  // rows meet), and one fills it while the other waits. Either way the cells are fillRow's.
+  int rows = 0;
+  std::vector<std::atomic<uint8_t>> ready;
+  const SliceView* lazyView = nullptr;
+  int lazySlice = 0;
+  void beginLazy(const SliceView& vol, int s) {
+    lazyView = &vol;
+    lazySlice = s;
+    for (auto& r : ready) r.store(0, std::memory_order_relaxed);
+  }
+  // Slab rows iv and iv + 1 (a footprint starting at row iv; rows -1 and `rows` are the ring of
+  // zeros, never written).
+  [[gnu::noinline]] void fillRows(int iv) {
+    for (int v = std::max(iv, 0); v <= std::min(iv + 1, rows - 1); ++v) {
+      std::atomic<uint8_t>& r = ready[size_t(v)];
+      if (r.load(std::memory_order_acquire) == 2) continue;
+      uint8_t expected = 0;
+      if (r.compare_exchange_strong(expected, 1, std::memory_order_acquire)) {
+        fillRow(*lazyView, lazySlice, v);
+        r.store(2, std::memory_order_release);
+      } else {
+        while (r.load(std::memory_order_acquire) != 2) std::this_thread::yield();
+      }
+    }
   }
   // Row v of slice s: each voxel's density and central differences, a neighbour outside the
   // volume counting as zero (SliceView::at). Away from the volume's faces every neighbour is
@@ -134,31 +168,36 @@ struct RayBuffer {
 // The fixed-point model's buffer for the batched rows: the same rays stored by channel (struct of
 // arrays), each channel a plane of 32-bit words, so that a batch of neighbouring rays loads and
 // stores a channel as one vector. 32 bits hold every value: colour and opacity are unorm codes
-// of buffer_bits <= 24 (scene.cpp) and the last index one of preint_bits, as in the array's ray
-// words (rtl_model/messages.h). Reads and writes give and take whole rays (64-bit channels), so
-// the merges and splits below take either buffer; tests/host/golden/test_golden_batch.cpp compares the
-// frames of both.
+// of buffer_bits <= 24 (scene.cpp), as in the array's ray words (rtl_model/messages.h). The last
+// index (channel 4) is 0 in every ray the batched rows see (post-classification only:
+// BatchedRows::eligible), so it has no plane: get() gives 0 for it and set() takes only 0 (its
+// plane was a fifth of the buffers' memory, each page of it faulted in and zeroed for nothing).
+// Reads and writes give and take whole rays (64-bit channels), so the merges and splits below
+// take either buffer; tests/host/golden/test_golden_batch.cpp compares the frames of both.
 struct ChannelBuffer {
   using Ray = std::array<int64_t, num::kRayChannels>;
+  static constexpr int kPlanes = num::kDensityChannel;  // R, G, B, A
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
-  std::array<std::vector<int32_t>, num::kRayChannels> channel;
+  std::array<std::vector<int32_t>, kPlanes> channel;
   Ray zero{};
 
   ChannelBuffer(const Level& l, const Ray& z)
       : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())), zero(z) {
-    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
+    assert(z[num::kDensityChannel] == 0);
+    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
   }
   size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
   int32_t* row(int k, int m, int n) { return channel[size_t(k)].data() + index(m, n); }  // channel k from ray (m, n) on
   Ray get(int m, int n) const {  // rays outside the buffer are empty
     const int x = m - m_lo, y = n - n_lo;
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
-    Ray r;
-    for (int k = 0; k < num::kRayChannels; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
+    Ray r{};
+    for (int k = 0; k < kPlanes; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
     return r;
   }
   void set(int m, int n, const Ray& r) {
-    for (int k = 0; k < num::kRayChannels; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
+    assert(r[num::kDensityChannel] == 0);
+    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
   }
   static int32_t narrow(int64_t x) {
     assert(x >= INT32_MIN && x <= INT32_MAX);
@@ -188,7 +227,8 @@ Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, i
 // that gcc vectorises. The same sums, added in another order, and the same rounding: the fixed-point
 // model's finishMerge is roundShift(sum, kBartlettShift) on every channel. A sum is below
 // 16 x 2^24 (buffer_bits <= 24): 32 bits hold it. (Through get(), ray by ray, the bounds test of
-// each child was most of a merge's time.)
+// each child was most of a merge's time.) The box merge takes it; the 3x3 Bartlett merge has its
+// own, separable form below.
 template <class Arith, class Weight>
 ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi, Weight weight) {
   ChannelBuffer out(parent, child.zero);
@@ -196,7 +236,7 @@ ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, con
   if (out.width == 0 || child.width == 0) return out;
   const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
   std::vector<int32_t> sums(size_t(out.width));
-  for (int k = 0; k < num::kRayChannels; ++k) {
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
     const int32_t* src = child.channel[size_t(k)].data();
     int32_t* dst = out.channel[size_t(k)].data();
     for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
@@ -258,6 +298,63 @@ Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith
   return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
 }
 
+// The same 3x3 merge on the batched rows' channel buffer, separably: for parent row n, the child
+// rows 2n - 1, 2n, 2n + 1 summed down each column with weights 1, 2, 1 (a child outside the buffer
+// is the zero ray), then along the row, parent m = col(2m - 1) + 2 col(2m) + col(2m + 1), four
+// parents at a time in SSE2 (the even and odd columns apart by two shuffles), and rounded once,
+// roundShift(sum, kBartlettShift), as finishMerge. The same sum of the same nine products as
+// weightedMerge's, in another order: below 16 x 2^24, in 32 bits. (weightedMerge's tap-by-tap
+// form, whose stride-2 rows gcc left scalar, was 43 instructions a parent and channel.) Channel 4
+// (the last index) is 0 in this buffer and has no plane.
+template <class Arith>
+ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& parent, const Arith&) {
+  ChannelBuffer out(parent, child.zero);
+  assert(child.zero == ChannelBuffer::Ray{});
+  if (out.width == 0 || out.height == 0) return out;
+  const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
+  // Columns x0 .. x0 + 2 width: the children of parents m_lo .. m_hi, and three more for the last
+  // vector's loads (four parents read nine columns); those inside the child buffer are in0 .. in1.
+  const int x0 = 2 * parent.m_lo - 1, columns = 2 * out.width + 1 + 8;
+  const int in0 = std::max(x0, child.m_lo), in1 = std::min(x0 + 2 * out.width, childMHi);
+  std::vector<int32_t> col(size_t(columns), 0);
+  const std::vector<int32_t> none(size_t(std::max(0, child.width)), 0);  // a child row outside the buffer
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
+    const int32_t* src = child.channel[size_t(k)].data();
+    int32_t* dst = out.channel[size_t(k)].data();
+    for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
+      if (in0 <= in1) {
+        const int32_t* r[3];
+        for (int b = 0; b < 3; ++b) {
+          const int y = 2 * n + b - 1;
+          r[b] = (y >= child.n_lo && y <= childNHi ? src + child.index(child.m_lo, y) : none.data()) + (in0 - child.m_lo);
+        }
+        int32_t* c = col.data() + (in0 - x0);
+        for (int j = 0; j <= in1 - in0; ++j) c[j] = r[0][j] + 2 * r[1][j] + r[2][j];
+      }
+      int32_t* parents = dst + out.index(parent.m_lo, n);
+      const __m128i two = _mm_set1_epi32(1 << (num::kBartlettShift - 1));
+      int i = 0;
+      for (; i + 4 <= out.width; i += 4) {
+        const int32_t* c = col.data() + 2 * i;  // parent m_lo + i's columns are c[0], c[1], c[2]
+        const __m128 a = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c)));
+        const __m128 b = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 4)));
+        const __m128 d = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 8)));
+        const __m128i left = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));    // c[0], c[2], c[4], c[6]
+        const __m128i centre = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));  // c[1], c[3], c[5], c[7]
+        // c[2], c[4], c[6], c[8]: left moved on by one lane, with c[8] from d.
+        const __m128i right = _mm_or_si128(_mm_srli_si128(left, 4), _mm_slli_si128(_mm_castps_si128(d), 12));
+        const __m128i sum = _mm_add_epi32(_mm_add_epi32(left, right), _mm_add_epi32(centre, centre));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(parents + i), _mm_srai_epi32(_mm_add_epi32(sum, two), num::kBartlettShift));
+      }
+      for (; i < out.width; ++i) {
+        const int32_t* c = col.data() + 2 * i;
+        parents[i] = int32_t(num::roundShift(c[0] + 2 * c[1] + c[2], num::kBartlettShift));
+      }
+    }
+  }
+  return out;
+}
+
 // The er-box ablation: parent ray (m, n) is the plain average of children (2m + a, 2n + b), a, b in
 // {0, 1}. The weights are 4 of 16 each, so finishMerge's single rounding shift applies unchanged
 // (roundShift(4 x, 4) == roundShift(x, 2)). The parents keep the ER lattice (no re-centring): the
@@ -281,6 +378,76 @@ Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
       else if (!oddM && oddN) out.set(m, n, A.mid2(p00, parent.get(pm, pn + 1)));
       else out.set(m, n, A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1)));
     }
+  return out;
+}
+
+// The same split on the batched rows' channel buffer, plane by plane and row by row (through
+// get() and set(), ray by ray with each parent's bounds tested, it was a tenth of the f2b frame
+// with leaping). For child row n (parent row pn = floor(n / 2)) a row of parents is summed down
+// the column first, p(pm, pn) alone for an even n, p(pm, pn) + p(pm, pn + 1) for an odd one, over
+// every pm the row's children reach, zero where the parent is outside the buffer (get()'s empty
+// ray); then child 2 pm is that sum and child 2 pm + 1 the sum of pm's and pm + 1's, each
+// rounded by one shift: 0, 1 (mid2) or 2 (mid4) for 1, 2 or 4 parents. The same integers as
+// FixedArith's mid2 and mid4, roundShift(a + b, 1) and roundShift(a + b + c + d, 2), in another
+// order. Sums of four 24-bit codes fit 32 bits. Channel 4 (the last index) is 0 in every ray of
+// this buffer and has no plane.
+template <class Arith>
+ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, const Arith&) {
+  ChannelBuffer out(child, parent.zero);
+  assert(parent.zero == ChannelBuffer::Ray{});
+  if (out.width == 0 || out.height == 0) return out;
+  const int childMHi = child.m_lo + out.width - 1;
+  // Parents pm0 .. pm1 are the ones the row's children read: floor(m / 2) and, for an odd m, the next.
+  const int pm0 = int(num::floorDiv(child.m_lo, 2)), pm1 = int(num::floorDiv(childMHi, 2)) + 1;
+  const int parentMHi = parent.m_lo + parent.width - 1, parentNHi = parent.n_lo + parent.height - 1;
+  // Of pm0 .. pm1, those inside the parent buffer (the others stay 0 in `sums`).
+  const int in0 = std::max(pm0, parent.m_lo), in1 = std::min(pm1, parentMHi);
+  std::vector<int32_t> sums(size_t(pm1 - pm0 + 1), 0);  // sums[pm - pm0]
+  const int lo = in0 - pm0, hi = in1 - pm0;
+  const int o0 = child.m_lo - 2 * pm0;  // child m is sums' entry (m - 2 pm0) / 2 (and the next for an odd m)
+  for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
+    const std::vector<int32_t>& src = parent.channel[size_t(k)];
+    std::vector<int32_t>& dst = out.channel[size_t(k)];
+    for (int n = child.n_lo; n < child.n_lo + out.height; ++n) {
+      const int pn = int(num::floorDiv(n, 2));
+      const bool oddN = n - 2 * pn;
+      const bool row0 = pn >= parent.n_lo && pn <= parentNHi, row1 = oddN && pn + 1 >= parent.n_lo && pn + 1 <= parentNHi;
+      const int32_t* s = sums.data();
+      if (lo <= hi) {
+        int32_t* in = sums.data() + lo;  // parents in0 .. in1
+        const int32_t* r0 = row0 ? src.data() + parent.index(in0, pn) : nullptr;  // the same parents in row pn
+        const int32_t* r1 = row1 ? src.data() + parent.index(in0, pn + 1) : nullptr;
+        if (r0 && r1) {
+          for (int j = 0; j <= hi - lo; ++j) in[j] = r0[j] + r1[j];
+        } else if (r0 || r1) {
+          const int32_t* r = r0 ? r0 : r1;
+          for (int j = 0; j <= hi - lo; ++j) in[j] = r[j];
+        } else {
+          for (int j = 0; j <= hi - lo; ++j) in[j] = 0;
+        }
+      }
+      const int shift = oddN ? 1 : 0;  // 1 or 2 parents down the column
+      const int32_t half = oddN ? 1 : 0, halfPair = oddN ? 2 : 1;
+      int32_t* row = dst.data() + out.index(child.m_lo, n);
+      auto even = [&](int j) { return (s[j] + half) >> shift; };                   // child 2 (pm0 + j)
+      auto odd = [&](int j) { return (s[j] + s[j + 1] + halfPair) >> (shift + 1); };  // child 2 (pm0 + j) + 1
+      int i = 0, j = 0;
+      if (o0 == 1) row[i++] = odd(j++);  // the row starts at an odd child
+      // Eight children (four pairs) at a time, SSE2 (the baseline has it): interleaving the even
+      // and odd children is what kept gcc from vectorising the loop below.
+      const __m128i vhalf = _mm_set1_epi32(half), vhalfPair = _mm_set1_epi32(halfPair);
+      const __m128i vshift = _mm_cvtsi32_si128(shift), vshiftPair = _mm_cvtsi32_si128(shift + 1);
+      for (; i + 8 <= out.width; i += 8, j += 4) {
+        const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + j));
+        const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + j + 1));
+        const __m128i e = _mm_sra_epi32(_mm_add_epi32(a, vhalf), vshift);
+        const __m128i o = _mm_sra_epi32(_mm_add_epi32(_mm_add_epi32(a, b), vhalfPair), vshiftPair);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(row + i), _mm_unpacklo_epi32(e, o));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(row + i + 4), _mm_unpackhi_epi32(e, o));
+      }
+      for (; i < out.width; ++i) row[i] = (o0 + i) & 1 ? odd(j++) : even(j);
+    }
+  }
   return out;
 }
 
@@ -427,6 +594,18 @@ struct BatchedRows {
   // kept for the lighting; a cube-map index's two one 32-bit word.
   std::vector<uint64_t> rgba;                 // by density: red | green << 16 | blue << 32 | alpha << 48
   std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
+  // With space leaping: in each row of the leap table's blocks (along u; row r starts at block
+  // r blocks.x, LeapTable::rowBase), the number of transparent blocks before each block, so that
+  // a run of blocks is tested by two loads (batchedRowBody). Row r, block bu: r (blocks.x + 1) + bu.
+  std::vector<int32_t> clearBefore;
+  void setLeap(const LeapTable& t) {
+    const int bx = t.blocks.x;
+    const int64_t rows = bx > 0 ? t.blockCount() / bx : 0;
+    clearBefore.assign(size_t(rows * (bx + 1)), 0);
+    for (int64_t r = 0; r < rows; ++r)
+      for (int bu = 0; bu < bx; ++bu)
+        clearBefore[size_t(r * (bx + 1) + bu + 1)] = clearBefore[size_t(r * (bx + 1) + bu)] + (t.transparent[size_t(r * bx + bu)] != 0);
+  }
 
   explicit BatchedRows(const FixedArith& arith)
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
@@ -494,13 +673,32 @@ struct BatchedRows {
     uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
-    // addresses, and nothing writes those lanes' results back.
-    void padFromFirst() {
-      for (int l = count; l < kLanes; ++l) {
-        m[l] = m[0], i00[l] = i00[0], fu[l] = fu[0];
-        density[l] = density[0], alpha[l] = alpha[0], blue[l] = blue[0], redGreen[l] = redGreen[0];
-        g0[l] = g0[0], g1[l] = g1[0], g2[l] = g2[0];
-      }
+    // addresses, and nothing writes those lanes' results back. Those of interpolation (which
+    // writes every lane of the rest), or those of shading and compositing, for a compacted batch.
+    void padInputs() {
+      if (count == kLanes) return;
+      pad(m), pad(i00), pad(fu);
+    }
+    void padShading() {
+      if (count == kLanes) return;
+      pad(m), pad(alpha), pad(blue), pad(redGreen), pad(g0), pad(g1), pad(g2);
+    }
+    // One array's lanes from `count` on set to lane 0's, as a select in each half of eight lanes
+    // (gcc's vector types: a loop from count was 19 M instructions of the head's f2b frame).
+    template <class T>
+    [[gnu::always_inline]] void pad(T* x) const {
+      static_assert(sizeof(T) == 4 && kLanes == 16);
+      using Half = int32_t __attribute__((vector_size(32)));
+      const Half lane = {0, 1, 2, 3, 4, 5, 6, 7};
+      int32_t first;
+      std::memcpy(&first, x, 4);
+      Half lo, hi;
+      std::memcpy(&lo, x, sizeof lo);
+      std::memcpy(&hi, x + 8, sizeof hi);
+      lo = lane < count ? lo : Half{} + first;
+      hi = lane + 8 < count ? hi : Half{} + first;
+      std::memcpy(x, &lo, sizeof lo);
+      std::memcpy(x + 8, &hi, sizeof hi);
     }
   };
 
@@ -779,6 +977,17 @@ struct BatchedRows {
   }
 };
 
+// Bit l set where x[l] == 0, for the kLanes words from x (SSE2).
+[[gnu::always_inline]] inline uint32_t zeroMask(const int32_t* x) {
+  static_assert(BatchedRows::kLanes == 16);
+  uint32_t mask = 0;
+  for (int q = 0; q < 4; ++q) {
+    const __m128i zero = _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), _mm_setzero_si128());
+    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(zero))) << (4 * q);
+  }
+  return mask;
+}
+
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
 template <bool kAvx2>
@@ -794,25 +1003,37 @@ template <bool kAvx2>
                                             BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
                                             bool frontToBack) {
   if (all.count == 0) return;
-  all.padFromFirst();
+  all.padInputs();
   if (B.interpolate<kAvx2>(slab, all, fv)) {  // every lane visible: shaded as it is, no compaction
     shadeAndComposite<kAvx2>(B, all, ch, m_lo, frontToBack);
     all.count = 0;
     return;
   }
+  // The visible lanes, by the bits of their nonzero opacity (what shading and compositing read).
   visible.count = 0;
-  for (int l = 0; l < all.count; ++l) {
-    if (all.alpha[l] == 0) continue;
-    const int k = visible.count++;
-    visible.m[k] = all.m[l], visible.i00[k] = all.i00[l], visible.fu[k] = all.fu[l];
-    visible.density[k] = all.density[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
+  for (uint32_t v = ~zeroMask(all.alpha) & ((1u << all.count) - 1); v != 0; v &= v - 1) {
+    const int l = std::countr_zero(v), k = visible.count++;
+    visible.m[k] = all.m[l], visible.alpha[k] = all.alpha[l], visible.blue[k] = all.blue[l];
     visible.redGreen[k] = all.redGreen[l];
     visible.g0[k] = all.g0[l], visible.g1[k] = all.g1[l], visible.g2[k] = all.g2[l];
   }
   all.count = 0;
   if (visible.count == 0) return;
-  visible.padFromFirst();
+  visible.padShading();
   shadeAndComposite<kAvx2>(B, visible, ch, m_lo, frontToBack);
+}
+
+// runBatch, the slab rows of the batch's row filled first if they are not yet (`filled`: the row
+// has run a batch). (A lambda here kept gcc from inlining the rows into their AVX2 build.)
+template <bool kAvx2>
+[[gnu::always_inline]] inline void runFilled(const BatchedRows& B, Slab& slab, BatchedRows::Batch& all, BatchedRows::Batch& visible,
+                                             int32_t fv, int32_t* const* ch, int m_lo, bool frontToBack, bool& filled, int iv) {
+  if (all.count == 0) return;
+  if (!filled) {
+    slab.fillRows(iv);
+    filled = true;
+  }
+  runBatch<kAvx2>(B, slab, all, visible, fv, ch, m_lo, frontToBack);
 }
 
 // Positions of rays m .. m + kLanes - 1 of a row (FixedArith::sample's u, iu and fu) in 32-bit
@@ -854,7 +1075,7 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
 }
 
 template <bool kAvx2>
-[[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+[[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   using Batch = BatchedRows::Batch;
   constexpr int K = BatchedRows::kLanes;
@@ -863,9 +1084,12 @@ template <bool kAvx2>
   const int iv = int(v >> num::kPositionFracBits);
   const int32_t fv = int32_t((v & fracMask) >> A.wshift);
   const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
+  // The row's transparent blocks before each block (BatchedRows::clearBefore).
+  const int32_t* clearRun = leap ? B.clearBefore.data() + leapRow / leap->blocks.x * (leap->blocks.x + 1) : nullptr;
   int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
   SampleCount count;
   Batch all, visible;
+  bool filled = false;  // the slab rows this row reads (Slab::fillRows), before its first batch
   int m = ss.m_lo;
   const bool terminates = frontToBack && A.opaqueCode > 0;
   if (ss.step >= 0 && ss.step < kMaxLaneStep) {
@@ -873,6 +1097,10 @@ template <bool kAvx2>
     if (!leap && !terminates) {
       // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
       // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
+      if (m + K - 1 <= ss.m_hi) {
+        slab.fillRows(iv);
+        filled = true;
+      }
       for (; m + K - 1 <= ss.m_hi; m += K) {
         neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
         count.taken += K;
@@ -886,24 +1114,40 @@ template <bool kAvx2>
       // join `all`, which runs when full.
       Batch group;
       for (; m + K - 1 <= ss.m_hi; m += K) {
-        neighbourPositions(group, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
         // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
         const uint32_t live = terminates ? belowMask(ch[3] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
         if (live == 0) continue;  // every ray of the group has ended
+        const int64_t u0 = ss.origin_u + int64_t(m) * ss.step;
         uint32_t takes = live;
         if (leap) {
-          for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
-          count.leapt += std::popcount(live & ~takes);
+          // The group's footprints start at iu = u >> 16 from lane 0's to lane K - 1's (step >= 0),
+          // so they lie in the row's blocks from blockU(first) to blockU(last): when every block of
+          // that run is transparent every lane leaps, when none is no lane does (the lanes' own
+          // blocks being among them), and only a run of both kinds is tested lane by lane.
+          const int b0 = leap->blockU(int(u0 >> num::kPositionFracBits));
+          const int b1 = leap->blockU(int((u0 + int64_t(K - 1) * ss.step) >> num::kPositionFracBits));
+          const int clearBlocks = clearRun[b1 + 1] - clearRun[b0];
+          if (clearBlocks == b1 - b0 + 1) {
+            count.leapt += std::popcount(live);
+            continue;
+          }
+          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
+          if (clearBlocks > 0) {
+            for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
+            count.leapt += std::popcount(live & ~takes);
+          }
+        } else {
+          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
         }
         count.taken += std::popcount(takes);
         if (takes == live && live == (1u << K) - 1) {
-          runBatch<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack);
+          runFilled<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
           continue;
         }
         for (uint32_t t = takes; t != 0; t &= t - 1) {
           const int l = std::countr_zero(t), k = all.count++;
           all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
-          if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+          if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
         }
       }
     }
@@ -921,17 +1165,17 @@ template <bool kAvx2>
     all.m[l] = m;
     all.i00[l] = slab.index(iu, iv);
     all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
   }
-  runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+  runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
   return count;
 }
 
-[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, const Slab& slab, const SliceSetup& ss,
+[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
                                                      ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
   return batchedRowBody<true>(B, slab, ss, buf, n, frontToBack, leap);
 }
-SampleCount batchedRowBaseline(const BatchedRows& B, const Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
+SampleCount batchedRowBaseline(const BatchedRows& B, Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
                                bool frontToBack, const LeapTable* leap) {
   return batchedRowBody<false>(B, slab, ss, buf, n, frontToBack, leap);
 }
@@ -1025,7 +1269,7 @@ Buffer runSliceOrder(const Frame& f, const Arith& A, int threads, RenderCounts& 
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, Buffer& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
-    slab.fill(view, ss.slice, team);
+    if (batch) slab.beginLazy(view, ss.slice); else slab.fill(view, ss.slice, team);
     const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
       if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
         count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
@@ -1097,6 +1341,7 @@ GoldenResult renderGolden(const Frame& frame, int threads, const LeapTable* tabl
   if (kernel != GoldenKernel::Scalar && BatchedRows::eligible(frame.datapath)) {
     batch.emplace(arith);
     batch->avx2 = kernel == GoldenKernel::Auto && __builtin_cpu_supports("avx2");
+    if (table) batch->setLeap(*table);
   }
   result.kernel = batch ? kernel : GoldenKernel::Scalar;
   result.kernel_name = !batch ? "scalar" : batch->avx2 ? "batched-avx2" : "batched-baseline";
@@ -1136,6 +1381,71 @@ int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
 }
 bool floatLightExact(const num::Datapath& dp) { return BatchedRows::floatLightExact(dp); }
 bool floatIndexExact(const num::Datapath& dp) { return BatchedRows::floatIndexExact(dp); }
+
+namespace {
+// The fixed-point model's rounding of splits and merges (FixedArith's mid2, mid4, addWeighted and
+// finishMerge) without a frame, for the tests of the two buffers' splits and merges.
+struct BufferArith {
+  using Ray = std::array<int64_t, num::kRayChannels>;
+  Ray mid2(const Ray& a, const Ray& b) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint2(a[k], b[k]);
+    return r;
+  }
+  Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
+    return r;
+  }
+  void addWeighted(Ray& acc, const Ray& x, int w) const { for (size_t k = 0; k < acc.size(); ++k) acc[k] += w * x[k]; }
+  Ray finishMerge(const Ray& sum) const {
+    Ray r;
+    for (size_t k = 0; k < r.size(); ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
+    return r;
+  }
+};
+
+// `from`'s rays (width x height from (m_lo, n_lo), four channels) into `Buffer`, through `resample`
+// (a split or a merge) to the rays [to_m_lo, to_m_hi] x [to_n_lo, to_n_hi], row-major.
+template <class Buffer, class Resample>
+std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64_t, 4>>& from, int m_lo, int n_lo, int width,
+                                              int height, int to_m_lo, int to_m_hi, int to_n_lo, int to_n_hi, Resample resample) {
+  Level fromLevel, toLevel;
+  fromLevel.m_lo = m_lo; fromLevel.m_hi = m_lo + width - 1;
+  fromLevel.n_lo = n_lo; fromLevel.n_hi = n_lo + height - 1;
+  toLevel.m_lo = to_m_lo; toLevel.m_hi = to_m_hi;
+  toLevel.n_lo = to_n_lo; toLevel.n_hi = to_n_hi;
+  Buffer buffer(fromLevel, BufferArith::Ray{});
+  for (int n = n_lo; n < n_lo + height; ++n)
+    for (int m = m_lo; m < m_lo + width; ++m) {
+      BufferArith::Ray r{};
+      for (size_t k = 0; k < 4; ++k) r[k] = from[size_t(n - n_lo) * size_t(width) + size_t(m - m_lo)][k];
+      buffer.set(m, n, r);
+    }
+  const Buffer out = resample(buffer, toLevel);
+  std::vector<std::array<int64_t, 4>> rays;
+  for (int n = to_n_lo; n <= to_n_hi; ++n)
+    for (int m = to_m_lo; m <= to_m_hi; ++m) {
+      const BufferArith::Ray r = out.get(m, n);
+      rays.push_back({r[0], r[1], r[2], r[3]});
+    }
+  return rays;
+}
+}  // namespace
+
+std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
+                                                  int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi) {
+  auto split = [](const auto& buffer, const Level& child) { return bilinearSplit(buffer, child, BufferArith{}); };
+  return channelBuffer ? resampled<ChannelBuffer>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split)
+                       : resampled<RayBuffer<BufferArith::Ray>>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split);
+}
+
+std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child, int m_lo,
+                                                  int n_lo, int width, int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+  auto merge = [](const auto& buffer, const Level& parent) { return bartlettMergeBuffer(buffer, parent, BufferArith{}); };
+  return channelBuffer ? resampled<ChannelBuffer>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge)
+                       : resampled<RayBuffer<BufferArith::Ray>>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge);
+}
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
                                    int pm_lo, int pm_hi, int pn_lo, int pn_hi) {

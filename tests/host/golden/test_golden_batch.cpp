@@ -18,6 +18,7 @@
 #include "host/scene/resolve.h"
 #include "host/scene/scene.h"
 #include "host/volume/volume.h"
+#include "rtl_model/numerics.h"
 
 using ercube::Frame;
 using ercube::GoldenKernel;
@@ -133,6 +134,70 @@ TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
         }
   EXPECT_EQ(frames, 2 * 3 * 2 * 2);
   EXPECT_GE(wideFrames, 4);
+}
+
+// The batched rows' channel buffer splits front to back plane by plane and row by row (four
+// children a parent, eight at a time in SSE2); the ray buffer ray by ray through get(), each parent
+// bounds-tested. The same children on random buffers: parents at either parity and sign of their
+// first index, children that reach past the parents' edges (the empty ray), rows of every length
+// around the eight-child step, and codes up to 2^24 - 1 (buffer_bits 24), where the sums of four
+// take 26 bits. The frames above split too; these reach the buffers' edges in every way.
+TEST(GoldenBatch, ChannelBufferSplitsAsTheRayBuffer) {
+  std::mt19937 rng(18);
+  auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  int vectorRows = 0, pastEdges = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int width = uniform(0, 24), height = uniform(0, 6), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
+    const int bits = trial % 2 ? 24 : 16;
+    std::vector<std::array<int64_t, 4>> parent(size_t(width) * size_t(height));
+    for (auto& r : parent)
+      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    // The children the parents reach (2 m_lo .. 2 (m_lo + width - 1)), widened or narrowed by up to 3.
+    const int cm_lo = 2 * m_lo + uniform(-3, 3), cm_hi = std::max(cm_lo - 1, 2 * (m_lo + width - 1) + uniform(-3, 3));
+    const int cn_lo = 2 * n_lo + uniform(-3, 3), cn_hi = std::max(cn_lo - 1, 2 * (n_lo + height - 1) + uniform(-3, 3));
+    SCOPED_TRACE(fmt::format("trial {}: parents {} x {} from ({}, {}), children [{}, {}] x [{}, {}]", trial, width, height, m_lo,
+                             n_lo, cm_lo, cm_hi, cn_lo, cn_hi));
+    const auto rays = ercube::bilinearSplit(false, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
+    const auto channels = ercube::bilinearSplit(true, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
+    ASSERT_EQ(rays.size(), size_t(cm_hi - cm_lo + 1) * size_t(cn_hi - cn_lo + 1));
+    ASSERT_EQ(channels, rays);
+    vectorRows += cm_hi - cm_lo + 1 >= 8;
+    pastEdges += width > 0 && (cm_lo < 2 * m_lo || cm_hi > 2 * (m_lo + width - 1) || cn_lo < 2 * n_lo);
+  }
+  EXPECT_GT(vectorRows, 1500);
+  EXPECT_GT(pastEdges, 1500);
+}
+
+// And the 3x3 Bartlett merge: on the channel buffer separably (columns, then rows four parents at
+// a time in SSE2), on the ray buffer tap by tap through get(). The same parents on random buffers:
+// children at either parity and sign, parents whose children reach past the buffer's edges (the
+// empty ray) or stop short of them, rows of every length around the four-parent step, 24-bit codes.
+TEST(GoldenBatch, ChannelBufferMergesAsTheRayBuffer) {
+  std::mt19937 rng(7);
+  auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  int vectorRows = 0, pastEdges = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int width = uniform(0, 40), height = uniform(0, 9), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
+    const int bits = trial % 2 ? 24 : 16;
+    std::vector<std::array<int64_t, 4>> child(size_t(width) * size_t(height));
+    for (auto& r : child)
+      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    // The parents over the children (m_lo / 2 .. (m_lo + width - 1) / 2), widened or narrowed by up to 2.
+    const int pm_lo = int(ercube::num::floorDiv(m_lo, 2)) + uniform(-2, 2);
+    const int pm_hi = std::max(pm_lo - 1, int(ercube::num::floorDiv(m_lo + width - 1, 2)) + uniform(-2, 2));
+    const int pn_lo = int(ercube::num::floorDiv(n_lo, 2)) + uniform(-2, 2);
+    const int pn_hi = std::max(pn_lo - 1, int(ercube::num::floorDiv(n_lo + height - 1, 2)) + uniform(-2, 2));
+    SCOPED_TRACE(fmt::format("trial {}: children {} x {} from ({}, {}), parents [{}, {}] x [{}, {}]", trial, width, height, m_lo,
+                             n_lo, pm_lo, pm_hi, pn_lo, pn_hi));
+    const auto rays = ercube::bartlettMerge(false, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+    const auto channels = ercube::bartlettMerge(true, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
+    ASSERT_EQ(rays.size(), size_t(pm_hi - pm_lo + 1) * size_t(pn_hi - pn_lo + 1));
+    ASSERT_EQ(channels, rays);
+    vectorRows += pm_hi - pm_lo + 1 >= 4;
+    pastEdges += width > 0 && (2 * pm_lo - 1 < m_lo || 2 * pm_hi + 1 > m_lo + width - 1);
+  }
+  EXPECT_GT(vectorRows, 1500);
+  EXPECT_GT(pastEdges, 1500);
 }
 
 // The batched rows divide by the format maxima with one multiply by the reciprocal and a
@@ -296,6 +361,82 @@ TEST(GoldenBatch, LeaptAndTerminatedLanesEqualTheScalarLoop) {
         ++frames;
       }
   EXPECT_EQ(frames, 3 * 5);
+}
+
+// The batched rows test a group of kLanes neighbouring rays against the leap table by the run of
+// blocks their footprints start in: every block of the run transparent, the group leaps whole;
+// none, it takes its samples without a test per lane; otherwise lane by lane. Blocks of 2, 4 and 8
+// voxels, half of them marked transparent at random over a volume where every sample is visible,
+// give all three kinds of run (and a group whose lanes step over a block, in the wide view); a
+// wrong run test leaps a visible sample or takes a leapt one, and changes the frame or the counts.
+TEST(GoldenBatch, LeapRunsEqualTheScalarLoop) {
+  const int N = 40;
+  int frames = 0;
+  for (int block : {2, 4, 8})
+    for (size_t view = 0; view < 3; ++view)
+      for (Method m : {Method::Er, Method::ErFrontToBack})
+        for (double et : {0.0, 0.7}) {
+          if (et > 0 && m != Method::ErFrontToBack) continue;
+          SCOPED_TRACE(fmt::format("block {}, view {}, {}, termination {}", block, view, ercube::methodName(m), et));
+          std::vector<std::string> o = {"render.threads=1", "camera.image=[64,64]",
+                                        "transfer.points=[[0,1,0.5,0.2,0.05],[1,1,1,1,0.3]]"};
+          if (et > 0) o.push_back(fmt::format("render.early_termination={}", et));
+          const auto cam = cameras(N)[view];
+          o.insert(o.end(), cam.begin(), cam.end());
+          const Volume vol = volume("checker", N, 8);
+          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), block, f.classification);
+          ASSERT_EQ(table.transparent_blocks, 0);
+          std::mt19937 rng(uint32_t(block * 100 + frames));
+          for (auto& t : table.transparent) t = rng() % 2 == 0;
+          const auto plain = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+          const auto scalar = ercube::renderGolden(f, 1, &table, GoldenKernel::Scalar);
+          ASSERT_GT(scalar.counts.samples_leapt, 0);
+          ASSERT_NE(scalar.baseplane.rays, plain.baseplane.rays);
+          for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Baseline}) {
+            const auto batched = ercube::renderGolden(f, 1, &table, k);
+            ASSERT_EQ(batched.kernel, k);
+            ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+            EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+            EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+            EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+          }
+          ++frames;
+        }
+  EXPECT_EQ(frames, 3 * 3 * 3);
+}
+
+// The batched rows fill the slab as their rows need it (Slab::fillRows), and two threads whose
+// blocks of rows meet may want the same slab row: one fills it, the other waits. Slices of more
+// than 2 x 32768 samples (parallelRows' share a thread) on two threads, with leaping (whole cells
+// of the checker transparent) and early termination, against the scalar loop on one.
+TEST(GoldenBatch, LazySlabRowsOnTwoThreadsEqualTheScalarLoop) {
+  const Volume vol = ercube::makeChecker({256, 256, 12}, 16, 8);
+  for (Method m : {Method::ErFrontToBack, Method::Er}) {
+    SCOPED_TRACE(ercube::methodName(m));
+    std::vector<std::string> o = {"camera.eye=[128.0, 128.0, -96.0]", "camera.look_at=[128.0, 128.0, 6.0]", "camera.fov_deg=110.0",
+                                  "camera.image=[48, 48]", "render.space_leaping=true",
+                                  "transfer.points=[[0,0,0,0,0],[0.4,0,0,0,0],[0.6,1,0.8,0.5,0.5],[1,1,1,1,0.6]]"};
+    if (m == Method::ErFrontToBack) o.push_back("render.early_termination=0.95");
+    const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+    int64_t wide = 0;
+    for (const auto& level : f.plan.levels)
+      for (const auto& ss : level.slices) wide += ss.samples() >= 2 * 32768;
+    ASSERT_GE(wide, 6);  // slices that two threads share
+    const auto scalar = ercube::renderGolden(f, 1, nullptr, GoldenKernel::Scalar);
+    ASSERT_GT(scalar.counts.samples_leapt, 0);
+    if (m == Method::ErFrontToBack) {  // rays ended: fewer samples taken or leapt than planned
+      ASSERT_LT(scalar.counts.samples + scalar.counts.samples_leapt, f.plan.samples());
+    }
+    for (GoldenKernel k : {GoldenKernel::Auto, GoldenKernel::Auto, GoldenKernel::Baseline}) {
+      const auto batched = ercube::renderGolden(f, 2, nullptr, k);
+      ASSERT_EQ(batched.kernel, k);
+      ASSERT_EQ(batched.baseplane.rays, scalar.baseplane.rays);
+      EXPECT_EQ(batched.counts.samples, scalar.counts.samples);
+      EXPECT_EQ(batched.counts.samples_leapt, scalar.counts.samples_leapt);
+      EXPECT_EQ(batched.counts.samples_per_slice, scalar.counts.samples_per_slice);
+    }
+  }
 }
 
 // The comparison above can fail: one shading-LUT entry changed for the batched path only gives
