@@ -384,7 +384,7 @@ TEST(GoldenBatch, LeapRunsEqualTheScalarLoop) {
           const auto cam = cameras(N)[view];
           o.insert(o.end(), cam.begin(), cam.end());
           const Volume vol = volume("checker", N, 8);
-          const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+          const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
           ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), block, f.classification);
           ASSERT_EQ(table.transparent_blocks, 0);
           std::mt19937 rng(uint32_t(block * 100 + frames));
@@ -418,7 +418,7 @@ TEST(GoldenBatch, LazySlabRowsOnTwoThreadsEqualTheScalarLoop) {
                                   "camera.image=[48, 48]", "render.space_leaping=true",
                                   "transfer.points=[[0,0,0,0,0],[0.4,0,0,0,0],[0.6,1,0.8,0.5,0.5],[1,1,1,1,0.6]]"};
     if (m == Method::ErFrontToBack) o.push_back("render.early_termination=0.95");
-    const FrameSetup f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
+    const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
     int64_t wide = 0;
     for (const auto& level : f.plan.levels)
       for (const auto& ss : level.slices) wide += ss.samples() >= 2 * 32768;
