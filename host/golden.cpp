@@ -8,15 +8,18 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <immintrin.h>
+#include <sys/mman.h>
 
 #include <glm/geometric.hpp>
 
@@ -129,6 +132,67 @@ Count parallelRows(RowTeam& team, int lo, int hi, int64_t work, F&& fn) {
   return total;
 }
 
+// The storage of the golden model's large buffers (the channel buffers, the slab): a zeroed array
+// of a trivially copyable T, of 512 KiB or more straight from mmap (zero pages, not cleared
+// again) and on transparent huge pages where the kernel grants them (madvise mode; else ordinary
+// pages), smaller ones from calloc. A process renders one frame, so every page of a buffer is new
+// and faults in: in this VM a 4 KiB fault took about 2.7 us, 5.6 ms for the 8 MiB of the head's
+// deepest f2b level, against 1.1 ms on 2 MiB pages; and a vector zeroed its pages a second time.
+template <class T>
+class ZeroedArray {
+  static_assert(std::is_trivially_copyable_v<T>);
+  static constexpr size_t kHuge = size_t(2) << 20, kLarge = kHuge / 4;
+
+ public:
+  ZeroedArray() = default;
+  explicit ZeroedArray(size_t n) : n_(n) {
+    const size_t bytes = n * sizeof(T);
+    if (bytes == 0) return;
+    if (bytes < kLarge) {
+      p_ = static_cast<T*>(std::calloc(n, sizeof(T)));
+      if (!p_) throw std::bad_alloc();
+      return;
+    }
+    // Whole 2 MiB pages from a 2 MiB boundary: map one page more, and unmap what lies outside.
+    mapped_ = (bytes + kHuge - 1) / kHuge * kHuge;
+    void* q = mmap(nullptr, mapped_ + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (q == MAP_FAILED) throw std::bad_alloc();
+    char* base = static_cast<char*>(q);
+    char* aligned = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(base) + kHuge - 1) / kHuge * kHuge);
+    if (aligned > base) munmap(base, size_t(aligned - base));
+    if (aligned + mapped_ < base + mapped_ + kHuge) munmap(aligned + mapped_, size_t(base + mapped_ + kHuge - (aligned + mapped_)));
+#ifdef MADV_HUGEPAGE
+    madvise(aligned, mapped_, MADV_HUGEPAGE);  // advice only: no huge page, no harm
+#endif
+    p_ = reinterpret_cast<T*>(aligned);
+  }
+  ~ZeroedArray() { release(); }
+  ZeroedArray(ZeroedArray&& o) noexcept
+      : p_(std::exchange(o.p_, nullptr)), n_(std::exchange(o.n_, 0)), mapped_(std::exchange(o.mapped_, 0)) {}
+  ZeroedArray& operator=(ZeroedArray&& o) noexcept {
+    if (this != &o) {
+      release();
+      p_ = std::exchange(o.p_, nullptr), n_ = std::exchange(o.n_, 0), mapped_ = std::exchange(o.mapped_, 0);
+    }
+    return *this;
+  }
+  T* data() { return p_; }
+  const T* data() const { return p_; }
+  size_t size() const { return n_; }
+  T& operator[](size_t i) { return p_[i]; }
+  const T& operator[](size_t i) const { return p_[i]; }
+
+ private:
+  void release() {
+    if (!p_) return;
+    if (mapped_ > 0) munmap(p_, mapped_);
+    else std::free(p_);
+    p_ = nullptr;
+  }
+  T* p_ = nullptr;
+  size_t n_ = 0, mapped_ = 0;  // mapped_: bytes mapped, 0 for calloc
+};
+
 // What a row of samples did: taken (interpolated and classified, composited if not transparent)
 // and leapt (skipped in a transparent block, render.space_leaping).
 struct SampleCount {
@@ -146,12 +210,10 @@ struct SampleCount {
 // are one 32-byte load (BatchedRows::interpolateAvx2 takes all 16 corner values in two).
 struct Slab {
   int pitch = 0;
-  std::vector<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
+  ZeroedArray<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
   bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2), rows(dims.y), ready(size_t(dims.y)) {
-    cell.assign(size_t(pitch) * (dims.y + 2), {0, 0, 0, 0});
-  }
+  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2), cell(size_t(pitch) * (dims.y + 2)), rows(dims.y), ready(size_t(dims.y)) {}
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
   int32_t density(int i) const { return cell[size_t(i)][0]; }
   int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
@@ -284,26 +346,31 @@ struct ChannelBuffer {
   using Ray = std::array<int64_t, num::kRayChannels>;
   static constexpr int kPlanes = num::kDensityChannel;  // R, G, B, A
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
-  std::array<std::vector<int32_t>, kPlanes> channel;
+  size_t planeSize = 0;  // width x height
+  ZeroedArray<int32_t> storage;  // the planes one after another
   Ray zero{};
 
   ChannelBuffer(const Level& l, const Ray& z)
-      : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())), zero(z) {
+      : m_lo(l.m_lo), n_lo(l.n_lo), width(std::max(0, l.width())), height(std::max(0, l.height())),
+        planeSize(size_t(width) * size_t(height)), storage(kPlanes * planeSize), zero(z) {
     assert(z[num::kDensityChannel] == 0);
-    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)].assign(size_t(width) * height, narrow(z[size_t(k)]));
+    for (int k = 0; k < kPlanes; ++k)  // `storage` starts zeroed
+      if (z[size_t(k)] != 0) std::fill_n(plane(k), planeSize, narrow(z[size_t(k)]));
   }
+  int32_t* plane(int k) { return storage.data() + size_t(k) * planeSize; }
+  const int32_t* plane(int k) const { return storage.data() + size_t(k) * planeSize; }
   size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
-  int32_t* row(int k, int m, int n) { return channel[size_t(k)].data() + index(m, n); }  // channel k from ray (m, n) on
+  int32_t* row(int k, int m, int n) { return plane(k) + index(m, n); }  // channel k from ray (m, n) on
   Ray get(int m, int n) const {  // rays outside the buffer are empty
     const int x = m - m_lo, y = n - n_lo;
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
     Ray r{};
-    for (int k = 0; k < kPlanes; ++k) r[size_t(k)] = channel[size_t(k)][index(m, n)];
+    for (int k = 0; k < kPlanes; ++k) r[size_t(k)] = plane(k)[index(m, n)];
     return r;
   }
   void set(int m, int n, const Ray& r) {
     assert(r[num::kDensityChannel] == 0);
-    for (int k = 0; k < kPlanes; ++k) channel[size_t(k)][index(m, n)] = narrow(r[size_t(k)]);
+    for (int k = 0; k < kPlanes; ++k) plane(k)[index(m, n)] = narrow(r[size_t(k)]);
   }
   static int32_t narrow(int64_t x) {
     assert(x >= INT32_MIN && x <= INT32_MAX);
@@ -343,8 +410,8 @@ ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, con
   const int childMHi = child.m_lo + child.width - 1, childNHi = child.n_lo + child.height - 1;
   std::vector<int32_t> sums(size_t(out.width));
   for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
-    const int32_t* src = child.channel[size_t(k)].data();
-    int32_t* dst = out.channel[size_t(k)].data();
+    const int32_t* src = child.plane(k);
+    int32_t* dst = out.plane(k);
     for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
       std::fill(sums.begin(), sums.end(), 0);
       for (int b = lo; b <= hi; ++b) {
@@ -425,8 +492,8 @@ ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& paren
   std::vector<int32_t> col(size_t(columns), 0);
   const std::vector<int32_t> none(size_t(std::max(0, child.width)), 0);  // a child row outside the buffer
   for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
-    const int32_t* src = child.channel[size_t(k)].data();
-    int32_t* dst = out.channel[size_t(k)].data();
+    const int32_t* src = child.plane(k);
+    int32_t* dst = out.plane(k);
     for (int n = parent.n_lo; n <= parent.n_hi; ++n) {
       if (in0 <= in1) {
         const int32_t* r[3];
@@ -512,8 +579,8 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
   const int lo = in0 - pm0, hi = in1 - pm0;
   const int o0 = child.m_lo - 2 * pm0;  // child m is sums' entry (m - 2 pm0) / 2 (and the next for an odd m)
   for (int k = 0; k < ChannelBuffer::kPlanes; ++k) {
-    const std::vector<int32_t>& src = parent.channel[size_t(k)];
-    std::vector<int32_t>& dst = out.channel[size_t(k)];
+    const int32_t* src = parent.plane(k);
+    int32_t* dst = out.plane(k);
     for (int n = child.n_lo; n < child.n_lo + out.height; ++n) {
       const int pn = int(num::floorDiv(n, 2));
       const bool oddN = n - 2 * pn;
@@ -521,8 +588,8 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
       const int32_t* s = sums.data();
       if (lo <= hi) {
         int32_t* in = sums.data() + lo;  // parents in0 .. in1
-        const int32_t* r0 = row0 ? src.data() + parent.index(in0, pn) : nullptr;  // the same parents in row pn
-        const int32_t* r1 = row1 ? src.data() + parent.index(in0, pn + 1) : nullptr;
+        const int32_t* r0 = row0 ? src + parent.index(in0, pn) : nullptr;  // the same parents in row pn
+        const int32_t* r1 = row1 ? src + parent.index(in0, pn + 1) : nullptr;
         if (r0 && r1) {
           for (int j = 0; j <= hi - lo; ++j) in[j] = r0[j] + r1[j];
         } else if (r0 || r1) {
@@ -534,7 +601,7 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
       }
       const int shift = oddN ? 1 : 0;  // 1 or 2 parents down the column
       const int32_t half = oddN ? 1 : 0, halfPair = oddN ? 2 : 1;
-      int32_t* row = dst.data() + out.index(child.m_lo, n);
+      int32_t* row = dst + out.index(child.m_lo, n);
       auto even = [&](int j) { return (s[j] + half) >> shift; };                   // child 2 (pm0 + j)
       auto odd = [&](int j) { return (s[j] + s[j + 1] + halfPair) >> (shift + 1); };  // child 2 (pm0 + j) + 1
       int i = 0, j = 0;
