@@ -99,12 +99,18 @@ void drawOutsideEye(Draw& d, DiffCase& c) {
   const int widest = std::max(c.size.x, std::max(c.size.y, c.size.z));
   const Method method = parseMethod(c.method, "difftest");
   // Far back the samples tend to widest^3 (k rate)^2, k = 2 for ER's one region (Eq. 12), which can
-  // exceed the budget by itself (ER at rate 2 on a 48-voxel edge): lower the rate first, or the eye
-  // would move back to infinity (seed 4492 did).
-  while (c.base_rate > 0.5 && predictedSamples(method, 1e6 * widest, widest, c.base_rate) > kCaseSampleBudget)
-    c.base_rate /= 2;
-  while (predictedSamples(method, c.ez, widest, c.base_rate) > kCaseSampleBudget)
+  // exceed the budget by itself (ER at rate 2 on a 48-voxel edge): then the eye, once past any
+  // distance that could help, starts again from where it was drawn at half the rate. Without that it
+  // moved back to infinity (seed 4492). A case that fits on the way keeps its draw.
+  const double drawn = c.ez, farthest = 1e6 * widest;
+  while (predictedSamples(method, c.ez, widest, c.base_rate) > kCaseSampleBudget) {
+    if (c.ez > farthest) {
+      c.base_rate /= 2;
+      c.ez = drawn;
+      continue;
+    }
     c.ez = std::ceil(c.ez * 1.5 * 1024) / 1024;
+  }
 }
 
 // Where across the face the eye is, where it looks, its up vector, field of view and image.
