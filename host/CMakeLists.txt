@@ -4,7 +4,8 @@
 # The golden model, a library of its own: the frame (geometry, ray plan, tables, space-leaping
 # table) and the renderer. It links GLM, the numeric formats and fmt (its error messages), and not
 # toml++, OpenImageIO, CLI11 or the array: tests/host/golden/ builds a test against it alone, so
-# the linker refuses any call into the rest of ercube.
+# the linker refuses any call into a compiled function of the rest of ercube (header-only code,
+# like the `Error` type and the thread team, it cannot see).
 file(GLOB ERCUBE_GOLDEN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/frame/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/golden/*.cpp)
 add_library(ercube_golden STATIC ${ERCUBE_GOLDEN_SOURCES})

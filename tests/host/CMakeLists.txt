@@ -11,7 +11,8 @@ add_dependencies(test_host ercube)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 60)
 
 # The golden model renders a frame with nothing of ercube but its own library: a call into the
-# scene parser, the image I/O, the array or anything else of ercube_host fails to link here.
+# scene parser, the image I/O, the array or anything else compiled into ercube_host fails to link here
+# (header-only code, such as Error and the thread team, is not a link dependency).
 add_executable(test_golden_library ${ERCUBE_GOLDEN_ALONE_TEST})
 target_link_libraries(test_golden_library PRIVATE ercube_golden GTest::gtest GTest::gtest_main)
 gtest_discover_tests(test_golden_library TEST_PREFIX "golden_library." DISCOVERY_TIMEOUT 60)
