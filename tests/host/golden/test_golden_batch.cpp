@@ -136,6 +136,15 @@ TEST(GoldenBatch, ChannelBufferEqualsRayBufferInEveryMerge) {
   EXPECT_GE(wideFrames, 4);
 }
 
+// `count` rays of four codes of `bits` bits, a quarter of the codes 0, drawn with `uniform(lo, hi)`.
+template <class Uniform>
+std::vector<std::array<int64_t, 4>> randomRays(size_t count, int bits, Uniform& uniform) {
+  std::vector<std::array<int64_t, 4>> rays(count);
+  for (auto& r : rays)
+    for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+  return rays;
+}
+
 // The batched rows' channel buffer splits front to back plane by plane and row by row (four
 // children a parent, eight at a time in SSE2); the ray buffer ray by ray through get(), each parent
 // bounds-tested. The same children on random buffers: parents at either parity and sign of their
@@ -149,9 +158,7 @@ TEST(GoldenBatch, ChannelBufferSplitsAsTheRayBuffer) {
   for (int trial = 0; trial < 3000; ++trial) {
     const int width = uniform(0, 24), height = uniform(0, 6), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
     const int bits = trial % 2 ? 24 : 16;
-    std::vector<std::array<int64_t, 4>> parent(size_t(width) * size_t(height));
-    for (auto& r : parent)
-      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    const auto parent = randomRays(size_t(width) * size_t(height), bits, uniform);
     // The children the parents reach (2 m_lo .. 2 (m_lo + width - 1)), widened or narrowed by up to 3.
     const int cm_lo = 2 * m_lo + uniform(-3, 3), cm_hi = std::max(cm_lo - 1, 2 * (m_lo + width - 1) + uniform(-3, 3));
     const int cn_lo = 2 * n_lo + uniform(-3, 3), cn_hi = std::max(cn_lo - 1, 2 * (n_lo + height - 1) + uniform(-3, 3));
@@ -179,9 +186,7 @@ TEST(GoldenBatch, ChannelBufferMergesAsTheRayBuffer) {
   for (int trial = 0; trial < 3000; ++trial) {
     const int width = uniform(0, 40), height = uniform(0, 9), m_lo = uniform(-9, 9), n_lo = uniform(-9, 9);
     const int bits = trial % 2 ? 24 : 16;
-    std::vector<std::array<int64_t, 4>> child(size_t(width) * size_t(height));
-    for (auto& r : child)
-      for (auto& c : r) c = uniform(0, 3) == 0 ? 0 : uniform(0, (1 << bits) - 1);
+    const auto child = randomRays(size_t(width) * size_t(height), bits, uniform);
     // The parents over the children (m_lo / 2 .. (m_lo + width - 1) / 2), widened or narrowed by up to 2.
     const int pm_lo = int(ercube::num::floorDiv(m_lo, 2)) + uniform(-2, 2);
     const int pm_hi = std::max(pm_lo - 1, int(ercube::num::floorDiv(m_lo + width - 1, 2)) + uniform(-2, 2));
