@@ -41,7 +41,9 @@ struct SampleToken {
   int m = 0, n = 0;
   int32_t density = 0;
   std::array<int32_t, 3> gradient{0, 0, 0};
-  std::array<int32_t, 4> rgba{0, 0, 0, 0};    // after classification
+  // After classification, the LUT entry; Shade lights its colour in place (not premultiplied,
+  // colour precision), which Composite needs when this sample terminates its ray.
+  std::array<int32_t, 4> rgba{0, 0, 0, 0};
   std::array<int32_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
   // Pre-integrated classification: the density's LUT index (Classify) and the shading LUT's
   // (diffuse, specular) factors (Shade); the compositing stage classifies the segment, since

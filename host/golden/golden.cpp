@@ -521,7 +521,9 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
 // Fixed-point datapath arithmetic (docs/numerics.md).
 struct FixedArith {
   using Ray = std::array<int64_t, num::kRayChannels>;
-  struct Sample { std::array<int64_t, 4> c; int64_t alpha; int64_t index = 0; };
+    // c: lit and premultiplied; lit: lit, not premultiplied, at colour precision (what the ray's
+  // remaining transparency takes if this sample terminates it: complete()).
+  struct Sample { std::array<int64_t, 4> c; int64_t alpha; int64_t index = 0; std::array<int64_t, 3> lit{}; };
 
   const Frame& f;
   int wbits, wshift, nbits, vbits, pbits;
@@ -571,6 +573,7 @@ struct FixedArith {
     for (int k = 0; k < 3; ++k) {
       const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], byC) + shade[1], 0, mc);
       out.c[k] = num::scaleRound(lit, a * mb, byCA);
+      out.lit[k] = lit;
     }
     out.c[3] = num::scaleRound(a, mb, byA);
     out.alpha = a;
@@ -599,11 +602,23 @@ struct FixedArith {
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, s.c[k] + num::scaleRound(r[k], ma - s.alpha, byA));
     carry(r, s);
   }
-  // Front to back: ray = ray + (1 - ray alpha) sample.
+  // Front to back: ray = ray + (1 - ray alpha) sample; the sample that makes the ray opaque
+  // completes it (early ray termination).
   void under(Ray& r, const Sample& s) const {
     const int64_t transparency = mb - r[3];
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
+    if (opaque(r)) complete(r.data(), s.lit.data());
     carry(r, s);
+  }
+  // Early ray termination's completion (docs/numerics.md, "Early ray termination"): the light
+  // the ray's later samples would have added through its remaining transparency is taken to be
+  // the colour of the sample that made it opaque, and the ray becomes fully opaque. Dropping that
+  // light instead darkened every terminated ray by up to (1 - threshold).
+  template <class Channel>
+  void complete(Channel* r, const int64_t* lit) const {
+    const int64_t transparency = mb - int64_t(r[3]);
+    for (int k = 0; k < 3; ++k) r[k] = Channel(std::min(mb, int64_t(r[k]) + num::scaleRound(lit[k], transparency, byC)));
+    r[3] = Channel(mb);
   }
   bool opaque(const Ray& r) const { return opaqueAlpha(r[3]); }
   bool opaqueAlpha(int64_t alpha) const { return opaqueCode > 0 && alpha >= opaqueCode; }
@@ -651,6 +666,9 @@ struct BatchedRows {
   double biasC, biasCA, biasA, biasB;  // floor(den / 2) + 1/2: scaleRound's rounding term and quotient()'s half
   double invB, invC, invA, invCA;      // 1 / mb, ... (quotient)
   bool avx2 = false;                   // take the rows through the AVX2 build (renderGolden decides)
+  // Front to back with early termination: light() keeps each lane's lit colour, and composite()
+  // completes the rays its samples made opaque (FixedArith::complete).
+  bool completes = false;
   // The lighting's first division (by mc) in single precision, eight lanes a register, where
   // floatQuotient() is exact for it (floatLightExact): colour codes of at most 11 bits.
   bool floatLight = false;
@@ -678,7 +696,8 @@ struct BatchedRows {
       : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
         ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
         biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
-        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), floatLight(floatLightExact(arith.f.datapath)),
+        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), completes(arith.frontToBack && arith.opaqueCode > 0),
+        floatLight(floatLightExact(arith.f.datapath)),
         floatIndex(floatIndexExact(arith.f.datapath)),
         mcF(float(arith.mc)), biasCF(float(arith.mc / 2) + 0.5f), invCF(1 / float(arith.mc)) {
     for (const auto& e : arith.f.classification.rgba) {
@@ -739,6 +758,7 @@ struct BatchedRows {
     int32_t blue[kLanes], shade[kLanes];
     uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
+    int32_t lit[3][kLanes];     // with completes: the lit colour, not premultiplied (FixedArith::Sample::lit)
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back. Those of interpolation (which
     // writes every lane of the rest), or those of shading and compositing, for a compacted batch.
@@ -898,6 +918,7 @@ struct BatchedRows {
       const double litR = std::min(mc, quotient(double(low(redGreen)) * diffuse + biasC, invC) + specular);
       const double litG = std::min(mc, quotient(double(high(redGreen)) * diffuse + biasC, invC) + specular);
       const double litB = std::min(mc, quotient(double(b.blue[l]) * diffuse + biasC, invC) + specular);
+      if (completes) b.lit[0][l] = int32_t(litR), b.lit[1][l] = int32_t(litG), b.lit[2][l] = int32_t(litB);
       b.c[0][l] = quotient(litR * amb + biasCA, invCA);
       b.c[1][l] = quotient(litG * amb + biasCA, invCA);
       b.c[2][l] = quotient(litB * amb + biasCA, invCA);
@@ -911,6 +932,24 @@ struct BatchedRows {
   // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
   template <bool kAvx2>
   [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+    compositeLanes<kAvx2>(b, ch, m_lo, frontToBack);
+    if (completes) completeOpaque(b, ch, m_lo);
+  }
+  // Every ray of a batch was below the termination threshold (the rows do not sample a
+  // terminated ray), so a lane whose ray is opaque now was made opaque by its sample.
+  void completeOpaque(const Batch& b, int32_t* const* ch, int m_lo) const {
+    for (int l = 0; l < b.count; ++l) {
+      const int i = b.m[l] - m_lo;
+      if (!A.opaqueAlpha(ch[3][i])) continue;
+      int32_t ray[4];
+      for (int k = 0; k < 4; ++k) ray[k] = ch[k][i];
+      const int64_t lit[3] = {b.lit[0][l], b.lit[1][l], b.lit[2][l]};
+      A.complete(ray, lit);
+      for (int k = 0; k < 4; ++k) ch[k][i] = ray[k];
+    }
+  }
+  template <bool kAvx2>
+  [[gnu::always_inline]] void compositeLanes(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
     const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
     const int first = b.m[0] - m_lo;
@@ -967,6 +1006,7 @@ struct BatchedRows {
         const __m256 q = _mm256_round_ps(_mm256_mul_ps(_mm256_fmadd_ps(_mm256_cvtepi32_ps(colour[k]), diffuse, vbiasC), vinvC),
                                          _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
         lit[k] = _mm256_min_ps(vmc, _mm256_add_ps(q, specular));
+        if (completes) _mm256_storeu_si256(reinterpret_cast<__m256i*>(b.lit[k] + g), _mm256_cvttps_epi32(lit[k]));
       }
       const __m256i alpha = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.alpha + g));
       for (int h = 0; h < 2; ++h) {
@@ -1303,7 +1343,13 @@ struct DoubleArith {
   }
   void carry(Ray& r, const Sample& s) const { if (f.datapath.preint_bits > 0) r.d = s.density; }
   void over(Ray& r, const Sample& s) const { r.c = s.c + r.c * (1 - s.alpha); carry(r, s); }
-  void under(Ray& r, const Sample& s) const { r.c += s.c * (1 - r.c.a); carry(r, s); }
+  // Early ray termination completes the ray as FixedArith::complete does: the sample's colour,
+  // not premultiplied, through the remaining transparency.
+  void under(Ray& r, const Sample& s) const {
+    r.c += s.c * (1 - r.c.a);
+    if (opaque(r)) r.c = glm::dvec4(glm::dvec3(r.c) + glm::dvec3(s.c) / s.alpha * (1 - r.c.a), 1.0);
+    carry(r, s);
+  }
   bool opaque(const Ray& r) const { return f.early_termination > 0 && r.c.a >= f.early_termination; }
   void addWeighted(Ray& acc, const Ray& x, int w) const { acc.c += double(w) * x.c; acc.d += w * x.d; }
   Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }

@@ -323,6 +323,42 @@ TEST(HardCases, OpacitySaturatesEarly) {
   }
 }
 
+// Early ray termination completes the ray it ends (docs/numerics.md, section 7): a deep block of
+// one colour lit by ambient light alone, so that every later sample of a ray has the colour of the
+// sample that made it opaque. Terminating at 0.5 (after two samples of opacity 0.3) must then give
+// each ray that ran the whole depth without termination its colour to within 1 % of full scale, in
+// the fixed-point model and in double; dropping the remaining light would darken it by a third or
+// more (0.8 x 0.34 of full scale in red).
+TEST(HardCases, TerminationCompletesTheRay) {
+  const int N = 32;
+  Volume vol = ercube::makeImpulse({N, N, N}, 8);
+  std::fill(vol.voxels.begin(), vol.voxels.end(), 255);
+  const std::vector<std::string> base = {"volume.size=[32,32,32]", "camera.eye=[16,16,-6]", "camera.look_at=[16,16,16]",
+                                         "camera.fov_deg=60", "camera.image=[32,32]",
+                                         "transfer.points=[[0,0.8,0.6,0.4,0.3],[1,0.8,0.6,0.4,0.3]]", "light.ambient=1",
+                                         "light.diffuse=0", "light.specular=0"};
+  auto terminating = base;
+  terminating.push_back("render.early_termination=0.5");
+  const Frame off = ercube::prepareFrame(scene(base), vol, Method::ErFrontToBack);
+  const Frame on = ercube::prepareFrame(scene(terminating), vol, Method::ErFrontToBack);
+  const ercube::GoldenResult goldenOff = ercube::renderGolden(off, 2), goldenOn = ercube::renderGolden(on, 2);
+  const ercube::DoubleResult realOff = ercube::renderDouble(off, 2), realOn = ercube::renderDouble(on, 2);
+  ASSERT_LT(goldenOn.counts.samples, goldenOff.counts.samples / 4) << "the rays did not terminate";
+  const double B = double(num::unormMax(16));
+  int64_t compared = 0;
+  for (size_t i = 0; i < goldenOff.baseplane.rays.size(); ++i) {
+    if (goldenOff.baseplane.rays[i][3] < 0.999 * B) continue;  // left the volume early, or at the lattice's edge
+    ++compared;
+    SCOPED_TRACE(fmt::format("ray {}", i));
+    EXPECT_EQ(double(goldenOn.baseplane.rays[i][3]), B);  // completed: fully opaque
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(double(goldenOn.baseplane.rays[i][k]), double(goldenOff.baseplane.rays[i][k]), 0.01 * B);
+      EXPECT_NEAR(realOn.baseplane.rays[i][k], realOff.baseplane.rays[i][k], 0.01);
+    }
+  }
+  EXPECT_GT(compared, int64_t(goldenOff.baseplane.rays.size()) / 2);
+}
+
 // A one-voxel slab in the last slice (density full, opacity 0.6, white), nothing else. It must
 // appear in the baseplane of every method: the ray through the eye's lateral position (phase 0)
 // meets it in the slab's interior, where every method gives opacity 0.6 (one sample of 0.6; the
