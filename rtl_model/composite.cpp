@@ -281,17 +281,17 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
   const Program& p = control_.program();
   const num::Datapath& dp = p.datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), ma = num::unormMax(dp.alpha_bits);
-  if (!p.backToFront() && p.opaque_code > 0 && ray[3] >= p.opaque_code) return;  // terminated
-  int64_t a = s.rgba[3];
-  std::array<int64_t, 4> colour{s.colour[0], s.colour[1], s.colour[2], s.colour[3]};
+  if (control_.opaque(ray)) return;  // terminated
+  int64_t a = s.rgba[num::kAlpha];
+  num::Rgba<int64_t> colour{s.colour[0], s.colour[1], s.colour[2], s.colour[3]};
   std::array<int64_t, 3> lit{s.rgba[0], s.rgba[1], s.rgba[2]};  // Shade lit them in place
   if (dp.preint_bits > 0) a = classifySegment(s, ray, colour, lit);
   if (p.backToFront()) {
     for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, colour[k] + num::scaleRound(ray[k], ma - a, byA_));
   } else {
-    const int64_t transparency = mb - ray[3];
+    const int64_t transparency = mb - ray[num::kAlpha];
     for (int k = 0; k < 4; ++k) ray[k] = std::min(mb, ray[k] + num::scaleRound(colour[k], transparency, byB_));
-    if (p.opaque_code > 0 && ray[3] >= p.opaque_code) completeOpaque(ray, lit);
+    if (control_.opaque(ray)) completeOpaque(ray, lit);
   }
   ray[num::kDensityChannel] = s.preint_index;
 }
@@ -302,15 +302,15 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
 // more multiply-add a channel, once a ray.
 void Composite::completeOpaque(RayValue& ray, const std::array<int64_t, 3>& lit) const {
   const int64_t mb = num::unormMax(control_.program().datapath.buffer_bits);
-  const int64_t transparency = mb - ray[3];
+  const int64_t transparency = mb - ray[num::kAlpha];
   for (int k = 0; k < 3; ++k) ray[k] = int32_t(std::min(mb, ray[k] + num::scaleRound(lit[k], transparency, byC_)));
-  ray[3] = int32_t(mb);
+  ray[num::kAlpha] = int32_t(mb);
 }
 
 // Pre-integrated classification: the LUT entry of the segment from the ray's last sample to this
 // one (front nearer the eye), lit and premultiplied at buffer precision as Shade lights a sample
 // (docs/numerics.md, 5.1), and lit alone (`lit`). Returns the opacity.
-int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour,
+int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, num::Rgba<int64_t>& colour,
                                    std::array<int64_t, 3>& lit) const {
   const Program& p = control_.program();
   const num::Datapath& dp = p.datapath;
@@ -319,12 +319,12 @@ int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, st
   const int64_t front = p.backToFront() ? s.preint_index : last, back = p.backToFront() ? last : s.preint_index;
   const auto& e = p.preintegrated[size_t((front << dp.preint_bits) + back)];
   preintReads_->add();
-  const int64_t a = e[3];
+  const int64_t a = e[num::kAlpha];
   for (int k = 0; k < 3; ++k) {
     lit[k] = num::clampTo(num::scaleRound(e[k], s.shade[0], byC_) + s.shade[1], 0, mc);
     colour[k] = num::scaleRound(lit[k], a * mb, byCA_);
   }
-  colour[3] = num::scaleRound(a, mb, byA_);
+  colour[num::kAlpha] = num::scaleRound(a, mb, byA_);
   return a;
 }
 

@@ -93,7 +93,7 @@ class Composite : public sim::Module {
   void composite(const SampleToken& s, RayValue& ray) const;
   bool compositeSample(const SampleToken& s, int& blocked);  // a sample's step of evaluate
   void sleepOrStall(bool worked, bool flushed, int blocked);  // how evaluate's cycle ends
-  int64_t classifySegment(const SampleToken& s, const RayValue& ray, std::array<int64_t, 4>& colour,
+  int64_t classifySegment(const SampleToken& s, const RayValue& ray, num::Rgba<int64_t>& colour,
                           std::array<int64_t, 3>& lit) const;
   void completeOpaque(RayValue& ray, const std::array<int64_t, 3>& lit) const;
 

@@ -63,8 +63,8 @@ class Control {
 
   // A sample at column c, row r (the voxel at or below-left of its position) is computed by the
   // owner of voxel (c + 1, r): its four corners then sit on that PE and its two neighbours.
-  static int column(const SliceRegs& sr, int m) { return int((sr.origin_u + m * sr.step) >> num::kPositionFracBits); }
-  static int row(const SliceRegs& sr, int n) { return int((sr.origin_v + n * sr.step) >> num::kPositionFracBits); }
+  static int column(const SliceRegs& sr, int m) { return num::Position::ofRay(sr.origin_u, sr.step, m).voxel(); }
+  static int row(const SliceRegs& sr, int n) { return num::Position::ofRay(sr.origin_v, sr.step, n).voxel(); }
   int samplePe(const SliceRegs& sr, int m, int n) const { return owner(column(sr, m) + 1, row(sr, n), sr.slice); }
 
   // Space leaping (Program::leap): whether sample (m, n) of a slice lies in a transparent block
@@ -105,7 +105,7 @@ class Control {
 
   // Early ray termination in the array (termination.h): front to back with an opacity limit.
   bool terminates() const { return !p_.backToFront() && p_.opaque_code > 0; }
-  bool opaque(const RayValue& ray) const { return terminates() && ray[3] >= p_.opaque_code; }
+  bool opaque(const RayValue& ray) const { return terminates() && ray[num::kAlpha] >= p_.opaque_code; }
   // Position of the previous slice before `index` that takes ray (m, n)'s sample, or -1.
   int previousSample(int level, int index, int m, int n) const {
     for (int j = index - 1; j >= 0; --j)

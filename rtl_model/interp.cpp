@@ -111,11 +111,10 @@ inline bool Interp::passOver(int level, int m, int n) {
 // §2.4: the sample at (u, v) from its four corner records q (c, r), (c+1, r), (c, r+1),
 // (c+1, r+1), density and gradient with the same weights, along u first and then along v
 // (docs/numerics.md).
-inline SampleToken Interp::interpolate(int level, int m, int n, const RecordWord* const (&q)[4], int64_t u,
-                                       int64_t v) const {
+inline SampleToken Interp::interpolate(int level, int m, int n, const RecordWord* const (&q)[4], num::Position u,
+                                       num::Position v) const {
   const num::Datapath& dp = control_.program().datapath;
-  const int wshift = num::kPositionFracBits - dp.weight_bits;
-  const int64_t fu = (u & (num::kPositionOne - 1)) >> wshift, fv = (v & (num::kPositionOne - 1)) >> wshift;
+  const int64_t fu = u.weight(dp.weight_bits), fv = v.weight(dp.weight_bits);
   auto bilinear = [&](auto field) {
     const int64_t r0 = num::lerpRound(field(*q[0]), field(*q[1]), fu, dp.weight_bits);
     const int64_t r1 = num::lerpRound(field(*q[2]), field(*q[3]), fu, dp.weight_bits);
@@ -137,8 +136,8 @@ inline SampleToken Interp::interpolate(int level, int m, int n, const RecordWord
 // which calls it: forced inline into evaluate it cost Array::run 0.7 % more instructions.
 inline bool Interp::issueSample(int level, int m, int n, int& blocked) {
   const SliceRegs& sr = control_.program().levels[level].slices[index_];
-  const int64_t u = sr.origin_u + m * sr.step, v = sr.origin_v + n * sr.step;
-  const int c = int(u >> num::kPositionFracBits), r = int(v >> num::kPositionFracBits);
+  const num::Position u = num::Position::ofRay(sr.origin_u, sr.step, m), v = num::Position::ofRay(sr.origin_v, sr.step, n);
+  const int c = u.voxel(), r = v.voxel();
   const int t = control_.sliceOrder(sr.slice);
   bool missing = false;
   int reads = 0;

@@ -54,7 +54,7 @@ class Interp : public sim::Module {
   bool emitMarker();
   bool passOver(int level, int m, int n);
   bool issueSample(int level, int m, int n, int& blocked);
-  SampleToken interpolate(int level, int m, int n, const RecordWord* const (&q)[4], int64_t u, int64_t v) const;
+  SampleToken interpolate(int level, int m, int n, const RecordWord* const (&q)[4], num::Position u, num::Position v) const;
 
   const Control& control_;
   int pe_;

@@ -46,13 +46,13 @@ void Shade::apply(SampleToken& s) const {
     s.shade = {lut[0], lut[1]};
     return;
   }
-  const int64_t a = s.rgba[3];
+  const int64_t a = s.rgba[num::kAlpha];
   for (int k = 0; k < 3; ++k) {
     const int64_t lit = num::clampTo(num::scaleRound(s.rgba[k], lut[0], byC_) + lut[1], 0, mc);
     s.colour[k] = int32_t(num::scaleRound(lit, a * mb, byCA_));
     s.rgba[k] = int32_t(lit);  // what Composite completes a ray with if this sample terminates it
   }
-  s.colour[3] = int32_t(num::scaleRound(a, mb, byA_));
+  s.colour[num::kAlpha] = int32_t(num::scaleRound(a, mb, byA_));
 }
 
 }  // namespace ercube::rtl

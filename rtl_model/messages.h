@@ -43,8 +43,8 @@ struct SampleToken {
   std::array<int32_t, 3> gradient{0, 0, 0};
   // After classification, the LUT entry; Shade lights its colour in place (not premultiplied,
   // colour precision), which Composite needs when this sample terminates its ray.
-  std::array<int32_t, 4> rgba{0, 0, 0, 0};
-  std::array<int32_t, 4> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
+  num::Rgba<int32_t> rgba{0, 0, 0, 0};
+  num::Rgba<int32_t> colour{0, 0, 0, 0};  // after shading: premultiplied, buffer precision
   // Pre-integrated classification: the density's LUT index (Classify) and the shading LUT's
   // (diffuse, specular) factors (Shade); the compositing stage classifies the segment, since
   // only the ray knows the index of its last sample.

@@ -4,6 +4,7 @@
 // its interpolation, compositing and merging from these primitives, so a rounding rule cannot
 // drift between them without the bit-exact check seeing it. docs/numerics.md explains each
 // format and rule; a raw shift or division in datapath code outside this header is a smell.
+#include <array>
 #include <cstdint>
 #include <stdexcept>
 
@@ -33,6 +34,27 @@ inline constexpr int kDensityChannel = 4;
 // origin and ray step in this format; a ray's position is origin + index * step, exactly.
 inline constexpr int kPositionFracBits = 16;
 inline constexpr int64_t kPositionOne = int64_t{1} << kPositionFracBits;
+
+// A ray's position along one axis of the slice plane (Q47.16). Every datapath reads the same
+// three things from it: the voxel its interpolation footprint starts at (the floor), the
+// fraction past that voxel, and the interpolation weight (the fraction truncated to weight_bits).
+struct Position {
+  int64_t q = 0;  // the Q47.16 word
+
+  // Ray `index` of a slice whose rays start at `origin` and are `step` apart (both Q47.16).
+  static constexpr Position ofRay(int64_t origin, int64_t step, int64_t index) { return {origin + index * step}; }
+  constexpr int voxel() const { return static_cast<int>(q >> kPositionFracBits); }
+  constexpr int64_t fraction() const { return q & (kPositionOne - 1); }
+  // U0.<weight_bits>, weight_bits <= kPositionFracBits: the far voxel's weight in lerpRound.
+  constexpr int64_t weight(int weight_bits) const { return fraction() >> (kPositionFracBits - weight_bits); }
+};
+
+// The channels of a premultiplied colour and opacity, a sample's or a ray's (RGBA, each a unorm
+// code: colour_bits and alpha_bits for a sample's classification, buffer_bits once lit and
+// premultiplied); a ray carries kDensityChannel after them.
+inline constexpr int kRed = 0, kGreen = 1, kBlue = 2, kAlpha = 3;
+template <class Code>
+using Rgba = std::array<Code, 4>;
 
 // Largest code of an unsigned normalised (unorm) value of `bits` bits: it stands for 1.0.
 constexpr int64_t unormMax(int bits) { return (int64_t{1} << bits) - 1; }

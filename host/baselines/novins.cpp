@@ -31,22 +31,21 @@ struct NovinsFixed {
   using Ray = std::array<int64_t, 4>;
   const Frame& f;
   Voxels vox;
-  int wbits, wshift, nbits;
+  int wbits, nbits;
   int64_t mb, mc, ma;
 
   NovinsFixed(const Frame& frame, const SliceView& view)
-      : f(frame), vox{view}, wbits(frame.datapath.weight_bits), wshift(num::kPositionFracBits - wbits),
+      : f(frame), vox{view}, wbits(frame.datapath.weight_bits),
         nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)) {}
   Ray zero() const { return {0, 0, 0, 0}; }
 
   // One sample at slice-plane position (pu, pv) (rounded to Q47.16) composited under the ray.
   void sample(Ray& r, double pu, double pv, int s) const {
-    const int64_t u = std::llround(std::ldexp(pu, num::kPositionFracBits));
-    const int64_t v = std::llround(std::ldexp(pv, num::kPositionFracBits));
-    const int64_t fracMask = num::kPositionOne - 1;
-    const int iu = int(u >> num::kPositionFracBits), iv = int(v >> num::kPositionFracBits);
-    const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
+    const num::Position u{std::llround(std::ldexp(pu, num::kPositionFracBits))};
+    const num::Position v{std::llround(std::ldexp(pv, num::kPositionFracBits))};
+    const int iu = u.voxel(), iv = v.voxel();
+    const int64_t fu = u.weight(wbits), fv = v.weight(wbits);
     const auto c00 = vox.voxel(iu, iv, s), c10 = vox.voxel(iu + 1, iv, s), c01 = vox.voxel(iu, iv + 1, s),
                c11 = vox.voxel(iu + 1, iv + 1, s);
     auto bil = [&](int k) {

@@ -521,9 +521,9 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
 // Fixed-point datapath arithmetic (docs/numerics.md).
 struct FixedArith {
   using Ray = std::array<int64_t, num::kRayChannels>;
-    // c: lit and premultiplied; lit: lit, not premultiplied, at colour precision (what the ray's
+  // c: lit and premultiplied; lit: lit, not premultiplied, at colour precision (what the ray's
   // remaining transparency takes if this sample terminates it: complete()).
-  struct Sample { std::array<int64_t, 4> c; int64_t alpha; int64_t index = 0; std::array<int64_t, 3> lit{}; };
+  struct Sample { num::Rgba<int64_t> c; int64_t alpha; int64_t index = 0; std::array<int64_t, 3> lit{}; };
 
   const Frame& f;
   int wbits, wshift, nbits, vbits, pbits;
@@ -555,27 +555,26 @@ struct FixedArith {
   // ray's last index (carry). `ray` is the ray before the sample: pre-integration reads the index
   // of its last sample.
   bool sample(const Slab& slab, const Level&, const SliceSetup& ss, int m, int n, const Ray& ray, Sample& out) const {
-    const int64_t u = ss.origin_u + m * ss.step, v = ss.origin_v + n * ss.step;
-    const int64_t fracMask = num::kPositionOne - 1;
-    const int i00 = slab.index(int(u >> num::kPositionFracBits), int(v >> num::kPositionFracBits));
-    const int64_t fu = (u & fracMask) >> wshift, fv = (v & fracMask) >> wshift;
+    const num::Position u = num::Position::ofRay(ss.origin_u, ss.step, m), v = num::Position::ofRay(ss.origin_v, ss.step, n);
+    const int i00 = slab.index(u.voxel(), v.voxel());
+    const int64_t fu = u.weight(wbits), fv = v.weight(wbits);
     const int64_t density = bilinear([&](int i) { return slab.density(i); }, i00, slab.pitch, fu, fv);
     if (pbits > 0) return preintegratedSample(slab, i00, fu, fv, density, ray, out);
     const auto& rgba = f.classification.rgba[density];
-    const int64_t a = rgba[3];
+    const int64_t a = rgba[num::kAlpha];
     if (a == 0) return false;
     light(rgba, shadeOf(slab, i00, fu, fv), out);
     return true;
   }
   // Lit, premultiplied at buffer precision (docs/numerics.md, section 6).
   void light(const std::array<uint16_t, 4>& rgba, const std::array<uint16_t, 2>& shade, Sample& out) const {
-    const int64_t a = rgba[3];
+    const int64_t a = rgba[num::kAlpha];
     for (int k = 0; k < 3; ++k) {
       const int64_t lit = num::clampTo(num::scaleRound(rgba[k], shade[0], byC) + shade[1], 0, mc);
       out.c[k] = num::scaleRound(lit, a * mb, byCA);
       out.lit[k] = lit;
     }
-    out.c[3] = num::scaleRound(a, mb, byA);
+    out.c[num::kAlpha] = num::scaleRound(a, mb, byA);
     out.alpha = a;
   }
   // The shading LUT entry (diffuse, specular) of the interpolated gradient.
@@ -591,7 +590,7 @@ struct FixedArith {
     const int64_t last = ray[num::kDensityChannel];
     const int64_t front = frontToBack ? last : out.index, back = frontToBack ? out.index : last;
     const auto& e = f.preintegrated.rgba[size_t(front) * size_t(f.preintegrated.size) + size_t(back)];
-    if (e[3] == 0) return false;
+    if (e[num::kAlpha] == 0) return false;
     light(e, shadeOf(slab, i00, fu, fv), out);
     return true;
   }
@@ -605,7 +604,7 @@ struct FixedArith {
   // Front to back: ray = ray + (1 - ray alpha) sample; the sample that makes the ray opaque
   // completes it (early ray termination).
   void under(Ray& r, const Sample& s) const {
-    const int64_t transparency = mb - r[3];
+    const int64_t transparency = mb - r[num::kAlpha];
     for (int k = 0; k < 4; ++k) r[k] = std::min(mb, r[k] + num::scaleRound(s.c[k], transparency, byB));
     if (opaque(r)) complete(r.data(), s.lit.data());
     carry(r, s);
@@ -616,11 +615,11 @@ struct FixedArith {
   // light instead darkened every terminated ray by up to (1 - threshold).
   template <class Channel>
   void complete(Channel* r, const int64_t* lit) const {
-    const int64_t transparency = mb - int64_t(r[3]);
+    const int64_t transparency = mb - int64_t(r[num::kAlpha]);
     for (int k = 0; k < 3; ++k) r[k] = Channel(std::min(mb, int64_t(r[k]) + num::scaleRound(lit[k], transparency, byC)));
-    r[3] = Channel(mb);
+    r[num::kAlpha] = Channel(mb);
   }
-  bool opaque(const Ray& r) const { return opaqueAlpha(r[3]); }
+  bool opaque(const Ray& r) const { return opaqueAlpha(r[num::kAlpha]); }
   bool opaqueAlpha(int64_t alpha) const { return opaqueCode > 0 && alpha >= opaqueCode; }
   // Merges and splits treat the last index as one more channel (docs/numerics.md).
   void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
@@ -641,6 +640,17 @@ struct FixedArith {
     return r;
   }
 };
+
+// Bit l set where x[l] < code, for the 16 words from x (BatchedRows::kLanes) (SSE2: the baseline has it).
+[[gnu::always_inline]] inline uint32_t belowMask(const int32_t* x, int32_t code) {
+  const __m128i c = _mm_set1_epi32(code);
+  uint32_t mask = 0;
+  for (int q = 0; q < 4; ++q) {
+    const __m128i below = _mm_cmplt_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), c);
+    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(below))) << (4 * q);
+  }
+  return mask;
+}
 
 // Several rays at a time (issue 18, item 3): one row's samples in batches of kLanes, each step of
 // FixedArith::sample and over / under as a loop over the batch's lanes that the compiler turns
@@ -922,7 +932,7 @@ struct BatchedRows {
       b.c[0][l] = quotient(litR * amb + biasCA, invCA);
       b.c[1][l] = quotient(litG * amb + biasCA, invCA);
       b.c[2][l] = quotient(litB * amb + biasCA, invCA);
-      b.c[3][l] = quotient(amb + biasA, invA);
+      b.c[num::kAlpha][l] = quotient(amb + biasA, invA);
     }
   }
   // FixedArith::over and under on the visible lanes' rays, in place in the channel buffer
@@ -932,15 +942,15 @@ struct BatchedRows {
   // back the lanes it holds. The last index (channel 4) stays 0: post-classification (eligible).
   template <bool kAvx2>
   [[gnu::always_inline]] void composite(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
-    compositeLanes<kAvx2>(b, ch, m_lo, frontToBack);
-    if (completes) completeOpaque(b, ch, m_lo);
+    const uint32_t opaque = compositeLanes<kAvx2>(b, ch, m_lo, frontToBack) & ((1u << b.count) - 1);
+    if (completes && opaque != 0) completeOpaque(b, ch, m_lo, opaque);
   }
   // Every ray of a batch was below the termination threshold (the rows do not sample a
-  // terminated ray), so a lane whose ray is opaque now was made opaque by its sample.
-  void completeOpaque(const Batch& b, int32_t* const* ch, int m_lo) const {
-    for (int l = 0; l < b.count; ++l) {
-      const int i = b.m[l] - m_lo;
-      if (!A.opaqueAlpha(ch[3][i])) continue;
+  // terminated ray), so a lane whose ray is opaque now (bit l of `opaque`, which compositing
+  // found) was made opaque by its sample.
+  void completeOpaque(const Batch& b, int32_t* const* ch, int m_lo, uint32_t opaque) const {
+    for (; opaque != 0; opaque &= opaque - 1) {
+      const int l = std::countr_zero(opaque), i = b.m[l] - m_lo;
       int32_t ray[4];
       for (int k = 0; k < 4; ++k) ray[k] = ch[k][i];
       const int64_t lit[3] = {b.lit[0][l], b.lit[1][l], b.lit[2][l]};
@@ -948,8 +958,10 @@ struct BatchedRows {
       for (int k = 0; k < 4; ++k) ch[k][i] = ray[k];
     }
   }
+  // Returns, front to back, bit l set where lane l's ray is now at or above the termination
+  // threshold (lanes past count included: composite() masks them).
   template <bool kAvx2>
-  [[gnu::always_inline]] void compositeLanes(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+  [[gnu::always_inline]] uint32_t compositeLanes(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
     double r[4][kLanes];
     const bool neighbours = b.count == kLanes && b.m[kLanes - 1] - b.m[0] == kLanes - 1;  // m increases along the batch
     const int first = b.m[0] - m_lo;
@@ -964,10 +976,12 @@ struct BatchedRows {
       for (int k = 0; k < 4; ++k)  // padded lanes read lane 0's ray and are not written
         for (int l = 0; l < kLanes; ++l) r[k][l] = double(ch[k][b.m[l] - m_lo]);
     }
+    uint32_t opaque = 0;
     if (frontToBack) {
       for (int l = 0; l < kLanes; ++l) {
-        const double transparency = mb - r[3][l];
+        const double transparency = mb - r[num::kAlpha][l];
         for (int k = 0; k < 4; ++k) r[k][l] = std::min(mb, r[k][l] + quotient(b.c[k][l] * transparency + biasB, invB));
+        opaque |= uint32_t(A.opaqueAlpha(int64_t(r[num::kAlpha][l]))) << l;
       }
     } else {
       for (int l = 0; l < kLanes; ++l) {
@@ -982,6 +996,7 @@ struct BatchedRows {
       for (int l = 0; l < b.count; ++l)
         for (int k = 0; k < 4; ++k) ch[k][b.m[l] - m_lo] = int32_t(r[k][l]);
     }
+    return opaque;
   }
   // light() in the AVX2 build where floatLight: eight lanes at a time, the first division (by mc)
   // in single precision (floatQuotient, exact there), the second (by mc ma, dividends up to 2^44)
@@ -1025,17 +1040,17 @@ struct BatchedRows {
   // on the same exact doubles: every product and sum below 2^51 is an integer or half-integer, so
   // a fused multiply-add rounds as the multiply and add do (not at all), and the truncation is
   // quotient()'s.
-  [[gnu::target("avx2,fma")]] void compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
-    compositeLanesAvx2<true>(b, ch, first, frontToBack);
+  [[gnu::target("avx2,fma")]] uint32_t compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
+    return compositeLanesAvx2<true>(b, ch, first, frontToBack);
   }
   // The same for any other batch (rays gathered by m, as after leaping, termination or a
   // compaction): each lane group's rays gathered into a register and its real lanes (below
   // count; the padded ones repeat lane 0) written back one by one. `first` is -m_lo here.
-  [[gnu::target("avx2,fma")]] void compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
-    compositeLanesAvx2<false>(b, ch, -m_lo, frontToBack);
+  [[gnu::target("avx2,fma")]] uint32_t compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+    return compositeLanesAvx2<false>(b, ch, -m_lo, frontToBack);
   }
   template <bool kNeighbours>
-  [[gnu::target("avx2,fma"), gnu::always_inline]] void compositeLanesAvx2(const Batch& b, int32_t* const* ch, int first,
+  [[gnu::target("avx2,fma"), gnu::always_inline]] uint32_t compositeLanesAvx2(const Batch& b, int32_t* const* ch, int first,
                                                                           bool frontToBack) const {
     const __m256d vmb = _mm256_set1_pd(mb);
     const int lanes = kNeighbours ? kLanes : b.count;
@@ -1057,14 +1072,19 @@ struct BatchedRows {
         for (int j = 0; j < 4 && g + j < lanes; ++j) c[b.m[g + j]] = w[j];
       }
     };
+    uint32_t opaque = 0;
     if (frontToBack) {
       const __m256d bias = _mm256_set1_pd(biasB), inv = _mm256_set1_pd(invB);
+      const __m128i belowCode = _mm_set1_epi32(int32_t(A.opaqueCode) - 1);  // x >= opaqueCode: x > this
       for (int g = 0; g < lanes; g += 4) {
-        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(3, g)));
+        const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(num::kAlpha, g)));
         for (int k = 0; k < 4; ++k) {
           const __m256d r = _mm256_cvtepi32_pd(load(k, g));
           const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
-          store(k, g, _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q))));
+          const __m128i x = _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q)));
+          store(k, g, x);
+          if (k == num::kAlpha)
+            opaque |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(x, belowCode)))) << g;
         }
       }
     } else {
@@ -1078,6 +1098,7 @@ struct BatchedRows {
         }
       }
     }
+    return opaque;
   }
   [[gnu::target("avx2"), gnu::always_inline]] static __m256d truncate(__m256d x) {
     return _mm256_round_pd(x, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
@@ -1155,11 +1176,13 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
   using Lanes = int32_t __attribute__((vector_size(32)));  // eight lanes, one AVX2 register
   constexpr int H = 8;
   static_assert(BatchedRows::kLanes == 2 * H);
-  const int32_t iu0 = int32_t(u0 >> num::kPositionFracBits), f0 = int32_t(u0 & (num::kPositionOne - 1));
+  const num::Position p0{u0};
+  const int32_t iu0 = p0.voxel(), f0 = int32_t(p0.fraction());
   for (int half = 0; half < 2; ++half) {
     const Lanes lane = Lanes{0, 1, 2, 3, 4, 5, 6, 7} + half * H;
     const Lanes t = f0 + lane * step;
     const Lanes rays = m + lane;
+    // num::Position's voxel() and weight() on t, in 32-bit lanes.
     const Lanes i00 = (rowIndex + iu0) + (t >> num::kPositionFracBits);  // slab.index(iu, iv) = slab.index(0, iv) + iu
     const Lanes fu = (t & int32_t(num::kPositionOne - 1)) >> wshift;
     std::memcpy(b.m + half * H, &rays, sizeof rays);
@@ -1169,113 +1192,132 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
   b.count = BatchedRows::kLanes;
 }
 
-// Bit l set where x[l] < code, for the kLanes words from x (SSE2: the baseline has it).
-[[gnu::always_inline]] inline uint32_t belowMask(const int32_t* x, int32_t code) {
-  static_assert(BatchedRows::kLanes == 16);
-  const __m128i c = _mm_set1_epi32(code);
-  uint32_t mask = 0;
-  for (int q = 0; q < 4; ++q) {
-    const __m128i below = _mm_cmplt_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), c);
-    mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(below))) << (4 * q);
+
+// One row of batched samples (batchedRowBody): the state its three parts share.
+template <bool kAvx2>
+struct BatchedRow {
+  using Batch = BatchedRows::Batch;
+  static constexpr int K = BatchedRows::kLanes;
+  const BatchedRows& B;
+  const FixedArith& A;
+  Slab& slab;
+  const SliceSetup& ss;
+  const bool frontToBack, terminates;
+  const LeapTable* const leap;
+  const int iv;
+  const int32_t fv;
+  const int rowIndex;     // slab.index(0, iv)
+  const int64_t leapRow;  // LeapTable::rowBase of the row
+  const int32_t* const clearRun;  // the row's transparent blocks before each block (BatchedRows::clearBefore)
+  int32_t* const ch[4];
+  SampleCount count;
+  Batch all, visible;
+  bool filled = false;  // the slab rows this row reads (Slab::fillRows), before its first batch
+
+  [[gnu::always_inline]] BatchedRow(const BatchedRows& rows, Slab& s, const SliceSetup& setup, ChannelBuffer& buf, int n,
+                                    bool f2b, const LeapTable* table, num::Position v)
+      : B(rows), A(rows.A), slab(s), ss(setup), frontToBack(f2b), terminates(f2b && rows.A.opaqueCode > 0), leap(table),
+        iv(v.voxel()), fv(int32_t(v.weight(rows.A.wbits))), rowIndex(s.index(0, iv)),
+        leapRow(table ? table->rowBase(iv, setup.slice) : 0),
+        clearRun(table ? rows.clearBefore.data() + leapRow / table->blocks.x * (table->blocks.x + 1) : nullptr),
+        ch{buf.row(0, setup.m_lo, n), buf.row(1, setup.m_lo, n), buf.row(2, setup.m_lo, n), buf.row(3, setup.m_lo, n)} {}
+
+  [[gnu::always_inline]] void run(Batch& b) { runFilled<kAvx2>(B, slab, b, visible, fv, ch, ss.m_lo, frontToBack, filled, iv); }
+
+  // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
+  // computed in lanes. Returns the first ray left for rest() (fewer than kLanes).
+  [[gnu::always_inline]] int dense(int m) {
+    if (m + K - 1 <= ss.m_hi) {
+      slab.fillRows(iv);
+      filled = true;
+    }
+    for (; m + K - 1 <= ss.m_hi; m += K) {
+      neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
+      count.taken += K;
+      runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
+    }
+    return m;
   }
-  return mask;
-}
+
+  // Rows where some rays may not take their sample (terminated, or in a leapt block): a group of
+  // kLanes neighbouring rays' positions in lanes, then which of them take it, as rest() decides
+  // ray by ray (termination first, then leaping). A group whose rays all take it is a batch of
+  // neighbours as in dense(); the rays that take it of any other group join `all`, which runs
+  // when full. Returns the first ray left for rest().
+  [[gnu::always_inline]] int sparse(int m) {
+    Batch group;
+    for (; m + K - 1 <= ss.m_hi; m += K) {
+      // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
+      const uint32_t live = terminates ? belowMask(ch[num::kAlpha] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
+      if (live == 0) continue;  // every ray of the group has ended
+      const int64_t u0 = ss.origin_u + int64_t(m) * ss.step;
+      const uint32_t takes = leap ? leapGroup(group, m, u0, live) : live;
+      if (!leap) neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
+      if (takes == 0) continue;
+      count.taken += std::popcount(takes);
+      if (takes == live && live == (1u << K) - 1) {
+        run(group);
+        continue;
+      }
+      for (uint32_t t = takes; t != 0; t &= t - 1) {
+        const int l = std::countr_zero(t), k = all.count++;
+        all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
+        if (all.count == K) run(all);
+      }
+    }
+    return m;
+  }
+  // Which of a group's live rays take their sample under leaping; the group's positions are
+  // filled unless every ray leaps. Its footprints start at iu = u >> 16 from lane 0's to lane
+  // K - 1's (step >= 0), so they lie in the row's blocks from blockU(first) to blockU(last): when
+  // every block of that run is transparent every lane leaps, when none is no lane does (the
+  // lanes' own blocks being among them), and only a run of both kinds is tested lane by lane.
+  [[gnu::always_inline]] uint32_t leapGroup(Batch& group, int m, int64_t u0, uint32_t live) {
+    const int b0 = leap->blockU(num::Position{u0}.voxel());
+    const int b1 = leap->blockU(num::Position::ofRay(u0, ss.step, K - 1).voxel());
+    const int clearBlocks = clearRun[b1 + 1] - clearRun[b0];
+    if (clearBlocks == b1 - b0 + 1) {
+      count.leapt += std::popcount(live);
+      return 0;
+    }
+    neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
+    if (clearBlocks == 0) return live;
+    uint32_t takes = live;
+    for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
+    count.leapt += std::popcount(live & ~takes);
+    return takes;
+  }
+
+  // The rays from m to the row's end one by one, as the scalar loop takes them, into `all`; then
+  // what `all` holds.
+  [[gnu::always_inline]] void rest(int m) {
+    for (; m <= ss.m_hi; ++m) {
+      if (frontToBack && A.opaqueAlpha(ch[num::kAlpha][m - ss.m_lo])) continue;  // early ray termination
+      const num::Position u = num::Position::ofRay(ss.origin_u, ss.step, m);
+      const int iu = u.voxel();
+      if (leap && leap->skips(leapRow, iu)) {
+        ++count.leapt;
+        continue;
+      }
+      ++count.taken;
+      const int l = all.count++;
+      all.m[l] = m;
+      all.i00[l] = slab.index(iu, iv);
+      all.fu[l] = int32_t(u.weight(A.wbits));
+      if (all.count == K) run(all);
+    }
+    run(all);
+  }
+};
 
 template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
                                                          ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
-  using Batch = BatchedRows::Batch;
-  constexpr int K = BatchedRows::kLanes;
-  const FixedArith& A = B.A;
-  const int64_t v = ss.origin_v + int64_t(n) * ss.step, fracMask = num::kPositionOne - 1;
-  const int iv = int(v >> num::kPositionFracBits);
-  const int32_t fv = int32_t((v & fracMask) >> A.wshift);
-  const int64_t leapRow = leap ? leap->rowBase(iv, ss.slice) : 0;
-  // The row's transparent blocks before each block (BatchedRows::clearBefore).
-  const int32_t* clearRun = leap ? B.clearBefore.data() + leapRow / leap->blocks.x * (leap->blocks.x + 1) : nullptr;
-  int32_t* const ch[4] = {buf.row(0, ss.m_lo, n), buf.row(1, ss.m_lo, n), buf.row(2, ss.m_lo, n), buf.row(3, ss.m_lo, n)};
-  SampleCount count;
-  Batch all, visible;
-  bool filled = false;  // the slab rows this row reads (Slab::fillRows), before its first batch
+  BatchedRow<kAvx2> row(B, slab, ss, buf, n, frontToBack, leap, num::Position::ofRay(ss.origin_v, ss.step, n));
   int m = ss.m_lo;
-  const bool terminates = frontToBack && A.opaqueCode > 0;
-  if (ss.step >= 0 && ss.step < kMaxLaneStep) {
-    const int rowIndex = slab.index(0, iv);
-    if (!leap && !terminates) {
-      // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
-      // computed in lanes; the rest of the row (fewer than kLanes rays) by the loop below.
-      if (m + K - 1 <= ss.m_hi) {
-        slab.fillRows(iv);
-        filled = true;
-      }
-      for (; m + K - 1 <= ss.m_hi; m += K) {
-        neighbourPositions(all, rowIndex, ss.origin_u + int64_t(m) * ss.step, int32_t(ss.step), m, A.wshift);
-        count.taken += K;
-        runBatch<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack);
-      }
-    } else {
-      // Rows where some rays may not take their sample (terminated, or in a leapt block): a
-      // group of kLanes neighbouring rays' positions in lanes, then which of them take it, as
-      // the loop below decides ray by ray (termination first, then leaping). A group whose rays
-      // all take it is a batch of neighbours as above; the rays that take it of any other group
-      // join `all`, which runs when full.
-      Batch group;
-      for (; m + K - 1 <= ss.m_hi; m += K) {
-        // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
-        const uint32_t live = terminates ? belowMask(ch[3] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
-        if (live == 0) continue;  // every ray of the group has ended
-        const int64_t u0 = ss.origin_u + int64_t(m) * ss.step;
-        uint32_t takes = live;
-        if (leap) {
-          // The group's footprints start at iu = u >> 16 from lane 0's to lane K - 1's (step >= 0),
-          // so they lie in the row's blocks from blockU(first) to blockU(last): when every block of
-          // that run is transparent every lane leaps, when none is no lane does (the lanes' own
-          // blocks being among them), and only a run of both kinds is tested lane by lane.
-          const int b0 = leap->blockU(int(u0 >> num::kPositionFracBits));
-          const int b1 = leap->blockU(int((u0 + int64_t(K - 1) * ss.step) >> num::kPositionFracBits));
-          const int clearBlocks = clearRun[b1 + 1] - clearRun[b0];
-          if (clearBlocks == b1 - b0 + 1) {
-            count.leapt += std::popcount(live);
-            continue;
-          }
-          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
-          if (clearBlocks > 0) {
-            for (int l = 0; l < K; ++l) takes &= ~(uint32_t(leap->skips(leapRow, group.i00[l] - rowIndex)) << l);
-            count.leapt += std::popcount(live & ~takes);
-          }
-        } else {
-          neighbourPositions(group, rowIndex, u0, int32_t(ss.step), m, A.wshift);
-        }
-        count.taken += std::popcount(takes);
-        if (takes == live && live == (1u << K) - 1) {
-          runFilled<kAvx2>(B, slab, group, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
-          continue;
-        }
-        for (uint32_t t = takes; t != 0; t &= t - 1) {
-          const int l = std::countr_zero(t), k = all.count++;
-          all.m[k] = group.m[l], all.i00[k] = group.i00[l], all.fu[k] = group.fu[l];
-          if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
-        }
-      }
-    }
-  }
-  for (; m <= ss.m_hi; ++m) {
-    if (frontToBack && A.opaqueAlpha(ch[3][m - ss.m_lo])) continue;  // early ray termination
-    const int64_t u = ss.origin_u + int64_t(m) * ss.step;
-    const int iu = int(u >> num::kPositionFracBits);
-    if (leap && leap->skips(leapRow, iu)) {
-      ++count.leapt;
-      continue;
-    }
-    ++count.taken;
-    const int l = all.count++;
-    all.m[l] = m;
-    all.i00[l] = slab.index(iu, iv);
-    all.fu[l] = int32_t((u & fracMask) >> A.wshift);
-    if (all.count == K) runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
-  }
-  runFilled<kAvx2>(B, slab, all, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
-  return count;
+  if (ss.step >= 0 && ss.step < kMaxLaneStep) m = leap || row.terminates ? row.sparse(m) : row.dense(m);
+  row.rest(m);
+  return row.count;
 }
 
 [[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
@@ -1391,11 +1433,11 @@ Buffer runSliceOrder(const Frame& f, const Arith& A, int threads, RenderCounts& 
         typename Arith::Sample s;
         // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
         // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
-        const int64_t leapRow = leap ? leap->rowBase(int((ss.origin_v + int64_t(n) * ss.step) >> num::kPositionFracBits), ss.slice) : 0;
+        const int64_t leapRow = leap ? leap->rowBase(num::Position::ofRay(ss.origin_v, ss.step, n).voxel(), ss.slice) : 0;
         for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
           Ray& ray = buf.at(m, n);
           if (frontToBack && A.opaque(ray)) continue;  // early ray termination
-          if (leap && leap->skips(leapRow, int((ss.origin_u + int64_t(m) * ss.step) >> num::kPositionFracBits))) {
+          if (leap && leap->skips(leapRow, num::Position::ofRay(ss.origin_u, ss.step, m).voxel())) {
             ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
             continue;
           }
