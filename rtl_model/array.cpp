@@ -16,7 +16,8 @@ std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxel
   size_t i = 0;
   for (int z = 0; z < sz; ++z)
     for (int y = 0; y < sy; ++y)
-      for (int x = 0; x < sx; ++x, ++i) mem[skewedModule(x, y, z, pes)][size_t(skewedAddress(x, y, z, sx, sy, pes))] = voxels[i];
+      for (int x = 0; x < sx; ++x, ++i)
+        mem[skewedModule(x, y, z, pes)][size_t(skewedAddress(x, y, z, sx, sy, pes))] = voxels[i];
   return mem;
 }
 
@@ -36,7 +37,8 @@ Array::Array(const Program& program, const ArchParams& arch, std::vector<std::ve
   for (int k = 0; k < arch.pes; ++k) {
     ProcessingElement& a = *pes_[size_t(k)];
     ProcessingElement& b = *pes_[size_t(control_.right(k))];
-    auto r = std::make_unique<sim::Channel<Message>>(sim_, a.path() + ".link_right", arch.link_latency, arch.link_width);
+    auto r =
+        std::make_unique<sim::Channel<Message>>(sim_, a.path() + ".link_right", arch.link_latency, arch.link_width);
     r->connect(a.link.right_out, b.link.left_in);
     auto l = std::make_unique<sim::Channel<Message>>(sim_, b.path() + ".link_left", arch.link_latency, arch.link_width);
     l->connect(b.link.left_out, a.link.right_in);
@@ -69,7 +71,8 @@ Array::~Array() = default;
 uint64_t Array::hostLoadWords() const {
   uint64_t words = 0;
   for (const auto& pe : pes_) words += pe->memory.words.size();
-  words += 4 * uint64_t(program_.classification.size() + program_.preintegrated.size()) + 2 * uint64_t(program_.shading.size());
+  words += 4 * uint64_t(program_.classification.size() + program_.preintegrated.size()) +
+           2 * uint64_t(program_.shading.size());
   words += 8;
   for (const LevelRegs& l : program_.levels) words += 4 + 17 * uint64_t(l.slices.size());
   words += program_.leap.loadWords();  // space leaping's table, if any
@@ -79,12 +82,15 @@ uint64_t Array::hostLoadWords() const {
 const std::vector<FaultSite>& faultSites() {
   using W = FaultSpec::Where;
   static const std::vector<FaultSite> sites = {
-      {W::Link, "link", "the red channel of a link word that reaches the frame (a front-level ray state; front to back a merge-down contribution)"},
+      {W::Link, "link",
+       "the red channel of a link word that reaches the frame (a front-level ray state; front to back a merge-down "
+       "contribution)"},
       {W::Buffer, "buffer", "the red channel of a baseplane word as it is written"},
       {W::LinkVoxel, "link.voxel", "the density of a voxel sent to a neighbour for its gradient"},
       {W::LinkRecord, "link.record", "the density of a record sent to a neighbour for its interpolation"},
       {W::LinkRay, "link.ray", "the red channel of a ray state of any level on a link"},
-      {W::LinkIndex, "link.index", "the last sample's index in a ray state on a link (pre-integrated classification only)"},
+      {W::LinkIndex, "link.index",
+       "the last sample's index in a ray state on a link (pre-integrated classification only)"},
       {W::LinkContribution, "link.contribution", "the red channel of a merge or split contribution on a link"},
       {W::LinkToken, "link.token", "the phase of a barrier token on a link"},
       {W::Queue, "queue", "the red channel of a ray state in Composite's outboxes (loop or link)"},
@@ -107,21 +113,32 @@ const char* faultSiteName(FaultSpec::Where where) {
   for (const FaultSite& s : faultSites())
     if (s.where == where) return s.name;
   switch (where) {
-    case FaultSpec::Where::DropRay: return "readout.drop";
-    case FaultSpec::Where::DuplicateRay: return "readout.duplicate";
-    case FaultSpec::Where::DropMessage: return "link.drop";
-    case FaultSpec::Where::MisrouteMessage: return "link.misroute";
-    default: return "?";
+    case FaultSpec::Where::DropRay:
+      return "readout.drop";
+    case FaultSpec::Where::DuplicateRay:
+      return "readout.duplicate";
+    case FaultSpec::Where::DropMessage:
+      return "link.drop";
+    case FaultSpec::Where::MisrouteMessage:
+      return "link.misroute";
+    default:
+      return "?";
   }
 }
 
 int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp) {
   using W = FaultSpec::Where;
   switch (where) {
-    case W::LinkVoxel: case W::LinkRecord: case W::MemoryRecords: return dp.voxel_bits;
-    case W::LinkToken: return 8;  // the phase field of a token
-    case W::LinkIndex: return std::min(dp.preint_bits, dp.voxel_bits);  // 0: the frame has no such field
-    default: return dp.buffer_bits;
+    case W::LinkVoxel:
+    case W::LinkRecord:
+    case W::MemoryRecords:
+      return dp.voxel_bits;
+    case W::LinkToken:
+      return 8;  // the phase field of a token
+    case W::LinkIndex:
+      return std::min(dp.preint_bits, dp.voxel_bits);  // 0: the frame has no such field
+    default:
+      return dp.buffer_bits;
   }
 }
 
@@ -167,11 +184,16 @@ namespace {
 MsgKind linkSiteKind(FaultSpec::Where w) {
   using W = FaultSpec::Where;
   switch (w) {
-    case W::LinkVoxel: return MsgKind::Density;
-    case W::LinkRecord: return MsgKind::Record;
-    case W::LinkContribution: return MsgKind::Contribution;
-    case W::LinkToken: return MsgKind::Token;
-    default: return MsgKind::RayState;  // LinkRay, LinkIndex, DropMessage, MisrouteMessage
+    case W::LinkVoxel:
+      return MsgKind::Density;
+    case W::LinkRecord:
+      return MsgKind::Record;
+    case W::LinkContribution:
+      return MsgKind::Contribution;
+    case W::LinkToken:
+      return MsgKind::Token;
+    default:
+      return MsgKind::RayState;  // LinkRay, LinkIndex, DropMessage, MisrouteMessage
   }
 }
 
@@ -185,10 +207,12 @@ std::string linkWordName(const Message& m, FaultSpec::Where w, int at) {
   else if (w == FaultSpec::Where::LinkIndex)
     word << "the last index of ray (" << m.a << ", " << m.b << ") of level " << m.level;
   else
-    word << "the red channel of " << (m.kind == MsgKind::RayState ? "ray (" : "the contribution to ray (") << m.a << ", " << m.b
-         << ") of " << (m.kind == MsgKind::RayState ? "level " : "phase ") << m.level;
-  if (m.kind == MsgKind::Token) word << " on pe[" << at << "]'s link";
-  else word << " sent by pe[" << at << "] to pe[" << m.dst << "]";
+    word << "the red channel of " << (m.kind == MsgKind::RayState ? "ray (" : "the contribution to ray (") << m.a
+         << ", " << m.b << ") of " << (m.kind == MsgKind::RayState ? "level " : "phase ") << m.level;
+  if (m.kind == MsgKind::Token)
+    word << " on pe[" << at << "]'s link";
+  else
+    word << " sent by pe[" << at << "] to pe[" << m.dst << "]";
   return word.str();
 }
 
@@ -210,8 +234,10 @@ std::vector<std::vector<char>> Array::raysReachingTheFrame() const {
           bool any = false;
           for (int pn = int(num::floorDiv(n - 1, 2)); pn <= int(num::floorDiv(n + 1, 2)); ++pn)
             for (int pm = int(num::floorDiv(m - 1, 2)); pm <= int(num::floorDiv(m + 1, 2)); ++pm)
-              any = any || (down.holds(pm, pn) &&
-                            reaches[k - 1][size_t(pn - down.n_lo) * size_t(down.m_hi - down.m_lo + 1) + size_t(pm - down.m_lo)]);
+              any =
+                  any ||
+                  (down.holds(pm, pn) &&
+                   reaches[k - 1][size_t(pn - down.n_lo) * size_t(down.m_hi - down.m_lo + 1) + size_t(pm - down.m_lo)]);
           r[size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)] = any;
         }
     }
@@ -231,8 +257,15 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
   for (auto& pe : pes_) {
     const int idx = pe->index;
     switch (f.where) {
-      case W::Link: case W::DropMessage: case W::MisrouteMessage: case W::LinkVoxel: case W::LinkRecord: case W::LinkRay:
-      case W::LinkIndex: case W::LinkContribution: case W::LinkToken:
+      case W::Link:
+      case W::DropMessage:
+      case W::MisrouteMessage:
+      case W::LinkVoxel:
+      case W::LinkRecord:
+      case W::LinkRay:
+      case W::LinkIndex:
+      case W::LinkContribution:
+      case W::LinkToken:
         installLinkFault(*pe, hook, reaches);
         break;
       case W::Queue:
@@ -241,7 +274,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           hook->flip(m.value[0]);
           hook->describe("the red channel of ray (" + std::to_string(m.a) + ", " + std::to_string(m.b) + ") of level " +
                              std::to_string(m.level) + " in pe[" + std::to_string(idx) + "]'s outbox to pe[" +
-                             std::to_string(m.dst) + "]", now);
+                             std::to_string(m.dst) + "]",
+                         now);
         };
         break;
       case W::MemoryRecords:
@@ -251,7 +285,9 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           hook->flip(d);
           r.density = int32_t(d);
           hook->describe("the density of the record of voxel (" + std::to_string(r.u) + ", " + std::to_string(r.v) +
-                             ") of slice " + std::to_string(r.t) + " in pe[" + std::to_string(idx) + "]'s record buffer", now);
+                             ") of slice " + std::to_string(r.t) + " in pe[" + std::to_string(idx) +
+                             "]'s record buffer",
+                         now);
         };
         break;
       case W::MemoryComposite:
@@ -259,7 +295,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           if (!hook->strikes(idx, now)) return;
           hook->flip(v[0]);
           hook->describe("the red channel of ray (" + std::to_string(m) + ", " + std::to_string(n) + ") of level " +
-                             std::to_string(level) + " in pe[" + std::to_string(idx) + "]'s compositing buffer", now);
+                             std::to_string(level) + " in pe[" + std::to_string(idx) + "]'s compositing buffer",
+                         now);
         };
         break;
       case W::MemoryAccumulators:
@@ -267,7 +304,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           if (!hook->strikes(idx, now)) return;
           hook->flip(v[0]);
           hook->describe("the red channel of the accumulator of ray (" + std::to_string(m) + ", " + std::to_string(n) +
-                             ") of phase " + std::to_string(phase) + " in pe[" + std::to_string(idx) + "]", now);
+                             ") of phase " + std::to_string(phase) + " in pe[" + std::to_string(idx) + "]",
+                         now);
         };
         break;
       case W::Register:
@@ -276,10 +314,14 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
           hook->flip(s.colour[0]);
           hook->describe("the red channel of the sample of ray (" + std::to_string(s.m) + ", " + std::to_string(s.n) +
                              ") of level " + std::to_string(s.level) + " in pe[" + std::to_string(idx) +
-                             "]'s Shade output register", now);
+                             "]'s Shade output register",
+                         now);
         };
         break;
-      case W::Buffer: case W::MemoryReadout: case W::DropRay: case W::DuplicateRay:
+      case W::Buffer:
+      case W::MemoryReadout:
+      case W::DropRay:
+      case W::DuplicateRay:
         installReadoutFault(*pe, hook);
         break;
     }
@@ -300,18 +342,20 @@ void Array::installLinkFault(ProcessingElement& pe, const std::shared_ptr<FaultH
   const int frontLevel = program_.backToFront() ? 0 : program_.levelCount() - 1;
   auto reachesFrame = [reaches, this](int level, int m, int n) {
     const LevelRegs& l = program_.levels[size_t(level)];
-    return l.holds(m, n) && (*reaches)[size_t(level)][size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)];
+    return l.holds(m, n) &&
+           (*reaches)[size_t(level)][size_t(n - l.n_lo) * size_t(l.m_hi - l.m_lo + 1) + size_t(m - l.m_lo)];
   };
   pe.link.on_send = [=, this](Message& m, int at, sim::Cycle now) {
     // Front to back: a contribution of merge phase f.phase, or with f.phase < 0 a rear-level
     // ray state, whose ray merges into the baseplane.
-    const bool eligible = f.where == W::Link && frontToBack
-                              ? (f.phase >= 0 ? m.kind == MsgKind::Contribution && m.level == f.phase &&
-                                                    reachesFrame(control_.phase(m.level).to, m.a, m.b)
-                                              : m.kind == MsgKind::RayState && m.level == frontLevel && reachesFrame(m.level, m.a, m.b))
-                          : f.where == W::Link || f.where == W::DropMessage || f.where == W::MisrouteMessage
-                              ? m.kind == MsgKind::RayState && m.level == frontLevel
-                              : m.kind == linkSiteKind(f.where);
+    const bool eligible =
+        f.where == W::Link && frontToBack
+            ? (f.phase >= 0 ? m.kind == MsgKind::Contribution && m.level == f.phase &&
+                                  reachesFrame(control_.phase(m.level).to, m.a, m.b)
+                            : m.kind == MsgKind::RayState && m.level == frontLevel && reachesFrame(m.level, m.a, m.b))
+        : f.where == W::Link || f.where == W::DropMessage || f.where == W::MisrouteMessage
+            ? m.kind == MsgKind::RayState && m.level == frontLevel
+            : m.kind == linkSiteKind(f.where);
     if (!eligible || !hook->strikes(at, now)) return true;
     std::ostringstream os;
     if (f.where == W::MisrouteMessage) {
@@ -323,8 +367,8 @@ void Array::installLinkFault(ProcessingElement& pe, const std::shared_ptr<FaultH
       return true;
     }
     if (f.where == W::DropMessage) {
-      os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << at << "] to pe[" << m.dst
-         << "] lost at cycle " << now;
+      os << "link: ray (" << m.a << ", " << m.b << ") of level " << m.level << " sent by pe[" << at << "] to pe["
+         << m.dst << "] lost at cycle " << now;
       hook->result.fault = os.str();
       return false;
     }
@@ -353,20 +397,20 @@ void Array::installReadoutFault(ProcessingElement& pe, const std::shared_ptr<Fau
     if (f.where == FaultSpec::Where::DropRay || f.where == FaultSpec::Where::DuplicateRay) {
       const bool drop = f.where == FaultSpec::Where::DropRay;
       std::ostringstream os;
-      os << "readout: baseplane ray (" << w.m << ", " << w.n << ") in pe[" << idx << "] " << (drop ? "dropped" : "written twice")
-         << " at cycle " << now;
+      os << "readout: baseplane ray (" << w.m << ", " << w.n << ") in pe[" << idx << "] "
+         << (drop ? "dropped" : "written twice") << " at cycle " << now;
       hook->result.fault = os.str();
       return drop ? 0 : 2;
     }
     hook->flip(w.value[0]);
-    hook->describe("the red channel of baseplane ray (" + std::to_string(w.m) + ", " + std::to_string(w.n) + ") in pe[" +
-                       std::to_string(idx) + "]", now);
+    hook->describe("the red channel of baseplane ray (" + std::to_string(w.m) + ", " + std::to_string(w.n) +
+                       ") in pe[" + std::to_string(idx) + "]",
+                   now);
     return 1;
   };
 }
 
-ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles,
-                       Progress progress) {
+ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim::Cycle maxCycles, Progress progress) {
   ArrayResult result;
   if (fault) installFault(*fault, result);
   if (!wave.file.empty()) traceWaveforms(wave);
@@ -421,9 +465,8 @@ ArrayResult Array::run(const Waveform& wave, std::optional<FaultSpec> fault, sim
 void Array::traceWaveforms(const Waveform& wave) {
   sim_.traceVcd(wave.file, wave.begin, wave.end);
   auto wanted = [&](const std::string& name) {
-    return wave.signals.empty() || std::any_of(wave.signals.begin(), wave.signals.end(), [&](const std::string& s) {
-             return name.find(s) != std::string::npos;
-           });
+    return wave.signals.empty() || std::any_of(wave.signals.begin(), wave.signals.end(),
+                                               [&](const std::string& s) { return name.find(s) != std::string::npos; });
   };
   for (auto& pe : pes_)
     for (sim::Module* m : pe->stages()) {
@@ -464,17 +507,19 @@ void Array::partitionThreads(bool faulted) {
 // cycles, and in firstUnfinished the first PE not finished (pes() when all are).
 sim::Cycle Array::render(sim::Cycle maxCycles, const Progress& progress, size_t& firstUnfinished) {
   sim::Cycle nextProgress = 0;
-  return sim_.runUntil([&] {
-    if (progress && sim_.now() >= nextProgress) {
-      nextProgress = sim_.now() + 4096;
-      uint64_t composited = 0;
-      for (const auto& pe : pes_)  // early termination's passed-over samples count as done
-        composited += pe->composite.samplesComposited() + pe->interp.samplesTerminated();
-      progress(sim_.now(), composited);
-    }
-    while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
-    return firstUnfinished == pes_.size();
-  }, maxCycles);
+  return sim_.runUntil(
+      [&] {
+        if (progress && sim_.now() >= nextProgress) {
+          nextProgress = sim_.now() + 4096;
+          uint64_t composited = 0;
+          for (const auto& pe : pes_)  // early termination's passed-over samples count as done
+            composited += pe->composite.samplesComposited() + pe->interp.samplesTerminated();
+          progress(sim_.now(), composited);
+        }
+        while (firstUnfinished < pes_.size() && pes_[firstUnfinished]->readout.finished()) ++firstUnfinished;
+        return firstUnfinished == pes_.size();
+      },
+      maxCycles);
 }
 
 // Why the render stopped before PE `first` finished: a deadlock, or the cycle limit; and where
@@ -486,8 +531,10 @@ std::string Array::unfinishedReport(size_t first, sim::Cycle cycles) const {
   bool allAsleep = true;
   for (auto& p : pes_)
     for (sim::Module* m : p->stages()) allAsleep = allAsleep && m->asleep();
-  if (allAsleep) os << "array deadlocked (every module waits, nothing is in flight)";
-  else os << "array ran " << cycles << " cycles";
+  if (allAsleep)
+    os << "array deadlocked (every module waits, nothing is in flight)";
+  else
+    os << "array ran " << cycles << " cycles";
   os << " before pe[" << first << "] finished (" << pe.fetch.state() << "; " << pe.gradient.state() << "; "
      << pe.interp.state() << "; " << pe.composite.state() << "; " << pe.merge.state() << "; " << pe.link.state() << ")";
   return os.str();

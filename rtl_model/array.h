@@ -31,18 +31,32 @@ struct FaultSpec {
   // message on a link, MisrouteMessage: send one to the PE after its destination (the array
   // must stop within bounded cycles, as a deadlock or a protocol error naming the stage).
   enum class Where {
-    Link, Buffer,
-    LinkVoxel, LinkRecord, LinkRay, LinkIndex, LinkContribution, LinkToken,
-    Queue, MemoryRecords, MemoryComposite, MemoryAccumulators, MemoryReadout, Register,
-    DropRay, DuplicateRay, DropMessage, MisrouteMessage
+    Link,
+    Buffer,
+    LinkVoxel,
+    LinkRecord,
+    LinkRay,
+    LinkIndex,
+    LinkContribution,
+    LinkToken,
+    Queue,
+    MemoryRecords,
+    MemoryComposite,
+    MemoryAccumulators,
+    MemoryReadout,
+    Register,
+    DropRay,
+    DuplicateRay,
+    DropMessage,
+    MisrouteMessage
   } where = Where::Link;
-  sim::Cycle cycle = 0;  // first cycle at which it may strike
-  int pe = -1;           // -1: any PE
+  sim::Cycle cycle = 0;         // first cycle at which it may strike
+  int pe = -1;                  // -1: any PE
   bool zero_rays_only = false;  // DropRay, DuplicateRay: strike a ray whose value is zero
-  int bit = -1;          // the bit flipped in the site's field; -1: the field's top bit
-  int skip = 0;          // strike the (skip + 1)-th eligible word, not the first
-  bool choose = false;   // the bare general site: the host retries until a word reaches the frame
-  int phase = -1;        // Link chosen front to back: contributions of this merge phase (-1: rear ray states)
+  int bit = -1;                 // the bit flipped in the site's field; -1: the field's top bit
+  int skip = 0;                 // strike the (skip + 1)-th eligible word, not the first
+  bool choose = false;          // the bare general site: the host retries until a word reaches the frame
+  int phase = -1;               // Link chosen front to back: contributions of this merge phase (-1: rear ray states)
 };
 
 // A bit-flip site: its name on the command line and in reports, the field it flips, and that
@@ -58,35 +72,35 @@ const char* faultSiteName(FaultSpec::Where where);
 int faultFieldBits(FaultSpec::Where where, const num::Datapath& dp);
 
 struct Waveform {
-  std::string file;                   // empty: no VCD
-  std::vector<std::string> signals;   // substrings of signal names; empty: every stage's valid/stall
+  std::string file;                  // empty: no VCD
+  std::vector<std::string> signals;  // substrings of signal names; empty: every stage's valid/stall
   sim::Cycle begin = 0, end = 10000;
 };
 
 struct ArrayResult {
-  int width = 0, height = 0;          // baseplane rays (front level range)
-  std::vector<RayValue> baseplane;    // row-major from ray (m_lo, n_lo)
-  std::vector<int16_t> baseplane_pe;  // the PE each ray was read from (-1: none)
+  int width = 0, height = 0;              // baseplane rays (front level range)
+  std::vector<RayValue> baseplane;        // row-major from ray (m_lo, n_lo)
+  std::vector<int16_t> baseplane_pe;      // the PE each ray was read from (-1: none)
   std::vector<uint16_t> baseplane_reads;  // how often each ray was read out (exactly once when right)
   struct StrayRay {
     int m = 0, n = 0, pe = 0;
   };
-  std::vector<StrayRay> stray_rays;   // read out, but not rays of the front level
-  sim::Cycle cycles = 0;               // the frame: load + render + readout (they do not overlap)
-  sim::Cycle cycles_load = 0;          // volume, tables and registers over the host interface
-  sim::Cycle cycles_render = 0;        // the PEs, from the first fetch to the last baseplane write
-  sim::Cycle cycles_readout = 0;       // the baseplane over the host interface
+  std::vector<StrayRay> stray_rays;                      // read out, but not rays of the front level
+  sim::Cycle cycles = 0;                                 // the frame: load + render + readout (they do not overlap)
+  sim::Cycle cycles_load = 0;                            // volume, tables and registers over the host interface
+  sim::Cycle cycles_render = 0;                          // the PEs, from the first fetch to the last baseplane write
+  sim::Cycle cycles_readout = 0;                         // the baseplane over the host interface
   uint64_t host_words_load = 0, host_words_readout = 0;  // 16-bit words moved each way
-  MemoryEntries entries;               // the capacities the memories had ("auto" resolved)
-  MessageFormat message_format;        // link message sizes of the frame
+  MemoryEntries entries;                                 // the capacities the memories had ("auto" resolved)
+  MessageFormat message_format;                          // link message sizes of the frame
   double sim_seconds = 0;
-  unsigned threads = 1;               // threads the array was simulated on
-  std::string fault;                  // what was flipped, if anything
+  unsigned threads = 1;                  // threads the array was simulated on
+  std::string fault;                     // what was flipped, if anything
   sim::Cycle fault_cycle = sim::kNever;  // when it struck (render cycles), kNever: it did not
-  std::string hang;                   // with a fault: why the array stopped early (else empty)
+  std::string hang;                      // with a fault: why the array stopped early (else empty)
   int fault_pe = -1, fault_bit = -1;     // where
-  sim::Stats stats;                   // every counter of the run
-  std::vector<sim::Cycle> level_end;  // per level: cycle at which the last PE finished it
+  sim::Stats stats;                      // every counter of the run
+  std::vector<sim::Cycle> level_end;     // per level: cycle at which the last PE finished it
 };
 
 class Array {

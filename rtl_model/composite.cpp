@@ -12,20 +12,25 @@ namespace ercube::rtl {
 static std::vector<DirectMappedMemory<RayValue>::Lattice> bufferLayout(const Program& p, int pes) {
   std::vector<DirectMappedMemory<RayValue>::Lattice> layout;
   for (const LevelRegs& l : p.levels)
-    layout.push_back({uint64_t(std::max(1, l.m_hi - l.m_lo + 1)), uint64_t(std::max(1, l.n_hi - l.n_lo + 1)), uint64_t(pes)});
+    layout.push_back(
+        {uint64_t(std::max(1, l.m_hi - l.m_lo + 1)), uint64_t(std::max(1, l.n_hi - l.n_lo + 1)), uint64_t(pes)});
   return layout;
 }
 
 Composite::Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
-      byA_(num::unormMax(control.program().datapath.alpha_bits)), byB_(num::unormMax(control.program().datapath.buffer_bits)),
+      byA_(num::unormMax(control.program().datapath.alpha_bits)),
+      byB_(num::unormMax(control.program().datapath.buffer_bits)),
       byC_(num::unormMax(control.program().datapath.color_bits)),
-      byCA_(num::unormMax(control.program().datapath.color_bits) * num::unormMax(control.program().datapath.alpha_bits)),
-      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries, bufferLayout(control.program(), control.pes())), ports_(params.buffer_ports, params.buffer_ports),
-      toLink_(*this, "to_link", params.outbox_depth, 8), toMerge_(*this, "to_merge", params.outbox_depth, 8),
-      loop_(*this, "loop", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
-      hazardStall_(stallCause("ray_hazard")), barrierStall_(stallCause("merge_barrier")),
-      outStall_(stallCause("out_full")), composited_(counter("samples")), hops_(counter("ray_hops")) {
+      byCA_(num::unormMax(control.program().datapath.color_bits) *
+            num::unormMax(control.program().datapath.alpha_bits)),
+      buffer_(*this, "buffer", compositeEntryBytes(control.program().datapath), params.buffer_entries,
+              bufferLayout(control.program(), control.pes())),
+      ports_(params.buffer_ports, params.buffer_ports), toLink_(*this, "to_link", params.outbox_depth, 8),
+      toMerge_(*this, "to_merge", params.outbox_depth, 8), loop_(*this, "loop", params.outbox_depth, 8),
+      toReadout_(*this, "to_readout", params.outbox_depth, 8), hazardStall_(stallCause("ray_hazard")),
+      barrierStall_(stallCause("merge_barrier")), outStall_(stallCause("out_full")), composited_(counter("samples")),
+      hops_(counter("ray_hops")) {
   const int L = control.program().levelCount();
   firstLevel_ = currentLevel_ = control.program().backToFront() ? L - 1 : 0;
   levelEnd_.assign(L, 0);
@@ -101,8 +106,9 @@ bool Composite::drainRetirement() {
 
 // The end-of-level marker: the rays of `level` anchored here that the level never sampled are
 // retired now, with their deposit; when the level retires into the readout, also those never
-// deposited, as zero, so that every front-level ray is read out exactly once. The stage walks them in address order, one buffer read a cycle (stepLevelEnd). Every
-// ray the level sampled was retired at its last sample: nothing else of the level is left.
+// deposited, as zero, so that every front-level ray is read out exactly once. The stage walks
+// them in address order, one buffer read a cycle (stepLevelEnd). Every ray the level sampled
+// was retired at its last sample: nothing else of the level is left.
 void Composite::beginLevelEnd(int level) {
   endingLevel_ = level;
   endingKeys_.clear();
@@ -127,20 +133,24 @@ void Composite::beginLevelEnd(int level) {
     walked += std::binary_search(resident.begin(), resident.end(), control_.compositeAddress(level, r.m, r.n));
   }
   if (resident.size() != walked)
-    throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " + std::to_string(resident.size() - walked) +
-                          " sampled rays still in the compositing buffer");
+    throw sim::ModelError(path() + ": level " + std::to_string(level) + " ended with " +
+                          std::to_string(resident.size() - walked) + " sampled rays still in the compositing buffer");
 }
 
 // One step of the walk; true when the level is over. `blocked` names what held it up.
 bool Composite::stepLevelEnd(int& blocked) {
-  if (!drainRetirement()) { blocked = outStall_; return false; }
+  if (!drainRetirement()) {
+    blocked = outStall_;
+    return false;
+  }
   if (endingPos_ < endingKeys_.size()) {
     if (!ports_.canRead(now())) return false;
     ports_.read(now());
     RayValue taken{};
     const uint64_t key = endingKeys_[endingPos_++];
     const int m = rayKeyM(key), n = rayKeyN(key);
-    buffer_.take(control_.compositeAddress(endingLevel_, m, n), uint8_t(endingLevel_), taken);  // absent: never deposited, zero
+    buffer_.take(control_.compositeAddress(endingLevel_, m, n), uint8_t(endingLevel_),
+                 taken);  // absent: never deposited, zero
     retire(endingLevel_, m, n, taken);
     if (!drainRetirement()) blocked = outStall_;
     return false;
@@ -223,11 +233,17 @@ void Composite::passOvers(bool& worked, int& blocked) {
     if (!front) return;
     const PassOver& o = *front;
     if (endingLevel_ >= 0 || o.level != currentLevel_ || (o.level != firstLevel_ && readyLevel_ != o.level)) return;
-    if (!drainRetirement()) { blocked = outStall_; return; }
+    if (!drainRetirement()) {
+      blocked = outStall_;
+      return;
+    }
     const int next = control_.nextSample(o.level, o.index, o.m, o.n);
     const int dst = next >= 0 ? control_.samplePe(p.levels[size_t(o.level)].slices[size_t(next)], o.m, o.n) : -1;
     sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
-    if (box && box->full()) { blocked = box->fullCause(); return; }
+    if (box && box->full()) {
+      blocked = box->fullCause();
+      return;
+    }
     if (!ports_.canRead(now())) return;
     RayValue ray{};
     if (!buffer_.take(control_.compositeAddress(o.level, o.m, o.n), uint8_t(o.level), ray)) {
@@ -337,7 +353,10 @@ int64_t Composite::classifySegment(const SampleToken& s, const RayValue& ray, nu
   const int next = control_.nextSample(s.level, s.index, s.m, s.n);
   const int dst = next >= 0 ? control_.samplePe(control_.program().levels[s.level].slices[next], s.m, s.n) : -1;
   sim::Queue<Message>* box = next < 0 ? nullptr : dst == pe_ ? &loop_ : &toLink_;
-  if (box && box->full()) { blocked = box->fullCause(); return false; }
+  if (box && box->full()) {
+    blocked = box->fullCause();
+    return false;
+  }
   if (!ports_.canRead(now())) return false;
   RayValue ray{};
   if (!buffer_.take(control_.compositeAddress(s.level, s.m, s.n), uint8_t(s.level), ray) &&
@@ -368,7 +387,10 @@ inline void Composite::sleepOrStall(bool worked, bool flushed, int blocked) {
   } else if (blocked >= 0) {
     sleepStalled(blocked);
   } else if (!worked) {
-    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
+    if (outputsEmpty)
+      sleep();
+    else
+      sleepStalled(outStall_);
   }
 }
 
@@ -387,17 +409,27 @@ void Composite::evaluate(sim::Cycle) {
   for (unsigned done = 0; done < params_.throughput;) {
     if (endingLevel_ >= 0) {
       const size_t before = endingPos_;
-      if (stepLevelEnd(blocked)) { worked = true; ++done; continue; }
+      if (stepLevelEnd(blocked)) {
+        worked = true;
+        ++done;
+        continue;
+      }
       worked |= endingPos_ != before;
       break;
     }
-    if (!drainRetirement()) { blocked = outStall_; break; }
+    if (!drainRetirement()) {
+      blocked = outStall_;
+      break;
+    }
     const SampleToken* front = samples.front();
     if (!front) break;
     const SampleToken& s = *front;
     // A level starts once its merged or split rays are all in (the first level has none); the
     // end-of-level marker waits too, since it retires the rays the level never sampled.
-    if (s.level != firstLevel_ && readyLevel_ != s.level) { blocked = barrierStall_; break; }
+    if (s.level != firstLevel_ && readyLevel_ != s.level) {
+      blocked = barrierStall_;
+      break;
+    }
     if (s.marker) {
       // The level's passed-over samples go first (they reach this stage before the marker).
       if (const PassOver* o = passed.front(); o && o->level == s.level) break;

@@ -25,9 +25,9 @@ class Composite : public sim::Module {
  public:
   struct Params {
     unsigned throughput = 1;
-    unsigned outbox_depth = 4;        // each of the four output queues
-    unsigned buffer_ports = 1;        // compositing-buffer reads and writes per cycle
-    uint64_t buffer_entries = 1;      // compositing-buffer entries (rtl_model/storage.h)
+    unsigned outbox_depth = 4;    // each of the four output queues
+    unsigned buffer_ports = 1;    // compositing-buffer reads and writes per cycle
+    uint64_t buffer_entries = 1;  // compositing-buffer entries (rtl_model/storage.h)
   };
   Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -53,22 +53,34 @@ class Composite : public sim::Module {
   void evaluate(sim::Cycle now) override;
   void fillProbes(std::vector<FillProbe>& out) const {
     out.push_back(buffer_.probe());
-    for (const sim::Queue<Message>* q : {&toLink_, &toMerge_, &loop_}) out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
+    for (const sim::Queue<Message>* q : {&toLink_, &toMerge_, &loop_})
+      out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
     out.push_back({toReadout_.path(), [this] { return uint64_t(toReadout_.size()); }});
   }
-  void settle(sim::Cycle now) { toLink_.settle(now); toMerge_.settle(now); loop_.settle(now); toReadout_.settle(now); }
+  void settle(sim::Cycle now) {
+    toLink_.settle(now);
+    toMerge_.settle(now);
+    loop_.settle(now);
+    toReadout_.settle(now);
+  }
   std::string head() const {
     std::string p;
     if (passed.anyVisible()) {
       const PassOver& o = passed.peek();
-      p = " passed=(" + std::to_string(o.level) + "," + std::to_string(o.index) + "," + std::to_string(o.m) + "," + std::to_string(o.n) + ")";
+      p = " passed=(" + std::to_string(o.level) + "," + std::to_string(o.index) + "," + std::to_string(o.m) + "," +
+          std::to_string(o.n) + ")";
     }
     if (!samples.anyVisible()) return p + " head=none";
     const SampleToken& t = samples.peek();
-    return p + " head=(" + std::to_string(t.level) + "," + std::to_string(t.index) + "," + std::to_string(t.m) + "," + std::to_string(t.n) + (t.marker ? ",marker" : "") + ")";
+    return p + " head=(" + std::to_string(t.level) + "," + std::to_string(t.index) + "," + std::to_string(t.m) + "," +
+           std::to_string(t.n) + (t.marker ? ",marker" : "") + ")";
   }
   std::string state() const {
-    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) + " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" + std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" + std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) + (finished_ ? " finished" : "") + head();
+    return "composite level=" + std::to_string(currentLevel_) + " ready=" + std::to_string(readyLevel_) +
+           " buffered=" + std::to_string(buffer_.size()) + " outbox=" + std::to_string(toLink_.size()) + "/" +
+           std::to_string(toMerge_.size()) + "/" + std::to_string(loop_.size()) + "/" +
+           std::to_string(toReadout_.size()) + " retiring=" + std::to_string(retiringCount_ - retiringPos_) +
+           (finished_ ? " finished" : "") + head();
   }
 
  private:
@@ -91,7 +103,7 @@ class Composite : public sim::Module {
   bool stepLevelEnd(int& blocked);
   void finishLevel(int level);
   void composite(const SampleToken& s, RayValue& ray) const;
-  bool compositeSample(const SampleToken& s, int& blocked);  // a sample's step of evaluate
+  bool compositeSample(const SampleToken& s, int& blocked);   // a sample's step of evaluate
   void sleepOrStall(bool worked, bool flushed, int blocked);  // how evaluate's cycle ends
   int64_t classifySegment(const SampleToken& s, const RayValue& ray, num::Rgba<int64_t>& colour,
                           std::array<int64_t, 3>& lit) const;
@@ -100,7 +112,7 @@ class Composite : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
-  num::Divisor byA_, byB_;  // the compositing divisions by the alpha and buffer maxima
+  num::Divisor byA_, byB_;   // the compositing divisions by the alpha and buffer maxima
   num::Divisor byC_, byCA_;  // and by the colour maximum and its product with alpha's (pre-integrated lighting)
   DirectMappedMemory<RayValue> buffer_;
   Ports ports_;
@@ -114,8 +126,8 @@ class Composite : public sim::Module {
   int endingLevel_ = -1;
   std::vector<uint64_t> endingKeys_;
   size_t endingPos_ = 0;
-  int readyLevel_ = -1;    // the last level whose deposits are complete
-  int firstLevel_;         // processed first: starts without deposits
+  int readyLevel_ = -1;  // the last level whose deposits are complete
+  int firstLevel_;       // processed first: starts without deposits
   int currentLevel_;
   bool finished_ = false;
   std::vector<sim::Cycle> levelEnd_;

@@ -18,13 +18,16 @@ void Control::deriveLeaping() {
   const LeapRegs& t = p_.leap;
   if (t.block <= 0) return;
   if (p_.datapath.preint_bits > 0 || t.lo.size() != size_t(t.count()) || t.hi.size() != size_t(t.count()) ||
-      t.blocks[0] < p_.nu / t.block + 1 || t.blocks[1] < p_.nv / t.block + 1 || t.blocks[2] < (p_.ns + t.block - 1) / t.block)
+      t.blocks[0] < p_.nu / t.block + 1 || t.blocks[1] < p_.nv / t.block + 1 ||
+      t.blocks[2] < (p_.ns + t.block - 1) / t.block)
     throw std::invalid_argument("leap table does not fit the frame (or the frame is pre-integrated)");
   std::vector<int64_t> opaqueBelow(p_.classification.size() + 1, 0);
-  for (size_t i = 0; i < p_.classification.size(); ++i) opaqueBelow[i + 1] = opaqueBelow[i] + (p_.classification[i][3] != 0);
+  for (size_t i = 0; i < p_.classification.size(); ++i)
+    opaqueBelow[i + 1] = opaqueBelow[i] + (p_.classification[i][3] != 0);
   clear_.assign(size_t(t.count()), 0);
   for (size_t b = 0; b < clear_.size(); ++b) {
-    const size_t lo = std::min<size_t>(t.lo[b], p_.classification.size()), hi = std::min<size_t>(t.hi[b], p_.classification.size() - 1);
+    const size_t lo = std::min<size_t>(t.lo[b], p_.classification.size()),
+                 hi = std::min<size_t>(t.hi[b], p_.classification.size() - 1);
     clear_[b] = lo > hi || opaqueBelow[hi + 1] == opaqueBelow[lo];
     transparentBlocks_ += clear_[b];
   }
@@ -40,7 +43,8 @@ void Control::deriveLeaping() {
       for (int u = 0; u < p_.nu; ++u) {
         bool needed = false;
         for (int bv = v / B; bv <= (v + 1) / B && !needed; ++bv)
-          for (int bu = u / B; bu <= (u + 1) / B && !needed; ++bu) needed = !clear_[size_t((sBase + bv) * t.blocks[0] + bu)];
+          for (int bu = u / B; bu <= (u + 1) / B && !needed; ++bu)
+            needed = !clear_[size_t((sBase + bv) * t.blocks[0] + bu)];
         if (needed) records_.set(s, u, v);
       }
   }
@@ -51,8 +55,8 @@ void Control::deriveLeaping() {
   for (int s = 0; s < p_.ns; ++s)
     for (int v = 0; v < p_.nv; ++v)
       for (int u = 0; u < p_.nu; ++u) {
-        if (rec(s, u, v) || rec(s, u - 1, v) || rec(s, u + 1, v) || rec(s, u, v - 1) || rec(s, u, v + 1) || rec(s - 1, u, v) ||
-            rec(s + 1, u, v))
+        if (rec(s, u, v) || rec(s, u - 1, v) || rec(s, u + 1, v) || rec(s, u, v - 1) || rec(s, u, v + 1) ||
+            rec(s - 1, u, v) || rec(s + 1, u, v))
           densities_.set(s, u, v);
       }
 }
@@ -80,7 +84,8 @@ Control::Control(const Program& program, int pes) : p_(program), pes_(pes) {
   anchored_.resize(p_.levels.size());
   anchoredOnce_ = std::make_unique<std::once_flag[]>(p_.levels.size());
   const auto latticeSize = [](const LevelRegs& l) {
-    return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? uint64_t(0) : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
+    return l.m_hi < l.m_lo || l.n_hi < l.n_lo ? uint64_t(0)
+                                              : uint64_t(l.m_hi - l.m_lo + 1) * uint64_t(l.n_hi - l.n_lo + 1);
   };
   for (const LevelRegs& l : p_.levels) compositeAddresses_ = std::max(compositeAddresses_, latticeSize(l));
   for (int ph = 0; ph < phaseCount(); ++ph) phaseTarget_.push_back(phase(ph).to);
@@ -113,11 +118,15 @@ void Control::chooseAccumulatorGeometry() {
       count.assign(size_t(pes_) * size_t(sets), 0);
       for (size_t addr = 0; addr < a.size(); ++addr) {
         const uint32_t c = ++count[size_t(a[addr]) * size_t(sets) + size_t(hashedSet(addr, bits))];
-        if (c > ways) { ways = c; busiest = a[addr]; }
+        if (c > ways) {
+          ways = c;
+          busiest = a[addr];
+        }
       }
     }
     const bool fits = ways <= kMaxAccumulatorWays;
-    const bool better = !found || (fits && (accWays_ > kMaxAccumulatorWays || sets * ways < accSetsPerBank_ * accWays_)) ||
+    const bool better = !found ||
+                        (fits && (accWays_ > kMaxAccumulatorWays || sets * ways < accSetsPerBank_ * accWays_)) ||
                         (!fits && accWays_ > kMaxAccumulatorWays && ways < accWays_);
     if (better) {
       found = true;

@@ -168,7 +168,8 @@ class Control {
   uint64_t accumulatorWays() const { return accWays_; }
   int accumulatorBusiestPe() const { return accBusiestPe_; }
   uint64_t accumulatorSet(int phase, int m, int n) const {
-    return uint64_t(phase & 1) * accSetsPerBank_ + hashedSet(compositeAddress(phaseTarget_[size_t(phase)], m, n), accSetBits_);
+    return uint64_t(phase & 1) * accSetsPerBank_ +
+           hashedSet(compositeAddress(phaseTarget_[size_t(phase)], m, n), accSetBits_);
   }
   static uint64_t hashedSet(uint64_t address, int bits) {
     return bits == 0 ? 0 : (address * 0x9E3779B97F4A7C15ull) >> (64 - bits);
@@ -196,7 +197,7 @@ class Control {
   int pes_;
   static constexpr int kOwnerMargin = 64;
   std::vector<int32_t> columnGroup_;  // [u]: u / P for u in [0, nu)
-  std::vector<int16_t> ownerOf_;  // [d + kOwnerMargin]: d mod P, for d in [-margin, nu + nv + ns + margin)
+  std::vector<int16_t> ownerOf_;      // [d + kOwnerMargin]: d mod P, for d in [-margin, nu + nv + ns + margin)
   uint64_t compositeAddresses_ = 1;
   std::vector<int> phaseTarget_;  // per phase: the level its accumulators sum
   uint64_t accSetsPerBank_ = 1, accWays_ = 1;
@@ -206,17 +207,27 @@ class Control {
   struct VoxelBits {
     int nu = 0, nv = 0;
     std::vector<uint64_t> words;
-    void reset(int u, int v, int s) { nu = u; nv = v; words.assign((size_t(u) * size_t(v) * size_t(s) + 63) / 64, 0); }
+    void reset(int u, int v, int s) {
+      nu = u;
+      nv = v;
+      words.assign((size_t(u) * size_t(v) * size_t(s) + 63) / 64, 0);
+    }
     size_t index(int s, int u, int v) const { return (size_t(s) * size_t(nv) + size_t(v)) * size_t(nu) + size_t(u); }
-    bool test(int s, int u, int v) const { const size_t i = index(s, u, v); return (words[i >> 6] >> (i & 63)) & 1; }
-    void set(int s, int u, int v) { const size_t i = index(s, u, v); words[i >> 6] |= uint64_t(1) << (i & 63); }
+    bool test(int s, int u, int v) const {
+      const size_t i = index(s, u, v);
+      return (words[i >> 6] >> (i & 63)) & 1;
+    }
+    void set(int s, int u, int v) {
+      const size_t i = index(s, u, v);
+      words[i >> 6] |= uint64_t(1) << (i & 63);
+    }
   };
   void deriveLeaping();
-  std::vector<int32_t> ordinal_;    // [t]: sliceOrdinal, t = 0 .. ns
-  std::vector<uint8_t> clear_;      // per leap block: transparent (empty: no leaping)
+  std::vector<int32_t> ordinal_;  // [t]: sliceOrdinal, t = 0 .. ns
+  std::vector<uint8_t> clear_;    // per leap block: transparent (empty: no leaping)
   int64_t transparentBlocks_ = 0;
-  VoxelBits records_, densities_;   // recordNeeded, densityNeeded
-  std::vector<std::vector<int32_t>> first_;  // per level, lattice-indexed: firstSampleIndex
+  VoxelBits records_, densities_;                                   // recordNeeded, densityNeeded
+  std::vector<std::vector<int32_t>> first_;                         // per level, lattice-indexed: firstSampleIndex
   mutable std::vector<std::vector<std::vector<RayRef>>> anchored_;  // [level][pe], lazily
   mutable std::unique_ptr<std::once_flag[]> anchoredOnce_;          // per level: PEs on threads share it
 };

@@ -5,7 +5,8 @@
 namespace ercube::rtl {
 
 Fetch::Fetch(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), stallLead_(stallCause("slice_buffer_full")) {
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      stallLead_(stallCause("slice_buffer_full")) {
   if (control.leaping()) leapt_ = &counter("voxels_leapt");
   advanceToNeeded();
   startRow();
@@ -88,7 +89,10 @@ void Fetch::evaluate(sim::Cycle) {
     u_ += control_.pes();
     ++issued;
   }
-  if (issued) busy(); else if (done()) sleep();
+  if (issued)
+    busy();
+  else if (done())
+    sleep();
 }
 
 }  // namespace ercube::rtl

@@ -20,11 +20,13 @@ class Fetch : public sim::Module {
 
   sim::Out<MemoryRequest> request{*this, "request"};
   const sim::Register<int>* gradient_slice = nullptr;  // the gradient stage's current slice t
-  ProgressIn neighbour_gradients{*this, "gradient"};  // the neighbours' gradient slices (progress.h)
+  ProgressIn neighbour_gradients{*this, "gradient"};   // the neighbours' gradient slices (progress.h)
 
   bool done() const { return t_ >= control_.program().ns; }
   void evaluate(sim::Cycle) override;
-  std::string state() const { return "fetch t=" + std::to_string(t_) + " v=" + std::to_string(v_) + " u=" + std::to_string(u_); }
+  std::string state() const {
+    return "fetch t=" + std::to_string(t_) + " v=" + std::to_string(v_) + " u=" + std::to_string(u_);
+  }
 
  private:
   bool needed(int t) const;  // the slice, or a neighbour, is sampled

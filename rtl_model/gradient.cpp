@@ -5,8 +5,9 @@ namespace ercube::rtl {
 Gradient::Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), params_(params),
       voxelFifo_(*this, "voxel_fifo", params.voxel_fifo, 2),
-      neighbourBuffer_(*this, "neighbour_buffer", control, pe, 2 * int(params.slice_lead) + 3, 2), operandStall_(stallCause("operand")),
-      leadStall_(stallCause("record_buffer_full")), records_(counter("records")) {}
+      neighbourBuffer_(*this, "neighbour_buffer", control, pe, 2 * int(params.slice_lead) + 3, 2),
+      operandStall_(stallCause("operand")), leadStall_(stallCause("record_buffer_full")), records_(counter("records")) {
+}
 
 int32_t Gradient::density(int t, int u, int v) {
   const Program& p = control_.program();
@@ -129,8 +130,10 @@ void Gradient::evaluate(sim::Cycle) {
   // Words still waiting behind a used write port: stay awake (no input event would wake us).
   const bool inputsWaiting = neighbours.anyVisible() || (own.anyVisible() && !voxelFifo_.full());
   if (blocked >= 0) {
-    if (inputsWaiting) stall(blocked);
-    else sleepStalled(blocked);
+    if (inputsWaiting)
+      stall(blocked);
+    else
+      sleepStalled(blocked);
   } else if (voxelFifo_.empty() && !inputsWaiting) {
     sleep();
   }

@@ -24,14 +24,14 @@ class Gradient : public sim::Module {
   };
   Gradient(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
-  sim::In<VoxelWord> own{*this, "own"};              // from this PE's memory
+  sim::In<VoxelWord> own{*this, "own"};                // from this PE's memory
   sim::In<VoxelWord> neighbours{*this, "neighbours"};  // from the link
   sim::Out<VoxelRecord> to_interp{*this, "to_interp"};
   sim::Out<VoxelRecord> to_link{*this, "to_link"};
-  sim::Register<int> slice{*this, "slice", 0};     // slice t being worked on (for fetch)
+  sim::Register<int> slice{*this, "slice", 0};  // slice t being worked on (for fetch)
   const sim::Register<int>* interp_slice = nullptr;
-  ProgressOut progress{*this, "progress"};          // this slice, to the neighbours' fetch (progress.h)
-  ProgressIn neighbour_interps{*this, "interp"};     // the neighbours' interp slices
+  ProgressOut progress{*this, "progress"};        // this slice, to the neighbours' fetch (progress.h)
+  ProgressIn neighbour_interps{*this, "interp"};  // the neighbours' interp slices
 
   void evaluate(sim::Cycle) override;
   void settle(sim::Cycle now) { voxelFifo_.settle(now); }  // close the queue figures at the end
@@ -41,7 +41,10 @@ class Gradient : public sim::Module {
   }
   std::string state() const {
     return "gradient slice=" + std::to_string(current_) + " buffered=" + std::to_string(voxelFifo_.size()) +
-           (voxelFifo_.empty() ? "" : " next=(" + std::to_string(voxelFifo_.front().t) + "," + std::to_string(voxelFifo_.front().u) + "," + std::to_string(voxelFifo_.front().v) + ")");
+           (voxelFifo_.empty()
+                ? ""
+                : " next=(" + std::to_string(voxelFifo_.front().t) + "," + std::to_string(voxelFifo_.front().u) + "," +
+                      std::to_string(voxelFifo_.front().v) + ")");
   }
 
  private:

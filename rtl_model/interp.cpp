@@ -5,7 +5,8 @@
 namespace ercube::rtl {
 
 Interp::Interp(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), records_(*this, "record_buffer", control, pe, 2 * int(params.slice_lead) + 2, 8),
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      records_(*this, "record_buffer", control, pe, 2 * int(params.slice_lead) + 2, 8),
       operandStall_(stallCause("operand")), outStall_(stallCause("out_full")), sampleCount_(counter("samples")) {
   if (control.leaping()) leaptCount_ = &counter("samples_leapt");
   if (control.terminates()) terminatedCount_ = &counter("samples_terminated");
@@ -136,15 +137,22 @@ inline SampleToken Interp::interpolate(int level, int m, int n, const RecordWord
 // which calls it: forced inline into evaluate it cost Array::run 0.7 % more instructions.
 inline bool Interp::issueSample(int level, int m, int n, int& blocked) {
   const SliceRegs& sr = control_.program().levels[level].slices[index_];
-  const num::Position u = num::Position::ofRay(sr.origin_u, sr.step, m), v = num::Position::ofRay(sr.origin_v, sr.step, n);
+  const num::Position u = num::Position::ofRay(sr.origin_u, sr.step, m),
+                      v = num::Position::ofRay(sr.origin_v, sr.step, n);
   const int c = u.voxel(), r = v.voxel();
   const int t = control_.sliceOrder(sr.slice);
   bool missing = false;
   int reads = 0;
   const RecordWord* q[4] = {corner(t, c, r, missing, reads), corner(t, c + 1, r, missing, reads),
-                             corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
-  if (missing) { blocked = operandStall_; return false; }
-  if (!out.canPush()) { blocked = outStall_; return false; }
+                            corner(t, c, r + 1, missing, reads), corner(t, c + 1, r + 1, missing, reads)};
+  if (missing) {
+    blocked = operandStall_;
+    return false;
+  }
+  if (!out.canPush()) {
+    blocked = outStall_;
+    return false;
+  }
   records_.countReads(uint64_t(reads));
   out.push(interpolate(level, m, n, q, u, v));
   if (marks) marks->issued(level, m, n);
@@ -166,7 +174,10 @@ void Interp::evaluate(sim::Cycle) {
   bool passWidth = false;
   for (unsigned issued = 0; issued < params_.throughput && !done();) {
     if (markerPending_) {
-      if (!emitMarker()) { blocked = outStall_; break; }
+      if (!emitMarker()) {
+        blocked = outStall_;
+        break;
+      }
       worked = true;
       ++issued;
       continue;
@@ -196,8 +207,10 @@ void Interp::evaluate(sim::Cycle) {
   if (blocked >= 0) {
     // Words behind a used write port, or pass-overs behind their channel's width: no event would
     // wake us.
-    if (inputsWaiting || passWidth) stall(blocked);
-    else sleepStalled(blocked);
+    if (inputsWaiting || passWidth)
+      stall(blocked);
+    else
+      sleepStalled(blocked);
   } else if (done() && !inputsWaiting) {
     sleep();
   }

@@ -30,8 +30,8 @@ class Interp : public sim::Module {
   sim::In<VoxelRecord> neighbours{*this, "neighbours"};
   sim::Out<SampleToken> out{*this, "out"};
   sim::Out<PassOver> passed_out{*this, "passed_out"};  // samples of opaque rays not issued, to Composite
-  sim::Register<int> slice{*this, "slice", 0};  // slice t being sampled (for the gradient stage)
-  ProgressOut progress{*this, "progress"};       // the same, to the neighbours' gradient (progress.h)
+  sim::Register<int> slice{*this, "slice", 0};         // slice t being sampled (for the gradient stage)
+  ProgressOut progress{*this, "progress"};             // the same, to the neighbours' gradient (progress.h)
 
   // Fault injection: called on every record as it is written into the record buffer.
   std::function<void(VoxelRecord&, sim::Cycle)> on_record_write;
@@ -43,7 +43,11 @@ class Interp : public sim::Module {
   void evaluate(sim::Cycle) override;
   void fillProbes(std::vector<FillProbe>& out) const { out.push_back(records_.probe()); }
   std::string state() const {
-    return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) + " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size()) + (next_ < samples_.size() ? " at (" + std::to_string(samples_[next_].first) + "," + std::to_string(samples_[next_].second) + ")" : "");
+    return "interp levelpos=" + std::to_string(levelPos_) + " index=" + std::to_string(index_) +
+           " sample=" + std::to_string(next_) + "/" + std::to_string(samples_.size()) +
+           (next_ < samples_.size()
+                ? " at (" + std::to_string(samples_[next_].first) + "," + std::to_string(samples_[next_].second) + ")"
+                : "");
   }
 
  private:
@@ -54,7 +58,8 @@ class Interp : public sim::Module {
   bool emitMarker();
   bool passOver(int level, int m, int n);
   bool issueSample(int level, int m, int n, int& blocked);
-  SampleToken interpolate(int level, int m, int n, const RecordWord* const (&q)[4], num::Position u, num::Position v) const;
+  SampleToken interpolate(int level, int m, int n, const RecordWord* const (&q)[4], num::Position u,
+                          num::Position v) const;
 
   const Control& control_;
   int pe_;
@@ -69,7 +74,7 @@ class Interp : public sim::Module {
   int sliceNow_ = 0;  // what `slice` was last written
   int operandStall_, outStall_;
   sim::Counter& sampleCount_;
-  sim::Counter* leaptCount_ = nullptr;  // with space leaping: samples not taken
+  sim::Counter* leaptCount_ = nullptr;       // with space leaping: samples not taken
   sim::Counter* terminatedCount_ = nullptr;  // with early termination: samples not issued
   RecordWord zero_{};
 };

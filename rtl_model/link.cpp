@@ -36,9 +36,10 @@ MessageFormat messageFormat(const Program& p, int pes) {
 }
 
 Link::Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
-    : sim::Module(parent, name), control_(control), pe_(pe), params_(params), byWidth_(std::max<int64_t>(params.width, 1)),
-      right_(*this, "queue_right", params.queue_depth, 16), left_(*this, "queue_left", params.queue_depth, 16),
-      relayed_(counter("relayed")), rightPe_(control.right(pe)), leftPe_(control.left(pe)) {
+    : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
+      byWidth_(std::max<int64_t>(params.width, 1)), right_(*this, "queue_right", params.queue_depth, 16),
+      left_(*this, "queue_left", params.queue_depth, 16), relayed_(counter("relayed")), rightPe_(control.right(pe)),
+      leftPe_(control.left(pe)) {
   for (int dst = 0; dst < control.pes(); ++dst) rightwards_.push_back(control.goesRight(pe, dst));
   const MessageFormat f = messageFormat(control.program(), control.pes());
   for (size_t k = 0; k < bits_.size(); ++k) {
@@ -100,7 +101,8 @@ bool Link::receive(sim::In<Message>& in, Dir travelling) {
       }
       case MsgKind::Record: {
         if (!to_interp.canPush()) return took;
-        to_interp.push({m.t, m.a, m.b, int32_t(m.value[0]), {int32_t(m.value[1]), int32_t(m.value[2]), int32_t(m.value[3])}});
+        to_interp.push(
+            {m.t, m.a, m.b, int32_t(m.value[0]), {int32_t(m.value[1]), int32_t(m.value[2]), int32_t(m.value[3])}});
         break;
       }
       case MsgKind::RayState:
@@ -192,8 +194,10 @@ void Link::evaluate(sim::Cycle now) {
     busy();  // a wire still carrying a message's words is busy
     return;
   }
-  if (right_.empty() && left_.empty()) sleep();
-  else sleepStalled(linkFull_.id(*this));
+  if (right_.empty() && left_.empty())
+    sleep();
+  else
+    sleepStalled(linkFull_.id(*this));
 }
 
 }  // namespace ercube::rtl

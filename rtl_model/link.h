@@ -24,9 +24,9 @@ MessageFormat messageFormat(const Program& program, int pes);
 class Link : public sim::Module {
  public:
   struct Params {
-    unsigned width = 8;           // words per cycle per direction
-    unsigned word_bits = 32;      // bits per word
-    unsigned queue_depth = 8;     // messages waiting per direction
+    unsigned width = 8;        // words per cycle per direction
+    unsigned word_bits = 32;   // bits per word
+    unsigned queue_depth = 8;  // messages waiting per direction
   };
   Link(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -53,13 +53,17 @@ class Link : public sim::Module {
   unsigned wordsOf(MsgKind k) const { return words_[size_t(k)]; }
   void evaluate(sim::Cycle now) override;
   void fillProbes(std::vector<FillProbe>& out) const {
-    for (const sim::Queue<Message>* q : {&right_, &left_}) out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
+    for (const sim::Queue<Message>* q : {&right_, &left_})
+      out.push_back({q->path(), [q] { return uint64_t(q->size()); }});
   }
-  void settle(sim::Cycle now) { right_.settle(now); left_.settle(now); }
+  void settle(sim::Cycle now) {
+    right_.settle(now);
+    left_.settle(now);
+  }
   std::string state() const {
-    return "link queues=" + std::to_string(right_.size()) + "/" + std::to_string(left_.size()) + " in=" +
-           std::to_string(left_in.anyVisible()) + "/" + std::to_string(right_in.anyVisible()) + " wires=" +
-           std::to_string(wire_[kRight].inFlight) + "/" + std::to_string(wire_[kLeft].inFlight);
+    return "link queues=" + std::to_string(right_.size()) + "/" + std::to_string(left_.size()) +
+           " in=" + std::to_string(left_in.anyVisible()) + "/" + std::to_string(right_in.anyVisible()) +
+           " wires=" + std::to_string(wire_[kRight].inFlight) + "/" + std::to_string(wire_[kLeft].inFlight);
   }
 
  private:
@@ -88,7 +92,7 @@ class Link : public sim::Module {
   const Control& control_;
   int pe_;
   Params params_;
-  num::Divisor byWidth_;  // a message's last word slot to its cycle, without a division
+  num::Divisor byWidth_;             // a message's last word slot to its cycle, without a division
   std::array<unsigned, 5> words_{};  // by MsgKind
   std::array<unsigned, 5> bits_{};
   sim::Queue<Message> right_, left_;

@@ -20,7 +20,10 @@ void PipelineStage::evaluate(sim::Cycle) {
     out.push(s);
     ++moved;
   }
-  if (moved) busy(); else sleep();
+  if (moved)
+    busy();
+  else
+    sleep();
 }
 
 void Classify::apply(SampleToken& s) const {
@@ -41,7 +44,8 @@ Shade::Shade(sim::Module& parent, const std::string& name, const Program& progra
 void Shade::apply(SampleToken& s) const {
   const num::Datapath& dp = program_.datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits);
-  const auto& lut = program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
+  const auto& lut =
+      program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
   if (dp.preint_bits > 0) {  // lit in the compositing stage, once the segment's entry is known
     s.shade = {lut[0], lut[1]};
     return;

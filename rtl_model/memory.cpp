@@ -21,7 +21,10 @@ void VoxelMemory::evaluate(sim::Cycle) {
     to_link.push(r.voxel);
     ++served;
   }
-  if (served) busy(); else sleep();
+  if (served)
+    busy();
+  else
+    sleep();
 }
 
 }  // namespace ercube::rtl

@@ -9,9 +9,11 @@ namespace ercube::rtl {
 
 Merge::Merge(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params)
     : sim::Module(parent, name), control_(control), pe_(pe), params_(params),
-      accumulators_(*this, "accumulators", accumulatorEntryBytes(control.program().datapath), params.entries, 2 * control.accumulatorSetsPerBank()), ports_(params.buffer_ports, params.buffer_ports),
-      toComposite_(*this, "to_composite", params.outbox_depth, 8), toLink_(*this, "to_link", params.outbox_depth, 8),
-      toReadout_(*this, "to_readout", params.outbox_depth, 8), outStall_(stallCause("out_full")) {
+      accumulators_(*this, "accumulators", accumulatorEntryBytes(control.program().datapath), params.entries,
+                    2 * control.accumulatorSetsPerBank()),
+      ports_(params.buffer_ports, params.buffer_ports), toComposite_(*this, "to_composite", params.outbox_depth, 8),
+      toLink_(*this, "to_link", params.outbox_depth, 8), toReadout_(*this, "to_readout", params.outbox_depth, 8),
+      outStall_(stallCause("out_full")) {
   tokens_.assign(std::max(0, control.phaseCount()), 0);
 }
 
@@ -20,8 +22,8 @@ Merge::Merge(sim::Module& parent, const std::string& name, const Control& contro
 bool Merge::accept(const Message& msg) {
   if (msg.kind == MsgKind::Token) {
     if (msg.level < 0 || msg.level >= int(tokens_.size()))  // only a corrupted token can do this
-      throw sim::ModelError(path() + ": token from pe[" + std::to_string(msg.src) + "] for phase " + std::to_string(msg.level) +
-                            ", which the frame does not have");
+      throw sim::ModelError(path() + ": token from pe[" + std::to_string(msg.src) + "] for phase " +
+                            std::to_string(msg.level) + ", which the frame does not have");
     ++tokens_[msg.level];
     return true;
   }
@@ -95,18 +97,18 @@ void Merge::finish(int phase, uint64_t key, const RayValue& sum) {
   // Merging down to the baseplane: straight on into the next phase's accumulators.
   const LevelRegs& target = control_.program().levels[ph.to - 1];
   num::forEachBartlettParent(m, n, [&](int pm, int pn, int w) {
-      if (!target.holds(pm, pn)) return;
-      Message c;
-      c.kind = MsgKind::Contribution;
-      c.src = int16_t(pe_);
-      c.dst = int16_t(control_.anchorPe(ph.to - 1, pm, pn));
-      c.level = phase + 1;
-      c.a = pm;
-      c.b = pn;
-      for (int k = 0; k < num::kRayChannels; ++k) c.value[k] = w * v[k];
-      Outgoing& o = outgoing_[outCount_++];
-      o.kind = c.dst == pe_ ? Outgoing::Local : Outgoing::ToLink;
-      o.msg = c;
+    if (!target.holds(pm, pn)) return;
+    Message c;
+    c.kind = MsgKind::Contribution;
+    c.src = int16_t(pe_);
+    c.dst = int16_t(control_.anchorPe(ph.to - 1, pm, pn));
+    c.level = phase + 1;
+    c.a = pm;
+    c.b = pn;
+    for (int k = 0; k < num::kRayChannels; ++k) c.value[k] = w * v[k];
+    Outgoing& o = outgoing_[outCount_++];
+    o.kind = c.dst == pe_ ? Outgoing::Local : Outgoing::ToLink;
+    o.msg = c;
   });
 }
 
@@ -180,8 +182,10 @@ void Merge::evaluate(sim::Cycle) {
   }
   for (unsigned k = 0; !blocked && finishing_ >= 0 && k < params_.throughput; ++k) {
     if (pendingPos_ == pending_.size()) {
-      if (endPhase()) worked = true;
-      else blocked = true;
+      if (endPhase())
+        worked = true;
+      else
+        blocked = true;
       break;
     }
     if (!ports_.canRead(now())) break;
@@ -201,7 +205,10 @@ void Merge::evaluate(sim::Cycle) {
   if (inputsWaiting || walking || outCount_ > 0) {
     if (blocked) stall(outStall_);
   } else if (!worked) {
-    if (outputsEmpty) sleep(); else sleepStalled(outStall_);
+    if (outputsEmpty)
+      sleep();
+    else
+      sleepStalled(outStall_);
   }
 }
 

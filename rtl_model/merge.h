@@ -22,10 +22,10 @@ namespace ercube::rtl {
 class Merge : public sim::Module {
  public:
   struct Params {
-    unsigned throughput = 1;      // accumulators finished per cycle
-    unsigned outbox_depth = 4;    // each of the three output queues
-    unsigned buffer_ports = 1;    // accumulator reads and writes per cycle
-    uint64_t entries = 1;         // accumulator entries (rtl_model/storage.h)
+    unsigned throughput = 1;    // accumulators finished per cycle
+    unsigned outbox_depth = 4;  // each of the three output queues
+    unsigned buffer_ports = 1;  // accumulator reads and writes per cycle
+    uint64_t entries = 1;       // accumulator entries (rtl_model/storage.h)
   };
   Merge(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
@@ -45,11 +45,17 @@ class Merge : public sim::Module {
     out.push_back({toLink_.path(), [this] { return uint64_t(toLink_.size()); }});
     out.push_back({toReadout_.path(), [this] { return uint64_t(toReadout_.size()); }});
   }
-  void settle(sim::Cycle now) { toComposite_.settle(now); toLink_.settle(now); toReadout_.settle(now); }
+  void settle(sim::Cycle now) {
+    toComposite_.settle(now);
+    toLink_.settle(now);
+    toReadout_.settle(now);
+  }
   std::string state() const {
     std::string t;
     for (int x : tokens_) t += std::to_string(x) + ",";
-    return "merge next_phase=" + std::to_string(nextPhase_) + " tokens=" + t + " accumulators=" + std::to_string(accumulators_.size()) + " outbox=" + std::to_string(toComposite_.size()) + "/" + std::to_string(toLink_.size()) + "/" + std::to_string(toReadout_.size());
+    return "merge next_phase=" + std::to_string(nextPhase_) + " tokens=" + t +
+           " accumulators=" + std::to_string(accumulators_.size()) + " outbox=" + std::to_string(toComposite_.size()) +
+           "/" + std::to_string(toLink_.size()) + "/" + std::to_string(toReadout_.size());
   }
 
  private:

@@ -13,7 +13,7 @@ namespace ercube::rtl {
 
 // A voxel read from memory: its slice-coordinate position and density.
 struct VoxelWord {
-  int t = 0;       // slice in processing order (0 = first processed)
+  int t = 0;  // slice in processing order (0 = first processed)
   int u = 0, v = 0;
   int32_t density = 0;
 };
@@ -103,7 +103,7 @@ struct Message {
   int level = 0;             // RayState: level; Contribution, Token: phase
   int a = 0, b = 0;          // u, v (voxels) or m, n (rays)
   int t = 0;                 // Density, Record: processing slice
-  RayValue value{};  // density / record (d, g0, g1, g2) / ray state or contribution
+  RayValue value{};          // density / record (d, g0, g1, g2) / ray state or contribution
 };
 
 // The size of each kind of link message in bits, at the widths the frame needs: a header (kind,

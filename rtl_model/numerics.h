@@ -60,9 +60,7 @@ using Rgba = std::array<Code, 4>;
 constexpr int64_t unormMax(int bits) { return (int64_t{1} << bits) - 1; }
 
 // Arithmetic right shift by n >= 0 with rounding half up (toward +infinity): floor(x/2^n + 1/2).
-constexpr int64_t roundShift(int64_t x, int n) {
-  return n == 0 ? x : (x + (int64_t{1} << (n - 1))) >> n;
-}
+constexpr int64_t roundShift(int64_t x, int n) { return n == 0 ? x : (x + (int64_t{1} << (n - 1))) >> n; }
 
 // floor(x / d) and ceil(x / d) for d > 0 and any sign of x.
 constexpr int64_t floorDiv(int64_t x, int64_t d) { return x >= 0 ? x / d : -((-x + d - 1) / d); }
@@ -70,9 +68,7 @@ constexpr int64_t ceilDiv(int64_t x, int64_t d) { return -floorDiv(-x, d); }
 
 // round(x * num / den) for x, num >= 0 and den > 0, ties up: the one rule for rescaling unorm
 // values and multiplying them (a * b as unorm = scaleRound(a, b, max)).
-constexpr int64_t scaleRound(int64_t x, int64_t num, int64_t den) {
-  return (x * num + den / 2) / den;
-}
+constexpr int64_t scaleRound(int64_t x, int64_t num, int64_t den) { return (x * num + den / 2) / den; }
 
 // floor(n / d) for a divisor fixed for a whole frame, by one 64 x 64 -> 128-bit multiply and a
 // shift instead of a 64-bit division (Granlund and Montgomery, "Division by invariant integers
@@ -120,9 +116,7 @@ constexpr int64_t clampTo(int64_t x, int64_t lo, int64_t hi) { return x < lo ? l
 
 // Linear interpolation a + (b - a) * f / 2^fbits, rounded half up. The one rule for bilinear
 // interpolation: first along u (rows v and v+1), then along v.
-constexpr int64_t lerpRound(int64_t a, int64_t b, int64_t f, int fbits) {
-  return a + roundShift((b - a) * f, fbits);
-}
+constexpr int64_t lerpRound(int64_t a, int64_t b, int64_t f, int fbits) { return a + roundShift((b - a) * f, fbits); }
 
 // The 3-tap Bartlett weights (1, 2, 1) / 4 of §2.3, as integers; a 3x3 merge sums the products
 // (total 16) and divides once: roundShift(sum, kBartlettShift).

@@ -22,19 +22,19 @@ struct MemoryEntries {
 };
 
 struct ArchParams {
-  int pes = 16;                   // P, 1 .. 1024
-  unsigned memory_latency = 4;    // cycles from voxel-read request to data
-  unsigned memory_bandwidth = 1;  // voxel reads per cycle per memory module
-  unsigned link_latency = 1;      // cycles per hop between neighbouring PEs
-  unsigned link_width = 8;        // words per cycle per link direction
-  unsigned link_word_bits = 32;   // bits per link word
-  unsigned fifo_depth = 16;       // stage-to-stage channels
-  unsigned outbox_depth = 4;      // Composite's and Merge's output queues, each
-  unsigned link_queue_depth = 8;  // Link: messages waiting for each direction
-  unsigned buffer_ports = 1;      // read and write ports per cycle of each unbanked buffer
+  int pes = 16;                       // P, 1 .. 1024
+  unsigned memory_latency = 4;        // cycles from voxel-read request to data
+  unsigned memory_bandwidth = 1;      // voxel reads per cycle per memory module
+  unsigned link_latency = 1;          // cycles per hop between neighbouring PEs
+  unsigned link_width = 8;            // words per cycle per link direction
+  unsigned link_word_bits = 32;       // bits per link word
+  unsigned fifo_depth = 16;           // stage-to-stage channels
+  unsigned outbox_depth = 4;          // Composite's and Merge's output queues, each
+  unsigned link_queue_depth = 8;      // Link: messages waiting for each direction
+  unsigned buffer_ports = 1;          // read and write ports per cycle of each unbanked buffer
   unsigned host_words_per_cycle = 4;  // 16-bit words per cycle over the host interface
-  unsigned slice_lead = 2;        // how many slices fetch may run ahead of gradient (buffer depth)
-  unsigned leap_block = 8;        // space leaping's block edge, voxels (render.space_leaping; host/frame/leap.h)
+  unsigned slice_lead = 2;            // how many slices fetch may run ahead of gradient (buffer depth)
+  unsigned leap_block = 8;            // space leaping's block edge, voxels (render.space_leaping; host/frame/leap.h)
   MemoryEntries entries;
   StageParams gradient{2, 1};
   StageParams interp{3, 1};

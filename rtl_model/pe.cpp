@@ -13,8 +13,7 @@ sim::Channel<T>& ProcessingElement::channel(const std::string& name, sim::Out<T>
 }
 
 ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& control, const ArchParams& a)
-    : sim::Module(array, sim::indexed("pe", size_t(i))),
-      index(i),
+    : sim::Module(array, sim::indexed("pe", size_t(i))), index(i),
       marks(control.terminates() ? std::make_unique<TerminationMarks>(control) : nullptr),
       memory(*this, "memory", {a.memory_bandwidth}),
       fetch(*this, "fetch", control, i, {a.memory_bandwidth, a.slice_lead}),
@@ -22,11 +21,11 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
       interp(*this, "interp", control, i, {a.interp.throughput, a.slice_lead}),
       classify(*this, "classify", control.program(), a.classify.throughput),
       shade(*this, "shade", control.program(), a.shade.throughput),
-      composite(*this, "composite", control, i, {a.composite.throughput, a.outbox_depth, a.buffer_ports, a.entries.composite_buffer}),
+      composite(*this, "composite", control, i,
+                {a.composite.throughput, a.outbox_depth, a.buffer_ports, a.entries.composite_buffer}),
       merge(*this, "merge", control, i, {a.merge.throughput, a.outbox_depth, a.buffer_ports, a.entries.accumulators}),
       link(*this, "link", control, i, {a.link_width, a.link_word_bits, a.link_queue_depth}),
-      readout(*this, "readout",
-              !control.program().backToFront() && control.program().levelCount() > 1 ? 2 : 1,
+      readout(*this, "readout", !control.program().backToFront() && control.program().levelCount() > 1 ? 2 : 1,
               {a.buffer_ports, a.entries.readout}) {
   const unsigned depth = a.fifo_depth;
   // Memory pipeline: requests take memory_latency cycles; reads fan out to gradient and link.

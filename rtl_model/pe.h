@@ -43,12 +43,17 @@ class ProcessingElement : public sim::Module {
   // Every queue's and memory's fill and every channel's occupancy, for waveforms.
   std::vector<FillProbe> fillProbes() const;
   // Closes the queues' full-cycle figures at the end of a run.
-  void settle(sim::Cycle now) { gradient.settle(now); composite.settle(now); merge.settle(now); link.settle(now); }
+  void settle(sim::Cycle now) {
+    gradient.settle(now);
+    composite.settle(now);
+    merge.settle(now);
+    link.settle(now);
+  }
 
  private:
   template <class T>
-  sim::Channel<T>& channel(const std::string& name, sim::Out<T>& from, sim::In<T>& to, unsigned latency,
-                           unsigned width, size_t capacity = 0);
+  sim::Channel<T>& channel(const std::string& name, sim::Out<T>& from, sim::In<T>& to, unsigned latency, unsigned width,
+                           size_t capacity = 0);
   // shared_ptr keeps each channel's own deleter: ChannelBase is not polymorphic.
   std::vector<std::shared_ptr<sim::detail::ChannelBase>> channels_;
 };

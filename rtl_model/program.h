@@ -52,7 +52,7 @@ struct Program {
   // permutation itself only matters to the host, which lays out the memories (see skew.h).
   int nu = 0, nv = 0, ns = 0;
   bool flip_s = false;
-  std::array<int, 3> axis{0, 1, 2};     // volume axis carrying u, v, s (for memory addresses)
+  std::array<int, 3> axis{0, 1, 2};  // volume axis carrying u, v, s (for memory addresses)
   std::array<int, 3> volume_size{0, 0, 0};
   std::vector<bool> slice_has_samples;  // [ns]: some level samples this slice
   Order order = Order::BackToFront;
@@ -66,7 +66,7 @@ struct Program {
   // Pre-integrated classification (datapath.preint_bits = p > 0): [front * 2^p + back], the
   // premultiplied colour (color_bits) and opacity (alpha_bits) of a segment one slice long.
   std::vector<std::array<uint16_t, 4>> preintegrated;
-  int64_t opaque_code = 0;                              // front to back: early ray termination
+  int64_t opaque_code = 0;  // front to back: early ray termination
   LeapRegs leap;
 
   int levelCount() const { return static_cast<int>(levels.size()); }

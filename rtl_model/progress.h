@@ -18,7 +18,8 @@ namespace ercube::rtl {
 // The sending side: the stage's slice, to the left and the right neighbour.
 class ProgressOut {
  public:
-  ProgressOut(sim::Module& owner, const std::string& stem) : left{owner, stem + "_left"}, right{owner, stem + "_right"} {}
+  ProgressOut(sim::Module& owner, const std::string& stem)
+      : left{owner, stem + "_left"}, right{owner, stem + "_right"} {}
   sim::Out<int> left, right;
 
   // Sends `slice` to each neighbour that has not had it yet. Returns true while one is owed
@@ -45,7 +46,8 @@ class ProgressOut {
 // The receiving side: the latest slice each neighbour sent (both start at slice 0).
 class ProgressIn {
  public:
-  ProgressIn(sim::Module& owner, const std::string& stem) : left{owner, stem + "_left"}, right{owner, stem + "_right"} {}
+  ProgressIn(sim::Module& owner, const std::string& stem)
+      : left{owner, stem + "_left"}, right{owner, stem + "_right"} {}
   sim::In<int> left, right;
 
   // Takes what has arrived (called at the start of every evaluation, so that the sideband never

@@ -1,7 +1,7 @@
 #pragma once
 // The baseplane buffer: finished front-level rays wait here, with their coordinates, for the host
-// interface to read them out at the end of the frame (a FIFO: its address is its write pointer). One write port (buffer_ports): rays arriving together from
-// Composite and Merge take turns.
+// interface to read them out at the end of the frame (a FIFO: its address is its write pointer).
+// One write port (buffer_ports): rays arriving together from Composite and Merge take turns.
 #include <functional>
 
 #include "rtl_model/messages.h"
@@ -37,7 +37,10 @@ class Readout : public sim::Module {
         if (!in->peek().done && !ports_.canWrite(now)) break;
         FinalWord w = in->pop();
         worked = true;
-        if (w.done) { ++done_; continue; }
+        if (w.done) {
+          ++done_;
+          continue;
+        }
         ports_.write(now);
         const int copies = on_write ? on_write(w, now) : 1;
         for (int c = 0; c < copies; ++c) buffer_.push(w);

@@ -19,11 +19,12 @@ namespace ercube::rtl {
 template <class V>
 class SliceBuffer {
  public:
-  SliceBuffer(sim::Module& owner, const std::string& name, const Control& control, int pe, int slots, unsigned entryBytes)
+  SliceBuffer(sim::Module& owner, const std::string& name, const Control& control, int pe, int slots,
+              unsigned entryBytes)
       : owner_(owner), name_(name), control_(control), pe_(pe), slots_(slots),
         perRow_((control.program().nu + control.pes() - 1) / control.pes()),
-        data_(size_t(slots) * control.program().nv * perRow_ * 3),
-        live_(size_t(slots), 0), stats_(owner, name, entryBytes, data_.size()) {
+        data_(size_t(slots) * control.program().nv * perRow_ * 3), live_(size_t(slots), 0),
+        stats_(owner, name, entryBytes, data_.size()) {
     // A slice's slot counts only the slices that are fetched: across a run of skipped slices a
     // neighbour may be a few fetched slices ahead but many slices ahead (ercube difftest seed
     // 1312), and "slice mod slots" would then land it on a slice still live.
@@ -42,8 +43,7 @@ class SliceBuffer {
     // residueOf_[u + v + diagonal]: (owner - pe + 1) mod P for every voxel of the volume and a
     // margin around it.
     residueOf_.resize(size_t(prog.nu) + prog.nv + prog.ns + 2 * kMargin);
-    for (size_t i = 0; i < residueOf_.size(); ++i)
-      residueOf_[i] = int16_t(floorMod(int64_t(i) - kMargin - pe + 1, P));
+    for (size_t i = 0; i < residueOf_.size(); ++i) residueOf_[i] = int16_t(floorMod(int64_t(i) - kMargin - pe + 1, P));
   }
 
   void put(int t, int u, int v, const V& value) {
@@ -52,8 +52,8 @@ class SliceBuffer {
     const size_t slot = size_t(slotOf_[size_t(t)]);
     if (e.t != t) {
       if (e.t >= expired_)
-        throw sim::ModelError(owner_.path() + "." + name_ + ": slice " + std::to_string(t) +
-                              " overwrites live slice " + std::to_string(e.t) + " (too few slots)");
+        throw sim::ModelError(owner_.path() + "." + name_ + ": slice " + std::to_string(t) + " overwrites live slice " +
+                              std::to_string(e.t) + " (too few slots)");
       if (slotTag_.size() != live_.size()) slotTag_.assign(live_.size(), -1);
       if (slotTag_[slot] != t) {
         slotTag_[slot] = t;
@@ -81,9 +81,7 @@ class SliceBuffer {
   // bank has one write port: the words of the three owners arrive on separate paths. On a ring
   // of one or two PEs the owners coincide, and so would the banks; the three paths still exist,
   // so there the bank is the arrival's turn in the cycle (the caller passes it).
-  int bank(int t, int u, int v, int turn) const {
-    return control_.pes() < 3 ? turn : residue(t, u, v);
-  }
+  int bank(int t, int u, int v, int turn) const { return control_.pes() < 3 ? turn : residue(t, u, v); }
   size_t entries() const { return data_.size(); }
   // Entries of slices not yet expired (the fill a waveform shows).
   FillProbe probe() const {
@@ -116,7 +114,8 @@ class SliceBuffer {
   size_t index(int t, int u, int v) const {
     const int r = residue(t, u, v);
     if (r > 2) throw sim::ModelError(owner_.path() + "." + name_ + ": voxel not owned by a neighbour");
-    const size_t group = size_t(u) < columnGroupOf_.size() ? size_t(columnGroupOf_[size_t(u)]) : size_t(control_.columnGroup(u));
+    const size_t group =
+        size_t(u) < columnGroupOf_.size() ? size_t(columnGroupOf_[size_t(u)]) : size_t(control_.columnGroup(u));
     return slotStart_[size_t(t)] + (size_t(v) * perRow_ + group) * 3 + size_t(r);
   }
 
@@ -127,8 +126,10 @@ class SliceBuffer {
     if (i < residueOf_.size()) return residueOf_[i];
     const int P = control_.pes();
     int r = control_.owner(u, v, control_.sliceAt(t)) - pe_ + 1;
-    if (r < 0) r += P;
-    else if (r >= P) r -= P;
+    if (r < 0)
+      r += P;
+    else if (r >= P)
+      r -= P;
     return r;
   }
 
@@ -139,14 +140,14 @@ class SliceBuffer {
   int expired_ = 0;
   std::vector<Entry> data_;
   std::vector<uint64_t> live_;
-  uint64_t liveTotal_ = 0;    // the sum of live_
+  uint64_t liveTotal_ = 0;  // the sum of live_
   std::vector<int> slotTag_;
-  std::vector<int> slotOf_;  // [t]: the slot of processing slice t
-  static constexpr int kMargin = 4;  // the diagonal table's margin: the stages ask one voxel outside
-  std::vector<size_t> slotStart_;     // [t]: the first entry of slice t's slot
-  std::vector<int32_t> diagonalOf_;   // [t]: the skew's slice term plus kMargin
+  std::vector<int> slotOf_;             // [t]: the slot of processing slice t
+  static constexpr int kMargin = 4;     // the diagonal table's margin: the stages ask one voxel outside
+  std::vector<size_t> slotStart_;       // [t]: the first entry of slice t's slot
+  std::vector<int32_t> diagonalOf_;     // [t]: the skew's slice term plus kMargin
   std::vector<int32_t> columnGroupOf_;  // [u]: u / P
-  std::vector<int16_t> residueOf_;    // [u + v + diagonalOf_[t]]
+  std::vector<int16_t> residueOf_;      // [u + v + diagonalOf_[t]]
   BufferStats stats_;
 };
 

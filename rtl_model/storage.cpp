@@ -8,7 +8,10 @@ namespace {
 StorageNeed largest(const std::string& memory, const std::vector<uint64_t>& perPe, unsigned entryBytes) {
   StorageNeed n{memory, 0, 0, entryBytes, {}};
   for (size_t k = 0; k < perPe.size(); ++k)
-    if (perPe[k] > n.entries) { n.entries = perPe[k]; n.pe = int(k); }
+    if (perPe[k] > n.entries) {
+      n.entries = perPe[k];
+      n.pe = int(k);
+    }
   n.entries = std::max<uint64_t>(n.entries, 1);
   return n;
 }
@@ -34,11 +37,13 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
   needs.push_back({"voxel_fifo", (sliceLead + 2) * (ownPerSlice + 1), 0, 2, "FIFO"});
 
   // An entry per ray of the largest level (Control::compositeAddress).
-  needs.push_back({"composite_buffer", c.compositeAddresses(), 0, compositeEntryBytes(p.datapath), "direct-mapped by lattice address"});
+  needs.push_back({"composite_buffer", c.compositeAddresses(), 0, compositeEntryBytes(p.datapath),
+                   "direct-mapped by lattice address"});
 
   // Two banks (a phase and the next) of the geometry Control chose from the anchors.
   const uint64_t banks = c.phaseCount() > 0 ? 2 : 1;
-  needs.push_back({"accumulators", banks * c.accumulatorSetsPerBank() * c.accumulatorWays(), c.accumulatorBusiestPe(), accumulatorEntryBytes(p.datapath),
+  needs.push_back({"accumulators", banks * c.accumulatorSetsPerBank() * c.accumulatorWays(), c.accumulatorBusiestPe(),
+                   accumulatorEntryBytes(p.datapath),
                    std::to_string(banks) + " banks x " + std::to_string(c.accumulatorSetsPerBank()) + " sets x " +
                        std::to_string(c.accumulatorWays()) + " ways, hashed"});
 
@@ -54,10 +59,10 @@ std::vector<StorageNeed> storageNeeds(const Control& c, unsigned sliceLead) {
 MemoryEntries resolveEntries(const MemoryEntries& given, const std::vector<StorageNeed>& needs) {
   MemoryEntries e = given;
   for (const StorageNeed& n : needs) {
-    uint64_t* field = n.memory == "voxel_fifo" ? &e.voxel_fifo
+    uint64_t* field = n.memory == "voxel_fifo"         ? &e.voxel_fifo
                       : n.memory == "composite_buffer" ? &e.composite_buffer
-                      : n.memory == "accumulators" ? &e.accumulators
-                                                   : &e.readout;
+                      : n.memory == "accumulators"     ? &e.accumulators
+                                                       : &e.readout;
     if (*field == 0) *field = n.entries;
   }
   return e;

@@ -13,11 +13,11 @@
 namespace ercube::rtl {
 
 struct StorageNeed {
-  std::string memory;   // arch key stem: voxel_fifo, composite_buffer, accumulators, readout
-  uint64_t entries = 0; // needed on the busiest PE
-  int pe = 0;           // that PE
+  std::string memory;    // arch key stem: voxel_fifo, composite_buffer, accumulators, readout
+  uint64_t entries = 0;  // needed on the busiest PE
+  int pe = 0;            // that PE
   unsigned entry_bytes = 0;
-  std::string layout;   // how the memory is addressed, for `ercube info`
+  std::string layout;  // how the memory is addressed, for `ercube info`
 };
 
 // voxel_fifo: the own voxels of slice_lead + 2 slices (Fetch runs slice_lead slices ahead of the
@@ -29,7 +29,9 @@ struct StorageNeed {
 // readout: the front-level rays that finish at the PE.
 // A compositing-buffer entry: four channels of buffer_bits, and with pre-integration the last
 // sample's index (the level tag is not counted, as no other memory's valid bits are).
-inline unsigned compositeEntryBytes(const num::Datapath& dp) { return unsigned(4 * dp.buffer_bits + dp.preint_bits + 7) / 8; }
+inline unsigned compositeEntryBytes(const num::Datapath& dp) {
+  return unsigned(4 * dp.buffer_bits + dp.preint_bits + 7) / 8;
+}
 // An accumulator entry: four weighted sums (80 bits), and with pre-integration the index's sum
 // (four bits more than the index, as the sums' Bartlett weights total 16).
 inline unsigned accumulatorEntryBytes(const num::Datapath& dp) {

@@ -39,8 +39,8 @@ struct FillProbe {
 class CapacityError : public sim::ModelError {
  public:
   CapacityError(const std::string& memory, uint64_t capacity)
-      : sim::ModelError(memory + ": needs more than its " + std::to_string(capacity) + " entries"),
-        memory_(memory), capacity_(capacity) {}
+      : sim::ModelError(memory + ": needs more than its " + std::to_string(capacity) + " entries"), memory_(memory),
+        capacity_(capacity) {}
   const std::string& memory() const { return memory_; }
   uint64_t capacity() const { return capacity_; }
 
@@ -83,10 +83,22 @@ class BufferStats {
 class Ports {
  public:
   Ports(unsigned reads, unsigned writes) : reads_(reads), writes_(writes) {}
-  bool canRead(sim::Cycle now) { roll(now); return readsUsed_ < reads_; }
-  bool canWrite(sim::Cycle now) { roll(now); return writesUsed_ < writes_; }
-  void read(sim::Cycle now) { roll(now); ++readsUsed_; }
-  void write(sim::Cycle now) { roll(now); ++writesUsed_; }
+  bool canRead(sim::Cycle now) {
+    roll(now);
+    return readsUsed_ < reads_;
+  }
+  bool canWrite(sim::Cycle now) {
+    roll(now);
+    return writesUsed_ < writes_;
+  }
+  void read(sim::Cycle now) {
+    roll(now);
+    ++readsUsed_;
+  }
+  void write(sim::Cycle now) {
+    roll(now);
+    ++writesUsed_;
+  }
   unsigned reads() const { return reads_; }
   unsigned writes() const { return writes_; }
 
@@ -115,7 +127,9 @@ class Ports {
 // table as one stream, and prefetch() can fetch the lines it comes to next.
 struct KeyIsHome {
   template <class V>
-  uint64_t operator()(uint64_t key, const V&) const { return key; }
+  uint64_t operator()(uint64_t key, const V&) const {
+    return key;
+  }
 };
 
 template <class V, class HomeOf = KeyIsHome>
@@ -146,7 +160,10 @@ class FlatMap {
     if ((size_ + 1) * 4 > slots_.size() * 3) rehash(slots_.size() * 2);
     size_t i = slot(home);
     for (; slots_[i].key != kEmptyKey; i = (i + 1) & mask_)
-      if (slots_[i].key == key) { slots_[i].value = v; return; }
+      if (slots_[i].key == key) {
+        slots_[i].value = v;
+        return;
+      }
     slots_[i].key = key;
     slots_[i].value = v;
     ++size_;
@@ -173,7 +190,8 @@ class FlatMap {
     return erase(key, key);
   }
   bool erase(uint64_t key, uint64_t home) {
-    return takeIf(key, home, [](const V&) { return true; }, nullptr);
+    return takeIf(
+        key, home, [](const V&) { return true; }, nullptr);
   }
   // If the key is present and select(value) holds: copies the value to `out` (unless null) and
   // erases it, in one probe. False when absent or not selected.
@@ -244,7 +262,9 @@ class FifoMemory {
       : path_(owner.path() + "." + name), capacity_(capacity), stats_(owner, name, entryBytes, capacity) {}
   uint64_t capacity() const { return capacity_; }
   size_t size() const { return entries_.size(); }
-  FillProbe probe() const { return {path_, [this] { return uint64_t(entries_.size()); }}; }
+  FillProbe probe() const {
+    return {path_, [this] { return uint64_t(entries_.size()); }};
+  }
   void push(const V& v) {
     if (entries_.size() >= capacity_) throw CapacityError(path_, capacity_);
     entries_.push_back(v);
@@ -295,7 +315,8 @@ class DirectMappedMemory {
   };
   DirectMappedMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity,
                      std::vector<Lattice> layout = {})
-      : path_(owner.path() + "." + name), capacity_(capacity), live_(Placement{this}), stats_(owner, name, entryBytes, capacity) {
+      : path_(owner.path() + "." + name), capacity_(capacity), live_(Placement{this}),
+        stats_(owner, name, entryBytes, capacity) {
     for (const Lattice& l : layout) {
       const uint64_t group = std::max<uint64_t>(l.group, 1);
       layout_.push_back({(l.columns + group - 1) / group, num::Divisor(int64_t(std::max<uint64_t>(l.rows, 1))),
@@ -307,7 +328,9 @@ class DirectMappedMemory {
 
   uint64_t capacity() const { return capacity_; }
   size_t size() const { return live_.size(); }
-  FillProbe probe() const { return {path_, [this] { return uint64_t(live_.size()); }}; }
+  FillProbe probe() const {
+    return {path_, [this] { return uint64_t(live_.size()); }};
+  }
 
   // Writes the entry at `address`, new or not.
   void put(uint64_t address, uint8_t tag, const V& v) {
@@ -334,7 +357,9 @@ class DirectMappedMemory {
     const uint64_t home = homeOf(address, tag);
     live_.prefetch(home + kPrefetchHomes);
     Entry taken;
-    if (!live_.takeIf(address, home, [tag](const Entry& e) { return e.tag == tag; }, &taken)) return false;
+    if (!live_.takeIf(
+            address, home, [tag](const Entry& e) { return e.tag == tag; }, &taken))
+      return false;
     stats_.read();
     out = taken.value;
     --count(tag);
@@ -427,7 +452,8 @@ class SetAssociativeMemory {
  public:
   static constexpr uint64_t kInvalid = ~uint64_t{0};  // no key is all ones (rayKey)
 
-  SetAssociativeMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity, uint64_t sets)
+  SetAssociativeMemory(sim::Module& owner, const std::string& name, unsigned entryBytes, uint64_t capacity,
+                       uint64_t sets)
       : path_(owner.path() + "." + name), capacity_(capacity), sets_(std::max<uint64_t>(sets, 1)),
         ways_(std::max<uint64_t>(capacity / sets_, 1)), stats_(owner, name, entryBytes, capacity) {}
 
@@ -435,7 +461,9 @@ class SetAssociativeMemory {
   uint64_t sets() const { return sets_; }
   uint64_t ways() const { return ways_; }
   size_t size() const { return live_; }
-  FillProbe probe() const { return {path_, [this] { return uint64_t(live_); }}; }
+  FillProbe probe() const {
+    return {path_, [this] { return uint64_t(live_); }};
+  }
 
   // Reads an entry; nullptr when absent (a miss costs no read).
   V* find(uint64_t set, uint64_t key) {

@@ -16,7 +16,7 @@ namespace sim {
 namespace detail {
 
 class PortBase : public WakeSource {
-public:
+ public:
   PortBase(Module& owner, std::string name, bool isInput);
   PortBase(const PortBase&) = delete;
   PortBase& operator=(const PortBase&) = delete;
@@ -25,7 +25,7 @@ public:
   bool isInput() const { return info_->input; }
   ChannelBase* channel() const { return channel_; }
 
-protected:
+ protected:
   friend class ChannelBase;
   // 24 bytes: a module's ports (a PE's link has twelve) share cache lines.
   ChannelBase* channel_ = nullptr;  // hot: first after the vtable
@@ -35,9 +35,8 @@ protected:
 // Not polymorphic: a channel is owned (and destroyed) as its Channel<T> (whose destructor is
 // virtual), and a vtable pointer here would push the reader's fields off the first cache line.
 class alignas(64) ChannelBase {
-public:
-  ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
-              std::size_t capacity);
+ public:
+  ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width, std::size_t capacity);
   ChannelBase(const ChannelBase&) = delete;
   ChannelBase& operator=(const ChannelBase&) = delete;
 
@@ -52,7 +51,7 @@ public:
   std::size_t maxOccupancy() const { return maxOcc_; }
   std::size_t occupancy() const { return std::size_t(tail_ - head_); }  // in flight + waiting
 
-protected:
+ protected:
   friend class sim::Simulator;  // partitions: marks the channels between them, takes the snapshots
   ~ChannelBase() = default;
   void bind(PortBase& from, PortBase& to);
@@ -61,7 +60,8 @@ protected:
   // The arrival cycle stored in the slot of word i (Channel<T> lays its slots out with the
   // arrival first, slotBytes_ apart).
   Cycle slotArrival(std::uint64_t i) const {
-    return *reinterpret_cast<const Cycle*>(static_cast<const char*>(ring_) + std::size_t((i - base_) & mask_) * slotBytes_);
+    return *reinterpret_cast<const Cycle*>(static_cast<const char*>(ring_) +
+                                           std::size_t((i - base_) & mask_) * slotBytes_);
   }
   // The head word's arrival, kept in headArrival_ (within one partition).
   void refreshHeadArrival() { headArrival_ = head_ != tail_ ? slotArrival(head_) : kNever; }
@@ -115,8 +115,10 @@ protected:
 
 }  // namespace detail
 
-template <class T> class In;
-template <class T> class Out;
+template <class T>
+class In;
+template <class T>
+class Out;
 
 // Channel<T>: point-to-point, latency L >= 1 cycles, width W words per cycle on each side,
 // capacity C words (default (L+1)*W: full throughput when the reader pops every cycle).
@@ -125,9 +127,8 @@ template <class T> class Out;
 // when W words were pushed this cycle or the channel is full (back-pressure).
 template <class T>
 class Channel : public detail::ChannelBase {
-public:
-  Channel(Simulator& sim, std::string path, unsigned latency = 1, unsigned width = 1,
-          std::size_t capacity = 0)
+ public:
+  Channel(Simulator& sim, std::string path, unsigned latency = 1, unsigned width = 1, std::size_t capacity = 0)
       : ChannelBase(sim, std::move(path), latency, width, capacity) {
     std::size_t n = 1;
     while (n < capacity_) n <<= 1;
@@ -140,8 +141,7 @@ public:
     mask_ = std::uint32_t(n - 1);
     slotBytes_ = std::uint32_t(sizeof(Slot));
   }
-  Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1,
-          std::size_t capacity = 0)
+  Channel(Module& parent, const std::string& name, unsigned latency = 1, unsigned width = 1, std::size_t capacity = 0)
       : Channel(parent.simulator(), parent.path() + "." + name, latency, width, capacity) {}
   // Virtual here, not in ChannelBase: a Fifo may be owned through a Channel pointer, and this
   // vtable pointer sits before the (64-byte aligned) ChannelBase, off its hot first line.
@@ -161,7 +161,7 @@ public:
     ++preloaded_;
   }
 
-private:
+ private:
   friend class In<T>;
   friend class Out<T>;
   struct Slot {
@@ -207,8 +207,10 @@ private:
     if (occ + 1 > maxOcc_) maxOcc_ = occ + 1;
     // Across partitions the reader's asleep_ flag is its thread's (it may be waking up right
     // now): the wake-up goes to the barrier, which delivers it if the reader is asleep then.
-    if (cross_) sim_->deferWake(writer_->partition_, reader_, now + latency_);
-    else if (reader_->asleep_) sim_->schedule(reader_, now + latency_);
+    if (cross_)
+      sim_->deferWake(writer_->partition_, reader_, now + latency_);
+    else if (reader_->asleep_)
+      sim_->schedule(reader_, now + latency_);
   }
   // Reader side.
   bool canPop() const {
@@ -278,10 +280,8 @@ private:
   // For a writer going to sleep at the end of cycle `now`: canPush() turns from false to true
   // in now+1 if the channel is full (counting this cycle's pops) and something was popped.
   Cycle nextSpaceAfter(Cycle now) const {
-    return (popStamp_ == now && std::uint32_t(head_) != popBase_ &&
-            std::uint32_t(tail_) - popBase_ >= cap_)
-               ? now + 1
-               : kNever;
+    return (popStamp_ == now && std::uint32_t(head_) != popBase_ && std::uint32_t(tail_) - popBase_ >= cap_) ? now + 1
+                                                                                                             : kNever;
   }
 
   static constexpr std::size_t kInline = sizeof(Slot) <= 32 ? 4 : 1;
@@ -294,7 +294,7 @@ private:
 // A full FIFO stalls its writer (canPush() false), an empty one its reader (canPop() false).
 template <class T>
 class Fifo : public Channel<T> {
-public:
+ public:
   Fifo(Simulator& sim, std::string path, std::size_t depth, unsigned width = 1)
       : Channel<T>(sim, std::move(path), 1, width, depth) {}
   Fifo(Module& parent, const std::string& name, std::size_t depth, unsigned width = 1)
@@ -306,7 +306,7 @@ public:
 // a ModelError naming the module and the channel.
 template <class T>
 class In final : public detail::PortBase {
-public:
+ public:
   In(Module& owner, std::string name) : PortBase(owner, std::move(name), true) {}
   bool canPop() const { return ch()->canPop(); }
   const T& peek() const { return ch()->peek(); }
@@ -319,20 +319,20 @@ public:
   bool anyVisible() const { return ch()->anyVisible(); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextArrivalAfter(now); }
 
-private:
+ private:
   Channel<T>* ch() const { return static_cast<Channel<T>*>(channel_); }
 };
 
 // Out<T>: the writing end. Pushing when canPush() is false is a ModelError.
 template <class T>
 class Out final : public detail::PortBase {
-public:
+ public:
   Out(Module& owner, std::string name) : PortBase(owner, std::move(name), false) {}
   bool canPush() const { return ch()->canPush(); }
   void push(const T& v) { ch()->push(v); }
   Cycle nextEventAfter(Cycle now) const override { return ch()->nextSpaceAfter(now); }
 
-private:
+ private:
   Channel<T>* ch() const { return static_cast<Channel<T>*>(channel_); }
 };
 

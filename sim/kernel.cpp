@@ -109,10 +109,10 @@ PortBase::PortBase(Module& owner, std::string name, bool isInput)
   owner.sim_->elaborated_ = false;
 }
 
-ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width,
-                         std::size_t capacity)
+ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, unsigned width, std::size_t capacity)
     : sim_(&sim), cap_(std::uint32_t(capacity ? capacity : std::size_t(latency + 1) * width)),
-      width_(std::uint16_t(width)), latency_(latency), capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
+      width_(std::uint16_t(width)), latency_(latency),
+      capacity_(capacity ? capacity : std::size_t(latency + 1) * width), path_(std::move(path)) {
   if (capacity_ >= (std::size_t(1) << 31)) throw ModelError("channel '" + path_ + "': capacity too large");
   if (width > 0xFFFF) throw ModelError("channel '" + path_ + "': width must be at most 65535 words per cycle");
   if (latency < 1) throw ModelError("channel '" + path_ + "': latency must be >= 1 cycle");
@@ -123,15 +123,14 @@ ChannelBase::ChannelBase(Simulator& sim, std::string path, unsigned latency, uns
 
 void ChannelBase::bind(PortBase& from, PortBase& to) {
   if (from_ || to_)
-    throw ModelError("channel '" + path_ + "' connected twice: already '" + from_->path() +
-                     "' -> '" + to_->path() + "', again '" + from.path() + "' -> '" + to.path() +
-                     "'");
+    throw ModelError("channel '" + path_ + "' connected twice: already '" + from_->path() + "' -> '" + to_->path() +
+                     "', again '" + from.path() + "' -> '" + to.path() + "'");
   if (from.channel_)
-    throw ModelError("port '" + from.path() + "' of module '" + from.owner().path() +
-                     "' connected twice: to '" + from.channel_->path() + "' and '" + path_ + "'");
+    throw ModelError("port '" + from.path() + "' of module '" + from.owner().path() + "' connected twice: to '" +
+                     from.channel_->path() + "' and '" + path_ + "'");
   if (to.channel_)
-    throw ModelError("port '" + to.path() + "' of module '" + to.owner().path() +
-                     "' connected twice: to '" + to.channel_->path() + "' and '" + path_ + "'");
+    throw ModelError("port '" + to.path() + "' of module '" + to.owner().path() + "' connected twice: to '" +
+                     to.channel_->path() + "' and '" + path_ + "'");
   if (from.owner().sim_ != sim_ || to.owner().sim_ != sim_)
     throw ModelError("channel '" + path_ + "' connects modules of another simulator");
   from_ = &from;
@@ -156,8 +155,8 @@ void ChannelBase::failPop() const {
   std::string why = (popStamp_ == now && std::uint32_t(head_) - popBase_ >= width_)
                         ? "more than width=" + std::to_string(width_) + " words in one cycle"
                         : "nothing visible (empty)";
-  throw ModelError("module '" + reader_->path() + "' popped channel '" + path_ + "' in cycle " +
-                   std::to_string(now) + " without canPop(): " + why);
+  throw ModelError("module '" + reader_->path() + "' popped channel '" + path_ + "' in cycle " + std::to_string(now) +
+                   " without canPop(): " + why);
 }
 
 }  // namespace detail
@@ -212,7 +211,8 @@ void Simulator::applyPartitions() {
   for (Module* m : modules_) {
     const unsigned p = partitionOf_ ? partitionOf_(*m) : 0;
     if (p >= count)
-      throw ModelError("module '" + m->path() + "' put in partition " + std::to_string(p) + " of " + std::to_string(count));
+      throw ModelError("module '" + m->path() + "' put in partition " + std::to_string(p) + " of " +
+                       std::to_string(count));
     m->partition_ = int(p);
   }
   std::vector<Module*> active;
@@ -237,11 +237,9 @@ void Simulator::applyPartitions() {
 void Simulator::elaborate() {
   for (auto* p : ports_)
     if (!p->channel())
-      throw ModelError("port '" + p->path() + "' of module '" + p->owner().path() +
-                       "' is not connected");
+      throw ModelError("port '" + p->path() + "' of module '" + p->owner().path() + "' is not connected");
   for (auto* c : channels_)
-    if (!c->writerPort())
-      throw ModelError("channel '" + c->path() + "' is never connected");
+    if (!c->writerPort()) throw ModelError("channel '" + c->path() + "' is never connected");
   elaborated_ = true;
 }
 
@@ -625,8 +623,7 @@ Stats Simulator::stats() const {
     s.counter(p + ".busy").set(m->busyCycles());
     s.counter(p + ".idle").set(m->idleCycles());
     s.counter(p + ".stall").set(m->stallCycles());
-    for (const std::string& cause : m->stallCauses())
-      s.counter(p + ".stall." + cause).set(m->stallCycles(cause));
+    for (const std::string& cause : m->stallCauses()) s.counter(p + ".stall." + cause).set(m->stallCycles(cause));
   }
   for (const detail::ChannelBase* c : channels_) {
     s.counter(c->path() + ".words").set(c->words());

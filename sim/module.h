@@ -22,7 +22,7 @@ inline constexpr Cycle kNever = std::numeric_limits<Cycle>::max();
 
 // Misuse of the kernel by a model: the message is one line and names the modules / channels.
 class ModelError : public std::runtime_error {
-public:
+ public:
   using std::runtime_error::runtime_error;
 };
 
@@ -32,25 +32,27 @@ std::string indexed(std::string_view base, std::size_t index);
 class Simulator;
 class Module;
 class VcdWriter;
-template <class T> class Register;
-template <class T> class Channel;
+template <class T>
+class Register;
+template <class T>
+class Channel;
 
 namespace detail {
 // Committed in the update phase of a cycle in which it was written.
 class Updatable {
-public:
+ public:
   virtual void commit() = 0;
 
-protected:
+ protected:
   ~Updatable() = default;
 };
 // Something that can wake a sleeping module: reports the first cycle after `now` in which its
 // state, as seen by the module, changes (kNever if no such change is pending).
 class WakeSource {
-public:
+ public:
   virtual Cycle nextEventAfter(Cycle now) const = 0;
 
-protected:
+ protected:
   ~WakeSource() = default;
 };
 class PortBase;
@@ -67,7 +69,7 @@ struct PortInfo {
 // ---------------------------------------------------------------------------------------------
 // Module: a named node of the hierarchy with a per-cycle evaluate step.
 class Module {
-public:
+ public:
   Module(Simulator& sim, std::string name);  // top-level
   Module(Module& parent, std::string name);  // child: path is parent.path() + "." + name
   virtual ~Module() = default;
@@ -112,15 +114,17 @@ public:
   std::uint64_t busyCycles() const { return busy_; }
   std::uint64_t stallCycles() const;  // all causes
   std::uint64_t stallCycles(std::string_view cause) const;
-  std::uint64_t idleCycles() const;   // simulated cycles - busy - stall
+  std::uint64_t idleCycles() const;  // simulated cycles - busy - stall
   const std::vector<std::string>& stallCauses() const { return cold_->causes; }
 
-private:
+ private:
   friend class Simulator;
   friend class detail::PortBase;
   friend class detail::ChannelBase;
-  template <class T> friend class Register;
-  template <class T> friend class Channel;
+  template <class T>
+  friend class Register;
+  template <class T>
+  friend class Channel;
 
   // Hot state first (what busy()/stall()/sleep() and the channels' wake-up checks touch: the
   // first cache line after the vtable pointer); names and hierarchy live out of line, so that a
@@ -133,7 +137,7 @@ private:
   std::uint32_t ordinal_ = 0;  // construction order: the order of the active list
   bool asleep_ = false;
   bool sleepRequested_ = false;
-  bool evaluates_ = true;    // false for hierarchy-only nodes (detected on first evaluate)
+  bool evaluates_ = true;  // false for hierarchy-only nodes (detected on first evaluate)
   std::uint64_t busy_ = 0;
   Cycle wake_ = kNever;        // scheduled wake-up while asleep
   Cycle sleepLimit_ = kNever;  // requested latest wake-up
@@ -156,14 +160,14 @@ private:
 // without the name lookup stall(name) and sleep(name) do each time. A member of the module that
 // uses it (the id is that module's), named by a string literal (it keeps a view of the name).
 class StallCause {
-public:
+ public:
   constexpr explicit StallCause(std::string_view name) : name_(name) {}
   int id(Module& m) {
     if (id_ < 0) id_ = m.stallCause(name_);
     return id_;
   }
 
-private:
+ private:
   std::string_view name_;
   int id_ = -1;
 };

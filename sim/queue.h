@@ -27,7 +27,7 @@ namespace sim {
 
 template <class T>
 class Queue {
-public:
+ public:
   // `entryBytes`: the size of one entry in the hardware (for peak_bytes), not sizeof(T).
   Queue(Module& owner, const std::string& name, std::size_t capacity, unsigned entryBytes)
       : owner_(owner), name_(name), ring_(capacity ? capacity : 1), capacity_(capacity), entryBytes_(entryBytes),
@@ -94,13 +94,14 @@ public:
     }
   }
 
-private:
+ private:
   // A deep queue (a slice's voxels waiting for their neighbours) is walked like a stream, one
   // of many the array's PEs walk in turn: ask for the line kPrefetchBytes past an entry as it
   // is touched (a hint; past the end of the ring it is harmless, nothing is read).
   static constexpr std::uintptr_t kPrefetchBytes = 256;
   void prefetchAhead(std::size_t i) const {
-    __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(&ring_[i]) + kPrefetchBytes), 1, 2);
+    __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(&ring_[i]) + kPrefetchBytes), 1,
+                       2);
   }
 
   // The queue was full at the end of every cycle from fullSince_ to now - 1 (a pop in cycle

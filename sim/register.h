@@ -17,10 +17,9 @@ namespace sim {
 // One writer: the first module that writes it; a write from any other module is a ModelError.
 template <class T>
 class Register final : public detail::Updatable, public detail::WakeSource {
-public:
+ public:
   Register(Module& owner, std::string name, T init = T{})
-      : sim_(owner.sim_), owner_(&owner), path_(owner.path() + "." + std::move(name)),
-        cur_(init), next_(init) {}
+      : sim_(owner.sim_), owner_(&owner), path_(owner.path() + "." + std::move(name)), cur_(init), next_(init) {}
   Register(const Register&) = delete;
   Register& operator=(const Register&) = delete;
 
@@ -39,7 +38,8 @@ public:
   }
   // Set the value immediately, outside the evaluate phase (initialisation, testbenches).
   void reset(const T& v) {
-    if (sim_->current_) throw ModelError("register '" + path_ + "': reset() called during evaluate of '" + sim_->current_->path() + "'");
+    if (sim_->current_)
+      throw ModelError("register '" + path_ + "': reset() called during evaluate of '" + sim_->current_->path() + "'");
     cur_ = next_ = v;
   }
   // Wake `m` (if asleep) in the cycle after a write that changes the value.
@@ -70,20 +70,18 @@ public:
   // Called after commit: a changing write in cycle `now` is an event at now+1.
   Cycle nextEventAfter(Cycle now) const override { return stamp_ == now ? now + 1 : kNever; }
 
-private:
+ private:
   [[noreturn]] void watchedAcross(const Module& m) const {
     throw ModelError("register '" + path_ + "' (written by '" + writer_->path() + "') is watched by '" + m.path() +
                      "' in another partition: registers may not join partitions");
   }
   void writerMismatch(Module* w) {
-    if (!w)
-      throw ModelError("register '" + path_ + "' written outside the evaluate phase (use reset())");
+    if (!w) throw ModelError("register '" + path_ + "' written outside the evaluate phase (use reset())");
     if (!writer_) {
       writer_ = w;
       return;
     }
-    throw ModelError("register '" + path_ + "' has two writers: '" + writer_->path() + "' and '" +
-                     w->path() + "'");
+    throw ModelError("register '" + path_ + "' has two writers: '" + writer_->path() + "' and '" + w->path() + "'");
   }
 
   Simulator* sim_;
@@ -94,7 +92,8 @@ private:
   T cur_, next_;
   std::vector<Module*> watchers_;
 };
-template <class T> using Signal = Register<T>;
+template <class T>
+using Signal = Register<T>;
 
 template <class T>
 void Simulator::trace(const Register<T>& r, unsigned width) {
@@ -103,8 +102,9 @@ void Simulator::trace(const Register<T>& r, unsigned width) {
     const Register<T>* p = &r;
     trace(r.path(), width, [p] { return static_cast<std::uint64_t>(p->read()); });
   } else {
-    static_assert(std::is_integral_v<T>, "trace(Register<T>) needs an integral or enum T; use "
-                                         "trace(path, width, function) for other types");
+    static_assert(std::is_integral_v<T>,
+                  "trace(Register<T>) needs an integral or enum T; use "
+                  "trace(path, width, function) for other types");
   }
 }
 

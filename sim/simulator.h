@@ -21,7 +21,7 @@ namespace sim {
 
 // Simulator: owns the clock, the schedule and the statistics registry.
 class Simulator {
-public:
+ public:
   Simulator();
   ~Simulator();
   Simulator(const Simulator&) = delete;
@@ -70,9 +70,11 @@ public:
   void traceVcd(const std::string& path, Cycle begin, Cycle end);
   // Trace a value under a hierarchical name; width in bits (1..64).
   void trace(const std::string& path, unsigned width, std::function<std::uint64_t()> value);
-  template <class T> void trace(const Register<T>& r, unsigned width = 0);
-  template <class T> void trace(const Channel<T>& c, unsigned width = 32);  // occupancy
-  void closeVcd();  // flush and close now (also done by the destructor)
+  template <class T>
+  void trace(const Register<T>& r, unsigned width = 0);
+  template <class T>
+  void trace(const Channel<T>& c, unsigned width = 32);  // occupancy
+  void closeVcd();                                       // flush and close now (also done by the destructor)
 
   // Live registry for user histograms (Module::histogram() lands here; Module::counter() keeps its
   // counters in the simulator and stats() adds them).
@@ -96,12 +98,14 @@ public:
   // The module whose evaluate() is running on this thread (nullptr outside the evaluate phase).
   Module* current() const { return current_; }
 
-private:
+ private:
   friend class Module;
   friend class detail::PortBase;
   friend class detail::ChannelBase;
-  template <class T> friend class Register;
-  template <class T> friend class Channel;
+  template <class T>
+  friend class Register;
+  template <class T>
+  friend class Channel;
 
   struct Wake {
     Cycle cycle;
@@ -109,15 +113,15 @@ private:
   };
   // What one thread owns: its modules' schedule and the updates of their cycle.
   struct Partition {
-    std::vector<Module*> active;         // awake modules that evaluate
-    std::vector<Module*> sleepers;       // asked to sleep this cycle
+    std::vector<Module*> active;    // awake modules that evaluate
+    std::vector<Module*> sleepers;  // asked to sleep this cycle
     std::vector<detail::Updatable*> dirty;
-    std::vector<Wake> heap;              // min-heap on cycle; stale entries skipped
-    std::vector<Wake> remote;            // wake-ups for other partitions' modules (delivered at the barrier)
-    std::vector<Module*> scratch;        // keepInOrder's merge buffer
+    std::vector<Wake> heap;        // min-heap on cycle; stale entries skipped
+    std::vector<Wake> remote;      // wake-ups for other partitions' modules (delivered at the barrier)
+    std::vector<Module*> scratch;  // keepInOrder's merge buffer
     std::uint64_t evaluations = 0;
-    std::mt19937_64 rng;                 // evaluation-order shuffling
-    std::exception_ptr error;            // what stopped this partition's thread
+    std::mt19937_64 rng;       // evaluation-order shuffling
+    std::exception_ptr error;  // what stopped this partition's thread
   };
 
   static bool laterWake(const Wake& a, const Wake& b) { return a.cycle > b.cycle; }  // min-heap order
@@ -147,7 +151,7 @@ private:
   // already seen the event among its wake sources, so the wake-up would not change it).
   void deferWake(int from, Module* m, Cycle c) { parts_[std::size_t(from)].remote.push_back({c, m}); }
   void pushWake(Cycle c, Module* m);
-  void wakeDue(Partition& p);          // moves the modules due this cycle into the active list
+  void wakeDue(Partition& p);  // moves the modules due this cycle into the active list
   // Sorts active[sorted, end) and merges it into the sorted front (through `scratch`, kept to
   // avoid an allocation every cycle that wakes a module).
   static void keepInOrder(std::vector<Module*>& active, std::size_t sorted, std::vector<Module*>& scratch);
@@ -163,11 +167,11 @@ private:
   bool skipping_ = true;
   bool shuffle_ = false;
   std::uint64_t shuffleSeed_ = 0;
-  std::vector<Module*> modules_;       // all, in construction order
+  std::vector<Module*> modules_;  // all, in construction order
   std::unordered_map<std::string, Module*> byPath_;
   std::vector<Partition> parts_{1};
   std::function<unsigned(const Module&)> partitionOf_;
-  bool partitioned_ = true;            // modules are in the partitions partitionOf_ gives
+  bool partitioned_ = true;  // modules are in the partitions partitionOf_ gives
   std::vector<detail::PortBase*> ports_;
   std::vector<detail::ChannelBase*> channels_;
   std::vector<std::unique_ptr<Module>> owned_;

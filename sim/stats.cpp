@@ -49,9 +49,14 @@ nlohmann::json Stats::toJson() const {
   for (const auto& [k, c] : counters_) j["counters"][k] = c.value();
   for (const auto& [k, v] : values_) j["values"][k] = v;
   for (const auto& [k, h] : histograms_) {
-    j["histograms"][k] = {{"lo", h.lo()},         {"hi", h.hi()},       {"bins", h.bins()},
-                          {"underflow", h.underflow()}, {"overflow", h.overflow()},
-                          {"count", h.count()},   {"sum", h.sum()},     {"min", h.min()},
+    j["histograms"][k] = {{"lo", h.lo()},
+                          {"hi", h.hi()},
+                          {"bins", h.bins()},
+                          {"underflow", h.underflow()},
+                          {"overflow", h.overflow()},
+                          {"count", h.count()},
+                          {"sum", h.sum()},
+                          {"min", h.min()},
                           {"max", h.max()}};
   }
   return j;

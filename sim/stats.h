@@ -17,21 +17,27 @@
 namespace sim {
 
 class Counter {
-public:
+ public:
   void add(std::uint64_t n = 1) { value_ += n; }
-  Counter& operator++() { ++value_; return *this; }
-  Counter& operator+=(std::uint64_t n) { value_ += n; return *this; }
+  Counter& operator++() {
+    ++value_;
+    return *this;
+  }
+  Counter& operator+=(std::uint64_t n) {
+    value_ += n;
+    return *this;
+  }
   void set(std::uint64_t v) { value_ = v; }
   std::uint64_t value() const { return value_; }
 
-private:
+ private:
   std::uint64_t value_ = 0;
 };
 
 // Fixed-width bins over [lo, hi); samples outside go to underflow/overflow. Also keeps count, sum,
 // min and max of all samples.
 class Histogram {
-public:
+ public:
   Histogram(double lo, double hi, std::size_t bins);
   void add(double x);
 
@@ -46,7 +52,7 @@ public:
   double max() const { return max_; }
   double mean() const { return count_ ? sum_ / double(count_) : 0.0; }
 
-private:
+ private:
   double lo_, hi_, scale_;
   std::vector<std::uint64_t> bins_;
   std::uint64_t under_ = 0, over_ = 0, count_ = 0;
@@ -54,7 +60,7 @@ private:
 };
 
 class Stats {
-public:
+ public:
   // Created on first use (value 0); the reference stays valid.
   Counter& counter(const std::string& name) { return counters_[name]; }
   // Created on first use with the given binning; later calls return the existing one.
@@ -80,7 +86,7 @@ public:
 
   void writeJson(const std::string& path) const;
 
-private:
+ private:
   std::map<std::string, Counter> counters_;
   std::map<std::string, double> values_;
   std::map<std::string, Histogram> histograms_;

@@ -35,8 +35,7 @@ struct Scope {
 };
 }  // namespace
 
-VcdWriter::VcdWriter(const std::string& path, std::string timescale)
-    : out_(path), timescale_(std::move(timescale)) {
+VcdWriter::VcdWriter(const std::string& path, std::string timescale) : out_(path), timescale_(std::move(timescale)) {
   if (!out_) throw std::runtime_error("cannot write VCD file " + path);
 }
 

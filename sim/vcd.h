@@ -9,7 +9,7 @@
 namespace sim {
 
 class VcdWriter {
-public:
+ public:
   // timescale e.g. "1ns"
   explicit VcdWriter(const std::string& path, std::string timescale = "1ns");
   ~VcdWriter();
@@ -24,7 +24,7 @@ public:
   bool finished() const { return finished_; }
   std::size_t size() const { return vars_.size(); }
 
-private:
+ private:
   struct Var {
     std::string path;
     unsigned width;

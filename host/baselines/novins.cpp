@@ -35,9 +35,9 @@ struct NovinsFixed {
   int64_t mb, mc, ma;
 
   NovinsFixed(const Frame& frame, const SliceView& view)
-      : f(frame), vox{view}, wbits(frame.datapath.weight_bits),
-        nbits(frame.datapath.normal_bits), mb(num::unormMax(frame.datapath.buffer_bits)),
-        mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)) {}
+      : f(frame), vox{view}, wbits(frame.datapath.weight_bits), nbits(frame.datapath.normal_bits),
+        mb(num::unormMax(frame.datapath.buffer_bits)), mc(num::unormMax(frame.datapath.color_bits)),
+        ma(num::unormMax(frame.datapath.alpha_bits)) {}
   Ray zero() const { return {0, 0, 0, 0}; }
 
   // One sample at slice-plane position (pu, pv) (rounded to Q47.16) composited under the ray.
@@ -209,7 +209,8 @@ NovinsResult runNovins(const Frame& frame, const Camera& camera, int threads) {
     L.perSlice.assign(tr.slices, 0);
     for (int y; (y = nextRow.fetch_add(1)) < H;)
       for (int x = 0; x < W; ++x)
-        pixels[size_t(y) * W + x] = tr.trace(x + 0.5, y + 0.5, 1.0, 0, tr.A.zero(), 0, L.count, L.perSlice, L.rays, L.maxDepth);
+        pixels[size_t(y) * W + x] =
+            tr.trace(x + 0.5, y + 0.5, 1.0, 0, tr.A.zero(), 0, L.count, L.perSlice, L.rays, L.maxDepth);
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);

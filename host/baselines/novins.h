@@ -20,9 +20,9 @@
 namespace ercube {
 
 struct NovinsResult {
-  OIIO::ImageBuf image;   // RGB final image (premultiplied over black), camera.image pixels
-  RenderCounts counts;    // samples taken, per slice, seconds
-  int64_t rays = 0;       // ray segments traced (roots and children)
+  OIIO::ImageBuf image;  // RGB final image (premultiplied over black), camera.image pixels
+  RenderCounts counts;   // samples taken, per slice, seconds
+  int64_t rays = 0;      // ray segments traced (roots and children)
   int max_split_depth = 0;
 };
 

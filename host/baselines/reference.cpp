@@ -42,7 +42,8 @@ struct Tracer {
 
   // Front to back along origin + t dir, sampled every `step` along s inside the volume.
   // Returns premultiplied RGB, and adds to depthSum/weightSum for the mean depth.
-  glm::dvec3 trace(glm::dvec3 origin, glm::dvec3 dir, double step, double& depthSum, double& weightSum, int64_t& samples) const {
+  glm::dvec3 trace(glm::dvec3 origin, glm::dvec3 dir, double step, double& depthSum, double& weightSum,
+                   int64_t& samples) const {
     const glm::dvec3 hi = glm::dvec3(vol.dims) - 1.0;
     double t0 = 0, t1 = 1e30;
     for (int k = 0; k < 3; ++k) {
@@ -94,7 +95,6 @@ struct Tracer {
   }
 };
 
-
 // Rows [0, rows) on `threads` threads, each taking the next row until none is left; row(y,
 // samples) adds the samples it traced to its thread's count. Returns their sum.
 template <class Row>
@@ -126,14 +126,16 @@ struct RayCaster {
 };
 
 // Box: each pixel the mean of its s x s rays, and of their depths weighted by opacity.
-int64_t boxPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels, std::vector<double>& depth) {
+int64_t boxPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels,
+                  std::vector<double>& depth) {
   const int W = rays.camera.image.x, H = rays.camera.image.y;
   return forEachRow(H, threads, [&](int y, int64_t& samples) {
     for (int x = 0; x < W; ++x) {
       glm::dvec3 sum(0);
       double depthSum = 0, weightSum = 0;
       for (int sy = 0; sy < ss; ++sy)
-        for (int sx = 0; sx < ss; ++sx) sum += rays.trace(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss, depthSum, weightSum, samples);
+        for (int sx = 0; sx < ss; ++sx)
+          sum += rays.trace(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss, depthSum, weightSum, samples);
       pixels[size_t(y) * W + x] = sum / double(ss * ss);
       if (weightSum > 1e-6) depth[size_t(y) * W + x] = depthSum / weightSum;
     }
@@ -143,7 +145,8 @@ int64_t boxPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::d
 // Gaussian: one grid of s rays per pixel along each axis over the image plus a one-pixel border
 // (the footprint of an edge pixel), traced once; each pixel then gathers the rays within one
 // pixel of its centre along x and y, weighted exp(-r^2 / (2 sigma^2)), sigma = 0.5 pixel.
-int64_t gaussianPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels, std::vector<double>& depth) {
+int64_t gaussianPixels(const RayCaster& rays, int ss, int threads, std::vector<glm::dvec3>& pixels,
+                       std::vector<double>& depth) {
   struct Ray {
     float r, g, b, depthSum, weightSum;
   };

@@ -1,11 +1,12 @@
 #pragma once
 // The high-quality reference for measuring error: image-order rays through every pixel of the
-// final image (supersampled on a regular grid, box or Gaussian pixel filter), trilinear interpolation, exact transfer function
-// and Phong shading, a fine step along the major axis with opacity corrected for the step, all in
-// double precision, with the density linear between samples and each step integrated exactly
-// (reference.integration = "segments", the default) or the transfer function at each sample
-// ("points"). It shares only the scene's definitions (camera, transfer, light) with the
-// slice-order renderers, and renderScene hands it the volume at kReferenceVoxelBits.
+// final image (supersampled on a regular grid, box or Gaussian pixel filter), trilinear
+// interpolation, exact transfer function and Phong shading, a fine step along the major axis
+// with opacity corrected for the step, all in double precision, with the density linear between
+// samples and each step integrated exactly (reference.integration = "segments", the default) or
+// the transfer function at each sample ("points"). It shares only the scene's definitions
+// (camera, transfer, light) with the slice-order renderers, and renderScene hands it the volume
+// at kReferenceVoxelBits.
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>

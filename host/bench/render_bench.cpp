@@ -23,9 +23,10 @@ namespace {
 
 ercube::Scene fig6Scene(int n, int pes) {
   const double c = n / 2.0;
-  return ercube::loadScene("", {"volume.generator=\"checker\"", fmt::format("volume.size=[{0},{0},{0}]", n),
-                                fmt::format("camera.eye=[{0},{0},{1}]", c, -n / 4.0), fmt::format("camera.look_at=[{0},{0},{0}]", c),
-                                fmt::format("camera.image=[{0},{0}]", n), "render.method=\"er\"", fmt::format("arch.pes={}", pes)});
+  return ercube::loadScene(
+      "", {"volume.generator=\"checker\"", fmt::format("volume.size=[{0},{0},{0}]", n),
+           fmt::format("camera.eye=[{0},{0},{1}]", c, -n / 4.0), fmt::format("camera.look_at=[{0},{0},{0}]", c),
+           fmt::format("camera.image=[{0},{0}]", n), "render.method=\"er\"", fmt::format("arch.pes={}", pes)});
 }
 
 // Args: N, threads (0 = all cores).
@@ -41,7 +42,11 @@ void BM_Golden(benchmark::State& state) {
   }
   state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Golden)->ArgsProduct({{64, 128, 256}, {1, 0}})->ArgNames({"N", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Golden)
+    ->ArgsProduct({{64, 128, 256}, {1, 0}})
+    ->ArgNames({"N", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Args: N, P.
 void BM_Array(benchmark::State& state) {
@@ -54,15 +59,23 @@ void BM_Array(benchmark::State& state) {
   int64_t cycles = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    ercube::rtl::Array array(program, arch, ercube::rtl::skewVolume(volume.voxels, volume.size.x, volume.size.y, volume.size.z, pes));
+    ercube::rtl::Array array(program, arch,
+                             ercube::rtl::skewVolume(volume.voxels, volume.size.x, volume.size.y, volume.size.z, pes));
     state.ResumeTiming();
     cycles += int64_t(array.run().cycles);
   }
   state.counters["cycles/s"] = benchmark::Counter(double(cycles), benchmark::Counter::kIsRate);
   state.counters["PE-cycles/s"] = benchmark::Counter(double(cycles) * pes, benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Array)->Args({32, 16})->Args({64, 16})->Args({64, 64})->Args({128, 64})->ArgNames({"N", "P"})
-    ->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_Array)
+    ->Args({32, 16})
+    ->Args({64, 16})
+    ->Args({64, 64})
+    ->Args({128, 64})
+    ->ArgNames({"N", "P"})
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 }  // namespace
 

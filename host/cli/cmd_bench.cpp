@@ -40,19 +40,21 @@ using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
 struct Case {
-  std::string kind;     // "render" (golden model) or "sim" (the array, which also renders)
-  std::string group;    // "size" (the default matrix), "N", "P", "miss", "empty"
-  std::string volume;   // checker | neuron | mri-head | impulse
-  int size = 0;         // N of an N³ scene (the MRI head: its largest edge)
-  int threads = 1;      // render.threads (render cases; 0 = all cores)
-  int pes = 0;          // arch.pes (sim cases)
+  std::string kind;         // "render" (golden model) or "sim" (the array, which also renders)
+  std::string group;        // "size" (the default matrix), "N", "P", "miss", "empty"
+  std::string volume;       // checker | neuron | mri-head | impulse
+  int size = 0;             // N of an N³ scene (the MRI head: its largest edge)
+  int threads = 1;          // render.threads (render cases; 0 = all cores)
+  int pes = 0;              // arch.pes (sim cases)
   unsigned simThreads = 1;  // the array's threads (sim cases, ercube sim --threads)
-  fs::path file;        // scene file, empty for the embedded default
+  fs::path file;            // scene file, empty for the embedded default
   std::vector<std::string> overrides;
   std::string label() const {
     std::string s = fmt::format("{} {} {}³", kind, volume, size);
-    if (kind == "render") s += threads == 0 ? " threads=all" : fmt::format(" threads={}", threads);
-    else s += fmt::format(" P={}", pes) + (simThreads > 1 ? fmt::format(" T={}", simThreads) : "");
+    if (kind == "render")
+      s += threads == 0 ? " threads=all" : fmt::format(" threads={}", threads);
+    else
+      s += fmt::format(" P={}", pes) + (simThreads > 1 ? fmt::format(" T={}", simThreads) : "");
     if (group == "miss" || group == "empty") s += " (" + group + ")";
     return s;
   }
@@ -67,7 +69,8 @@ std::string vec3(double x, double y, double z) { return fmt::format("[{},{},{}]"
 std::vector<std::string> checkerScene(int n) {
   const double c = n / 2.0;
   return {"volume.generator=\"checker\"", fmt::format("volume.size=[{0},{0},{0}]", n),
-          "camera.eye=" + vec3(c, c, -n / 4.0), "camera.look_at=" + vec3(c, c, c), fmt::format("camera.image=[{0},{0}]", n)};
+          "camera.eye=" + vec3(c, c, -n / 4.0), "camera.look_at=" + vec3(c, c, c),
+          fmt::format("camera.image=[{0},{0}]", n)};
 }
 
 // traces/scenes/neuron.toml (125³, eye 40 voxels in front, 100°) scaled to N³.
@@ -103,8 +106,10 @@ Case makeCase(const std::string& kind, const std::string& group, const std::stri
 // The child's work: one case, its figures as JSON.
 json runCase(const Case& c) {
   std::vector<std::string> overrides = c.overrides;
-  if (c.kind == "render") overrides.push_back(fmt::format("render.threads={}", c.threads));
-  else overrides.push_back(fmt::format("arch.pes={}", c.pes));
+  if (c.kind == "render")
+    overrides.push_back(fmt::format("render.threads={}", c.threads));
+  else
+    overrides.push_back(fmt::format("arch.pes={}", c.pes));
   const Scene scene = loadScene(c.file, overrides);
   json j;
   const auto t0 = Clock::now();
@@ -200,7 +205,8 @@ json measure(const Case& c) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   json j = text.empty() ? json{{"error", "the case's process died (signal or out of memory)"}} : json::parse(text);
   j["peak_rss_mib"] = double(ru.ru_maxrss) / 1024.0;  // Linux: KiB
-  j["cpu_s"] = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  j["cpu_s"] =
+      double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   j["wall_s"] = wall;
   return j;
 }
@@ -253,11 +259,12 @@ json record(const Case& c, const json& m, int allThreads, double floorMib) {
 std::string progressLine(const json& r) {
   if (r.contains("error")) return "FAILED: " + r["error"].get<std::string>();
   if (r["kind"] == "render")
-    return fmt::format("{:.3f} s, {:.1f} M samples/s, peak {:.0f} MiB", num(r, "golden_s"), num(r, "samples_per_s") / 1e6,
-                       num(r, "peak_rss_mib"));
+    return fmt::format("{:.3f} s, {:.1f} M samples/s, peak {:.0f} MiB", num(r, "golden_s"),
+                       num(r, "samples_per_s") / 1e6, num(r, "peak_rss_mib"));
   return fmt::format("{} cycles in {:.2f} s ({:.0f} cycles/s, {:.2f} M PE-cycles/s), {}, peak {:.0f} MiB",
-                     uint64_t(num(r, "cycles")), num(r, "sim_s"), num(r, "cycles_per_s"), num(r, "pe_cycles_per_s") / 1e6,
-                     r.value("bit_exact", false) ? "bit-exact" : "DIFFERS", num(r, "peak_rss_mib"));
+                     uint64_t(num(r, "cycles")), num(r, "sim_s"), num(r, "cycles_per_s"),
+                     num(r, "pe_cycles_per_s") / 1e6, r.value("bit_exact", false) ? "bit-exact" : "DIFFERS",
+                     num(r, "peak_rss_mib"));
 }
 
 void printTables(const std::vector<json>& rs) {
@@ -265,19 +272,21 @@ void printTables(const std::vector<json>& rs) {
   for (const auto& r : rs) any |= r["kind"] == "render" && !r.contains("error");
   if (any) {
     std::printf("\ngolden model (ER, full Phong)\n");
-    std::printf("%-42s %7s %11s %9s %11s %9s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s", "M samples/s",
-                "frame s", "peak MiB", "own MiB", "vol MiB", "vol+64", "checksum");
+    std::printf("%-42s %7s %11s %9s %11s %9s %9s %9s %9s %9s  %s\n", "case", "threads", "samples", "golden s",
+                "M samples/s", "frame s", "peak MiB", "own MiB", "vol MiB", "vol+64", "checksum");
     for (const auto& r : rs) {
       if (r["kind"] != "render" || r.contains("error")) continue;
-      std::printf("%-42s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f %9.1f  %s\n", r["case"].get<std::string>().c_str(),
-                  r["threads"].get<int>(), (long long)num(r, "samples"), num(r, "golden_s"), num(r, "samples_per_s") / 1e6,
-                  num(r, "frame_s"), num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "volume_mib"), num(r, "memory_target_mib"),
+      std::printf("%-42s %7d %11lld %9.3f %11.2f %9.3f %9.1f %9.1f %9.1f %9.1f  %s\n",
+                  r["case"].get<std::string>().c_str(), r["threads"].get<int>(), (long long)num(r, "samples"),
+                  num(r, "golden_s"), num(r, "samples_per_s") / 1e6, num(r, "frame_s"), num(r, "peak_rss_mib"),
+                  num(r, "above_floor_mib"), num(r, "volume_mib"), num(r, "memory_target_mib"),
                   r["checksum"].get<std::string>().c_str());
     }
     // Thread speed-up: the same scene at 1 and at all threads, byte-identical baseplanes.
     std::map<std::pair<std::string, int>, std::vector<const json*>> byScene;
     for (const auto& r : rs)
-      if (r["kind"] == "render" && !r.contains("error")) byScene[{r["volume"].get<std::string>(), r["size"].get<int>()}].push_back(&r);
+      if (r["kind"] == "render" && !r.contains("error"))
+        byScene[{r["volume"].get<std::string>(), r["size"].get<int>()}].push_back(&r);
     bool header = false;
     for (const auto& [key, v] : byScene) {
       const json* one = nullptr;
@@ -287,8 +296,8 @@ void printTables(const std::vector<json>& rs) {
       for (const json* r : v) {
         if ((*r)["threads"] == 1) continue;
         if (!header) {
-          std::printf("\nthreads: golden model speed-up against one thread\n%-24s %7s %11s %11s %9s  %s\n", "scene", "threads",
-                      "1-thread s", "threads s", "speed-up", "baseplane");
+          std::printf("\nthreads: golden model speed-up against one thread\n%-24s %7s %11s %11s %9s  %s\n", "scene",
+                      "threads", "1-thread s", "threads s", "speed-up", "baseplane");
           header = true;
         }
         std::printf("%-24s %7d %11.3f %11.3f %9.2f  %s\n", fmt::format("{} {}³", key.first, key.second).c_str(),
@@ -302,19 +311,22 @@ void printTables(const std::vector<json>& rs) {
   for (const auto& r : rs) any |= r["kind"] == "sim" && !r.contains("error");
   if (any) {
     std::printf("\ncycle-accurate array (ercube sim, ER)\n");
-    std::printf("%-38s %5s %10s %11s %8s %9s %11s %10s %10s %8s %9s %9s %9s %9s  %s\n", "case", "P", "cycles", "samples", "sim s",
-                "cycles/s", "PE-cycles/s", "s/sample", "s/PE-cyc", "sim/gold", "frame s", "peak MiB", "own MiB", "vol+64", "exact");
+    std::printf("%-38s %5s %10s %11s %8s %9s %11s %10s %10s %8s %9s %9s %9s %9s  %s\n", "case", "P", "cycles",
+                "samples", "sim s", "cycles/s", "PE-cycles/s", "s/sample", "s/PE-cyc", "sim/gold", "frame s",
+                "peak MiB", "own MiB", "vol+64", "exact");
     for (const auto& r : rs) {
       if (r["kind"] != "sim" || r.contains("error")) continue;
       std::printf("%-38s %5d %10lld %11lld %8.2f %9.0f %11.3g %10.3g %10.3g %8.1f %9.2f %9.1f %9.1f %9.1f  %s\n",
                   r["case"].get<std::string>().c_str(), r["pes"].get<int>(), (long long)num(r, "cycles"),
                   (long long)num(r, "samples"), num(r, "sim_s"), num(r, "cycles_per_s"), num(r, "pe_cycles_per_s"),
                   num(r, "s_per_sample"), num(r, "s_per_pe_cycle"), num(r, "sim_over_golden"), num(r, "frame_s"),
-                  num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "memory_target_mib"), r.value("bit_exact", false) ? "yes" : "NO");
+                  num(r, "peak_rss_mib"), num(r, "above_floor_mib"), num(r, "memory_target_mib"),
+                  r.value("bit_exact", false) ? "yes" : "NO");
     }
   }
   for (const auto& r : rs)
-    if (r.contains("error")) std::printf("FAILED %s: %s\n", r["case"].get<std::string>().c_str(), r["error"].get<std::string>().c_str());
+    if (r.contains("error"))
+      std::printf("FAILED %s: %s\n", r["case"].get<std::string>().c_str(), r["error"].get<std::string>().c_str());
 }
 
 std::string csvCell(const json& v) {
@@ -354,8 +366,9 @@ void writeOut(const std::string& text, const fs::path& file) {
 std::vector<Case> defaultCases(const BenchArgs& a, bool haveMri) {
   std::vector<Case> cases;
   std::vector<std::string> volumes = a.volumes;
-  if (volumes.empty()) volumes = a.quick ? std::vector<std::string>{"checker", "neuron"}
-                        : std::vector<std::string>{"checker", "checker-shaded", "neuron", "mri-head"};
+  if (volumes.empty())
+    volumes = a.quick ? std::vector<std::string>{"checker", "neuron"}
+                      : std::vector<std::string>{"checker", "checker-shaded", "neuron", "mri-head"};
   std::vector<int> threads = a.threads;
   if (threads.empty()) threads = a.quick ? std::vector<int>{1} : std::vector<int>{1, 0};
   const int simMax = a.sim ? 1 << 30 : a.sim_max_size;
@@ -444,16 +457,19 @@ int runBench(const BenchArgs& args) {
     }
   }
   std::vector<Case> cases = args.scaling ? scalingCases(args) : defaultCases(args, haveMri);
-  const bool wantMri = !args.scaling && !args.quick &&
-                       (args.volumes.empty() || std::find(args.volumes.begin(), args.volumes.end(), "mri-head") != args.volumes.end());
+  const bool wantMri =
+      !args.scaling && !args.quick &&
+      (args.volumes.empty() || std::find(args.volumes.begin(), args.volumes.end(), "mri-head") != args.volumes.end());
   if (wantMri && !haveMri) std::fprintf(stderr, "bench: skipping the MRI head: %s\n", mriNote.c_str());
   if (args.quick && args.pes_given == false)
     for (auto& c : cases)
       if (c.kind == "sim") c.pes = 4;
 
-  std::fprintf(stderr, "bench: %zu cases, each in its own process (%d cores; threads=all is %d)\n", cases.size(), allThreads, allThreads);
+  std::fprintf(stderr, "bench: %zu cases, each in its own process (%d cores; threads=all is %d)\n", cases.size(),
+               allThreads, allThreads);
   const double floorMib = floorRssMib();
-  std::fprintf(stderr, "bench: a case's process starts at %.1f MiB resident (libraries and their relocations)\n", floorMib);
+  std::fprintf(stderr, "bench: a case's process starts at %.1f MiB resident (libraries and their relocations)\n",
+               floorMib);
   std::vector<json> results;
   for (size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];

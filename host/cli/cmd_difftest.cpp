@@ -55,20 +55,34 @@ struct Tally {
   }
 
   nlohmann::json json() const {
-    return {{"by_method", by_method}, {"by_side", by_side}, {"by_pes", by_pes}, {"eye_closer_than_1_voxel", close_eyes},
-            {"eye_farther_than_4N", far_eyes}, {"fov_at_least_120", wide_fov}, {"random_widths", custom_widths},
-            {"random_arch", custom_arch}, {"early_termination", early_termination}, {"samples", samples},
-            {"eye_inside", inside_eyes}, {"image_density_front_level", image_levels}, {"cycles", cycles},
-            {"space_leaping", leaping}, {"samples_leapt", samples_leapt}};
+    return {{"by_method", by_method},
+            {"by_side", by_side},
+            {"by_pes", by_pes},
+            {"eye_closer_than_1_voxel", close_eyes},
+            {"eye_farther_than_4N", far_eyes},
+            {"fov_at_least_120", wide_fov},
+            {"random_widths", custom_widths},
+            {"random_arch", custom_arch},
+            {"early_termination", early_termination},
+            {"samples", samples},
+            {"eye_inside", inside_eyes},
+            {"image_density_front_level", image_levels},
+            {"cycles", cycles},
+            {"space_leaping", leaping},
+            {"samples_leapt", samples_leapt}};
   }
 };
 
 const char* kindName(DiffVerdict::Kind k) {
   switch (k) {
-    case DiffVerdict::Kind::Match: return "match";
-    case DiffVerdict::Kind::Mismatch: return "mismatch";
-    case DiffVerdict::Kind::Failure: return "failure";
-    case DiffVerdict::Kind::Invalid: return "invalid scene";
+    case DiffVerdict::Kind::Match:
+      return "match";
+    case DiffVerdict::Kind::Mismatch:
+      return "mismatch";
+    case DiffVerdict::Kind::Failure:
+      return "failure";
+    case DiffVerdict::Kind::Invalid:
+      return "invalid scene";
   }
   return "?";
 }
@@ -174,18 +188,20 @@ int runDifftest(const DifftestArgs& args) {
     if (verdicts[i].kind != DiffVerdict::Kind::Match) failing.push_back(i);
   }
 
-  nlohmann::json summary = {{"seed", args.seed}, {"count", args.count}, {"jobs", jobs},
-                            {"injected_fault", args.fault}, {"seconds", seconds}, {"coverage", tally.json()}};
+  nlohmann::json summary = {{"seed", args.seed},  {"count", args.count},
+                            {"jobs", jobs},       {"injected_fault", args.fault},
+                            {"seconds", seconds}, {"coverage", tally.json()}};
   fs::create_directories(args.out);
   summary["failures"] = reportFailures(cases, verdicts, failing, fault, args);
   writeTextFile(summary.dump(2) + "\n", args.out / "summary.json");
 
-  std::printf("difftest: %d cases (seeds %llu..%llu), %zu failing; %lld samples, %llu cycles; %.1f s on %d jobs; "
-              "wrote %s\n",
-              args.count, static_cast<unsigned long long>(args.seed),
-              static_cast<unsigned long long>(args.seed + uint64_t(args.count) - 1), failing.size(),
-              static_cast<long long>(tally.samples), static_cast<unsigned long long>(tally.cycles), seconds, jobs,
-              (args.out / "summary.json").string().c_str());
+  std::printf(
+      "difftest: %d cases (seeds %llu..%llu), %zu failing; %lld samples, %llu cycles; %.1f s on %d jobs; "
+      "wrote %s\n",
+      args.count, static_cast<unsigned long long>(args.seed),
+      static_cast<unsigned long long>(args.seed + uint64_t(args.count) - 1), failing.size(),
+      static_cast<long long>(tally.samples), static_cast<unsigned long long>(tally.cycles), seconds, jobs,
+      (args.out / "summary.json").string().c_str());
   if (failing.empty()) return 0;
   // An invalid scene is a defect of the case generator, not of the array: report it as such.
   for (size_t i : failing)

@@ -53,8 +53,11 @@ std::vector<const rtl::FaultSite*> campaignSites(const std::string& list, const 
     const rtl::FaultSite* s = rtl::faultSiteNamed(name);
     if (!s) throw Error(fmt::format("--sites: unknown site '{}' (ercube sim --help lists them)", name), kExitUsage);
     if (rtl::faultFieldBits(s->where, dp) == 0)
-      throw Error(fmt::format("--sites: this frame has no field for site '{}' (it needs render.classification = \"preintegrated\")", name),
-                  kExitUsage);
+      throw Error(
+          fmt::format(
+              "--sites: this frame has no field for site '{}' (it needs render.classification = \"preintegrated\")",
+              name),
+          kExitUsage);
     sites.push_back(s);
   }
   if (sites.empty()) throw Error("--sites: expected at least one site", kExitUsage);
@@ -63,8 +66,8 @@ std::vector<const rtl::FaultSite*> campaignSites(const std::string& list, const 
 
 // Fault i of the campaign: a function of the seed and i alone, so that a resumed or re-run
 // campaign injects the same faults.
-PlannedFault planFault(uint64_t seed, int i, const std::vector<const rtl::FaultSite*>& sites, sim::Cycle cycles, int pes,
-                       const num::Datapath& dp) {
+PlannedFault planFault(uint64_t seed, int i, const std::vector<const rtl::FaultSite*>& sites, sim::Cycle cycles,
+                       int pes, const num::Datapath& dp) {
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + uint64_t(i));
   PlannedFault f;
   f.index = i;
@@ -85,7 +88,8 @@ nlohmann::json runFault(const Scene& scene, const PlannedFault& f) {
           {"pe", f.spec.pe},
           {"bit", f.spec.bit},
           {"outcome", s->fault_outcome},
-          {"struck_cycle", s->run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(s->run.fault_cycle)},
+          {"struck_cycle",
+           s->run.fault_cycle == sim::kNever ? nlohmann::json(nullptr) : nlohmann::json(s->run.fault_cycle)},
           {"differing_rays", s->differing_rays},
           {"what", s->run.fault},
           {"detail", s->first_difference}};
@@ -134,8 +138,7 @@ bool readEarlierResult(const fs::path& file, const PlannedFault& f, nlohmann::js
     if (result.value("site", "") == rtl::faultSiteName(f.spec.where) &&
         result.value("cycle", sim::Cycle(0)) == f.spec.cycle)
       return true;
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   // A file from another campaign (other seed or scene) or a broken one: run it again.
   return false;
 }
@@ -248,14 +251,13 @@ int runFaults(const FaultsArgs& args) {
 
   const CleanRun clean = runClean(scene);
   Campaign campaign = planCampaign(args, sites, clean, scene.datapath, dir);
-  std::fprintf(stderr,
-               "ercube faults: clean run %llu render cycles on %d PEs; %d faults, %d already done, %zu to run\n",
-               static_cast<unsigned long long>(clean.cycles), clean.pes, args.count, campaign.resumed,
-               campaign.todo.size());
+  std::fprintf(
+      stderr, "ercube faults: clean run %llu render cycles on %d PEs; %d faults, %d already done, %zu to run\n",
+      static_cast<unsigned long long>(clean.cycles), clean.pes, args.count, campaign.resumed, campaign.todo.size());
 
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
-  const int jobs = std::max(1, std::min<int>(args.jobs > 0 ? args.jobs : cores,
-                                             int(std::max<size_t>(1, campaign.todo.size()))));
+  const int jobs =
+      std::max(1, std::min<int>(args.jobs > 0 ? args.jobs : cores, int(std::max<size_t>(1, campaign.todo.size()))));
   runRemainingFaults(scene, campaign, dir, jobs);
   throwIfInterrupted();  // what ran is in OUT/faults/: the next run resumes
 

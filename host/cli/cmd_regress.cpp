@@ -53,7 +53,8 @@ nlohmann::json readRecords(const fs::path& file, bool mayBeMissing) {
   }
   try {
     nlohmann::json j = nlohmann::json::parse(in);
-    if (!j.is_object()) throw Error(fmt::format("{}: expected one JSON object keyed by scene file name", file.string()));
+    if (!j.is_object())
+      throw Error(fmt::format("{}: expected one JSON object keyed by scene file name", file.string()));
     return j;
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(fmt::format("{}: {}", file.string(), e.what()));

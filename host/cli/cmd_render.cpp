@@ -41,15 +41,16 @@ int runRender(const RenderArgs& args) {
               static_cast<long long>(r->golden.counts.samples), r->golden.counts.seconds,
               rep["samples_per_second"].get<double>() / 1e6);
   if (r->frame.leap_block > 0)
-    std::printf(", %lld leapt (%lld of %lld blocks of %d^3 transparent)", static_cast<long long>(r->golden.counts.samples_leapt),
-                static_cast<long long>(r->golden.leap.transparent_blocks), static_cast<long long>(r->golden.leap.blocks),
-                r->golden.leap.block);
+    std::printf(", %lld leapt (%lld of %lld blocks of %d^3 transparent)",
+                static_cast<long long>(r->golden.counts.samples_leapt),
+                static_cast<long long>(r->golden.leap.transparent_blocks),
+                static_cast<long long>(r->golden.leap.blocks), r->golden.leap.block);
   if (r->reference)
     std::printf(", rmse %.2f, psnr %.1f dB, max %.0f against the reference (difference.png spans 0..%.1f of 255)",
                 rep["error"]["rmse"].get<double>(), rep["error"]["psnr_db"].get<double>(),
                 rep["error"]["max_abs"].get<double>(), rep["error"]["difference_range"].get<double>());
-  std::printf("\nwrote %s/{image.png, image.exr, baseplane.png, scene.toml, report.json%s}\n", args.out.string().c_str(),
-              r->reference ? ", reference.png, difference.png" : "");
+  std::printf("\nwrote %s/{image.png, image.exr, baseplane.png, scene.toml, report.json%s}\n",
+              args.out.string().c_str(), r->reference ? ", reference.png, difference.png" : "");
   return 0;
 }
 
@@ -103,8 +104,10 @@ struct LutSizes {
   int64_t classEntries, preintEntries, shadeEntries;
   int64_t hostWords() const { return 4 * (classEntries + preintEntries) + 2 * shadeEntries; }
   nlohmann::json json() const {
-    return {{"classification_entries", classEntries}, {"preintegrated_entries", preintEntries},
-            {"shading_entries", shadeEntries}, {"host_words", hostWords()}};
+    return {{"classification_entries", classEntries},
+            {"preintegrated_entries", preintEntries},
+            {"shading_entries", shadeEntries},
+            {"host_words", hostWords()}};
   }
 };
 

@@ -29,8 +29,10 @@ rtl::FaultSpec parseFault(const std::string& spec) {
       if (!names.empty()) names += "|";
       names += s.name;
     }
-    throw Error(fmt::format("--inject-fault {}: expected SITE[@CYCLE][:PE][/BIT] with SITE one of {}, e.g. link@2000:3/7", spec, names),
-                kExitUsage);
+    throw Error(
+        fmt::format("--inject-fault {}: expected SITE[@CYCLE][:PE][/BIT] with SITE one of {}, e.g. link@2000:3/7", spec,
+                    names),
+        kExitUsage);
   }
   rtl::FaultSpec f;
   f.where = site->where;
@@ -85,34 +87,36 @@ void prepareWaveformFile(const std::filesystem::path& vcd) {
 // The run's cycles and verdict, and what space leaping and early termination left out.
 void printRun(const Scene& scene, const SimOutcome& s) {
   const auto& rep = s.report;
-  std::printf("%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s "
-              "simulated (%.0f cycles/s%s)\n",
-              methodName(scene.render.method).c_str(), rep["pes"].get<int>(),
-              static_cast<unsigned long long>(s.run.cycles), static_cast<unsigned long long>(s.run.cycles_load),
-              static_cast<unsigned long long>(s.run.cycles_render), rep["cycles_over_samples_per_pe"].get<double>(),
-              static_cast<unsigned long long>(s.run.cycles_readout),
-              s.bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s.run.sim_seconds,
-              rep["simulated_cycles_per_s"].get<double>(),
-              s.run.threads > 1 ? fmt::format(" on {} threads", s.run.threads).c_str() : "");
+  std::printf(
+      "%s on %d PEs: %llu cycles (load %llu, render %llu = %.2f x samples/P, readout %llu), %s, %.2f s "
+      "simulated (%.0f cycles/s%s)\n",
+      methodName(scene.render.method).c_str(), rep["pes"].get<int>(), static_cast<unsigned long long>(s.run.cycles),
+      static_cast<unsigned long long>(s.run.cycles_load), static_cast<unsigned long long>(s.run.cycles_render),
+      rep["cycles_over_samples_per_pe"].get<double>(), static_cast<unsigned long long>(s.run.cycles_readout),
+      s.bit_exact ? "bit-exact with the golden model" : "DIFFERS from the golden model", s.run.sim_seconds,
+      rep["simulated_cycles_per_s"].get<double>(),
+      s.run.threads > 1 ? fmt::format(" on {} threads", s.run.threads).c_str() : "");
   if (rep.contains("space_leaping")) {
     // The render's ratio above counts the samples taken; say what leaping left out.
     const auto& l = rep["space_leaping"];
     const double leapt = l["array_samples_leapt"].get<double>(), taken = rep["samples"].get<double>();
-    std::printf("space leaping: %.0f of %.0f samples leapt (%.0f %%), %llu voxel reads saved; table %llu bytes a PE, "
-                "%llu load words\n",
-                leapt, leapt + taken, leapt + taken > 0 ? 100 * leapt / (leapt + taken) : 0.0,
-                static_cast<unsigned long long>(l["array_voxels_leapt"].get<uint64_t>()),
-                static_cast<unsigned long long>(l["table_bytes_per_pe"].get<uint64_t>()),
-                static_cast<unsigned long long>(l["table_load_words"].get<uint64_t>()));
+    std::printf(
+        "space leaping: %.0f of %.0f samples leapt (%.0f %%), %llu voxel reads saved; table %llu bytes a PE, "
+        "%llu load words\n",
+        leapt, leapt + taken, leapt + taken > 0 ? 100 * leapt / (leapt + taken) : 0.0,
+        static_cast<unsigned long long>(l["array_voxels_leapt"].get<uint64_t>()),
+        static_cast<unsigned long long>(l["table_bytes_per_pe"].get<uint64_t>()),
+        static_cast<unsigned long long>(l["table_load_words"].get<uint64_t>()));
   }
   if (rep.contains("early_termination")) {
     const auto& t = rep["early_termination"];
     const double skipped = t["array_samples_not_issued"].get<double>(), issued = rep["samples"].get<double>();
-    std::printf("early termination: %llu rays terminated; %.0f of %.0f samples not issued (%.0f %%); table %llu "
-                "bytes a PE\n",
-                static_cast<unsigned long long>(t["rays_terminated"].get<uint64_t>()), skipped, skipped + issued,
-                skipped + issued > 0 ? 100 * skipped / (skipped + issued) : 0.0,
-                static_cast<unsigned long long>(t["table_bytes_per_pe"].get<uint64_t>()));
+    std::printf(
+        "early termination: %llu rays terminated; %.0f of %.0f samples not issued (%.0f %%); table %llu "
+        "bytes a PE\n",
+        static_cast<unsigned long long>(t["rays_terminated"].get<uint64_t>()), skipped, skipped + issued,
+        skipped + issued > 0 ? 100 * skipped / (skipped + issued) : 0.0,
+        static_cast<unsigned long long>(t["table_bytes_per_pe"].get<uint64_t>()));
   }
 }
 
@@ -131,8 +135,7 @@ int simExitCode(const SimOutcome& s, const SimOptions& options) {
   }
   if (s.fault_outcome == "did-not-strike") {
     std::fprintf(stderr, "ercube sim: the fault did not strike (no %s word at or after cycle %llu%s)\n",
-                 rtl::faultSiteName(options.fault->where),
-                 static_cast<unsigned long long>(options.fault->cycle),
+                 rtl::faultSiteName(options.fault->where), static_cast<unsigned long long>(options.fault->cycle),
                  options.fault->pe >= 0 ? fmt::format(" on pe[{}]", options.fault->pe).c_str() : "");
     return kExitFaultDidNotStrike;
   }

@@ -18,9 +18,10 @@ int runSweepCommand(const SweepArgs& args) {
   o.jobs = args.jobs;
   if (!args.shard.empty()) std::tie(o.shard, o.shards) = parseShard(args.shard);
   const SweepRunResult r = runSweep(spec, o);
-  std::printf("%d points (%d run now, %d already done), %d failed; wrote %s/{results.csv, results.json, points/}\n", r.total,
-              r.ran, r.skipped, r.failed, o.out.string().c_str());
-  if (r.failed) std::fprintf(stderr, "ercube sweep: %d point(s) failed; see the error column of results.csv\n", r.failed);
+  std::printf("%d points (%d run now, %d already done), %d failed; wrote %s/{results.csv, results.json, points/}\n",
+              r.total, r.ran, r.skipped, r.failed, o.out.string().c_str());
+  if (r.failed)
+    std::fprintf(stderr, "ercube sweep: %d point(s) failed; see the error column of results.csv\n", r.failed);
   return r.failed ? kExitFailure : 0;
 }
 

@@ -31,10 +31,13 @@ rtl::Program arrayProgram(const Frame& f) {
   }
   p.datapath = f.datapath;
   // One classification LUT: per sample (post) or per segment (pre-integrated).
-  if (f.datapath.preint_bits > 0) p.preintegrated = f.preintegrated.rgba;
-  else p.classification = f.classification.rgba;
+  if (f.datapath.preint_bits > 0)
+    p.preintegrated = f.preintegrated.rgba;
+  else
+    p.classification = f.classification.rgba;
   p.shading = f.shading.entries;
-  p.opaque_code = f.early_termination > 0 ? std::llround(f.early_termination * num::unormMax(f.datapath.buffer_bits)) : 0;
+  p.opaque_code =
+      f.early_termination > 0 ? std::llround(f.early_termination * num::unormMax(f.datapath.buffer_bits)) : 0;
   // Space leaping: the host's min-max table, loaded into every PE with the LUTs (the PEs derive
   // the blocks' transparency from it themselves, rtl::Control::leapt).
   if (f.leap_block > 0) {

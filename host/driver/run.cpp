@@ -87,10 +87,16 @@ nlohmann::json linkReport(const rtl::ArrayResult& run, const rtl::ArchParams& ar
   return {{"busiest", which},
           {"busiest_words", busiest},
           {"busiest_words_per_cycle", run.cycles_render ? double(busiest) / double(run.cycles_render) : 0.0},
-          {"busiest_utilisation", run.cycles_render ? double(busiest) / (double(run.cycles_render) * arch.link_width) : 0.0},
+          {"busiest_utilisation",
+           run.cycles_render ? double(busiest) / (double(run.cycles_render) * arch.link_width) : 0.0},
           {"width_words", arch.link_width},
           {"word_bits", arch.link_word_bits},
-          {"message_bits", {{"density", f.bits[0]}, {"record", f.bits[1]}, {"ray", f.bits[2]}, {"contribution", f.bits[3]}, {"token", f.bits[4]}}}};
+          {"message_bits",
+           {{"density", f.bits[0]},
+            {"record", f.bits[1]},
+            {"ray", f.bits[2]},
+            {"contribution", f.bits[3]},
+            {"token", f.bits[4]}}}};
 }
 
 }  // namespace
@@ -107,7 +113,6 @@ bool perPeCounter(const std::string& name, int& pe, std::string_view& rest) {
   return true;
 }
 
-
 // The array's baseplane against the golden model's: every ray of the front level read out
 // exactly once and nothing else (a ray the array lost would otherwise read as zero, which most
 // rays of most frames are), then the values bit for bit. Counts the differing rays and describes
@@ -118,22 +123,25 @@ FrameComparison compareBaseplanes(const rtl::ArrayResult& run, const FixedBasepl
     if (c.differing_rays++ == 0) c.first_difference = what;
   };
   if (run.width != golden.width || run.height != golden.height) {
-    c.first_difference = fmt::format("baseplane sizes differ: array {}x{}, golden {}x{}", run.width, run.height, golden.width, golden.height);
+    c.first_difference = fmt::format("baseplane sizes differ: array {}x{}, golden {}x{}", run.width, run.height,
+                                     golden.width, golden.height);
     c.differing_rays = int64_t(golden.width) * golden.height;
     return c;
   }
   for (const auto& r : run.stray_rays)
-    note(fmt::format("pe[{}] read out ray ({}, {}), which is not a ray of region 0 (rays ({}..{}, {}..{}))", r.pe, r.m, r.n,
-                     front.m_lo, front.m_hi, front.n_lo, front.n_hi));
+    note(fmt::format("pe[{}] read out ray ({}, {}), which is not a ray of region 0 (rays ({}..{}, {}..{}))", r.pe, r.m,
+                     r.n, front.m_lo, front.m_hi, front.n_lo, front.n_hi));
   for (int y = 0; y < run.height; ++y)
     for (int x = 0; x < run.width; ++x) {
       const size_t i = size_t(y) * run.width + x;
       const unsigned reads = run.baseplane_reads[i];
       if (reads != 1) {
-        note(reads == 0 ? fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was never read out", x + front.m_lo,
-                                      y + front.n_lo, x, y)
-                        : fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was read out {} times, last from pe[{}]",
-                                      x + front.m_lo, y + front.n_lo, x, y, reads, run.baseplane_pe[i]));
+        note(reads == 0
+                 ? fmt::format("ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was never read out", x + front.m_lo,
+                               y + front.n_lo, x, y)
+                 : fmt::format(
+                       "ray ({}, {}) of region 0 (baseplane pixel ({}, {})) was read out {} times, last from pe[{}]",
+                       x + front.m_lo, y + front.n_lo, x, y, reads, run.baseplane_pe[i]));
         continue;
       }
       const auto& a = run.baseplane[i];
@@ -141,9 +149,10 @@ FrameComparison compareBaseplanes(const rtl::ArrayResult& run, const FixedBasepl
       bool same = true;
       for (size_t k = 0; k < 4; ++k) same = same && int64_t(a[k]) == int64_t(b[k]);
       if (same) continue;
-      note(fmt::format("first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
-                       "golden ({}, {}, {}, {}); read from pe[{}]",
-                       x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]));
+      note(fmt::format(
+          "first difference at baseplane pixel ({}, {}) = ray ({}, {}) of region 0: array RGBA ({}, {}, {}, {}), "
+          "golden ({}, {}, {}, {}); read from pe[{}]",
+          x, y, x + front.m_lo, y + front.n_lo, a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], run.baseplane_pe[i]));
     }
   return c;
 }
@@ -155,13 +164,15 @@ rtl::MemoryEntries checkStorage(const rtl::Program& program, const rtl::ArchPara
   const rtl::MemoryEntries& e = arch.entries;
   const std::vector<rtl::StorageNeed> needs = rtl::storageNeeds(control, arch.slice_lead);
   for (const rtl::StorageNeed& n : needs) {
-    const uint64_t given = n.memory == "voxel_fifo" ? e.voxel_fifo
+    const uint64_t given = n.memory == "voxel_fifo"         ? e.voxel_fifo
                            : n.memory == "composite_buffer" ? e.composite_buffer
-                           : n.memory == "accumulators" ? e.accumulators
-                                                        : e.readout;
+                           : n.memory == "accumulators"     ? e.accumulators
+                                                            : e.readout;
     if (given == 0 || given >= n.entries) continue;
-    throw Error(fmt::format("{}: arch.{}_entries: pe[{}] needs {} entries for this frame, the capacity is {} (use \"auto\" "
-                            "or at least {})", source, n.memory, n.pe, n.entries, given, n.entries));
+    throw Error(
+        fmt::format("{}: arch.{}_entries: pe[{}] needs {} entries for this frame, the capacity is {} (use \"auto\" "
+                    "or at least {})",
+                    source, n.memory, n.pe, n.entries, given, n.entries));
   }
   return rtl::resolveEntries(e, needs);
 }
@@ -172,9 +183,12 @@ std::string csvOf(const nlohmann::json& j, const std::string& prefix = "") {
   std::string out;
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
-    if (it->is_object()) out += csvOf(*it, key);
-    else if (it->is_number() || it->is_boolean()) out += key + "," + it->dump() + "\n";
-    else if (it->is_string()) out += key + ",\"" + it->get<std::string>() + "\"\n";
+    if (it->is_object())
+      out += csvOf(*it, key);
+    else if (it->is_number() || it->is_boolean())
+      out += key + "," + it->dump() + "\n";
+    else if (it->is_string())
+      out += key + ",\"" + it->get<std::string>() + "\"\n";
   }
   return out;
 }
@@ -184,7 +198,8 @@ OIIO::ImageBuf arrayBaseplaneImage(const rtl::ArrayResult& run, int bits) {
   plane.width = run.width;
   plane.height = run.height;
   plane.rays.reserve(run.baseplane.size());
-  for (const auto& r : run.baseplane) plane.rays.push_back({uint32_t(r[0]), uint32_t(r[1]), uint32_t(r[2]), uint32_t(r[3])});
+  for (const auto& r : run.baseplane)
+    plane.rays.push_back({uint32_t(r[0]), uint32_t(r[1]), uint32_t(r[2]), uint32_t(r[3])});
   return baseplaneImage(plane, bits);
 }
 
@@ -194,7 +209,8 @@ void addLutReport(nlohmann::json& report, const LutLoss& loss) {
   report["lut_lost_opacity_fraction"] = loss.lost_opacity_fraction;
   report["lut_lost_colour_fraction"] = loss.lost_colour_fraction;
   report["lut_saturated_fraction"] = loss.saturated_fraction;
-  report["lut"] = {{"visible_entries", loss.visible_entries}, {"alpha_bits_needed", loss.alpha_bits_needed},
+  report["lut"] = {{"visible_entries", loss.visible_entries},
+                   {"alpha_bits_needed", loss.alpha_bits_needed},
                    {"color_bits_needed", loss.color_bits_needed}};
 }
 
@@ -248,11 +264,15 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   if (!novins) report["golden_kernel"] = r->golden.kernel_name;
   if (r->frame.leap_block > 0) {
     const LeapSummary& l = r->golden.leap;
-    report["space_leaping"] = {{"block", l.block}, {"blocks", l.blocks}, {"transparent_blocks", l.transparent_blocks},
-                               {"storage_bits", l.storage_bits}, {"table_seconds", l.seconds},
+    report["space_leaping"] = {{"block", l.block},
+                               {"blocks", l.blocks},
+                               {"transparent_blocks", l.transparent_blocks},
+                               {"storage_bits", l.storage_bits},
+                               {"table_seconds", l.seconds},
                                {"samples_leapt", r->golden.counts.samples_leapt}};
   }
-  report["samples_per_second"] = r->golden.counts.seconds > 0 ? r->golden.counts.samples / r->golden.counts.seconds : 0.0;
+  report["samples_per_second"] =
+      r->golden.counts.seconds > 0 ? r->golden.counts.samples / r->golden.counts.seconds : 0.0;
   report["baseplane_size"] = {r->golden.baseplane.width, r->golden.baseplane.height};
   report["image_size"] = {scene.camera.image.x, scene.camera.image.y};
   if (reference) {
@@ -266,8 +286,10 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
     }
     r->reference = renderReference(truth, scene.reference, scene.render.threads);
     report["error"] = imageErrorReport(r->image, *r->reference, r->frame.geometry.slices());
-    report["reference"] = {{"seconds", r->reference->seconds}, {"samples", r->reference->samples},
-                           {"supersample", scene.reference.supersample}, {"step", scene.reference.step},
+    report["reference"] = {{"seconds", r->reference->seconds},
+                           {"samples", r->reference->samples},
+                           {"supersample", scene.reference.supersample},
+                           {"step", scene.reference.step},
                            {"filter", scene.reference.filter == ReferenceFilter::Box ? "box" : "gaussian"},
                            {"integration", scene.reference.segments ? "segments" : "points"},
                            {"voxel_bits", std::max(r->volume.bits, kReferenceVoxelBits)}};
@@ -319,8 +341,10 @@ namespace {
 // What the array cannot do: a golden-only method, or a fault on a PE it does not have.
 void checkArrayMethod(const Scene& scene) {
   if (goldenOnly(scene.render.method))
-    throw Error(fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er, "
-                            "er-f2b, er-image and er-image-f2b only (use ercube render for this baseline)", scene.source, methodName(scene.render.method)));
+    throw Error(
+        fmt::format("{}: render.method {}: the array implements the slice-order methods under, over, er, "
+                    "er-f2b, er-image and er-image-f2b only (use ercube render for this baseline)",
+                    scene.source, methodName(scene.render.method)));
 }
 void checkFaultPe(const SimOptions& options, const rtl::ArchParams& arch) {
   if (options.fault && options.fault->pe >= arch.pes)
@@ -331,12 +355,14 @@ void checkFaultField(const SimOptions& options, const rtl::Program& program) {
   if (!options.fault) return;
   const int bits = rtl::faultFieldBits(options.fault->where, program.datapath);
   if (bits == 0)
-    throw Error(fmt::format("--inject-fault {}: this frame has no such field (it needs render.classification = \"preintegrated\")",
-                            rtl::faultSiteName(options.fault->where)),
-                kExitUsage);
+    throw Error(
+        fmt::format(
+            "--inject-fault {}: this frame has no such field (it needs render.classification = \"preintegrated\")",
+            rtl::faultSiteName(options.fault->where)),
+        kExitUsage);
   if (options.fault->bit >= bits)
-    throw Error(fmt::format("--inject-fault {}: BIT must be below the field's {} bits, got {}", rtl::faultSiteName(options.fault->where),
-                            bits, options.fault->bit),
+    throw Error(fmt::format("--inject-fault {}: BIT must be below the field's {} bits, got {}",
+                            rtl::faultSiteName(options.fault->where), bits, options.fault->bit),
                 kExitUsage);
 }
 
@@ -344,10 +370,12 @@ void checkFaultField(const SimOptions& options, const rtl::Program& program) {
 // hundred times the frame's work per PE (samples, voxels, rays of every level) plus a million
 // cycles turns that into a hang, never an endless run. A deadlock (every stage asleep) ends at
 // once: the kernel skips to the limit.
-sim::Cycle watchdogCycles(const RenderOutcome& g, const rtl::Program& program, const rtl::ArchParams& arch, bool faulted) {
+sim::Cycle watchdogCycles(const RenderOutcome& g, const rtl::Program& program, const rtl::ArchParams& arch,
+                          bool faulted) {
   if (!faulted) return sim::kNever;
   uint64_t work = uint64_t(g.frame.plan.samples()) + g.volume.voxels.size();
-  for (const auto& l : program.levels) work += uint64_t(std::max(0, l.m_hi - l.m_lo + 1)) * uint64_t(std::max(0, l.n_hi - l.n_lo + 1));
+  for (const auto& l : program.levels)
+    work += uint64_t(std::max(0, l.m_hi - l.m_lo + 1)) * uint64_t(std::max(0, l.n_hi - l.n_lo + 1));
   return sim::Cycle(100) * (work / uint64_t(arch.pes) + 1) + 1000000;
 }
 
@@ -365,8 +393,8 @@ rtl::Array::Progress terminalProgress(int64_t plannedSamples) {
     if (elapsed - bar->drawn < 0.25) return;
     bar->drawn = elapsed;
     const double fraction = std::min(1.0, double(composited) / planned);
-    std::fprintf(stderr, "\r  simulating %s %3.0f %%  cycle %llu  %s left   ", progressBar(fraction).c_str(), 100 * fraction,
-                 static_cast<unsigned long long>(c), durationText(timeLeft(elapsed, fraction)).c_str());
+    std::fprintf(stderr, "\r  simulating %s %3.0f %%  cycle %llu  %s left   ", progressBar(fraction).c_str(),
+                 100 * fraction, static_cast<unsigned long long>(c), durationText(timeLeft(elapsed, fraction)).c_str());
   };
 }
 
@@ -426,7 +454,10 @@ void compareWithGolden(SimOutcome& s, const SimOptions& options) {
   }
   s.bit_exact = s.differing_rays == 0;
   if (options.fault)
-    s.fault_outcome = !hang.empty() ? "hang" : s.run.fault.empty() ? "did-not-strike" : s.bit_exact ? "masked" : "detected";
+    s.fault_outcome = !hang.empty()         ? "hang"
+                      : s.run.fault.empty() ? "did-not-strike"
+                      : s.bit_exact         ? "masked"
+                                            : "detected";
 }
 
 nlohmann::json faultReport(const SimOutcome& s, const rtl::FaultSpec& f) {
@@ -457,9 +488,13 @@ using PeSums = std::map<std::string, uint64_t>;
 
 // Each stage's busy share of the render's PE-cycles, and its stall cycles by cause.
 void addStageFigures(nlohmann::json& report, const PeSums& sums, uint64_t render, int pes) {
-  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
+  auto sum = [&](const std::string& name) {
+    auto it = sums.find(name);
+    return it == sums.end() ? uint64_t{0} : it->second;
+  };
   nlohmann::json util = nlohmann::json::object(), stalls = nlohmann::json::object();
-  for (const std::string st : {"memory", "fetch", "gradient", "interp", "classify", "shade", "composite", "merge", "link", "readout"}) {
+  for (const std::string st :
+       {"memory", "fetch", "gradient", "interp", "classify", "shade", "composite", "merge", "link", "readout"}) {
     util[st] = render ? double(sum(st + ".busy")) / (double(pes) * render) : 0.0;
     const std::string prefix = st + ".stall.";
     for (const auto& [name, v] : sums)
@@ -471,10 +506,14 @@ void addStageFigures(nlohmann::json& report, const PeSums& sums, uint64_t render
 
 // The storage a PE needs at its peak (buffers, queues, LUTs, and the leap and termination
 // tables), and what leaping and termination saved.
-void addStorageFigures(nlohmann::json& report, const PeSums& sums, const rtl::ArrayResult& run, const rtl::Program& program,
-                       const rtl::ArchParams& arch) {
-  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
-  const uint64_t lutWords = 4 * (program.classification.size() + program.preintegrated.size()) + 2 * program.shading.size();
+void addStorageFigures(nlohmann::json& report, const PeSums& sums, const rtl::ArrayResult& run,
+                       const rtl::Program& program, const rtl::ArchParams& arch) {
+  auto sum = [&](const std::string& name) {
+    auto it = sums.find(name);
+    return it == sums.end() ? uint64_t{0} : it->second;
+  };
+  const uint64_t lutWords =
+      4 * (program.classification.size() + program.preintegrated.size()) + 2 * program.shading.size();
   report["storage_per_pe"] = storagePerPe(run.stats, 2 * lutWords);
   if (program.leap.block > 0) {
     // Every PE holds the whole table (a ray may be routed past any block), two densities a block.
@@ -497,8 +536,10 @@ void addStorageFigures(nlohmann::json& report, const PeSums& sums, const rtl::Ar
   uint64_t peak = 0;
   for (const auto& [name, b] : report["storage_per_pe"].items()) peak += b.get<uint64_t>();
   report["peak_buffer_bytes_per_pe"] = peak;
-  report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo}, {"composite_buffer", run.entries.composite_buffer},
-                              {"accumulators", run.entries.accumulators}, {"readout", run.entries.readout}};
+  report["memory_entries"] = {{"voxel_fifo", run.entries.voxel_fifo},
+                              {"composite_buffer", run.entries.composite_buffer},
+                              {"accumulators", run.entries.accumulators},
+                              {"readout", run.entries.readout}};
 }
 
 // The render's report plus the array's figures: the check, cycles, samples, stages, traffic,
@@ -509,7 +550,10 @@ nlohmann::json simReport(const SimOutcome& s, const SimOptions& options, const r
   const rtl::ArrayResult& run = s.run;
   std::map<int, uint64_t> peakBytes;
   const PeSums sums = sumOverPes(run.stats, peakBytes);
-  auto sum = [&](const std::string& name) { auto it = sums.find(name); return it == sums.end() ? uint64_t{0} : it->second; };
+  auto sum = [&](const std::string& name) {
+    auto it = sums.find(name);
+    return it == sums.end() ? uint64_t{0} : it->second;
+  };
   nlohmann::json report = g.report;
   if (g.reference) report["error"] = imageErrorReport(s.image, *g.reference, g.frame.geometry.slices());
   report["bit_exact"] = s.bit_exact;
@@ -544,7 +588,8 @@ nlohmann::json simReport(const SimOutcome& s, const SimOptions& options, const r
   report["buffer_reads"] = reads;
   report["buffer_writes"] = writes;
   report["host_io_words"] = run.host_words_load + run.host_words_readout;
-  report["host_io"] = {{"words_load", run.host_words_load}, {"words_readout", run.host_words_readout},
+  report["host_io"] = {{"words_load", run.host_words_load},
+                       {"words_readout", run.host_words_readout},
                        {"words_per_cycle", arch.host_words_per_cycle}};
   addStorageFigures(report, sums, run, program, arch);
   report["sim_seconds"] = run.sim_seconds;
@@ -574,7 +619,8 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
     rtl::Array array(program, arch, memories);
     array.setThreads(options.threads);
-    return array.run(options.waveform, fault, watchdog, tty ? terminalProgress(frame.plan.samples()) : rtl::Array::Progress{});
+    return array.run(options.waveform, fault, watchdog,
+                     tty ? terminalProgress(frame.plan.samples()) : rtl::Array::Progress{});
   };
   s->run = runChoosingTheStrike(options, program, g, runArray, s->masked_attempts);
   if (!s->run.hang.empty()) blankBaseplane(s->run, frame.plan.levels.front());

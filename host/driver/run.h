@@ -31,10 +31,10 @@ struct RenderOutcome {
   Volume volume;
   Frame frame;
   GoldenResult golden;
-  OIIO::ImageBuf baseplane, image;       // the golden model's
+  OIIO::ImageBuf baseplane, image;  // the golden model's
   std::optional<ReferenceImage> reference;
   nlohmann::json report;
-  std::vector<std::string> warnings;     // precision lost in the tables (lutWarnings); not errors
+  std::vector<std::string> warnings;  // precision lost in the tables (lutWarnings); not errors
 };
 
 // The LUT's losses as report fields (`lut` and the top-level lut_* figures).
@@ -65,7 +65,7 @@ struct SimOutcome {
   // still bit-exact), "hang" (the array stopped: a deadlock or the watchdog) or "did-not-strike".
   std::string fault_outcome;
   std::vector<std::string> masked_attempts;  // the bare link site: earlier strikes that were masked
-  OIIO::ImageBuf baseplane, image;        // the array's
+  OIIO::ImageBuf baseplane, image;           // the array's
   nlohmann::json report;
 };
 

@@ -52,7 +52,8 @@ CameraBasis cameraBasis(const Camera& c, const std::string& source) {
   b.forward = glm::normalize(view);
   // Volume coordinates are left-handed as seen by the viewer: x right, y up, z away.
   const glm::dvec3 right = glm::cross(c.up, b.forward);
-  if (glm::length(right) < 1e-9) throw Error(fmt::format("{}: camera.up: must not be parallel to the view direction", source));
+  if (glm::length(right) < 1e-9)
+    throw Error(fmt::format("{}: camera.up: must not be parallel to the view direction", source));
   b.right = glm::normalize(right);
   b.up = glm::cross(b.forward, b.right);
   b.tan_half_fov = std::tan(glm::radians(c.fov_deg) / 2);
@@ -87,7 +88,10 @@ Geometry computeGeometry(const Camera& camera, glm::ivec3 size, const std::strin
     double e = -1;
     bool flip = false;
     if (camera.eye[a] < 0 && view[a] > 0) e = -camera.eye[a];
-    if (camera.eye[a] > size[a] - 1 && view[a] < 0) { e = camera.eye[a] - (size[a] - 1); flip = true; }
+    if (camera.eye[a] > size[a] - 1 && view[a] < 0) {
+      e = camera.eye[a] - (size[a] - 1);
+      flip = true;
+    }
     if (e < kMinEz) continue;
     if (std::abs(view[a]) > best) {
       best = std::abs(view[a]);
@@ -100,24 +104,29 @@ Geometry computeGeometry(const Camera& camera, glm::ivec3 size, const std::strin
     // The eye inside (or at) the volume: slices along the view's largest component, from the
     // eye's own slice on; the near plane clips the ones behind and right at the eye.
     for (int a = 0; a < 3; ++a)
-      if (std::abs(view[a]) > best) { best = std::abs(view[a]); g.major_axis = a; }
+      if (std::abs(view[a]) > best) {
+        best = std::abs(view[a]);
+        g.major_axis = a;
+      }
     const int a = g.major_axis;
     g.frame.flip_s = view[a] < 0;
     g.e_z = g.frame.flip_s ? camera.eye[a] - (size[a] - 1) : -camera.eye[a];
     g.eye_inside = true;
     if (g.e_z + size[a] - 1 < g.near)
-      throw Error(fmt::format("{}: camera.near: the volume lies behind the near plane ({} voxels in front of the eye "
-                              "along {}), expected a view toward it", source, g.near, "xyz"[a]));
+      throw Error(
+          fmt::format("{}: camera.near: the volume lies behind the near plane ({} voxels in front of the eye "
+                      "along {}), expected a view toward it",
+                      source, g.near, "xyz"[a]));
   }
   if (best < 0)
-    throw Error(fmt::format("{}: camera.eye: expected a point at least {} voxel outside the volume "
-                            "[0, {}]x[0, {}]x[0, {}] and looking toward it, got [{}, {}, {}]{}",
-                            source, kMinEz, size.x - 1, size.y - 1, size.z - 1, camera.eye.x,
-                            camera.eye.y, camera.eye.z,
-                            insideBox(camera.eye, size) ? fmt::format(" (render.method \"{}\" cannot render from inside the "
-                                                                      "volume: \"er-image\" or \"er-image-f2b\" can)",
-                                                                      methodName(method))
-                                                        : ""));
+    throw Error(
+        fmt::format("{}: camera.eye: expected a point at least {} voxel outside the volume "
+                    "[0, {}]x[0, {}]x[0, {}] and looking toward it, got [{}, {}, {}]{}",
+                    source, kMinEz, size.x - 1, size.y - 1, size.z - 1, camera.eye.x, camera.eye.y, camera.eye.z,
+                    insideBox(camera.eye, size) ? fmt::format(" (render.method \"{}\" cannot render from inside the "
+                                                              "volume: \"er-image\" or \"er-image-f2b\" can)",
+                                                              methodName(method))
+                                                : ""));
   // u and v keep the image upright for the usual views: z-major (x, y), x-major (z, y), y-major (x, z).
   static constexpr int kAxes[3][3] = {{2, 1, 0}, {0, 2, 1}, {0, 1, 2}};
   for (int i = 0; i < 3; ++i) g.frame.axis[i] = kAxes[g.major_axis][i];
@@ -155,7 +164,9 @@ int64_t toFixed(double x) { return static_cast<int64_t>(std::llround(std::ldexp(
 
 // The camera frustum's footprint on the plane at depth d, as an axis-aligned rectangle in (u, v);
 // unbounded when the field of view reaches past 90 degrees from the major axis.
-struct Footprint { double u_lo, u_hi, v_lo, v_hi; };
+struct Footprint {
+  double u_lo, u_hi, v_lo, v_hi;
+};
 
 Footprint frustumFootprint(const Geometry& g, const Camera& camera, double d) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -188,8 +199,10 @@ SliceSetup setupSlice(const Geometry& g, const Camera& camera, const Level& leve
   ss.step = toFixed(d / (level.lattice_depth * rate));
   if (g.clipped(s)) return ss;  // in front of the near plane: empty window
   const Footprint f = frustumFootprint(g, camera, d);
-  const double u_lo = std::max(0.0, f.u_lo - kFrustumMargin), u_hi = std::min(g.frame.dims.x - 1.0, f.u_hi + kFrustumMargin);
-  const double v_lo = std::max(0.0, f.v_lo - kFrustumMargin), v_hi = std::min(g.frame.dims.y - 1.0, f.v_hi + kFrustumMargin);
+  const double u_lo = std::max(0.0, f.u_lo - kFrustumMargin),
+               u_hi = std::min(g.frame.dims.x - 1.0, f.u_hi + kFrustumMargin);
+  const double v_lo = std::max(0.0, f.v_lo - kFrustumMargin),
+               v_hi = std::min(g.frame.dims.y - 1.0, f.v_hi + kFrustumMargin);
   if (u_lo > u_hi || v_lo > v_hi) return ss;  // empty window
   window(ss.origin_u, ss.step, toFixed(u_lo), toFixed(u_hi), ss.m_lo, ss.m_hi);
   window(ss.origin_v, ss.step, toFixed(v_lo), toFixed(v_hi), ss.n_lo, ss.n_hi);
@@ -198,14 +211,25 @@ SliceSetup setupSlice(const Geometry& g, const Camera& camera, const Level& leve
 
 void hull(Level& l, int m_lo, int m_hi, int n_lo, int n_hi) {
   if (m_lo > m_hi || n_lo > n_hi) return;
-  if (l.m_lo > l.m_hi) { l.m_lo = m_lo; l.m_hi = m_hi; l.n_lo = n_lo; l.n_hi = n_hi; return; }
-  l.m_lo = std::min(l.m_lo, m_lo); l.m_hi = std::max(l.m_hi, m_hi);
-  l.n_lo = std::min(l.n_lo, n_lo); l.n_hi = std::max(l.n_hi, n_hi);
+  if (l.m_lo > l.m_hi) {
+    l.m_lo = m_lo;
+    l.m_hi = m_hi;
+    l.n_lo = n_lo;
+    l.n_hi = n_hi;
+    return;
+  }
+  l.m_lo = std::min(l.m_lo, m_lo);
+  l.m_hi = std::max(l.m_hi, m_hi);
+  l.n_lo = std::min(l.n_lo, n_lo);
+  l.n_hi = std::max(l.n_hi, n_hi);
 }
 
 // One level of a method's lattice before any merge rule: the depth its rays are spaced for, and
 // the slices it samples.
-struct Span { double depth; int first, last; };
+struct Span {
+  double depth;
+  int first, last;
+};
 
 // The levels a method casts, rear depth and slices each. er-image also sets where its regions
 // start and whether its front level is at the image's density.
@@ -215,8 +239,11 @@ std::vector<Span> levelSpans(const Geometry& g, const Camera& camera, Method met
   switch (method) {
     case Method::Under:
     case Method::Novins:  // image order (host/baselines/novins.cpp): the plan only frames the baseplane
-      spans.push_back({g.e_z, 0, n - 1}); break;
-    case Method::Over: spans.push_back({g.e_z + n - 1, 0, n - 1}); break;
+      spans.push_back({g.e_z, 0, n - 1});
+      break;
+    case Method::Over:
+      spans.push_back({g.e_z + n - 1, 0, n - 1});
+      break;
     case Method::Er:
     case Method::ErBox:  // the same regions and lattice as ER; only the merge filter differs
     case Method::ErFrontToBack:
@@ -332,18 +359,28 @@ std::vector<int64_t> RayPlan::samplesPerSlice(int slices) const {
   return out;
 }
 
-std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, double rate, double region_start, double near) {
+std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, double rate, double region_start,
+                                             double near) {
   std::vector<double> out(n);
   const double start = region_start > 0 ? region_start : e_z;
   const auto regions = regionBoundaries(e_z, n, start);
   for (int s = 0; s < n; ++s) {
     const double d = e_z + s;
-    if (d < near || d <= 0) { out[s] = 0; continue; }
+    if (d < near || d <= 0) {
+      out[s] = 0;
+      continue;
+    }
     double k = 0;  // rays per voxel along one axis in slice s
     switch (method) {
-      case Method::Over: k = (n + e_z) / d; break;   // Eq. 9
-      case Method::Under: k = e_z / d; break;         // Eq. 11
-      case Method::Novins: k = 0; break;  // no closed form: counted only
+      case Method::Over:
+        k = (n + e_z) / d;
+        break;  // Eq. 9
+      case Method::Under:
+        k = e_z / d;
+        break;  // Eq. 11
+      case Method::Novins:
+        k = 0;
+        break;  // no closed form: counted only
       case Method::Er:
       case Method::ErBox:
       case Method::ErFrontToBack:
@@ -352,7 +389,9 @@ std::vector<double> predictedSamplesPerSlice(Method method, double e_z, int n, d
         for (const Region& r : regions)
           if (s >= r.first_slice && s <= r.last_slice) k = r.rear_depth / d;  // Eq. 12
         break;
-      case Method::OverBartlett: k = regions.back().rear_depth / d; break;  // ER's rear rate throughout
+      case Method::OverBartlett:
+        k = regions.back().rear_depth / d;
+        break;  // ER's rear rate throughout
     }
     out[s] = std::pow(n * k * rate, 2);
   }

@@ -44,19 +44,19 @@ struct SliceFrame {
 
 // An exponential region (§2.2): the slices whose depth d = e_z + s lies in [e_z 2^i, e_z 2^(i+1)).
 struct Region {
-  int first_slice;   // frontmost slice (may exceed last_slice: an empty region)
-  int last_slice;    // rearmost slice
-  double rear_depth; // e_z 2^(i+1), where the region's rays are on the lattice
+  int first_slice;    // frontmost slice (may exceed last_slice: an empty region)
+  int last_slice;     // rearmost slice
+  double rear_depth;  // e_z 2^(i+1), where the region's rays are on the lattice
 };
 
 struct Geometry {
   SliceFrame frame;
-  glm::ivec3 volume_size{0};  // x, y, z
-  int major_axis = 2;        // 0 = x, 1 = y, 2 = z
-  double e_z = 0;            // eye to front face along the major axis, voxels (negative: inside)
-  glm::dvec3 eye_slice{0};   // the eye in slice coordinates (eye_slice.z = -e_z)
-  double near = 1;           // camera.near: slices at depth e_z + s < near are clipped
-  bool eye_inside = false;   // e_z < 0.25: only the image-following methods get here
+  glm::ivec3 volume_size{0};    // x, y, z
+  int major_axis = 2;           // 0 = x, 1 = y, 2 = z
+  double e_z = 0;               // eye to front face along the major axis, voxels (negative: inside)
+  glm::dvec3 eye_slice{0};      // the eye in slice coordinates (eye_slice.z = -e_z)
+  double near = 1;              // camera.near: slices at depth e_z + s < near are clipped
+  bool eye_inside = false;      // e_z < 0.25: only the image-following methods get here
   std::vector<Region> regions;  // ER's regions (§2.2), front to back, enclosing the whole volume
   int slices() const { return frame.dims.z; }
   // The depth the first regions and the baseplane are measured from: the front face, or the
@@ -84,19 +84,17 @@ Geometry computeGeometry(const Camera& camera, glm::ivec3 volume_size, const std
 // indices whose sample lies inside the slice (and inside the camera frustum).
 struct SliceSetup {
   int slice = 0;
-  int64_t origin_u = 0, origin_v = 0;  // position of ray (0, 0) in this slice
-  int64_t step = 0;                    // distance between neighbouring rays in this slice
+  int64_t origin_u = 0, origin_v = 0;            // position of ray (0, 0) in this slice
+  int64_t step = 0;                              // distance between neighbouring rays in this slice
   int m_lo = 0, m_hi = -1, n_lo = 0, n_hi = -1;  // inclusive ray-index window
-  int64_t samples() const {
-    return m_hi < m_lo || n_hi < n_lo ? 0 : int64_t(m_hi - m_lo + 1) * (n_hi - n_lo + 1);
-  }
+  int64_t samples() const { return m_hi < m_lo || n_hi < n_lo ? 0 : int64_t(m_hi - m_lo + 1) * (n_hi - n_lo + 1); }
 };
 
 struct Level {
-  double lattice_depth = 1;       // D
-  glm::dvec2 phase{0};            // lattice phase, voxels at depth D
+  double lattice_depth = 1;                      // D
+  glm::dvec2 phase{0};                           // lattice phase, voxels at depth D
   int m_lo = 0, m_hi = -1, n_lo = 0, n_hi = -1;  // rays held in the compositing buffer
-  std::vector<SliceSetup> slices; // rear to front, the order they are processed back to front
+  std::vector<SliceSetup> slices;                // rear to front, the order they are processed back to front
   int width() const { return m_hi - m_lo + 1; }
   int height() const { return n_hi - n_lo + 1; }
 };

@@ -22,7 +22,8 @@ void markEdgeBlocksZero(LeapTable& t, glm::ivec3 d) {
 // slices of block bs: colLo/colHi[bv W + u]. Voxel v is read by footprints starting at v - 1 and
 // v (shifted: v and v + 1), one block row, or two where v + 1 starts one. Elementwise over whole
 // rows of voxels, which gcc vectorises where u has unit stride.
-void columnRanges(const SliceView& view, int block, int bs, std::vector<uint16_t>& colLo, std::vector<uint16_t>& colHi) {
+void columnRanges(const SliceView& view, int block, int bs, std::vector<uint16_t>& colLo,
+                  std::vector<uint16_t>& colHi) {
   const glm::ivec3 d = view.dims;
   const int W = d.x;
   std::fill(colLo.begin(), colLo.end(), UINT16_MAX);

@@ -17,8 +17,8 @@
 namespace ercube {
 
 struct LeapTable {
-  int block = 0;          // voxels per block edge (arch.leap_block)
-  glm::ivec3 blocks{0};   // blocks along u, v, s
+  int block = 0;         // voxels per block edge (arch.leap_block)
+  glm::ivec3 blocks{0};  // blocks along u, v, s
   // Per block: the least and greatest density its samples read, and whether every density in
   // between has zero opacity in the classification LUT. Block (bu, bv, bs) holds the samples
   // whose footprint starts at voxel (iu, iv) of slice s with (iu + 1, iv + 1, s) / block = (bu,
@@ -27,7 +27,7 @@ struct LeapTable {
   std::vector<uint16_t> lo, hi;
   std::vector<uint8_t> transparent;
   int64_t transparent_blocks = 0;
-  double seconds = 0;     // building it
+  double seconds = 0;  // building it
 
   bool empty() const { return block == 0; }
   int64_t blockCount() const { return int64_t(blocks.x) * blocks.y * blocks.z; }
@@ -36,9 +36,7 @@ struct LeapTable {
   uint64_t bits(int voxelBits) const { return uint64_t(blockCount()) * 2u * unsigned(voxelBits); }
 
   // The first block of row v (footprint start iv = v) of slice s; add blockU(iu) for a sample.
-  int64_t rowBase(int iv, int s) const {
-    return (int64_t(s / block) * blocks.y + blockV_[size_t(iv + 1)]) * blocks.x;
-  }
+  int64_t rowBase(int iv, int s) const { return (int64_t(s / block) * blocks.y + blockV_[size_t(iv + 1)]) * blocks.x; }
   int blockU(int iu) const { return blockU_[size_t(iu + 1)]; }
   bool skips(int64_t rowBase, int iu) const { return transparent[size_t(rowBase + blockU(iu))]; }
 

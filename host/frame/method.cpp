@@ -4,15 +4,24 @@ namespace ercube {
 
 std::string methodName(Method m) {
   switch (m) {
-    case Method::Under: return "under";
-    case Method::Over: return "over";
-    case Method::Er: return "er";
-    case Method::ErFrontToBack: return "er-f2b";
-    case Method::Novins: return "novins";
-    case Method::ErBox: return "er-box";
-    case Method::ErImage: return "er-image";
-    case Method::ErImageFrontToBack: return "er-image-f2b";
-    case Method::OverBartlett: return "over-bartlett";
+    case Method::Under:
+      return "under";
+    case Method::Over:
+      return "over";
+    case Method::Er:
+      return "er";
+    case Method::ErFrontToBack:
+      return "er-f2b";
+    case Method::Novins:
+      return "novins";
+    case Method::ErBox:
+      return "er-box";
+    case Method::ErImage:
+      return "er-image";
+    case Method::ErImageFrontToBack:
+      return "er-image-f2b";
+    case Method::OverBartlett:
+      return "over-bartlett";
   }
   return "?";
 }

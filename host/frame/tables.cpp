@@ -92,18 +92,22 @@ LutLoss classificationLoss(const std::vector<TransferPoint>& tf, const num::Data
 std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& dp, const std::string& source) {
   std::vector<std::string> w;
   auto keeps = [](int bits, const char* key) {
-    return bits <= 16 ? fmt::format("datapath.{} = {} keeps them", key, bits) : fmt::format("no datapath.{} up to 16 keeps them", key);
+    return bits <= 16 ? fmt::format("datapath.{} = {} keeps them", key, bits)
+                      : fmt::format("no datapath.{} up to 16 keeps them", key);
   };
   if (loss.lost_opacity_fraction > 0)
-    w.push_back(fmt::format("{}: datapath.alpha_bits = {} rounds the opacity of {:.1f} % of the visible density entries to "
-                            "zero: those samples vanish; {}", source, dp.alpha_bits, 100 * loss.lost_opacity_fraction,
-                            keeps(loss.alpha_bits_needed, "alpha_bits")));
+    w.push_back(fmt::format(
+        "{}: datapath.alpha_bits = {} rounds the opacity of {:.1f} % of the visible density entries to "
+        "zero: those samples vanish; {}",
+        source, dp.alpha_bits, 100 * loss.lost_opacity_fraction, keeps(loss.alpha_bits_needed, "alpha_bits")));
   // A colour component that rounds to zero under a visible opacity is reported (lut_lost_colour_
   // fraction) but not warned about: the ramps of ordinary transfer functions start at zero, and
   // the sample still shows, only a shade darker.
   if (loss.saturated_fraction > 0)
-    w.push_back(fmt::format("{}: the transfer function exceeds 1 on {:.1f} % of the visible density entries; the LUT clamps "
-                            "them", source, 100 * loss.saturated_fraction));
+    w.push_back(
+        fmt::format("{}: the transfer function exceeds 1 on {:.1f} % of the visible density entries; the LUT clamps "
+                    "them",
+                    source, 100 * loss.saturated_fraction));
   return w;
 }
 
@@ -162,7 +166,8 @@ glm::dvec4 PreintegratedLut::at(double front, double back) const {
   const double fc = std::clamp(front, 0.0, double(size - 1)), bc = std::clamp(back, 0.0, double(size - 1));
   const int f0 = std::min(int(fc), size - 2), b0 = std::min(int(bc), size - 2);
   const double tf = fc - f0, tb = bc - b0;
-  return glm::mix(glm::mix(corner(f0, b0), corner(f0, b0 + 1), tb), glm::mix(corner(f0 + 1, b0), corner(f0 + 1, b0 + 1), tb), tf);
+  return glm::mix(glm::mix(corner(f0, b0), corner(f0, b0 + 1), tb),
+                  glm::mix(corner(f0 + 1, b0), corner(f0 + 1, b0 + 1), tb), tf);
 }
 
 PreintegratedLut buildPreintegratedLut(const std::vector<TransferPoint>& tf, const num::Datapath& dp) {

@@ -42,11 +42,11 @@ ClassificationLut buildClassificationLut(const std::vector<TransferPoint>& tf, c
 // and whose values clamp at a format's maximum; and the widths that would keep every opacity
 // and colour above zero (at most 16).
 struct LutLoss {
-  int64_t visible_entries = 0;       // entries with a non-zero opacity in the transfer function
+  int64_t visible_entries = 0;  // entries with a non-zero opacity in the transfer function
   double lost_opacity_fraction = 0;
   double lost_colour_fraction = 0;
   double saturated_fraction = 0;
-  int alpha_bits_needed = 0;         // the smallest alpha_bits that keeps every opacity
+  int alpha_bits_needed = 0;  // the smallest alpha_bits that keeps every opacity
   int color_bits_needed = 0;
 };
 LutLoss classificationLoss(const std::vector<TransferPoint>& tf, const num::Datapath& dp);
@@ -65,9 +65,9 @@ std::vector<std::string> lutWarnings(const LutLoss& loss, const num::Datapath& d
 // post-classification entry: opacity a, colour rgb a (rgba: rgb, a).
 struct PreintegratedLut {
   int bits = 0;
-  int size = 0;                                 // 2^bits
-  std::vector<glm::dvec4> exact;                // [size * size]
-  std::vector<std::array<uint16_t, 4>> rgba;    // [size * size]
+  int size = 0;                               // 2^bits
+  std::vector<glm::dvec4> exact;              // [size * size]
+  std::vector<std::array<uint16_t, 4>> rgba;  // [size * size]
   // The exact entry at continuous indices (0 .. size - 1), bilinear between entries: the
   // double-precision model's lookup.
   glm::dvec4 at(double front, double back) const;
@@ -86,8 +86,8 @@ class SegmentIntegrator {
 
  private:
   struct Piece {
-    double lo, hi;      // density span
-    double tau;         // extinction per slice, -ln(1 - a)
+    double lo, hi;  // density span
+    double tau;     // extinction per slice, -ln(1 - a)
     glm::dvec3 rgb;
   };
   glm::dvec4 constant(double density, double length) const;

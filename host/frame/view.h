@@ -27,16 +27,16 @@ bool isFrontToBack(Method m);
 bool followsImage(Method m);
 
 struct TransferPoint {
-  double density;    // normalised density, 0..1
-  glm::dvec4 rgba;   // colour and opacity, each 0..1
+  double density;   // normalised density, 0..1
+  glm::dvec4 rgba;  // colour and opacity, each 0..1
 };
 
 struct Camera {
   glm::dvec3 eye{0, 0, -64};
   glm::dvec3 look_at{0, 0, 0};
   glm::dvec3 up{0, 1, 0};
-  double fov_deg = 90;          // full vertical field of view
-  glm::ivec2 image{256, 256};   // final image width, height in pixels
+  double fov_deg = 90;         // full vertical field of view
+  glm::ivec2 image{256, 256};  // final image width, height in pixels
   // Slices nearer to the eye than this, along the major axis, are clipped (voxels). Only matters
   // when the eye is that close to (or inside) the volume.
   double near = 1;

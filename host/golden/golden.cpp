@@ -54,7 +54,8 @@ class ZeroedArray {
     char* base = static_cast<char*>(q);
     char* aligned = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(base) + kHuge - 1) / kHuge * kHuge);
     if (aligned > base) munmap(base, size_t(aligned - base));
-    if (aligned + mapped_ < base + mapped_ + kHuge) munmap(aligned + mapped_, size_t(base + mapped_ + kHuge - (aligned + mapped_)));
+    if (aligned + mapped_ < base + mapped_ + kHuge)
+      munmap(aligned + mapped_, size_t(base + mapped_ + kHuge - (aligned + mapped_)));
 #ifdef MADV_HUGEPAGE
     madvise(aligned, mapped_, MADV_HUGEPAGE);  // advice only: no huge page, no harm
 #endif
@@ -79,8 +80,10 @@ class ZeroedArray {
  private:
   void release() {
     if (!p_) return;
-    if (mapped_ > 0) munmap(p_, mapped_);
-    else std::free(p_);
+    if (mapped_ > 0)
+      munmap(p_, mapped_);
+    else
+      std::free(p_);
     p_ = nullptr;
   }
   T* p_ = nullptr;
@@ -107,13 +110,15 @@ struct Slab {
   ZeroedArray<std::array<int32_t, 4>> cell;  // density, gradient u, v, s
   bool avx2 = false;  // fill the inner rows with the AVX2 loop (the batched rows' AVX2 build only)
 
-  explicit Slab(glm::ivec3 dims) : pitch(dims.x + 2), cell(size_t(pitch) * (dims.y + 2)), rows(dims.y), ready(size_t(dims.y)) {}
+  explicit Slab(glm::ivec3 dims)
+      : pitch(dims.x + 2), cell(size_t(pitch) * (dims.y + 2)), rows(dims.y), ready(size_t(dims.y)) {}
   int index(int u, int v) const { return (v + 1) * pitch + (u + 1); }
   int32_t density(int i) const { return cell[size_t(i)][0]; }
   int32_t gradient(int i, int k) const { return cell[size_t(i)][size_t(1 + k)]; }
 
   void fill(const SliceView& vol, int s, RowTeam& team) {
-    parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y, [&](int v, int64_t&) { fillRow(vol, s, v); });
+    parallelRows(team, 0, vol.dims.y - 1, int64_t(vol.dims.x) * vol.dims.y,
+                 [&](int v, int64_t&) { fillRow(vol, s, v); });
   }
 
   // The batched rows fill the slab row by row as they need it (fillRows): with leaping and early
@@ -178,8 +183,8 @@ struct Slab {
   }
   // Voxels u = 1, 9, 17, ... of an inner row with unit stride along u, eight at a time while all
   // eight and their neighbours along u are before `end`; returns the first voxel not filled.
-  [[gnu::target("avx2")]] static int fillUnitStrideAvx2(const uint16_t* p, int64_t sv, int64_t ss, std::array<int32_t, 4>* out,
-                                                         int end) {
+  [[gnu::target("avx2")]] static int fillUnitStrideAvx2(const uint16_t* p, int64_t sv, int64_t ss,
+                                                        std::array<int32_t, 4>* out, int end) {
     int u = 1;
     for (; u + 8 <= end; u += 8) {
       const uint16_t* c = p + u;
@@ -188,7 +193,8 @@ struct Slab {
       const __m256i gv = _mm256_sub_epi32(widen8(c + sv), widen8(c - sv));
       const __m256i gs = _mm256_sub_epi32(widen8(c + ss), widen8(c - ss));
       // 4 x 8 transpose into eight cells (density, gu, gv, gs).
-      const __m256i du0 = _mm256_unpacklo_epi32(density, gu), du1 = _mm256_unpackhi_epi32(density, gu);  // voxels 0 1 | 4 5, 2 3 | 6 7
+      const __m256i du0 = _mm256_unpacklo_epi32(density, gu),
+                    du1 = _mm256_unpackhi_epi32(density, gu);  // voxels 0 1 | 4 5, 2 3 | 6 7
       const __m256i vs0 = _mm256_unpacklo_epi32(gv, gs), vs1 = _mm256_unpackhi_epi32(gv, gs);
       const __m256i c0 = _mm256_unpacklo_epi64(du0, vs0), c1 = _mm256_unpackhi_epi64(du0, vs0);  // cells 0 | 4, 1 | 5
       const __m256i c2 = _mm256_unpacklo_epi64(du1, vs1), c3 = _mm256_unpackhi_epi64(du1, vs1);  // cells 2 | 6, 3 | 7
@@ -240,7 +246,7 @@ struct ChannelBuffer {
   using Ray = std::array<int64_t, num::kRayChannels>;
   static constexpr int kPlanes = num::kDensityChannel;  // R, G, B, A
   int m_lo = 0, n_lo = 0, width = 0, height = 0;
-  size_t planeSize = 0;  // width x height
+  size_t planeSize = 0;          // width x height
   ZeroedArray<int32_t> storage;  // the planes one after another
   Ray zero{};
 
@@ -255,7 +261,7 @@ struct ChannelBuffer {
   const int32_t* plane(int k) const { return storage.data() + size_t(k) * planeSize; }
   size_t index(int m, int n) const { return size_t(n - n_lo) * width + size_t(m - m_lo); }
   int32_t* row(int k, int m, int n) { return plane(k) + index(m, n); }  // channel k from ray (m, n) on
-  Ray get(int m, int n) const {  // rays outside the buffer are empty
+  Ray get(int m, int n) const {                                         // rays outside the buffer are empty
     const int x = m - m_lo, y = n - n_lo;
     if (x < 0 || y < 0 || x >= width || y >= height) return zero;
     Ray r{};
@@ -297,7 +303,8 @@ Buffer weightedMerge(const Buffer& child, const Level& parent, const Arith& A, i
 // each child was most of a merge's time.) The box merge takes it; the 3x3 Bartlett merge has its
 // own, separable form below.
 template <class Arith, class Weight>
-ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi, Weight weight) {
+ChannelBuffer weightedMerge(const ChannelBuffer& child, const Level& parent, const Arith&, int lo, int hi,
+                            Weight weight) {
   ChannelBuffer out(parent, child.zero);
   assert(child.zero == ChannelBuffer::Ray{});
   if (out.width == 0 || child.width == 0) return out;
@@ -362,7 +369,8 @@ Buffer wideBartlettBuffer(const Buffer& child, const Level& parent, const Arith&
 // continuation, so every merge keeps the ray lattice exact.
 template <class Buffer, class Arith>
 Buffer bartlettMergeBuffer(const Buffer& child, const Level& parent, const Arith& A) {
-  return weightedMerge(child, parent, A, -1, 1, [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
+  return weightedMerge(child, parent, A, -1, 1,
+                       [](int a, int b) { return num::kBartlettTap[a + 1] * num::kBartlettTap[b + 1]; });
 }
 
 // The same 3x3 merge on the batched rows' channel buffer, separably: for parent row n, the child
@@ -393,7 +401,8 @@ ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& paren
         const int32_t* r[3];
         for (int b = 0; b < 3; ++b) {
           const int y = 2 * n + b - 1;
-          r[b] = (y >= child.n_lo && y <= childNHi ? src + child.index(child.m_lo, y) : none.data()) + (in0 - child.m_lo);
+          r[b] =
+              (y >= child.n_lo && y <= childNHi ? src + child.index(child.m_lo, y) : none.data()) + (in0 - child.m_lo);
         }
         int32_t* c = col.data() + (in0 - x0);
         for (int j = 0; j <= in1 - in0; ++j) c[j] = r[0][j] + 2 * r[1][j] + r[2][j];
@@ -406,12 +415,14 @@ ChannelBuffer bartlettMergeBuffer(const ChannelBuffer& child, const Level& paren
         const __m128 a = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c)));
         const __m128 b = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 4)));
         const __m128 d = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + 8)));
-        const __m128i left = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));    // c[0], c[2], c[4], c[6]
-        const __m128i centre = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));  // c[1], c[3], c[5], c[7]
+        const __m128i left = _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));  // c[0], c[2], c[4], c[6]
+        const __m128i centre =
+            _mm_castps_si128(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));  // c[1], c[3], c[5], c[7]
         // c[2], c[4], c[6], c[8]: left moved on by one lane, with c[8] from d.
         const __m128i right = _mm_or_si128(_mm_srli_si128(left, 4), _mm_slli_si128(_mm_castps_si128(d), 12));
         const __m128i sum = _mm_add_epi32(_mm_add_epi32(left, right), _mm_add_epi32(centre, centre));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(parents + i), _mm_srai_epi32(_mm_add_epi32(sum, two), num::kBartlettShift));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(parents + i),
+                         _mm_srai_epi32(_mm_add_epi32(sum, two), num::kBartlettShift));
       }
       for (; i < out.width; ++i) {
         const int32_t* c = col.data() + 2 * i;
@@ -440,10 +451,14 @@ Buffer bilinearSplit(const Buffer& parent, const Level& child, const Arith& A) {
       const int pm = int(num::floorDiv(m, 2)), pn = int(num::floorDiv(n, 2));
       const bool oddM = m - 2 * pm, oddN = n - 2 * pn;
       const auto p00 = parent.get(pm, pn);
-      if (!oddM && !oddN) out.set(m, n, p00);
-      else if (oddM && !oddN) out.set(m, n, A.mid2(p00, parent.get(pm + 1, pn)));
-      else if (!oddM && oddN) out.set(m, n, A.mid2(p00, parent.get(pm, pn + 1)));
-      else out.set(m, n, A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1)));
+      if (!oddM && !oddN)
+        out.set(m, n, p00);
+      else if (oddM && !oddN)
+        out.set(m, n, A.mid2(p00, parent.get(pm + 1, pn)));
+      else if (!oddM && oddN)
+        out.set(m, n, A.mid2(p00, parent.get(pm, pn + 1)));
+      else
+        out.set(m, n, A.mid4(p00, parent.get(pm + 1, pn), parent.get(pm, pn + 1), parent.get(pm + 1, pn + 1)));
     }
   return out;
 }
@@ -478,10 +493,11 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
     for (int n = child.n_lo; n < child.n_lo + out.height; ++n) {
       const int pn = int(num::floorDiv(n, 2));
       const bool oddN = n - 2 * pn;
-      const bool row0 = pn >= parent.n_lo && pn <= parentNHi, row1 = oddN && pn + 1 >= parent.n_lo && pn + 1 <= parentNHi;
+      const bool row0 = pn >= parent.n_lo && pn <= parentNHi,
+                 row1 = oddN && pn + 1 >= parent.n_lo && pn + 1 <= parentNHi;
       const int32_t* s = sums.data();
       if (lo <= hi) {
-        int32_t* in = sums.data() + lo;  // parents in0 .. in1
+        int32_t* in = sums.data() + lo;                                    // parents in0 .. in1
         const int32_t* r0 = row0 ? src + parent.index(in0, pn) : nullptr;  // the same parents in row pn
         const int32_t* r1 = row1 ? src + parent.index(in0, pn + 1) : nullptr;
         if (r0 && r1) {
@@ -496,7 +512,7 @@ ChannelBuffer bilinearSplit(const ChannelBuffer& parent, const Level& child, con
       const int shift = oddN ? 1 : 0;  // 1 or 2 parents down the column
       const int32_t half = oddN ? 1 : 0, halfPair = oddN ? 2 : 1;
       int32_t* row = dst + out.index(child.m_lo, n);
-      auto even = [&](int j) { return (s[j] + half) >> shift; };                   // child 2 (pm0 + j)
+      auto even = [&](int j) { return (s[j] + half) >> shift; };                      // child 2 (pm0 + j)
       auto odd = [&](int j) { return (s[j] + s[j + 1] + halfPair) >> (shift + 1); };  // child 2 (pm0 + j) + 1
       int i = 0, j = 0;
       if (o0 == 1) row[i++] = odd(j++);  // the row starts at an odd child
@@ -523,7 +539,12 @@ struct FixedArith {
   using Ray = std::array<int64_t, num::kRayChannels>;
   // c: lit and premultiplied; lit: lit, not premultiplied, at colour precision (what the ray's
   // remaining transparency takes if this sample terminates it: complete()).
-  struct Sample { num::Rgba<int64_t> c; int64_t alpha; int64_t index = 0; std::array<int64_t, 3> lit{}; };
+  struct Sample {
+    num::Rgba<int64_t> c;
+    int64_t alpha;
+    int64_t index = 0;
+    std::array<int64_t, 3> lit{};
+  };
 
   const Frame& f;
   int wbits, wshift, nbits, vbits, pbits;
@@ -538,8 +559,8 @@ struct FixedArith {
         nbits(frame.datapath.normal_bits), vbits(frame.datapath.voxel_bits), pbits(frame.datapath.preint_bits),
         frontToBack(isFrontToBack(frame.plan.method)), mb(num::unormMax(frame.datapath.buffer_bits)),
         mc(num::unormMax(frame.datapath.color_bits)), ma(num::unormMax(frame.datapath.alpha_bits)),
-        opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0),
-        byC(mc), byCA(mc * ma), byA(ma), byB(mb) {}
+        opaqueCode(frame.early_termination > 0 ? std::llround(frame.early_termination * mb) : 0), byC(mc),
+        byCA(mc * ma), byA(ma), byB(mb) {}
 
   Ray zero() const { return Ray{}; }
 
@@ -555,7 +576,8 @@ struct FixedArith {
   // ray's last index (carry). `ray` is the ray before the sample: pre-integration reads the index
   // of its last sample.
   bool sample(const Slab& slab, const Level&, const SliceSetup& ss, int m, int n, const Ray& ray, Sample& out) const {
-    const num::Position u = num::Position::ofRay(ss.origin_u, ss.step, m), v = num::Position::ofRay(ss.origin_v, ss.step, n);
+    const num::Position u = num::Position::ofRay(ss.origin_u, ss.step, m),
+                        v = num::Position::ofRay(ss.origin_v, ss.step, n);
     const int i00 = slab.index(u.voxel(), v.voxel());
     const int64_t fu = u.weight(wbits), fv = v.weight(wbits);
     const int64_t density = bilinear([&](int i) { return slab.density(i); }, i00, slab.pitch, fu, fv);
@@ -585,7 +607,8 @@ struct FixedArith {
   }
   // The segment between the ray's last sample and this one (front nearer the eye): its entry is
   // lit and premultiplied as a sample's (docs/numerics.md, section 5.1).
-  bool preintegratedSample(const Slab& slab, int i00, int64_t fu, int64_t fv, int64_t density, const Ray& ray, Sample& out) const {
+  bool preintegratedSample(const Slab& slab, int i00, int64_t fu, int64_t fv, int64_t density, const Ray& ray,
+                           Sample& out) const {
     out.index = num::preintIndex(density, vbits, pbits);
     const int64_t last = ray[num::kDensityChannel];
     const int64_t front = frontToBack ? last : out.index, back = frontToBack ? out.index : last;
@@ -616,13 +639,16 @@ struct FixedArith {
   template <class Channel>
   void complete(Channel* r, const int64_t* lit) const {
     const int64_t transparency = mb - int64_t(r[num::kAlpha]);
-    for (int k = 0; k < 3; ++k) r[k] = Channel(std::min(mb, int64_t(r[k]) + num::scaleRound(lit[k], transparency, byC)));
+    for (int k = 0; k < 3; ++k)
+      r[k] = Channel(std::min(mb, int64_t(r[k]) + num::scaleRound(lit[k], transparency, byC)));
     r[num::kAlpha] = Channel(mb);
   }
   bool opaque(const Ray& r) const { return opaqueAlpha(r[num::kAlpha]); }
   bool opaqueAlpha(int64_t alpha) const { return opaqueCode > 0 && alpha >= opaqueCode; }
   // Merges and splits treat the last index as one more channel (docs/numerics.md).
-  void addWeighted(Ray& acc, const Ray& x, int w) const { for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k]; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const {
+    for (int k = 0; k < num::kRayChannels; ++k) acc[k] += w * x[k];
+  }
   Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
   Ray finishWide(const Ray& sum, int shift) const {
     Ray r;
@@ -687,8 +713,8 @@ struct BatchedRows {
   // The LUTs as words of 16-bit entries: what a vector gather loads (there is no 16-bit gather).
   // A density's four entries are one 64-bit word, loaded once for the opacity (interpolate) and
   // kept for the lighting; a cube-map index's two one 32-bit word.
-  std::vector<uint64_t> rgba;                 // by density: red | green << 16 | blue << 32 | alpha << 48
-  std::vector<uint32_t> shade;                // by cube-map index: diffuse | specular << 16
+  std::vector<uint64_t> rgba;   // by density: red | green << 16 | blue << 32 | alpha << 48
+  std::vector<uint32_t> shade;  // by cube-map index: diffuse | specular << 16
   // With space leaping: in each row of the leap table's blocks (along u; row r starts at block
   // r blocks.x, LeapTable::rowBase), the number of transparent blocks before each block, so that
   // a run of blocks is tested by two loads (batchedRowBody). Row r, block bu: r (blocks.x + 1) + bu.
@@ -699,16 +725,16 @@ struct BatchedRows {
     clearBefore.assign(size_t(rows * (bx + 1)), 0);
     for (int64_t r = 0; r < rows; ++r)
       for (int bu = 0; bu < bx; ++bu)
-        clearBefore[size_t(r * (bx + 1) + bu + 1)] = clearBefore[size_t(r * (bx + 1) + bu)] + (t.transparent[size_t(r * bx + bu)] != 0);
+        clearBefore[size_t(r * (bx + 1) + bu + 1)] =
+            clearBefore[size_t(r * (bx + 1) + bu)] + (t.transparent[size_t(r * bx + bu)] != 0);
   }
 
   explicit BatchedRows(const FixedArith& arith)
-      : A(arith), mb(double(arith.mb)), mc(double(arith.mc)),
-        ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)), biasC(double(arith.mc / 2) + 0.5),
-        biasCA(double(arith.mc * arith.ma / 2) + 0.5), biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5),
-        invB(1 / mb), invC(1 / mc), invA(1 / ma), invCA(1 / mcma), completes(arith.frontToBack && arith.opaqueCode > 0),
-        floatLight(floatLightExact(arith.f.datapath)),
-        floatIndex(floatIndexExact(arith.f.datapath)),
+      : A(arith), mb(double(arith.mb)), mc(double(arith.mc)), ma(double(arith.ma)), mcma(double(arith.mc * arith.ma)),
+        biasC(double(arith.mc / 2) + 0.5), biasCA(double(arith.mc * arith.ma / 2) + 0.5),
+        biasA(double(arith.ma / 2) + 0.5), biasB(double(arith.mb / 2) + 0.5), invB(1 / mb), invC(1 / mc), invA(1 / ma),
+        invCA(1 / mcma), completes(arith.frontToBack && arith.opaqueCode > 0),
+        floatLight(floatLightExact(arith.f.datapath)), floatIndex(floatIndexExact(arith.f.datapath)),
         mcF(float(arith.mc)), biasCF(float(arith.mc / 2) + 0.5f), invCF(1 / float(arith.mc)) {
     for (const auto& e : arith.f.classification.rgba) {
       rgba.push_back(uint64_t(pack(e[0], e[1])) | uint64_t(pack(e[2], e[3])) << 32);
@@ -768,7 +794,7 @@ struct BatchedRows {
     int32_t blue[kLanes], shade[kLanes];
     uint32_t redGreen[kLanes];  // the density's red | green << 16 (BatchedRows::rgba)
     double c[4][kLanes];
-    int32_t lit[3][kLanes];     // with completes: the lit colour, not premultiplied (FixedArith::Sample::lit)
+    int32_t lit[3][kLanes];  // with completes: the lit colour, not premultiplied (FixedArith::Sample::lit)
     // The lanes past `count` repeat lane 0's inputs: the fixed-length loops then read only valid
     // addresses, and nothing writes those lanes' results back. Those of interpolation (which
     // writes every lane of the rest), or those of shading and compositing, for a compacted batch.
@@ -839,7 +865,8 @@ struct BatchedRows {
     return all == 0;
   }
   // One component of the slab's cells (0 density, 1..3 gradient), lane by lane.
-  [[gnu::always_inline]] void interpolateComponent(const Slab& slab, const Batch& b, int k, int32_t fv, int32_t* out) const {
+  [[gnu::always_inline]] void interpolateComponent(const Slab& slab, const Batch& b, int k, int32_t fv,
+                                                   int32_t* out) const {
     const int32_t* g = &slab.cell[0][0] + k;
     const int p = 4 * slab.pitch;
     for (int l = 0; l < kLanes; ++l) {
@@ -877,8 +904,8 @@ struct BatchedRows {
     const __m256i t0 = _mm256_unpacklo_epi32(sample[0], sample[1]), t1 = _mm256_unpackhi_epi32(sample[0], sample[1]);
     const __m256i t2 = _mm256_unpacklo_epi32(sample[2], sample[3]), t3 = _mm256_unpackhi_epi32(sample[2], sample[3]);
     int32_t* out[4] = {b.density, b.g0, b.g1, b.g2};
-    const __m256i comp[4] = {_mm256_unpacklo_epi64(t0, t2), _mm256_unpackhi_epi64(t0, t2), _mm256_unpacklo_epi64(t1, t3),
-                             _mm256_unpackhi_epi64(t1, t3)};
+    const __m256i comp[4] = {_mm256_unpacklo_epi64(t0, t2), _mm256_unpackhi_epi64(t0, t2),
+                             _mm256_unpacklo_epi64(t1, t3), _mm256_unpackhi_epi64(t1, t3)};
     for (int k = 0; k < 4; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + first), comp[k]);
   }
   // Four words from p in the low half, four from q in the high half.
@@ -887,8 +914,10 @@ struct BatchedRows {
                                    _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)), 1);
   }
   // lerp() on eight lanes: a + ((c - a) f + half) >> w.
-  [[gnu::target("avx2"), gnu::always_inline]] static __m256i lerp8(__m256i a, __m256i c, __m256i f, __m256i half, __m128i w) {
-    return _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
+  [[gnu::target("avx2"), gnu::always_inline]] static __m256i lerp8(__m256i a, __m256i c, __m256i f, __m256i half,
+                                                                   __m128i w) {
+    return _mm256_add_epi32(a,
+                            _mm256_sra_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(c, a), f), half), w));
   }
   // The shading LUT's cube-map index of the gradient (num::shadingIndex, as selects).
   // Real: double, or float where floatIndexExact (the dividends below 2^22: floatQuotient).
@@ -899,9 +928,9 @@ struct BatchedRows {
     for (int l = 0; l < kLanes; ++l) {
       const int32_t g0 = b.g0[l], g1 = b.g1[l], g2 = b.g2[l];
       const int32_t m0 = g0 < 0 ? -g0 : g0, m1 = g1 < 0 ? -g1 : g1, m2 = g2 < 0 ? -g2 : g2;
-      const bool y = m1 > m0;             // axis 1 beats axis 0
+      const bool y = m1 > m0;  // axis 1 beats axis 0
       const int32_t best = y ? m1 : m0;
-      const bool z = m2 > best;           // axis 2 beats both
+      const bool z = m2 > best;  // axis 2 beats both
       const int32_t m = z ? m2 : best, axis = z ? 2 : (y ? 1 : 0);
       const int32_t major = z ? g2 : (y ? g1 : g0);
       const int32_t a = z ? g0 : (y ? g2 : g1), c = z ? g1 : (y ? g0 : g2);  // g[(axis + 1) % 3], g[(axis + 2) % 3]
@@ -1009,8 +1038,9 @@ struct BatchedRows {
     const __m256d vbiasA = _mm256_set1_pd(biasA), vinvA = _mm256_set1_pd(invA);
     for (int g = 0; g < kLanes; g += 8) {
       const int32_t* i = b.shade + g;
-      const __m256i factors = _mm256_setr_epi32(int32_t(sh[i[0]]), int32_t(sh[i[1]]), int32_t(sh[i[2]]), int32_t(sh[i[3]]),
-                                                int32_t(sh[i[4]]), int32_t(sh[i[5]]), int32_t(sh[i[6]]), int32_t(sh[i[7]]));
+      const __m256i factors =
+          _mm256_setr_epi32(int32_t(sh[i[0]]), int32_t(sh[i[1]]), int32_t(sh[i[2]]), int32_t(sh[i[3]]),
+                            int32_t(sh[i[4]]), int32_t(sh[i[5]]), int32_t(sh[i[6]]), int32_t(sh[i[7]]));
       const __m256i rg = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.redGreen + g));
       const __m256 diffuse = _mm256_cvtepi32_ps(_mm256_and_si256(factors, low16));
       const __m256 specular = _mm256_cvtepi32_ps(_mm256_srli_epi32(factors, 16));
@@ -1018,14 +1048,16 @@ struct BatchedRows {
                                  _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.blue + g))};
       __m256 lit[3];
       for (int k = 0; k < 3; ++k) {
-        const __m256 q = _mm256_round_ps(_mm256_mul_ps(_mm256_fmadd_ps(_mm256_cvtepi32_ps(colour[k]), diffuse, vbiasC), vinvC),
-                                         _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+        const __m256 q =
+            _mm256_round_ps(_mm256_mul_ps(_mm256_fmadd_ps(_mm256_cvtepi32_ps(colour[k]), diffuse, vbiasC), vinvC),
+                            _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
         lit[k] = _mm256_min_ps(vmc, _mm256_add_ps(q, specular));
         if (completes) _mm256_storeu_si256(reinterpret_cast<__m256i*>(b.lit[k] + g), _mm256_cvttps_epi32(lit[k]));
       }
       const __m256i alpha = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b.alpha + g));
       for (int h = 0; h < 2; ++h) {
-        const __m256d amb = _mm256_mul_pd(_mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(alpha, 1) : _mm256_castsi256_si128(alpha)), vmb);
+        const __m256d amb = _mm256_mul_pd(
+            _mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(alpha, 1) : _mm256_castsi256_si128(alpha)), vmb);
         for (int k = 0; k < 3; ++k) {
           const __m256d l = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(lit[k], 1) : _mm256_castps256_ps128(lit[k]));
           _mm256_storeu_pd(b.c[k] + g + 4 * h, truncate(_mm256_mul_pd(_mm256_fmadd_pd(l, amb, vbiasCA), vinvCA)));
@@ -1040,18 +1072,20 @@ struct BatchedRows {
   // on the same exact doubles: every product and sum below 2^51 is an integer or half-integer, so
   // a fused multiply-add rounds as the multiply and add do (not at all), and the truncation is
   // quotient()'s.
-  [[gnu::target("avx2,fma")]] uint32_t compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first, bool frontToBack) const {
+  [[gnu::target("avx2,fma")]] uint32_t compositeNeighboursAvx2(const Batch& b, int32_t* const* ch, int first,
+                                                               bool frontToBack) const {
     return compositeLanesAvx2<true>(b, ch, first, frontToBack);
   }
   // The same for any other batch (rays gathered by m, as after leaping, termination or a
   // compaction): each lane group's rays gathered into a register and its real lanes (below
   // count; the padded ones repeat lane 0) written back one by one. `first` is -m_lo here.
-  [[gnu::target("avx2,fma")]] uint32_t compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo, bool frontToBack) const {
+  [[gnu::target("avx2,fma")]] uint32_t compositeGatheredAvx2(const Batch& b, int32_t* const* ch, int m_lo,
+                                                             bool frontToBack) const {
     return compositeLanesAvx2<false>(b, ch, -m_lo, frontToBack);
   }
   template <bool kNeighbours>
-  [[gnu::target("avx2,fma"), gnu::always_inline]] uint32_t compositeLanesAvx2(const Batch& b, int32_t* const* ch, int first,
-                                                                          bool frontToBack) const {
+  [[gnu::target("avx2,fma"), gnu::always_inline]] uint32_t compositeLanesAvx2(const Batch& b, int32_t* const* ch,
+                                                                              int first, bool frontToBack) const {
     const __m256d vmb = _mm256_set1_pd(mb);
     const int lanes = kNeighbours ? kLanes : b.count;
     auto load = [&](int k, int g) {
@@ -1080,7 +1114,8 @@ struct BatchedRows {
         const __m256d transparency = _mm256_sub_pd(vmb, _mm256_cvtepi32_pd(load(num::kAlpha, g)));
         for (int k = 0; k < 4; ++k) {
           const __m256d r = _mm256_cvtepi32_pd(load(k, g));
-          const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
+          const __m256d q =
+              truncate(_mm256_mul_pd(_mm256_fmadd_pd(_mm256_loadu_pd(b.c[k] + g), transparency, bias), inv));
           const __m128i x = _mm256_cvttpd_epi32(_mm256_min_pd(vmb, _mm256_add_pd(r, q)));
           store(k, g, x);
           if (k == num::kAlpha)
@@ -1090,7 +1125,8 @@ struct BatchedRows {
     } else {
       const __m256d vma = _mm256_set1_pd(ma), bias = _mm256_set1_pd(biasA), inv = _mm256_set1_pd(invA);
       for (int g = 0; g < lanes; g += 4) {
-        const __m256d keep = _mm256_sub_pd(vma, _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b.alpha + g))));
+        const __m256d keep =
+            _mm256_sub_pd(vma, _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b.alpha + g))));
         for (int k = 0; k < 4; ++k) {
           const __m256d r = _mm256_cvtepi32_pd(load(k, g));
           const __m256d q = truncate(_mm256_mul_pd(_mm256_fmadd_pd(r, keep, bias), inv));
@@ -1110,7 +1146,8 @@ struct BatchedRows {
   static_assert(BatchedRows::kLanes == 16);
   uint32_t mask = 0;
   for (int q = 0; q < 4; ++q) {
-    const __m128i zero = _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), _mm_setzero_si128());
+    const __m128i zero =
+        _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + 4 * q)), _mm_setzero_si128());
     mask |= uint32_t(_mm_movemask_ps(_mm_castsi128_ps(zero))) << (4 * q);
   }
   return mask;
@@ -1119,9 +1156,12 @@ struct BatchedRows {
 // The batch's samples: density and opacity for all, then shading and compositing for the
 // visible ones, compacted unless all are (a transparent sample leaves its ray as it is).
 template <bool kAvx2>
-[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch, int m_lo,
-                                                     bool frontToBack) {
-  if (B.floatIndex) B.shadingIndices<float>(b); else B.shadingIndices<double>(b);
+[[gnu::always_inline]] inline void shadeAndComposite(const BatchedRows& B, BatchedRows::Batch& b, int32_t* const* ch,
+                                                     int m_lo, bool frontToBack) {
+  if (B.floatIndex)
+    B.shadingIndices<float>(b);
+  else
+    B.shadingIndices<double>(b);
   B.light<kAvx2>(b);
   B.composite<kAvx2>(b, ch, m_lo, frontToBack);
 }
@@ -1154,8 +1194,9 @@ template <bool kAvx2>
 // runBatch, the slab rows of the batch's row filled first if they are not yet (`filled`: the row
 // has run a batch). (A lambda here kept gcc from inlining the rows into their AVX2 build.)
 template <bool kAvx2>
-[[gnu::always_inline]] inline void runFilled(const BatchedRows& B, Slab& slab, BatchedRows::Batch& all, BatchedRows::Batch& visible,
-                                             int32_t fv, int32_t* const* ch, int m_lo, bool frontToBack, bool& filled, int iv) {
+[[gnu::always_inline]] inline void runFilled(const BatchedRows& B, Slab& slab, BatchedRows::Batch& all,
+                                             BatchedRows::Batch& visible, int32_t fv, int32_t* const* ch, int m_lo,
+                                             bool frontToBack, bool& filled, int iv) {
   if (all.count == 0) return;
   if (!filled) {
     slab.fillRows(iv);
@@ -1172,7 +1213,8 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
 
 // Written with gcc's vector types: as a loop over lanes, gcc unrolled it into scalars before it
 // could vectorise it (the lanes' i00 are read one by one next), 9 instructions a sample.
-[[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step, int m, int wshift) {
+[[gnu::always_inline]] inline void neighbourPositions(BatchedRows::Batch& b, int rowIndex, int64_t u0, int32_t step,
+                                                      int m, int wshift) {
   using Lanes = int32_t __attribute__((vector_size(32)));  // eight lanes, one AVX2 register
   constexpr int H = 8;
   static_assert(BatchedRows::kLanes == 2 * H);
@@ -1192,7 +1234,6 @@ constexpr int64_t kMaxLaneStep = (int64_t{1} << 31) / BatchedRows::kLanes - num:
   b.count = BatchedRows::kLanes;
 }
 
-
 // One row of batched samples (batchedRowBody): the state its three parts share.
 template <bool kAvx2>
 struct BatchedRow {
@@ -1206,23 +1247,26 @@ struct BatchedRow {
   const LeapTable* const leap;
   const int iv;
   const int32_t fv;
-  const int rowIndex;     // slab.index(0, iv)
-  const int64_t leapRow;  // LeapTable::rowBase of the row
+  const int rowIndex;             // slab.index(0, iv)
+  const int64_t leapRow;          // LeapTable::rowBase of the row
   const int32_t* const clearRun;  // the row's transparent blocks before each block (BatchedRows::clearBefore)
   int32_t* const ch[4];
   SampleCount count;
   Batch all, visible;
   bool filled = false;  // the slab rows this row reads (Slab::fillRows), before its first batch
 
-  [[gnu::always_inline]] BatchedRow(const BatchedRows& rows, Slab& s, const SliceSetup& setup, ChannelBuffer& buf, int n,
-                                    bool f2b, const LeapTable* table, num::Position v)
+  [[gnu::always_inline]] BatchedRow(const BatchedRows& rows, Slab& s, const SliceSetup& setup, ChannelBuffer& buf,
+                                    int n, bool f2b, const LeapTable* table, num::Position v)
       : B(rows), A(rows.A), slab(s), ss(setup), frontToBack(f2b), terminates(f2b && rows.A.opaqueCode > 0), leap(table),
         iv(v.voxel()), fv(int32_t(v.weight(rows.A.wbits))), rowIndex(s.index(0, iv)),
         leapRow(table ? table->rowBase(iv, setup.slice) : 0),
         clearRun(table ? rows.clearBefore.data() + leapRow / table->blocks.x * (table->blocks.x + 1) : nullptr),
-        ch{buf.row(0, setup.m_lo, n), buf.row(1, setup.m_lo, n), buf.row(2, setup.m_lo, n), buf.row(3, setup.m_lo, n)} {}
+        ch{buf.row(0, setup.m_lo, n), buf.row(1, setup.m_lo, n), buf.row(2, setup.m_lo, n), buf.row(3, setup.m_lo, n)} {
+  }
 
-  [[gnu::always_inline]] void run(Batch& b) { runFilled<kAvx2>(B, slab, b, visible, fv, ch, ss.m_lo, frontToBack, filled, iv); }
+  [[gnu::always_inline]] void run(Batch& b) {
+    runFilled<kAvx2>(B, slab, b, visible, fv, ch, ss.m_lo, frontToBack, filled, iv);
+  }
 
   // Every ray of the row takes its sample: whole batches of neighbouring rays, their positions
   // computed in lanes. Returns the first ray left for rest() (fewer than kLanes).
@@ -1248,7 +1292,8 @@ struct BatchedRow {
     Batch group;
     for (; m + K - 1 <= ss.m_hi; m += K) {
       // Bit l: ray m + l is not terminated (its opacity below opaqueCode).
-      const uint32_t live = terminates ? belowMask(ch[num::kAlpha] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
+      const uint32_t live =
+          terminates ? belowMask(ch[num::kAlpha] + (m - ss.m_lo), int32_t(A.opaqueCode)) : (1u << K) - 1;
       if (live == 0) continue;  // every ray of the group has ended
       const int64_t u0 = ss.origin_u + int64_t(m) * ss.step;
       const uint32_t takes = leap ? leapGroup(group, m, u0, live) : live;
@@ -1312,7 +1357,8 @@ struct BatchedRow {
 
 template <bool kAvx2>
 [[gnu::always_inline]] inline SampleCount batchedRowBody(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
-                                                         ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
+                                                         ChannelBuffer& buf, int n, bool frontToBack,
+                                                         const LeapTable* leap) {
   BatchedRow<kAvx2> row(B, slab, ss, buf, n, frontToBack, leap, num::Position::ofRay(ss.origin_v, ss.step, n));
   int m = ss.m_lo;
   if (ss.step >= 0 && ss.step < kMaxLaneStep) m = leap || row.terminates ? row.sparse(m) : row.dense(m);
@@ -1320,8 +1366,9 @@ template <bool kAvx2>
   return row.count;
 }
 
-[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, Slab& slab, const SliceSetup& ss,
-                                                     ChannelBuffer& buf, int n, bool frontToBack, const LeapTable* leap) {
+[[gnu::target("avx2,fma"), gnu::flatten]] SampleCount batchedRowAvx2(const BatchedRows& B, Slab& slab,
+                                                                     const SliceSetup& ss, ChannelBuffer& buf, int n,
+                                                                     bool frontToBack, const LeapTable* leap) {
   return batchedRowBody<true>(B, slab, ss, buf, n, frontToBack, leap);
 }
 SampleCount batchedRowBaseline(const BatchedRows& B, Slab& slab, const SliceSetup& ss, ChannelBuffer& buf, int n,
@@ -1336,7 +1383,11 @@ struct DoubleArith {
     glm::dvec4 c{0.0};
     double d = 0;
   };
-  struct Sample { glm::dvec4 c; double alpha; double density = 0; };
+  struct Sample {
+    glm::dvec4 c;
+    double alpha;
+    double density = 0;
+  };
 
   const Frame& f;
   double vmax;
@@ -1367,7 +1418,8 @@ struct DoubleArith {
     glm::dvec4 premultiplied;
     if (f.datapath.preint_bits > 0) {
       const double scale = f.preintegrated.size - 1;
-      premultiplied = frontToBack ? f.preintegrated.at(ray.d * scale, density * scale) : f.preintegrated.at(density * scale, ray.d * scale);
+      premultiplied = frontToBack ? f.preintegrated.at(ray.d * scale, density * scale)
+                                  : f.preintegrated.at(density * scale, ray.d * scale);
     } else {
       const glm::dvec4 rgba = evalTransfer(f.transfer, density);
       premultiplied = glm::dvec4(glm::dvec3(rgba) * rgba.a, rgba.a);
@@ -1375,7 +1427,8 @@ struct DoubleArith {
     const double a = premultiplied.a;
     if (a <= 0) return false;
     glm::dvec3 g;
-    for (int k = 0; k < 3; ++k) g[k] = bilinear([&](int i) { return double(slab.gradient(i, k)); }, i00, slab.pitch, fu, fv);
+    for (int k = 0; k < 3; ++k)
+      g[k] = bilinear([&](int i) { return double(slab.gradient(i, k)); }, i00, slab.pitch, fu, fv);
     const double len = glm::length(g);
     const glm::dvec2 shade = len > 1e-9 ? f.phong.factors(g / len) : f.phong.ambientOnly();
     const glm::dvec3 lit = glm::min(glm::dvec3(premultiplied) * shade.x + a * shade.y, a);
@@ -1383,8 +1436,13 @@ struct DoubleArith {
     out.alpha = a;
     return true;
   }
-  void carry(Ray& r, const Sample& s) const { if (f.datapath.preint_bits > 0) r.d = s.density; }
-  void over(Ray& r, const Sample& s) const { r.c = s.c + r.c * (1 - s.alpha); carry(r, s); }
+  void carry(Ray& r, const Sample& s) const {
+    if (f.datapath.preint_bits > 0) r.d = s.density;
+  }
+  void over(Ray& r, const Sample& s) const {
+    r.c = s.c + r.c * (1 - s.alpha);
+    carry(r, s);
+  }
   // Early ray termination completes the ray as FixedArith::complete does: the sample's colour,
   // not premultiplied, through the remaining transparency.
   void under(Ray& r, const Sample& s) const {
@@ -1393,9 +1451,15 @@ struct DoubleArith {
     carry(r, s);
   }
   bool opaque(const Ray& r) const { return f.early_termination > 0 && r.c.a >= f.early_termination; }
-  void addWeighted(Ray& acc, const Ray& x, int w) const { acc.c += double(w) * x.c; acc.d += w * x.d; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const {
+    acc.c += double(w) * x.c;
+    acc.d += w * x.d;
+  }
   Ray finishMerge(const Ray& sum) const { return finishWide(sum, num::kBartlettShift); }
-  Ray finishWide(const Ray& sum, int shift) const { const double s = std::ldexp(1.0, -shift); return {sum.c * s, sum.d * s}; }
+  Ray finishWide(const Ray& sum, int shift) const {
+    const double s = std::ldexp(1.0, -shift);
+    return {sum.c * s, sum.d * s};
+  }
   Ray mid2(const Ray& a, const Ray& b) const { return {(a.c + b.c) * 0.5, (a.d + b.d) * 0.5}; }
   Ray mid4(const Ray& a, const Ray& b, const Ray& c, const Ray& d) const {
     return {(a.c + b.c + c.c + d.c) * 0.25, (a.d + b.d + c.d + d.d) * 0.25};
@@ -1424,32 +1488,40 @@ Buffer runSliceOrder(const Frame& f, const Arith& A, int threads, RenderCounts& 
 
   auto compositeSlice = [&](const Level& level, const SliceSetup& ss, Buffer& buf, bool frontToBack) {
     if (ss.samples() == 0) return;
-    if (batch) slab.beginLazy(view, ss.slice); else slab.fill(view, ss.slice, team);
-    const SampleCount c = parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
-      if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
-        count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
-                             : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
-      } else {
-        typename Arith::Sample s;
-        // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
-        // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
-        const int64_t leapRow = leap ? leap->rowBase(num::Position::ofRay(ss.origin_v, ss.step, n).voxel(), ss.slice) : 0;
-        for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
-          Ray& ray = buf.at(m, n);
-          if (frontToBack && A.opaque(ray)) continue;  // early ray termination
-          if (leap && leap->skips(leapRow, num::Position::ofRay(ss.origin_u, ss.step, m).voxel())) {
-            ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
-            continue;
+    if (batch)
+      slab.beginLazy(view, ss.slice);
+    else
+      slab.fill(view, ss.slice, team);
+    const SampleCount c =
+        parallelRows<SampleCount>(team, ss.n_lo, ss.n_hi, ss.samples(), [&](int n, SampleCount& count) {
+          if constexpr (std::is_same_v<Buffer, ChannelBuffer>) {
+            count += batch->avx2 ? batchedRowAvx2(*batch, slab, ss, buf, n, frontToBack, leap)
+                                 : batchedRowBaseline(*batch, slab, ss, buf, n, frontToBack, leap);
+          } else {
+            typename Arith::Sample s;
+            // Space leaping: the footprint's first voxel along v is fixed for the row, along u it is
+            // the sample's position's integer part (FixedArith::sample addresses the slab the same way).
+            const int64_t leapRow =
+                leap ? leap->rowBase(num::Position::ofRay(ss.origin_v, ss.step, n).voxel(), ss.slice) : 0;
+            for (int m = ss.m_lo; m <= ss.m_hi; ++m) {
+              Ray& ray = buf.at(m, n);
+              if (frontToBack && A.opaque(ray)) continue;  // early ray termination
+              if (leap && leap->skips(leapRow, num::Position::ofRay(ss.origin_u, ss.step, m).voxel())) {
+                ++count.leapt;  // transparent: the ray stays as it is (post-classification carries nothing)
+                continue;
+              }
+              ++count.taken;
+              if (!A.sample(slab, level, ss, m, n, ray, s)) {
+                A.carry(ray, s);
+                continue;
+              }
+              if (frontToBack)
+                A.under(ray, s);
+              else
+                A.over(ray, s);
+            }
           }
-          ++count.taken;
-          if (!A.sample(slab, level, ss, m, n, ray, s)) {
-            A.carry(ray, s);
-            continue;
-          }
-          if (frontToBack) A.under(ray, s); else A.over(ray, s);
-        }
-      }
-    });
+        });
     counts.samples_per_slice[ss.slice] += c.taken;
     counts.samples += c.taken;
     counts.samples_leapt += c.leapt;
@@ -1530,7 +1602,9 @@ DoubleResult renderDouble(const Frame& frame, int threads) {
   return result;
 }
 
-int64_t reciprocalQuotient(int64_t n, int64_t den) { return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den))); }
+int64_t reciprocalQuotient(int64_t n, int64_t den) {
+  return int64_t(BatchedRows::quotient(double(n) + 0.5, 1 / double(den)));
+}
 int64_t floatReciprocalQuotient(int64_t n, int64_t den) {
   return int64_t(BatchedRows::floatQuotient(float(n) + 0.5f, 1 / float(den)));
 }
@@ -1552,7 +1626,9 @@ struct BufferArith {
     for (size_t k = 0; k < r.size(); ++k) r[k] = num::midpoint4(a[k], b[k], c[k], d[k]);
     return r;
   }
-  void addWeighted(Ray& acc, const Ray& x, int w) const { for (size_t k = 0; k < acc.size(); ++k) acc[k] += w * x[k]; }
+  void addWeighted(Ray& acc, const Ray& x, int w) const {
+    for (size_t k = 0; k < acc.size(); ++k) acc[k] += w * x[k];
+  }
   Ray finishMerge(const Ray& sum) const {
     Ray r;
     for (size_t k = 0; k < r.size(); ++k) r[k] = num::roundShift(sum[k], num::kBartlettShift);
@@ -1563,13 +1639,18 @@ struct BufferArith {
 // `from`'s rays (width x height from (m_lo, n_lo), four channels) into `Buffer`, through `resample`
 // (a split or a merge) to the rays [to_m_lo, to_m_hi] x [to_n_lo, to_n_hi], row-major.
 template <class Buffer, class Resample>
-std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64_t, 4>>& from, int m_lo, int n_lo, int width,
-                                              int height, int to_m_lo, int to_m_hi, int to_n_lo, int to_n_hi, Resample resample) {
+std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64_t, 4>>& from, int m_lo, int n_lo,
+                                              int width, int height, int to_m_lo, int to_m_hi, int to_n_lo, int to_n_hi,
+                                              Resample resample) {
   Level fromLevel, toLevel;
-  fromLevel.m_lo = m_lo; fromLevel.m_hi = m_lo + width - 1;
-  fromLevel.n_lo = n_lo; fromLevel.n_hi = n_lo + height - 1;
-  toLevel.m_lo = to_m_lo; toLevel.m_hi = to_m_hi;
-  toLevel.n_lo = to_n_lo; toLevel.n_hi = to_n_hi;
+  fromLevel.m_lo = m_lo;
+  fromLevel.m_hi = m_lo + width - 1;
+  fromLevel.n_lo = n_lo;
+  fromLevel.n_hi = n_lo + height - 1;
+  toLevel.m_lo = to_m_lo;
+  toLevel.m_hi = to_m_hi;
+  toLevel.n_lo = to_n_lo;
+  toLevel.n_hi = to_n_hi;
   Buffer buffer(fromLevel, BufferArith::Ray{});
   for (int n = n_lo; n < n_lo + height; ++n)
     for (int m = m_lo; m < m_lo + width; ++m) {
@@ -1588,18 +1669,24 @@ std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64
 }
 }  // namespace
 
-std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
-                                                  int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi) {
+std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent,
+                                                  int m_lo, int n_lo, int width, int height, int cm_lo, int cm_hi,
+                                                  int cn_lo, int cn_hi) {
   auto split = [](const auto& buffer, const Level& child) { return bilinearSplit(buffer, child, BufferArith{}); };
   return channelBuffer ? resampled<ChannelBuffer>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split)
-                       : resampled<RayBuffer<BufferArith::Ray>>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi, split);
+                       : resampled<RayBuffer<BufferArith::Ray>>(parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo,
+                                                                cn_hi, split);
 }
 
-std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child, int m_lo,
-                                                  int n_lo, int width, int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
-  auto merge = [](const auto& buffer, const Level& parent) { return bartlettMergeBuffer(buffer, parent, BufferArith{}); };
+std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child,
+                                                  int m_lo, int n_lo, int width, int height, int pm_lo, int pm_hi,
+                                                  int pn_lo, int pn_hi) {
+  auto merge = [](const auto& buffer, const Level& parent) {
+    return bartlettMergeBuffer(buffer, parent, BufferArith{});
+  };
   return channelBuffer ? resampled<ChannelBuffer>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge)
-                       : resampled<RayBuffer<BufferArith::Ray>>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi, merge);
+                       : resampled<RayBuffer<BufferArith::Ray>>(child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo,
+                                                                pn_hi, merge);
 }
 
 std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
@@ -1607,8 +1694,8 @@ std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, 
   return scalarMerge(false, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
 }
 
-std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
-                              int pm_lo, int pm_hi, int pn_lo, int pn_hi) {
+std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height, int pm_lo,
+                              int pm_hi, int pn_lo, int pn_hi) {
   return scalarMerge(true, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
 }
 
@@ -1620,10 +1707,14 @@ std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, in
     Ray finishMerge(const Ray& s) const { return {num::roundShift(s[0], num::kBartlettShift)}; }
   };
   Level childLevel, parentLevel;
-  childLevel.m_lo = m_lo; childLevel.m_hi = m_lo + width - 1;
-  childLevel.n_lo = n_lo; childLevel.n_hi = n_lo + height - 1;
-  parentLevel.m_lo = pm_lo; parentLevel.m_hi = pm_hi;
-  parentLevel.n_lo = pn_lo; parentLevel.n_hi = pn_hi;
+  childLevel.m_lo = m_lo;
+  childLevel.m_hi = m_lo + width - 1;
+  childLevel.n_lo = n_lo;
+  childLevel.n_hi = n_lo + height - 1;
+  parentLevel.m_lo = pm_lo;
+  parentLevel.m_hi = pm_hi;
+  parentLevel.n_lo = pn_lo;
+  parentLevel.n_hi = pn_hi;
   RayBuffer<Scalar::Ray> c(childLevel, {0});
   for (size_t i = 0; i < child.size(); ++i) c.rays[i] = {child[i]};
   const auto p = box ? boxMergeBuffer(c, parentLevel, Scalar{}) : bartlettMergeBuffer(c, parentLevel, Scalar{});

@@ -27,8 +27,8 @@ using FixedBaseplane = Baseplane<FixedRay>;
 using RealBaseplane = Baseplane<glm::dvec4>;
 
 struct RenderCounts {
-  int64_t samples = 0;                   // samples taken (composited or classified)
-  int64_t samples_leapt = 0;             // skipped in transparent blocks (render.space_leaping)
+  int64_t samples = 0;                     // samples taken (composited or classified)
+  int64_t samples_leapt = 0;               // skipped in transparent blocks (render.space_leaping)
   std::vector<int64_t> samples_per_slice;  // front to back
   double seconds = 0;
 };
@@ -70,24 +70,26 @@ DoubleResult renderDouble(const Frame& frame, int threads);
 // 3x3 Bartlett merge of one compositing buffer into the next coarser one (§2.3), on unorm codes:
 // exposed for the tests of §3.1 and Eq. 7. `child` holds width x height rays starting at index
 // (m_lo, n_lo); the result covers parents [pm_lo, pm_hi] x [pn_lo, pn_hi].
-std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
-                                   int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+std::vector<int64_t> bartlettMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                                   int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 // The er-box ablation's 2x2 box merge (parent m averages children 2m, 2m+1), same conventions.
-std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
-                              int pm_lo, int pm_hi, int pn_lo, int pn_hi);
-std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width,
-                                 int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+std::vector<int64_t> boxMerge(const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height, int pm_lo,
+                              int pm_hi, int pn_lo, int pn_hi);
+std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, int m_lo, int n_lo, int width, int height,
+                                 int pm_lo, int pm_hi, int pn_lo, int pn_hi);
 
 // The front-to-back split (§2.3) of a buffer of width x height rays from (m_lo, n_lo) (colour and
 // opacity codes; the last index 0) into the finer level's rays [cm_lo, cm_hi] x [cn_lo, cn_hi],
 // row-major: on the scalar loop's ray buffer, or (channelBuffer) on the batched rows' channel
 // buffer, plane by plane. Exposed for the test that the two are the same.
-std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent, int m_lo,
-                                                  int n_lo, int width, int height, int cm_lo, int cm_hi, int cn_lo, int cn_hi);
+std::vector<std::array<int64_t, 4>> bilinearSplit(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& parent,
+                                                  int m_lo, int n_lo, int width, int height, int cm_lo, int cm_hi,
+                                                  int cn_lo, int cn_hi);
 // The 3x3 Bartlett merge (§2.3) the same way: children width x height from (m_lo, n_lo) into the
 // parents [pm_lo, pm_hi] x [pn_lo, pn_hi], on either buffer.
-std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child, int m_lo,
-                                                  int n_lo, int width, int height, int pm_lo, int pm_hi, int pn_lo, int pn_hi);
+std::vector<std::array<int64_t, 4>> bartlettMerge(bool channelBuffer, const std::vector<std::array<int64_t, 4>>& child,
+                                                  int m_lo, int n_lo, int width, int height, int pm_lo, int pm_hi,
+                                                  int pn_lo, int pn_hi);
 
 // The batched rows' division by a frame constant (BatchedRows::quotient, host/golden/golden.cpp), exposed
 // for its test: floor(n / den) for 0 <= n < 2^51 and a quotient below 2^31, in double precision.

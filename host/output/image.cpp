@@ -90,7 +90,8 @@ void makeFolder(const fs::path& folder, std::vector<fs::path>& created) {
     if (!fs::create_directory(*it, ec) && ec) {
       for (auto c = created.rbegin(); c != created.rend(); ++c) fs::remove(*c, ec);
       created.clear();
-      throw Error(fmt::format("{}: cannot create the output folder ({})", folder.string(), ec.message()), kExitCantCreate);
+      throw Error(fmt::format("{}: cannot create the output folder ({})", folder.string(), ec.message()),
+                  kExitCantCreate);
     }
     created.push_back(*it);
   }
@@ -135,15 +136,16 @@ std::vector<uint8_t> pixelsSeeingBaseplane(const glm::dmat3& imageToBase, glm::i
   std::vector<uint8_t> sees(size_t(image.x) * image.y, 0);
   // The homography is known up to a factor of either sign: the baseplane's centre lies ahead of
   // the eye, so the sign w takes at its image tells ahead from behind.
-  const glm::dvec3 centre = glm::inverse(imageToBase) * glm::dvec3((base.xbegin + base.xend) / 2.0, (base.ybegin + base.yend) / 2.0, 1.0);
+  const glm::dvec3 centre =
+      glm::inverse(imageToBase) * glm::dvec3((base.xbegin + base.xend) / 2.0, (base.ybegin + base.yend) / 2.0, 1.0);
   const double ahead = centre.z > 0 ? 1 : -1;
   for (int y = 0; y < image.y; ++y)
     for (int x = 0; x < image.x; ++x) {
       const glm::dvec3 p = imageToBase * glm::dvec3(x + 0.5, y + 0.5, 1.0);
       if (!(p.z * ahead > 0)) continue;
       const double u = p.x / p.z, v = p.y / p.z;
-      sees[size_t(y) * image.x + x] = u >= base.xbegin - kReach && u <= base.xend + kReach &&
-                                      v >= base.ybegin - kReach && v <= base.yend + kReach;
+      sees[size_t(y) * image.x + x] =
+          u >= base.xbegin - kReach && u <= base.xend + kReach && v >= base.ybegin - kReach && v <= base.yend + kReach;
     }
   return sees;
 }
@@ -206,7 +208,10 @@ OIIO::ImageBuf finalImage(const OIIO::ImageBuf& baseplane, const Frame& frame) {
   for (int y = 0; y < camera.image.y; ++y) {
     const uint8_t* row = &sees[size_t(y) * camera.image.x];
     for (int x = 0; x < camera.image.x;) {
-      if (!row[x]) { ++x; continue; }
+      if (!row[x]) {
+        ++x;
+        continue;
+      }
       int end = x;
       while (end < camera.image.x && row[end]) ++end;
       const OIIO::ROI run(x, end, y, y + 1, 0, 1, 0, 4);

@@ -61,9 +61,9 @@ class OutputFiles {
   void commit();
 
  private:
-  WritingOutputs guard_;                     // destroyed last: the temporaries go first
+  WritingOutputs guard_;  // destroyed last: the temporaries go first
   std::filesystem::path folder_;
-  std::vector<std::filesystem::path> created_;  // folders made here, outermost first
+  std::vector<std::filesystem::path> created_;                                   // folders made here, outermost first
   std::vector<std::pair<std::filesystem::path, std::filesystem::path>> staged_;  // temporary, final
   bool committed_ = false;
   std::filesystem::path stage(const std::string& name);

@@ -27,7 +27,8 @@ nlohmann::json geometryReport(const Geometry& g, const RayPlan& plan) {
 nlohmann::json predictionsByMethod(const Geometry& g, double rate) {
   nlohmann::json j;
   if (g.eye_inside) return j;  // the paper's methods cannot render it
-  for (Method m : {Method::Under, Method::Over, Method::Er}) j[methodName(m)] = predictedSamples(m, g.e_z, g.slices(), rate);
+  for (Method m : {Method::Under, Method::Over, Method::Er})
+    j[methodName(m)] = predictedSamples(m, g.e_z, g.slices(), rate);
   return j;
 }
 

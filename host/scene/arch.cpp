@@ -23,7 +23,8 @@ const std::vector<ArchKey>& archKeys() {
       {"memory_latency", "", 1, 1000, "cycles", "from a voxel request to its data",
        [](A& a, uint64_t v) { a.memory_latency = unsigned(v); }, [](const A& a) { return uint64_t(a.memory_latency); }},
       {"memory_bandwidth", "", 1, 16, "voxels/cycle", "voxel reads per cycle per memory module",
-       [](A& a, uint64_t v) { a.memory_bandwidth = unsigned(v); }, [](const A& a) { return uint64_t(a.memory_bandwidth); }},
+       [](A& a, uint64_t v) { a.memory_bandwidth = unsigned(v); },
+       [](const A& a) { return uint64_t(a.memory_bandwidth); }},
       {"link_latency", "", 1, 1000, "cycles", "from a message's last word to its arrival at the neighbour",
        [](A& a, uint64_t v) { a.link_latency = unsigned(v); }, [](const A& a) { return uint64_t(a.link_latency); }},
       {"link_width", "", 1, 64, "words/cycle", "words per cycle per link direction",
@@ -35,19 +36,24 @@ const std::vector<ArchKey>& archKeys() {
       {"outbox_depth", "", 1, 4096, "entries", "each output queue of Composite and Merge",
        [](A& a, uint64_t v) { a.outbox_depth = unsigned(v); }, [](const A& a) { return uint64_t(a.outbox_depth); }},
       {"link_queue_depth", "", 1, 4096, "messages", "messages waiting for each link direction",
-       [](A& a, uint64_t v) { a.link_queue_depth = unsigned(v); }, [](const A& a) { return uint64_t(a.link_queue_depth); }},
-      {"buffer_ports", "", 1, 16, "accesses/cycle", "read and write ports of the compositing buffer, accumulators and readout",
+       [](A& a, uint64_t v) { a.link_queue_depth = unsigned(v); },
+       [](const A& a) { return uint64_t(a.link_queue_depth); }},
+      {"buffer_ports", "", 1, 16, "accesses/cycle",
+       "read and write ports of the compositing buffer, accumulators and readout",
        [](A& a, uint64_t v) { a.buffer_ports = unsigned(v); }, [](const A& a) { return uint64_t(a.buffer_ports); }},
-      {"host_words_per_cycle", "", 1, 1024, "16-bit words/cycle", "host interface: volume, tables and registers in, baseplane out",
-       [](A& a, uint64_t v) { a.host_words_per_cycle = unsigned(v); }, [](const A& a) { return uint64_t(a.host_words_per_cycle); }},
+      {"host_words_per_cycle", "", 1, 1024, "16-bit words/cycle",
+       "host interface: volume, tables and registers in, baseplane out",
+       [](A& a, uint64_t v) { a.host_words_per_cycle = unsigned(v); },
+       [](const A& a) { return uint64_t(a.host_words_per_cycle); }},
       {"slice_lead", "", 1, 8, "slices", "how far Fetch runs ahead of Gradient, and Gradient ahead of Interp",
        [](A& a, uint64_t v) { a.slice_lead = unsigned(v); }, [](const A& a) { return uint64_t(a.slice_lead); }},
       {"leap_block", "", 1, 64, "voxels", "edge of the min-max blocks of render.space_leaping (both models leap)",
        [](A& a, uint64_t v) { a.leap_block = unsigned(v); }, [](const A& a) { return uint64_t(a.leap_block); }},
       {"voxel_fifo_entries", "auto", 1, uint64_t(1) << 32, "entries", "Gradient's own-voxel FIFO, or \"auto\"",
        [](A& a, uint64_t v) { a.entries.voxel_fifo = v; }, [](const A& a) { return a.entries.voxel_fifo; }},
-      {"composite_buffer_entries", "auto", 1, uint64_t(1) << 32, "entries", "Composite's compositing buffer, or \"auto\"",
-       [](A& a, uint64_t v) { a.entries.composite_buffer = v; }, [](const A& a) { return a.entries.composite_buffer; }},
+      {"composite_buffer_entries", "auto", 1, uint64_t(1) << 32, "entries",
+       "Composite's compositing buffer, or \"auto\"", [](A& a, uint64_t v) { a.entries.composite_buffer = v; },
+       [](const A& a) { return a.entries.composite_buffer; }},
       {"accumulators_entries", "auto", 1, uint64_t(1) << 32, "entries", "Merge's accumulators, or \"auto\"",
        [](A& a, uint64_t v) { a.entries.accumulators = v; }, [](const A& a) { return a.entries.accumulators; }},
       {"readout_entries", "auto", 1, uint64_t(1) << 32, "entries", "Readout's baseplane buffer, or \"auto\"",
@@ -61,8 +67,8 @@ struct StageKey {
   const char* name;
   rtl::StageParams rtl::ArchParams::*field;
 };
-const StageKey kStages[] = {{"gradient", &rtl::ArchParams::gradient}, {"interp", &rtl::ArchParams::interp},
-                            {"classify", &rtl::ArchParams::classify}, {"shade", &rtl::ArchParams::shade},
+const StageKey kStages[] = {{"gradient", &rtl::ArchParams::gradient},   {"interp", &rtl::ArchParams::interp},
+                            {"classify", &rtl::ArchParams::classify},   {"shade", &rtl::ArchParams::shade},
                             {"composite", &rtl::ArchParams::composite}, {"merge", &rtl::ArchParams::merge}};
 }  // namespace
 
@@ -71,8 +77,10 @@ rtl::ArchParams archParams(const Scene& scene) {
   const std::string& src = scene.source;
   auto describe = [](const toml::node& n) {
     std::ostringstream got;
-    if (n.is_table()) got << "a table";
-    else n.visit([&](auto&& v) { got << v; });
+    if (n.is_table())
+      got << "a table";
+    else
+      n.visit([&](auto&& v) { got << v; });
     return got.str();
   };
   auto number = [&](const std::string& key, const toml::node& n, int64_t lo, int64_t hi) {
@@ -100,8 +108,10 @@ rtl::ArchParams archParams(const Scene& scene) {
         if (!t) throw Error(fmt::format("{}: arch.{}: expected a table with latency and throughput", src, key));
         for (auto&& [sk, sv] : *t) {
           const std::string sub(sk.str());
-          if (sub == "latency") (a.*st.field).latency = unsigned(number(key + ".latency", sv, 1, 1000));
-          else if (sub == "throughput") (a.*st.field).throughput = unsigned(number(key + ".throughput", sv, 1, 16));
+          if (sub == "latency")
+            (a.*st.field).latency = unsigned(number(key + ".latency", sv, 1, 1000));
+          else if (sub == "throughput")
+            (a.*st.field).throughput = unsigned(number(key + ".throughput", sv, 1, 16));
           else
             throw Error(fmt::format("{}: arch.{}.{}: unknown key{} (known: latency, throughput)", src, key, sub,
                                     didYouMean(sub, {"latency", "throughput"}, "arch." + key + ".")));
@@ -114,7 +124,8 @@ rtl::ArchParams archParams(const Scene& scene) {
       for (const auto& st : kStages) names.emplace_back(st.name);
       std::string list;
       for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-      throw Error(fmt::format("{}: arch.{}: unknown key{} (known: {})", src, key, didYouMean(key, names, "arch."), list));
+      throw Error(
+          fmt::format("{}: arch.{}: unknown key{} (known: {})", src, key, didYouMean(key, names, "arch."), list));
     }
   }
   return a;
@@ -129,8 +140,9 @@ std::string archKeyTable() {
   }
   for (const auto& st : kStages) {
     const rtl::StageParams p = defaults.*st.field;
-    out += fmt::format("| `{}` | {{ latency = {}, throughput = {} }} | 1 .. 1000, 1 .. 16 | cycles, items/cycle | the {} stage |\n",
-                       st.name, p.latency, p.throughput, st.name);
+    out += fmt::format(
+        "| `{}` | {{ latency = {}, throughput = {} }} | 1 .. 1000, 1 .. 16 | cycles, items/cycle | the {} stage |\n",
+        st.name, p.latency, p.throughput, st.name);
   }
   return out;
 }

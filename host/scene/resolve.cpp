@@ -16,9 +16,11 @@ void checkLevels(const Scene& scene, const RayPlan& plan) {
     const Level& l = plan.levels[i];
     const int64_t rays = l.m_hi < l.m_lo || l.n_hi < l.n_lo ? 0 : int64_t(l.width()) * l.height();
     if (rays > kMaxLevelRays)
-      throw Error(fmt::format("{}: render.base_rate: level {} needs a {} x {} ray buffer, over the memory limit of {} rays "
-                              "(kMaxLevelRays, docs/scene-format.md); lower render.base_rate or volume.size, or narrow "
-                              "camera.fov_deg", scene.source, i, l.width(), l.height(), kMaxLevelRays));
+      throw Error(
+          fmt::format("{}: render.base_rate: level {} needs a {} x {} ray buffer, over the memory limit of {} rays "
+                      "(kMaxLevelRays, docs/scene-format.md); lower render.base_rate or volume.size, or narrow "
+                      "camera.fov_deg",
+                      scene.source, i, l.width(), l.height(), kMaxLevelRays));
   }
 }
 
@@ -36,9 +38,11 @@ FramePlan planFrame(const Scene& scene, glm::ivec3 size, Method method) {
 
 Frame prepareFrame(const Scene& scene, const Volume& volume, FramePlan plan) {
   if (plan.volume_size != volume.size)
-    throw Error(fmt::format("{}: volume.size: the frame was planned for {} x {} x {} voxels, the volume has {} x {} x {}",
-                            scene.source, plan.volume_size.x, plan.volume_size.y, plan.volume_size.z, volume.size.x,
-                            volume.size.y, volume.size.z), kExitFailure);
+    throw Error(
+        fmt::format("{}: volume.size: the frame was planned for {} x {} x {} voxels, the volume has {} x {} x {}",
+                    scene.source, plan.volume_size.x, plan.volume_size.y, plan.volume_size.z, volume.size.x,
+                    volume.size.y, volume.size.z),
+        kExitFailure);
   Frame f;
   f.volume = &volume;
   f.camera = scene.camera;

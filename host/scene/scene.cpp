@@ -18,7 +18,8 @@ namespace {
 
 // Every key a scene may hold lives here, with its default. An [arch] table is passed through to
 // the array model, which checks its own keys.
-constexpr const char* kDefaultScene = R"toml(# ercube embedded default scene: the paper's antialiasing test volume (§3.2) as in Fig 6, left
+constexpr const char* kDefaultScene =
+    R"toml(# ercube embedded default scene: the paper's antialiasing test volume (§3.2) as in Fig 6, left
 [volume]
 generator = "checker"     # checker | neuron | impulse | sphere | ramp, or give file = "..."
 size = [256, 256, 256]    # generator size, or the dimensions of a raw file
@@ -115,10 +116,14 @@ std::string oneLine(const std::string& s) {
   std::string out;
   for (const char c : s) {
     const auto u = static_cast<unsigned char>(c);
-    if (c == '\n') out += "\\n";
-    else if (c == '\r') out += "\\r";
-    else if (u < 0x20 && c != '\t') out += fmt::format("\\x{:02x}", u);
-    else out += c;
+    if (c == '\n')
+      out += "\\n";
+    else if (c == '\r')
+      out += "\\r";
+    else if (u < 0x20 && c != '\t')
+      out += fmt::format("\\x{:02x}", u);
+    else
+      out += c;
   }
   return out;
 }
@@ -141,13 +146,14 @@ std::string describe(const toml::node& n) {
 }
 
 // Writes every leaf of `from` into `into`, reporting keys the defaults do not have.
-void mergeInto(toml::table& into, const toml::table& from, const std::string& source,
-               const std::string& prefix, bool checkKnown) {
+void mergeInto(toml::table& into, const toml::table& from, const std::string& source, const std::string& prefix,
+               bool checkKnown) {
   for (auto&& [k, v] : from) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
     // No scene or [arch] key has control characters, and a NUL would cut std::exception::what()
     // short ("<default>: arch.\x02" was all fuzz_scene got back for a key "\x02\0\0\0pes").
-    if (std::any_of(k.str().begin(), k.str().end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+    if (std::any_of(k.str().begin(), k.str().end(),
+                    [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
       fail(source, key, "expected a key without control characters");
     toml::node* existing = into.get(k.str());
     if (prefix.empty() && k.str() == "arch") {
@@ -164,8 +170,10 @@ void mergeInto(toml::table& into, const toml::table& from, const std::string& so
         names.emplace_back(kk.str());
       }
       if (prefix.empty()) names.emplace_back("arch");
-      fail(source, key, fmt::format("unknown key{} (known here: {}{})", didYouMean(std::string(k.str()), names,
-                                    prefix.empty() ? "" : prefix + "."), known, prefix.empty() ? ", arch" : ""));
+      fail(source, key,
+           fmt::format("unknown key{} (known here: {}{})",
+                       didYouMean(std::string(k.str()), names, prefix.empty() ? "" : prefix + "."), known,
+                       prefix.empty() ? ", arch" : ""));
     }
     if (v.is_table() && existing && existing->is_table()) {
       mergeInto(*existing->as_table(), *v.as_table(), source, key, checkKnown);
@@ -190,7 +198,8 @@ toml::table overrideTable(const std::string& spec) {
   const std::string text = spec.substr(eq + 1);
   key.erase(0, key.find_first_not_of(" \t"));
   key.erase(key.find_last_not_of(" \t") + 1);
-  if (key.empty()) throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", oneLine(spec)), kExitUsage);
+  if (key.empty())
+    throw Error(fmt::format("-p {}: expected key=value, e.g. -p camera.eye=[128,128,-64]", oneLine(spec)), kExitUsage);
   toml::table value;
   try {
     value = toml::parse(std::string_view("v = " + text));
@@ -261,7 +270,8 @@ struct Reader {
       if (!e.is_number()) fail(source, key, fmt::format("expected numbers, got {}", describe(n)));
       const double v = e.value<double>().value();
       if (!std::isfinite(v) || std::abs(v) > kMaxCoordinate)
-        fail(source, key, fmt::format("expected finite numbers of magnitude at most {:g}, got {}", kMaxCoordinate, describe(n)));
+        fail(source, key,
+             fmt::format("expected finite numbers of magnitude at most {:g}, got {}", kMaxCoordinate, describe(n)));
       out.push_back(v);
     }
     return out;
@@ -285,13 +295,16 @@ void validateVolume(Scene& s, const Reader& r) {
   if (!s.volume.file.empty()) {
     std::error_code ec;
     if (!std::filesystem::exists(s.volume.file, ec))
-      throw Error(fmt::format("{}: volume.file: {}: no such file or folder", originOf(s.source, "volume.file"), oneLine(s.volume.file.string())), kExitNoInput);
+      throw Error(fmt::format("{}: volume.file: {}: no such file or folder", originOf(s.source, "volume.file"),
+                              oneLine(s.volume.file.string())),
+                  kExitNoInput);
     s.volume.generator.clear();
   }
   // The defaults name a generator, so both are empty only when a layer set volume.generator to
   // "": that layer takes the blame (found by fuzz_scene, corpus/fuzz_scene/override-empty-generator).
   if (s.volume.generator.empty() && s.volume.file.empty())
-    fail(s.source, "volume.generator", "expected checker, neuron, impulse or sphere (or a volume.file), got an empty string");
+    fail(s.source, "volume.generator",
+         "expected checker, neuron, impulse or sphere (or a volume.file), got an empty string");
   if (!s.volume.generator.empty()) {
     const std::vector<std::string> names(std::begin(kVolumeGenerators), std::end(kVolumeGenerators));
     if (std::find(names.begin(), names.end(), s.volume.generator) == names.end())
@@ -309,8 +322,10 @@ void validateVolume(Scene& s, const Reader& r) {
     const double voxels = size[0] * size[1] * size[2];
     if (voxels > double(kMaxVolumeVoxels))
       fail(s.source, "volume.size",
-           fmt::format("{:.0f} x {:.0f} x {:.0f} = {:.4g} voxels exceeds the memory limit of {} voxels (kMaxVolumeVoxels, "
-                       "docs/scene-format.md)", size[0], size[1], size[2], voxels, kMaxVolumeVoxels));
+           fmt::format(
+               "{:.0f} x {:.0f} x {:.0f} = {:.4g} voxels exceeds the memory limit of {} voxels (kMaxVolumeVoxels, "
+               "docs/scene-format.md)",
+               size[0], size[1], size[2], voxels, kMaxVolumeVoxels));
   }
   for (int i = 0; i < 3; ++i) {
     if (size[i] > 4096)
@@ -320,7 +335,8 @@ void validateVolume(Scene& s, const Reader& r) {
   s.volume.cube = r.integer("volume.cube", 1, 4096);
   s.volume.type = r.string("volume.type");
   if (s.volume.type != "u8" && s.volume.type != "u12" && s.volume.type != "u16" && s.volume.type != "f32")
-    fail(s.source, "volume.type", fmt::format("expected \"u8\", \"u12\", \"u16\" or \"f32\", got \"{}\"", s.volume.type));
+    fail(s.source, "volume.type",
+         fmt::format("expected \"u8\", \"u12\", \"u16\" or \"f32\", got \"{}\"", s.volume.type));
   s.volume.seed = static_cast<unsigned>(r.integer("volume.seed", 0, 1 << 30));
 }
 
@@ -331,13 +347,15 @@ void validateCamera(Scene& s, const Reader& r) {
   s.camera.up = r.vec3("camera.up");
   const glm::dvec3 view = s.camera.look_at - s.camera.eye;
   if (glm::length(view) < 1e-9)
-    fail(s.source, "camera.look_at", fmt::format("expected a point other than camera.eye, got [{}, {}, {}] for both",
-                                                 s.camera.eye.x, s.camera.eye.y, s.camera.eye.z));
+    fail(s.source, "camera.look_at",
+         fmt::format("expected a point other than camera.eye, got [{}, {}, {}] for both", s.camera.eye.x,
+                     s.camera.eye.y, s.camera.eye.z));
   // The same test cameraBasis makes, relative to the lengths: up must give the image a "right".
   if (glm::length(glm::cross(s.camera.up, view)) <= 1e-9 * glm::length(s.camera.up) * glm::length(view))
     fail(s.source, "camera.up",
-         fmt::format("expected a vector not parallel to the view direction look_at - eye = [{}, {}, {}], got [{}, {}, {}]",
-                     view.x, view.y, view.z, s.camera.up.x, s.camera.up.y, s.camera.up.z));
+         fmt::format(
+             "expected a vector not parallel to the view direction look_at - eye = [{}, {}, {}], got [{}, {}, {}]",
+             view.x, view.y, view.z, s.camera.up.x, s.camera.up.y, s.camera.up.z));
   s.camera.fov_deg = r.number("camera.fov_deg", 0, 179, true);
   s.camera.near = r.number("camera.near", 0.25, 1e6);
   const auto img = r.numbers("camera.image", 2);
@@ -347,9 +365,10 @@ void validateCamera(Scene& s, const Reader& r) {
     s.camera.image[i] = static_cast<int>(img[i]);
   }
   if (int64_t(s.camera.image.x) * s.camera.image.y > kMaxImagePixels)
-    fail(s.source, "camera.image",
-         fmt::format("{} x {} = {} pixels exceeds the memory limit of {} pixels (kMaxImagePixels, docs/scene-format.md)",
-                     s.camera.image.x, s.camera.image.y, int64_t(s.camera.image.x) * s.camera.image.y, kMaxImagePixels));
+    fail(
+        s.source, "camera.image",
+        fmt::format("{} x {} = {} pixels exceeds the memory limit of {} pixels (kMaxImagePixels, docs/scene-format.md)",
+                    s.camera.image.x, s.camera.image.y, int64_t(s.camera.image.x) * s.camera.image.y, kMaxImagePixels));
 }
 
 // [render]: method, base rate, termination, threads, classification, leaping.
@@ -359,9 +378,13 @@ void validateRender(Scene& s, const Reader& r) {
   s.render.early_termination = r.number("render.early_termination", 0, 1);
   s.render.threads = r.integer("render.threads", 0, 256);
   const std::string classification = r.string("render.classification");
-  if (classification == "post") s.render.classification = Classification::Post;
-  else if (classification == "preintegrated") s.render.classification = Classification::Preintegrated;
-  else fail(s.source, "render.classification", fmt::format("expected \"post\" or \"preintegrated\", got \"{}\"", classification));
+  if (classification == "post")
+    s.render.classification = Classification::Post;
+  else if (classification == "preintegrated")
+    s.render.classification = Classification::Preintegrated;
+  else
+    fail(s.source, "render.classification",
+         fmt::format("expected \"post\" or \"preintegrated\", got \"{}\"", classification));
   if (s.render.classification == Classification::Preintegrated && s.render.method == Method::Novins)
     fail(s.source, "render.classification",
          "\"preintegrated\" is built for the slice-order methods (under, over, er, er-f2b, er-box), not novins");
@@ -370,19 +393,23 @@ void validateRender(Scene& s, const Reader& r) {
   // pre-integrated sample cannot be skipped unseen. Novins walks rays in image order, not slices.
   if (s.render.space_leaping && s.render.classification == Classification::Preintegrated)
     fail(s.source, "render.space_leaping",
-         "expected false with render.classification = \"preintegrated\" (a skipped segment would lose its ray's last index)");
+         "expected false with render.classification = \"preintegrated\" (a skipped segment would lose its ray's last "
+         "index)");
   if (s.render.space_leaping && s.render.method == Method::Novins)
-    fail(s.source, "render.space_leaping", "expected false with render.method = \"novins\" (leaping is built for the slice-order methods)");
+    fail(s.source, "render.space_leaping",
+         "expected false with render.method = \"novins\" (leaping is built for the slice-order methods)");
 }
 
 // [transfer]: the transfer function's points, in increasing density.
 void validateTransfer(Scene& s) {
   const auto* pts = s.resolved.at_path("transfer.points").as_array();
-  if (!pts || pts->size() < 2) fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");
+  if (!pts || pts->size() < 2)
+    fail(s.source, "transfer.points", "expected an array of at least two [density, r, g, b, a]");
   s.transfer.clear();
   for (auto&& p : *pts) {
     const auto* a = p.as_array();
-    if (!a || a->size() != 5) fail(s.source, "transfer.points", fmt::format("expected [density, r, g, b, a], got {}", describe(p)));
+    if (!a || a->size() != 5)
+      fail(s.source, "transfer.points", fmt::format("expected [density, r, g, b, a], got {}", describe(p)));
     double v[5];
     for (int i = 0; i < 5; ++i) {
       auto x = (*a)[i].value<double>();
@@ -426,13 +453,20 @@ void validateReference(Scene& s, const Reader& r) {
   s.reference.supersample = r.integer("reference.supersample", 1, 8);
   s.reference.step = r.number("reference.step", 0.01, 1);
   const std::string filter = r.string("reference.filter");
-  if (filter == "box") s.reference.filter = ReferenceFilter::Box;
-  else if (filter == "gaussian") s.reference.filter = ReferenceFilter::Gaussian;
-  else fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
+  if (filter == "box")
+    s.reference.filter = ReferenceFilter::Box;
+  else if (filter == "gaussian")
+    s.reference.filter = ReferenceFilter::Gaussian;
+  else
+    fail(s.source, "reference.filter", fmt::format("expected \"box\" or \"gaussian\", got \"{}\"", filter));
   const std::string integration = r.string("reference.integration");
-  if (integration == "segments") s.reference.segments = true;
-  else if (integration == "points") s.reference.segments = false;
-  else fail(s.source, "reference.integration", fmt::format("expected \"segments\" or \"points\", got \"{}\"", integration));
+  if (integration == "segments")
+    s.reference.segments = true;
+  else if (integration == "points")
+    s.reference.segments = false;
+  else
+    fail(s.source, "reference.integration",
+         fmt::format("expected \"segments\" or \"points\", got \"{}\"", integration));
 }
 
 // [arch]: the array model's parameters, checked here too so that a typo fails every command.
@@ -476,9 +510,10 @@ Method parseMethod(const std::string& name, const std::string& where) {
   for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::Novins, Method::ErBox,
                    Method::ErImage, Method::ErImageFrontToBack, Method::OverBartlett})
     if (methodName(m) == name) return m;
-  throw Error(fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, er-image, er-image-f2b, "
-                          "over-bartlett, got \"{}\"",
-                          where, oneLine(name)));
+  throw Error(
+      fmt::format("{}: expected one of under, over, er, er-f2b, novins, er-box, er-image, er-image-f2b, "
+                  "over-bartlett, got \"{}\"",
+                  where, oneLine(name)));
 }
 
 const char* defaultSceneToml() { return kDefaultScene; }
@@ -489,7 +524,9 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
   s.source = "<default>";
   Origins origins{{}, &s.source};
   tOrigins = &origins;
-  struct Reset { ~Reset() { tOrigins = nullptr; } } reset;
+  struct Reset {
+    ~Reset() { tOrigins = nullptr; }
+  } reset;
   if (!file.empty()) {
     s.source = file.string();
     std::error_code ec;
@@ -498,15 +535,16 @@ Scene loadScene(const std::filesystem::path& file, const std::vector<std::string
     std::ifstream in(file);
     if (!in)
       throw Error(fmt::format("{}: cannot open scene file{}", file.string(),
-                              std::filesystem::exists(file, ec) ? " (unreadable)" : ": no such file"), kExitNoInput);
+                              std::filesystem::exists(file, ec) ? " (unreadable)" : ": no such file"),
+                  kExitNoInput);
     std::stringstream text;
     text << in.rdbuf();
     toml::table t;
     try {
       t = toml::parse(text.str(), file.string());
     } catch (const toml::parse_error& e) {
-      throw Error(oneLine(fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line,
-                                      e.source().begin.column, e.description())));
+      throw Error(oneLine(
+          fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line, e.source().begin.column, e.description())));
     }
     mergeInto(s.resolved, t, s.source, "", true);
   }
@@ -523,8 +561,10 @@ std::string toToml(const Scene& scene) {
   const rtl::ArchParams defaults;
   for (const ArchKey& k : archKeys()) {
     if (arch.contains(k.name)) continue;
-    if (!k.special.empty()) arch.insert(k.name, k.special);
-    else arch.insert(k.name, int64_t(k.get(defaults)));
+    if (!k.special.empty())
+      arch.insert(k.name, k.special);
+    else
+      arch.insert(k.name, int64_t(k.get(defaults)));
   }
   std::ostringstream os;
   os << "# resolved ercube scene (defaults + " << scene.source << " + overrides)\n" << resolved << "\n";

@@ -34,8 +34,8 @@ struct RenderSettings {
 enum class ReferenceFilter { Box, Gaussian };
 
 struct ReferenceSettings {
-  int supersample = 2;   // rays per pixel along each image axis
-  double step = 0.25;    // sample spacing along the major axis, voxels
+  int supersample = 2;  // rays per pixel along each image axis
+  double step = 0.25;   // sample spacing along the major axis, voxels
   ReferenceFilter filter = ReferenceFilter::Box;
   // Points: the transfer function at each sample, over one step. Segments: the density linear
   // between consecutive samples and integrated exactly along each step (SegmentIntegrator), so
@@ -47,7 +47,7 @@ struct ReferenceSettings {
 Method parseMethod(const std::string& name, const std::string& where);
 
 struct Scene {
-  std::string source;            // file name, or "<default>", for messages
+  std::string source;  // file name, or "<default>", for messages
   VolumeSpec volume;
   Camera camera;
   RenderSettings render;
@@ -55,8 +55,8 @@ struct Scene {
   Light light;
   num::Datapath datapath;
   ReferenceSettings reference;
-  toml::table arch;              // [arch] as given; rtl_model parameters are read from it by `ercube sim`
-  toml::table resolved;          // defaults + file + overrides, exactly what was used
+  toml::table arch;      // [arch] as given; rtl_model parameters are read from it by `ercube sim`
+  toml::table resolved;  // defaults + file + overrides, exactly what was used
 };
 
 // Largest final image (width x height) a scene may ask for: each image of a run is held as

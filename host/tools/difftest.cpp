@@ -29,7 +29,9 @@ class Draw {
   // Log-uniform in [lo, hi]: as many close eyes as far ones.
   double logUniform(double lo, double hi) { return std::max(lo, quantise(lo * std::pow(hi / lo, unit()))); }
   template <class T>
-  const T& pick(const std::vector<T>& v) { return v[size_t(integer(0, int(v.size()) - 1))]; }
+  const T& pick(const std::vector<T>& v) {
+    return v[size_t(integer(0, int(v.size()) - 1))];
+  }
 
  private:
   static double quantise(double x) { return std::round(x * 1024) / 1024; }
@@ -236,8 +238,8 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
     points.back() = ']';
     o.push_back(points);
   }
-  const std::pair<const char*, int> widths[] = {{"voxel_bits", c.voxel_bits}, {"weight_bits", c.weight_bits},
-                                                {"color_bits", c.color_bits}, {"alpha_bits", c.alpha_bits},
+  const std::pair<const char*, int> widths[] = {{"voxel_bits", c.voxel_bits},   {"weight_bits", c.weight_bits},
+                                                {"color_bits", c.color_bits},   {"alpha_bits", c.alpha_bits},
                                                 {"buffer_bits", c.buffer_bits}, {"normal_bits", c.normal_bits}};
   for (const auto& [key, bits] : widths)
     if (bits) o.push_back(fmt::format("datapath.{}={}", key, bits));
@@ -257,10 +259,10 @@ std::vector<std::string> caseOverrides(const DiffCase& c) {
     o.push_back("light.shininess=" + real(c.shininess));
   }
   o.push_back(fmt::format("arch.pes={}", c.pes));
-  const std::pair<const char*, int> arch[] = {{"link_width", c.link_width}, {"link_latency", c.link_latency},
-                                              {"memory_latency", c.memory_latency}, {"fifo_depth", c.fifo_depth},
-                                              {"outbox_depth", c.outbox_depth}, {"link_queue_depth", c.link_queue_depth},
-                                              {"link_word_bits", c.link_word_bits}, {"buffer_ports", c.buffer_ports}};
+  const std::pair<const char*, int> arch[] = {
+      {"link_width", c.link_width},         {"link_latency", c.link_latency}, {"memory_latency", c.memory_latency},
+      {"fifo_depth", c.fifo_depth},         {"outbox_depth", c.outbox_depth}, {"link_queue_depth", c.link_queue_depth},
+      {"link_word_bits", c.link_word_bits}, {"buffer_ports", c.buffer_ports}};
   for (const auto& [key, value] : arch)
     if (value) o.push_back(fmt::format("arch.{}={}", key, value));
   return o;
@@ -276,7 +278,8 @@ DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& faul
     v.samples = s->report["samples"].get<int64_t>();
     v.cycles = s->run.cycles;
     v.image_level = s->report.value("image_level", false);
-    if (s->report.contains("space_leaping")) v.samples_leapt = s->report["space_leaping"]["array_samples_leapt"].get<int64_t>();
+    if (s->report.contains("space_leaping"))
+      v.samples_leapt = s->report["space_leaping"]["array_samples_leapt"].get<int64_t>();
     if (!s->bit_exact) {
       v.kind = DiffVerdict::Kind::Mismatch;
       v.detail = fmt::format("{} ({} rays differ)", s->first_difference, s->differing_rays);
@@ -284,12 +287,15 @@ DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& faul
       options.threads = simThreads;
       const auto t = simulateScene(scene, options);
       std::string differs;
-      if (t->run.cycles != s->run.cycles) differs = fmt::format("{} cycles against {}", t->run.cycles, s->run.cycles);
-      else if (t->run.baseplane != s->run.baseplane) differs = "another baseplane";
+      if (t->run.cycles != s->run.cycles)
+        differs = fmt::format("{} cycles against {}", t->run.cycles, s->run.cycles);
+      else if (t->run.baseplane != s->run.baseplane)
+        differs = "another baseplane";
       else
         for (const auto& [name, counter] : s->run.stats.counters())
           if (t->run.stats.counters().at(name).value() != counter.value()) {
-            differs = fmt::format("{} = {} against {}", name, t->run.stats.counters().at(name).value(), counter.value());
+            differs =
+                fmt::format("{} = {} against {}", name, t->run.stats.counters().at(name).value(), counter.value());
             break;
           }
       if (!differs.empty()) {
@@ -326,10 +332,10 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
     for (int n : {4, c.image[a] / 2})
       if (n >= 4 && n < c.image[a]) with([&](DiffCase& s) { s.image[a] = n; });
   if (!c.transfer.empty()) with([](DiffCase& s) { s.transfer.clear(); });
-  int DiffCase::*widths[] = {&DiffCase::voxel_bits, &DiffCase::weight_bits, &DiffCase::color_bits,
-                             &DiffCase::alpha_bits, &DiffCase::buffer_bits, &DiffCase::normal_bits,
-                             &DiffCase::link_width, &DiffCase::link_latency, &DiffCase::memory_latency,
-                             &DiffCase::fifo_depth, &DiffCase::outbox_depth, &DiffCase::link_queue_depth,
+  int DiffCase::*widths[] = {&DiffCase::voxel_bits,     &DiffCase::weight_bits,  &DiffCase::color_bits,
+                             &DiffCase::alpha_bits,     &DiffCase::buffer_bits,  &DiffCase::normal_bits,
+                             &DiffCase::link_width,     &DiffCase::link_latency, &DiffCase::memory_latency,
+                             &DiffCase::fifo_depth,     &DiffCase::outbox_depth, &DiffCase::link_queue_depth,
                              &DiffCase::link_word_bits, &DiffCase::buffer_ports};
   for (auto field : widths)
     if (c.*field) with([&](DiffCase& s) { s.*field = 0; });
@@ -342,7 +348,11 @@ std::vector<DiffCase> simplerCases(const DiffCase& c) {
   for (glm::dvec3 up : {glm::dvec3(0, 1, 0), glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0)})
     if (c.up != up) with([&](DiffCase& s) { s.up = up; });
   if (c.fov_deg != 90) with([](DiffCase& s) { s.fov_deg = 90; });
-  if (c.inside) with([](DiffCase& s) { s.inside_view = glm::dvec3(0); s.inside_view[s.axis] = s.positive ? 1 : -1; });
+  if (c.inside)
+    with([](DiffCase& s) {
+      s.inside_view = glm::dvec3(0);
+      s.inside_view[s.axis] = s.positive ? 1 : -1;
+    });
   if (c.ez != std::round(c.ez) && c.ez > 1) with([](DiffCase& s) { s.ez = std::round(s.ez); });
   if (c.generator != "impulse") with([](DiffCase& s) { s.generator = "impulse"; });
   if (c.generator == "checker" && c.cube > 1) with([](DiffCase& s) { s.cube = 1; });
@@ -374,19 +384,20 @@ std::string describeCase(const DiffCase& c) {
       c.inside ? fmt::format("eye inside at ({:.3g}, {:.3g}, {:.3g}) looking ({:.2g}, {:.2g}, {:.2g})", c.inside_at.x,
                              c.inside_at.y, c.inside_at.z, c.inside_view.x, c.inside_view.y, c.inside_view.z)
                : fmt::format("eye {} voxel outside {}{}", c.ez, c.positive ? '+' : '-', axes[c.axis]);
-  std::string s = fmt::format("seed {}: {}x{}x{} {}, {} on {} PE{}, {}, fov {}, image {}x{}", c.seed, c.size.x, c.size.y,
-                              c.size.z, c.generator, c.method, c.pes, c.pes == 1 ? "" : "s", eye, c.fov_deg, c.image.x,
-                              c.image.y);
+  std::string s =
+      fmt::format("seed {}: {}x{}x{} {}, {} on {} PE{}, {}, fov {}, image {}x{}", c.seed, c.size.x, c.size.y, c.size.z,
+                  c.generator, c.method, c.pes, c.pes == 1 ? "" : "s", eye, c.fov_deg, c.image.x, c.image.y);
   if (c.early_termination != 0) s += fmt::format(", early termination {}", c.early_termination);
   if (c.base_rate != 1) s += fmt::format(", base rate {}", c.base_rate);
   if (c.preint_bits) s += fmt::format(", pre-integrated ({} bits)", c.preint_bits);
   if (c.leap_block) s += fmt::format(", space leaping (blocks of {})", c.leap_block);
-  if (c.weight_bits) s += fmt::format(", widths v{} w{} c{} a{} b{} n{}", c.voxel_bits, c.weight_bits, c.color_bits,
-                                      c.alpha_bits, c.buffer_bits, c.normal_bits);
+  if (c.weight_bits)
+    s += fmt::format(", widths v{} w{} c{} a{} b{} n{}", c.voxel_bits, c.weight_bits, c.color_bits, c.alpha_bits,
+                     c.buffer_bits, c.normal_bits);
   if (c.link_width)
     s += fmt::format(", link {}x{}b latency {} memory {} fifo {} outbox {} link queue {} ports {}", c.link_width,
-                     c.link_word_bits, c.link_latency, c.memory_latency, c.fifo_depth, c.outbox_depth, c.link_queue_depth,
-                     c.buffer_ports);
+                     c.link_word_bits, c.link_latency, c.memory_latency, c.fifo_depth, c.outbox_depth,
+                     c.link_queue_depth, c.buffer_ports);
   return s;
 }
 

@@ -41,7 +41,7 @@ struct DiffCase {
   double fov_deg = 90;
   glm::ivec2 image{16, 16};
   // [render]
-  std::string method = "er";          // under | over | er | er-f2b | er-image | er-image-f2b
+  std::string method = "er";  // under | over | er | er-f2b | er-image | er-image-f2b
   double early_termination = 0;
   double base_rate = 1;
   // [transfer]: empty keeps the default
@@ -76,7 +76,7 @@ struct DiffVerdict {
   std::string detail;  // first difference, the failure's message, or why the scene is invalid
   int64_t samples = 0;
   uint64_t cycles = 0;
-  bool image_level = false;  // er-image whose front level ran at the image's density
+  bool image_level = false;   // er-image whose front level ran at the image's density
   int64_t samples_leapt = 0;  // space leaping: samples the array did not take
   bool failed() const { return kind == Kind::Mismatch || kind == Kind::Failure; }
 };
@@ -85,7 +85,8 @@ struct DiffVerdict {
 // ercube::Error while loading); Failure: anything else thrown (a deadlock, an internal error).
 // With simThreads > 1 the array also runs on that many threads, and a difference from the
 // single-threaded run (cycles, counters or baseplane) is a mismatch.
-DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault = std::nullopt, unsigned simThreads = 1);
+DiffVerdict runCase(const DiffCase& c, const std::optional<rtl::FaultSpec>& fault = std::nullopt,
+                    unsigned simThreads = 1);
 
 // Greedy shrinking: tries simpler variants (fewer PEs, smaller volume and image, default
 // transfer function, widths, light and arch keys) and keeps each one for which `stillFails`

@@ -90,7 +90,8 @@ EnergyTable energyFrom(const toml::table& t, const std::string& file) {
   num("link.pj_per_word", e.link_word_pj);
   num("voxel_memory.dram_pj_64bit", e.dram_pj_64bit);
   if (auto k = t.at_path("voxel_memory.kind").value<std::string>()) {
-    if (*k != "dram" && *k != "sram") throw Error(fmt::format("{}: voxel_memory.kind: expected \"dram\" or \"sram\"", file));
+    if (*k != "dram" && *k != "sram")
+      throw Error(fmt::format("{}: voxel_memory.kind: expected \"dram\" or \"sram\"", file));
     e.voxel_memory = *k;
   }
   return e;
@@ -111,19 +112,25 @@ std::string quoted(const std::string& s) {
 std::string valueText(const toml::node& n) {
   if (const auto* s = n.as_string()) return quoted(s->get());
   std::ostringstream os;
-  if (const auto* a = n.as_array()) os << toml::toml_formatter(*a, toml::format_flags::none);
-  else if (const auto* t = n.as_table()) os << toml::toml_formatter(*t, toml::format_flags::none);
-  else n.visit([&](auto&& v) { os << v; });
+  if (const auto* a = n.as_array())
+    os << toml::toml_formatter(*a, toml::format_flags::none);
+  else if (const auto* t = n.as_table())
+    os << toml::toml_formatter(*t, toml::format_flags::none);
+  else
+    n.visit([&](auto&& v) { os << v; });
   return os.str();
 }
 
 // Leaves of a table as dotted keys. Stage tables such as arch.interp = {latency = 2} become
 // arch.interp.latency; an array of values is a leaf.
-void flatten(const toml::table& t, const std::string& prefix, std::vector<std::pair<std::string, const toml::node*>>& out) {
+void flatten(const toml::table& t, const std::string& prefix,
+             std::vector<std::pair<std::string, const toml::node*>>& out) {
   for (auto&& [k, v] : t) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (const auto* sub = v.as_table()) flatten(*sub, key, out);
-    else out.emplace_back(key, &v);
+    if (const auto* sub = v.as_table())
+      flatten(*sub, key, out);
+    else
+      out.emplace_back(key, &v);
   }
 }
 
@@ -158,7 +165,8 @@ uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
   for (const auto& [name, c] : stats.counters()) {
     int pe = 0;
     std::string_view rest;
-    if (perPeCounter(name, pe, rest) && rest.size() > 15 && rest.substr(rest.size() - 15) == ".capacity_bytes") perPe[pe] += c.value();
+    if (perPeCounter(name, pe, rest) && rest.size() > 15 && rest.substr(rest.size() - 15) == ".capacity_bytes")
+      perPe[pe] += c.value();
   }
   uint64_t most = 0;
   for (const auto& [pe, b] : perPe) most = std::max(most, b);
@@ -167,7 +175,9 @@ uint64_t capacityBytesPerPe(const sim::Stats& stats, uint64_t lutBytes) {
 
 // What one PE's counters say about a buffer of its stages (stage.buffer): its peak, the most over
 // PEs; its accesses, summed over PEs.
-struct BufferUse { uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0; };
+struct BufferUse {
+  uint64_t peakBytes = 0, peakEntries = 0, reads = 0, writes = 0;
+};
 
 struct ArrayTraffic {
   std::map<std::string, BufferUse> bufs;  // stage.buffer -> max over PEs / sums
@@ -189,13 +199,19 @@ ArrayTraffic arrayTraffic(const sim::Stats& stats) {
                  ? rest.substr(0, rest.size() - x.size())
                  : std::string();
     };
-    if (auto b = suffix(".peak_bytes"); !b.empty()) bufs[b].peakBytes = std::max(bufs[b].peakBytes, v);
-    else if (auto b2 = suffix(".peak_entries"); !b2.empty()) bufs[b2].peakEntries = std::max(bufs[b2].peakEntries, v);
-    else if (rest == "link.words_right") t.rightByPe[pe] = v;
-    else if (rest == "link.words_left") t.leftByPe[pe] = v;
+    if (auto b = suffix(".peak_bytes"); !b.empty())
+      bufs[b].peakBytes = std::max(bufs[b].peakBytes, v);
+    else if (auto b2 = suffix(".peak_entries"); !b2.empty())
+      bufs[b2].peakEntries = std::max(bufs[b2].peakEntries, v);
+    else if (rest == "link.words_right")
+      t.rightByPe[pe] = v;
+    else if (rest == "link.words_left")
+      t.leftByPe[pe] = v;
     else if (rest != "memory.reads") {
-      if (auto b3 = suffix(".reads"); !b3.empty()) bufs[b3].reads += v;
-      else if (auto b4 = suffix(".writes"); !b4.empty()) bufs[b4].writes += v;
+      if (auto b3 = suffix(".reads"); !b3.empty())
+        bufs[b3].reads += v;
+      else if (auto b4 = suffix(".writes"); !b4.empty())
+        bufs[b4].writes += v;
     }
   }
   return t;
@@ -212,8 +228,9 @@ double bufferEnergy(const std::map<std::string, BufferUse>& bufs, const EnergyTa
     const double pj = access * (double(b.reads) + E.sram_write_factor * double(b.writes));
     sramPj += pj;
     row["storage." + name] = b.peakBytes;
-    storage[name] = {{"peak_bytes_per_pe", b.peakBytes}, {"entry_bits", entryBits}, {"reads", b.reads},
-                     {"writes", b.writes}, {"pj_per_access", access}, {"energy_pj", pj}};
+    storage[name] = {
+        {"peak_bytes_per_pe", b.peakBytes}, {"entry_bits", entryBits}, {"reads", b.reads}, {"writes", b.writes},
+        {"pj_per_access", access},          {"energy_pj", pj}};
   }
   return sramPj;
 }
@@ -239,8 +256,8 @@ double voxelModuleBytes(const nlohmann::json& rep, const num::Datapath& dp, int 
 }
 
 double voxelMemoryPj(double voxelReads, double moduleBytes, const EnergyTable& E, const num::Datapath& dp) {
-  return voxelReads * (E.voxel_memory == "dram" ? E.dram_pj_64bit * dp.voxel_bits / 64.0
-                                                : E.sramPj(moduleBytes, dp.voxel_bits));
+  return voxelReads *
+         (E.voxel_memory == "dram" ? E.dram_pj_64bit * dp.voxel_bits / 64.0 : E.sramPj(moduleBytes, dp.voxel_bits));
 }
 
 uint64_t busiest(const std::map<int, uint64_t>& byPe) {
@@ -281,11 +298,11 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   const double totalPj = sramPj + lutPj + multPj + linkPj + voxelPj;
 
   row["voxel_memory_bytes_per_pe"] = moduleBytes;
-  row["link_bw_right"] = right / cycles / P;   // words per cycle per link, averaged over links
+  row["link_bw_right"] = right / cycles / P;  // words per cycle per link, averaged over links
   row["link_bw_left"] = left / cycles / P;
   row["link_bw_right_max"] = double(busiest(traffic.rightByPe)) / cycles;  // the busiest link's average
   row["link_bw_left_max"] = double(busiest(traffic.leftByPe)) / cycles;
-  row["voxel_bw"] = voxelReads / cycles / P;   // voxel reads per cycle per memory module
+  row["voxel_bw"] = voxelReads / cycles / P;  // voxel reads per cycle per memory module
   row["multiplies"] = mul.total();
   row["energy_pj.buffers"] = sramPj;
   row["energy_pj.luts"] = lutPj;
@@ -296,8 +313,11 @@ void vlsiFigures(const SimOutcome& s, const Scene& scene, const SweepSpec& spec,
   row["energy_pj_per_sample"] = samples > 0 ? totalPj / samples : 0.0;
   row["power_mw"] = totalPj * 1e-12 * (spec.clock_mhz * 1e6 / frameCycles) * 1e3;
   detail["storage"] = storage;
-  detail["multiplies"] = {{"interp", mul.interp}, {"shade", mul.shade}, {"premultiply", mul.premul},
-                          {"composite", mul.comp}, {"per_sample", 23}};
+  detail["multiplies"] = {{"interp", mul.interp},
+                          {"shade", mul.shade},
+                          {"premultiply", mul.premul},
+                          {"composite", mul.comp},
+                          {"per_sample", 23}};
   detail["energy_table"] = {{"file", E.file}, {"source", E.source}};
 }
 
@@ -306,7 +326,8 @@ void writeAtomically(const fs::path& file, const std::string& text);
 // The columns of the frame itself, array or not: method, volume, eye distance, error.
 void frameColumns(nlohmann::json& row, const nlohmann::json& rep, const Scene& scene) {
   row["method"] = rep["method"];
-  row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(), rep["volume_size"][2].get<int>());
+  row["volume"] = fmt::format("{}x{}x{}", rep["volume_size"][0].get<int>(), rep["volume_size"][1].get<int>(),
+                              rep["volume_size"][2].get<int>());
   row["eye_distance"] = vecDistance(scene.resolved, "camera.eye", "camera.look_at");
   if (rep.contains("error")) {
     row["rmse"] = rep["error"]["rmse"];
@@ -412,8 +433,10 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
     const Scene scene = loadScene(spec.base, p.overrides);
     j["scene_toml"] = toToml(scene);
     writeAtomically(pointsDir / (p.id + ".scene.toml"), toToml(scene));
-    if (goldenOnly(scene.render.method)) runGoldenPoint(spec, scene, row, j);
-    else runArrayPoint(spec, scene, row, j);
+    if (goldenOnly(scene.render.method))
+      runGoldenPoint(spec, scene, row, j);
+    else
+      runArrayPoint(spec, scene, row, j);
   } catch (const Error& e) {
     j["error"] = e.what();
   } catch (const std::exception& e) {
@@ -426,7 +449,8 @@ nlohmann::json runPoint(const SweepSpec& spec, const SweepPoint& p, const fs::pa
 
 void writeAtomically(const fs::path& file, const std::string& text) {
   WritingOutputs guard;  // Ctrl-C waits for the rename (host/util/interrupt.h)
-  const fs::path tmp = file.string() + fmt::format(".tmp.{}.{}", getpid(), std::hash<std::thread::id>{}(std::this_thread::get_id()));
+  const fs::path tmp =
+      file.string() + fmt::format(".tmp.{}.{}", getpid(), std::hash<std::thread::id>{}(std::this_thread::get_id()));
   {
     std::ofstream out(tmp, std::ios::binary);
     out << text;
@@ -456,8 +480,10 @@ std::string readText(const fs::path& file) {
 std::string csvField(const nlohmann::json& v) {
   std::string s;
   if (v.is_null()) return "";
-  if (v.is_string()) s = v.get<std::string>();
-  else s = v.dump();
+  if (v.is_string())
+    s = v.get<std::string>();
+  else
+    s = v.dump();
   if (s.find_first_of(",\"\n") != std::string::npos) {
     std::string q = "\"";
     for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
@@ -475,22 +501,50 @@ nlohmann::json sweptValue(const std::string& text) {
     if (n->is_integer()) return n->value<int64_t>().value();
     if (n->is_floating_point()) return n->value<double>().value();
     if (n->is_boolean()) return n->value<bool>().value();
-  } catch (const toml::parse_error&) {
-  }
+  } catch (const toml::parse_error&) {}
   return text;
 }
 
 void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
-  std::sort(points.begin(), points.end(), [](const auto& a, const auto& b) { return a["index"].template get<int>() < b["index"].template get<int>(); });
+  std::sort(points.begin(), points.end(), [](const auto& a, const auto& b) {
+    return a["index"].template get<int>() < b["index"].template get<int>();
+  });
   std::vector<std::string> keys;
   for (const auto& p : points)
     for (const auto& k : p["keys"])
       if (std::find(keys.begin(), keys.end(), k.get<std::string>()) == keys.end()) keys.push_back(k.get<std::string>());
-  const std::vector<std::string> fixed = {
-      "method", "pes", "volume", "eye_distance", "cycles", "cycles_load", "cycles_render", "cycles_readout", "frames_per_s", "samples", "samples_per_pe_cycle", "bit_exact",
-      "rmse", "psnr_db", "max_abs", "voxel_reads", "link_words_right", "link_words_left", "buffer_reads", "buffer_writes",
-      "peak_buffer_bytes_per_pe", "capacity_bytes_per_pe", "voxel_memory_bytes_per_pe", "link_bw_right", "link_bw_left", "link_bw_right_max",
-      "link_bw_left_max", "voxel_bw", "multiplies", "energy_uj_per_frame", "energy_pj_per_sample", "power_mw"};
+  const std::vector<std::string> fixed = {"method",
+                                          "pes",
+                                          "volume",
+                                          "eye_distance",
+                                          "cycles",
+                                          "cycles_load",
+                                          "cycles_render",
+                                          "cycles_readout",
+                                          "frames_per_s",
+                                          "samples",
+                                          "samples_per_pe_cycle",
+                                          "bit_exact",
+                                          "rmse",
+                                          "psnr_db",
+                                          "max_abs",
+                                          "voxel_reads",
+                                          "link_words_right",
+                                          "link_words_left",
+                                          "buffer_reads",
+                                          "buffer_writes",
+                                          "peak_buffer_bytes_per_pe",
+                                          "capacity_bytes_per_pe",
+                                          "voxel_memory_bytes_per_pe",
+                                          "link_bw_right",
+                                          "link_bw_left",
+                                          "link_bw_right_max",
+                                          "link_bw_left_max",
+                                          "voxel_bw",
+                                          "multiplies",
+                                          "energy_uj_per_frame",
+                                          "energy_pj_per_sample",
+                                          "power_mw"};
   std::set<std::string> stall, storage, energy, leap;
   for (const auto& p : points)
     for (auto it = p["row"].begin(); it != p["row"].end(); ++it) {
@@ -521,11 +575,13 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
     nlohmann::json r = nlohmann::json::object();
     r["index"] = p["index"];
     r["id"] = p["id"];
-    for (const auto& k : keys) r[k] = p["values"].contains(k) ? sweptValue(p["values"][k].get<std::string>()) : nlohmann::json();
+    for (const auto& k : keys)
+      r[k] = p["values"].contains(k) ? sweptValue(p["values"][k].get<std::string>()) : nlohmann::json();
     const bool ok = !p.contains("error");
     for (auto it = p["row"].begin(); it != p["row"].end(); ++it) r[it.key()] = *it;
     if (ok) {
-      for (const auto& c : stall) if (!r.contains(c)) r[c] = 0;
+      for (const auto& c : stall)
+        if (!r.contains(c)) r[c] = 0;
     } else {
       r["error"] = p["error"];
     }
@@ -536,12 +592,19 @@ void writeResults(std::vector<nlohmann::json> points, const fs::path& out) {
     }
     csv += "\n";
     rows.push_back(r);
-    meta.push_back({{"index", p["index"]}, {"id", p["id"]}, {"overrides", p["overrides"]}, {"base", p.value("base", "")},
-                    {"scene_toml", p.value("scene_toml", "")}, {"vlsi", p.value("vlsi", nlohmann::json::object())},
+    meta.push_back({{"index", p["index"]},
+                    {"id", p["id"]},
+                    {"overrides", p["overrides"]},
+                    {"base", p.value("base", "")},
+                    {"scene_toml", p.value("scene_toml", "")},
+                    {"vlsi", p.value("vlsi", nlohmann::json::object())},
                     {"ercube_version", p.value("ercube_version", "")}});
   }
-  nlohmann::json all = {{"ercube_version", kErcubeVersion}, {"columns", cols}, {"timing_columns", timingColumns()},
-                        {"rows", rows}, {"points", meta}};
+  nlohmann::json all = {{"ercube_version", kErcubeVersion},
+                        {"columns", cols},
+                        {"timing_columns", timingColumns()},
+                        {"rows", rows},
+                        {"points", meta}};
   fs::create_directories(out);
   writeAtomically(out / "results.csv", csv);
   writeAtomically(out / "results.json", all.dump(1) + "\n");
@@ -563,12 +626,12 @@ std::vector<nlohmann::json> readPoints(const fs::path& dir, std::set<std::string
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: not a point file: {}", f.string(), e.what()));
     }
-    if (!j.contains("index") || !j.contains("id")) throw Error(fmt::format("{}: not a point file (no index or id)", f.string()));
+    if (!j.contains("index") || !j.contains("id"))
+      throw Error(fmt::format("{}: not a point file (no index or id)", f.string()));
     if (seen.insert(j["id"].get<std::string>()).second) out.push_back(std::move(j));
   }
   return out;
 }
-
 
 }  // namespace
 
@@ -599,7 +662,8 @@ EnergyTable loadEnergyTable(const fs::path& file) {
   try {
     return energyFrom(toml::parse_file(file.string()), file.string());
   } catch (const toml::parse_error& e) {
-    throw Error(fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line, e.source().begin.column, e.description()));
+    throw Error(
+        fmt::format("{}:{}:{}: {}", file.string(), e.source().begin.line, e.source().begin.column, e.description()));
   }
 }
 
@@ -627,8 +691,9 @@ toml::table parseSweepFile(const fs::path& file) {
   const std::string src = file.string();
   std::error_code ec;
   if (!fs::is_regular_file(file, ec))
-    throw Error(fmt::format("{}: cannot open sweep file: {}", src, fs::exists(file, ec) ? "not a file" : "no such file"),
-                kExitNoInput);
+    throw Error(
+        fmt::format("{}: cannot open sweep file: {}", src, fs::exists(file, ec) ? "not a file" : "no such file"),
+        kExitNoInput);
   toml::table t;
   try {
     t = toml::parse_file(src);
@@ -646,7 +711,8 @@ std::string readSweepKeys(const toml::table& t, const std::string& src, SweepSpe
   for (auto&& [k, v] : t) {
     const std::string key(k.str());
     if (key == "base") {
-      if (!v.is_string()) throw Error(fmt::format("{}: base: expected a string (a scene file relative to the sweep file)", src));
+      if (!v.is_string())
+        throw Error(fmt::format("{}: base: expected a string (a scene file relative to the sweep file)", src));
       baseText = v.value<std::string>().value();
       spec.base = fs::path(baseText).is_absolute() ? fs::path(baseText) : dir / baseText;
       if (!fs::exists(spec.base))
@@ -659,7 +725,8 @@ std::string readSweepKeys(const toml::table& t, const std::string& src, SweepSpe
         throw Error(fmt::format("{}: clock_mhz: expected a finite positive number", src));
       spec.clock_mhz = v.value<double>().value();
     } else if (key == "energy") {
-      if (!v.is_string()) throw Error(fmt::format("{}: energy: expected a string (an energy table relative to the sweep file)", src));
+      if (!v.is_string())
+        throw Error(fmt::format("{}: energy: expected a string (an energy table relative to the sweep file)", src));
       const fs::path e(v.value<std::string>().value());
       spec.energy = loadEnergyTable(e.is_absolute() ? e : dir / e);
     } else if (key == "set") {
@@ -669,11 +736,12 @@ std::string readSweepKeys(const toml::table& t, const std::string& src, SweepSpe
     } else if (key == "points") {
       if (!v.is_array_of_tables()) throw Error(fmt::format("{}: points: expected [[points]] tables", src));
     } else if (key != "name" && key != "description") {
-      throw Error(fmt::format("{}: {}: unknown key{} (known: name, description, base, set, grid, points, reference, "
-                              "clock_mhz, energy)",
-                              src, key,
-                              didYouMean(key, {"name", "description", "base", "set", "grid", "points", "reference",
-                                               "clock_mhz", "energy"})));
+      throw Error(fmt::format(
+          "{}: {}: unknown key{} (known: name, description, base, set, grid, points, reference, "
+          "clock_mhz, energy)",
+          src, key,
+          didYouMean(key,
+                     {"name", "description", "base", "set", "grid", "points", "reference", "clock_mhz", "energy"})));
     }
   }
   return baseText;
@@ -740,7 +808,8 @@ void addPoints(const std::vector<RawPoint>& raw, const std::vector<std::string>&
     std::string h = "base=" + baseText + "\nreference=" + (spec.reference ? "true" : "false") + "\n";
     for (const auto& o : p.overrides) h += o + "\n";
     p.id = fnv1a(h);
-    if (!ids.insert(p.id).second) throw Error(fmt::format("{}: {}: point {} repeats an earlier point", src, where[i], i));
+    if (!ids.insert(p.id).second)
+      throw Error(fmt::format("{}: {}: point {} repeats an earlier point", src, where[i], i));
     // Validate the point now (no volume is loaded), so a typo fails before any run.
     try {
       const Scene scene = loadScene(spec.base, p.overrides);
@@ -798,8 +867,10 @@ ShardWork shardWork(const SweepSpec& spec, const SweepRunOptions& options, const
   for (const auto& p : spec.points) {
     if (p.index % options.shards != options.shard) continue;
     w.mine.push_back(&p);
-    if (fs::exists(pointsDir / (p.id + ".json"))) ++w.skipped;
-    else w.todo.push_back(&p);
+    if (fs::exists(pointsDir / (p.id + ".json")))
+      ++w.skipped;
+    else
+      w.todo.push_back(&p);
   }
   return w;
 }
@@ -826,10 +897,10 @@ struct SweepProgress {
       if (j.contains("error"))
         std::fprintf(stderr, "\npoint %d failed: %s\n", p.index, j["error"].get<std::string>().c_str());
     } else {
-      std::string what = j.contains("error")          ? "FAILED: " + j["error"].get<std::string>()
-                         : j["row"].contains("cycles") ? fmt::format("{} cycles", j["row"]["cycles"].get<uint64_t>())
-                                                       : fmt::format("{} samples, golden model only",
-                                                                     j["row"].value("samples", int64_t{0}));
+      std::string what = j.contains("error") ? "FAILED: " + j["error"].get<std::string>()
+                         : j["row"].contains("cycles")
+                             ? fmt::format("{} cycles", j["row"]["cycles"].get<uint64_t>())
+                             : fmt::format("{} samples, golden model only", j["row"].value("samples", int64_t{0}));
       std::string vals;
       for (const auto& [k, v] : p.values) vals += " " + k + "=" + v;
       std::fprintf(stderr, "ercube sweep: [%d/%zu] point %d (%s)%s: %s, %.1f s\n", skipped + done, shardSize, p.index,
@@ -921,8 +992,9 @@ int mergeSweeps(const std::vector<fs::path>& dirs, const fs::path& out) {
   int failed = 0;
   for (const auto& p : points) {
     if (!indices.insert(p["index"].get<int>()).second)
-      throw Error(fmt::format("sweep-merge: point index {} appears with two different ids (outputs of different sweeps?)",
-                              p["index"].get<int>()));
+      throw Error(
+          fmt::format("sweep-merge: point index {} appears with two different ids (outputs of different sweeps?)",
+                      p["index"].get<int>()));
     if (p.contains("error")) ++failed;
   }
   // Merging into one of the inputs is fine; otherwise the merged folder gets the point files too.

@@ -17,11 +17,11 @@ inline constexpr const char* kErcubeVersion = "0.1.0";
 
 // pJ per action, from a table such as traces/energy/horowitz45nm.toml.
 struct EnergyTable {
-  std::string source;                 // citation
-  std::string file;                   // where it was read from ("<default>" for the embedded copy)
-  std::vector<double> sram_bytes;     // SRAM capacities ...
-  std::vector<double> sram_read_pj;   // ... and the energy of one 64-bit read at each
-  double sram_write_factor = 1.0;     // write energy = read energy x this
+  std::string source;                      // citation
+  std::string file;                        // where it was read from ("<default>" for the embedded copy)
+  std::vector<double> sram_bytes;          // SRAM capacities ...
+  std::vector<double> sram_read_pj;        // ... and the energy of one 64-bit read at each
+  double sram_write_factor = 1.0;          // write energy = read energy x this
   double mult8_pj = 0.2, mult32_pj = 3.1;  // integer multiplies, interpolated as a power of the width
   double add8_pj = 0.03, add32_pj = 0.1;
   double link_word_pj = 6.4;          // one word over one neighbour link
@@ -43,9 +43,9 @@ struct SweepPoint {
 
 struct SweepSpec {
   std::filesystem::path file;
-  std::filesystem::path base;      // empty: the embedded default scene
-  std::vector<std::string> set;    // [set] as key=value
-  std::vector<std::string> keys;   // swept keys, in order of first appearance
+  std::filesystem::path base;     // empty: the embedded default scene
+  std::vector<std::string> set;   // [set] as key=value
+  std::vector<std::string> keys;  // swept keys, in order of first appearance
   std::vector<SweepPoint> points;
   bool reference = true;
   double clock_mhz = 100;
@@ -57,16 +57,16 @@ SweepSpec loadSweep(const std::filesystem::path& file);
 
 struct SweepRunOptions {
   std::filesystem::path out = "out/sweep";
-  int jobs = 0;       // 0: all cores
+  int jobs = 0;  // 0: all cores
   int shard = 0, shards = 1;
-  bool quiet = false; // no progress output (tests)
+  bool quiet = false;  // no progress output (tests)
 };
 
 struct SweepRunResult {
-  int total = 0;      // points in this shard
-  int ran = 0;        // simulated now
-  int skipped = 0;    // already had a point file
-  int failed = 0;     // point files holding an "error" (this run's or earlier ones)
+  int total = 0;    // points in this shard
+  int ran = 0;      // simulated now
+  int skipped = 0;  // already had a point file
+  int failed = 0;   // point files holding an "error" (this run's or earlier ones)
 };
 
 // Runs the shard's points that have no point file yet, then writes results.{csv,json} of the

@@ -8,15 +8,15 @@
 
 namespace ercube {
 
-inline constexpr int kExitFailure = 1;        // a failed run: an internal error, or failed sweep points
-inline constexpr int kExitMismatch = 2;       // ercube sim: array and golden model differ (or hung after a fault)
-inline constexpr int kExitFaultMasked = 3;    // ercube sim --inject-fault: it struck, the frame is still bit-exact
+inline constexpr int kExitFailure = 1;            // a failed run: an internal error, or failed sweep points
+inline constexpr int kExitMismatch = 2;           // ercube sim: array and golden model differ (or hung after a fault)
+inline constexpr int kExitFaultMasked = 3;        // ercube sim --inject-fault: it struck, the frame is still bit-exact
 inline constexpr int kExitFaultDidNotStrike = 4;  // ercube sim --inject-fault: no word to strike
-inline constexpr int kExitUsage = 64;         // EX_USAGE: command-line misuse (options, -p syntax)
-inline constexpr int kExitDataErr = 65;       // EX_DATAERR: bad input data (scene, volume, sweep, records)
-inline constexpr int kExitNoInput = 66;       // EX_NOINPUT: an input file is missing or unreadable
-inline constexpr int kExitCantCreate = 73;    // EX_CANTCREAT: an output cannot be written
-inline constexpr int kExitInterrupted = 130;  // 128 + SIGINT
+inline constexpr int kExitUsage = 64;             // EX_USAGE: command-line misuse (options, -p syntax)
+inline constexpr int kExitDataErr = 65;           // EX_DATAERR: bad input data (scene, volume, sweep, records)
+inline constexpr int kExitNoInput = 66;           // EX_NOINPUT: an input file is missing or unreadable
+inline constexpr int kExitCantCreate = 73;        // EX_CANTCREAT: an output cannot be written
+inline constexpr int kExitInterrupted = 130;      // 128 + SIGINT
 
 class Error : public std::runtime_error {
  public:

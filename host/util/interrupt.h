@@ -10,9 +10,9 @@
 
 namespace ercube {
 
-void installInterruptHandler();  // main() only; tests leave SIGINT alone
-bool interrupted();              // SIGINT has arrived
-void throwIfInterrupted();       // throws Error("interrupted", kExitInterrupted) once it has
+void installInterruptHandler();       // main() only; tests leave SIGINT alone
+bool interrupted();                   // SIGINT has arrived
+void throwIfInterrupted();            // throws Error("interrupted", kExitInterrupted) once it has
 [[noreturn]] void exitInterrupted();  // "ercube: interrupted" on stderr, then _Exit(kExitInterrupted)
 
 // While at least one guard is alive, SIGINT does not end the process; when the last one goes

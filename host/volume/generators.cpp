@@ -20,15 +20,13 @@ namespace {
 
 // A zero volume of the given size, after checking the request is sane.
 Volume blankVolume(const char* what, glm::ivec3 size, int bits) {
-  if (bits < 8 || bits > 16)
-    throw Error(fmt::format("{} generator: bits must be in 8..16, got {}", what, bits));
+  if (bits < 8 || bits > 16) throw Error(fmt::format("{} generator: bits must be in 8..16, got {}", what, bits));
   if (size.x < 1 || size.y < 1 || size.z < 1)
-    throw Error(fmt::format("{} generator: size must be positive, got {}x{}x{}", what, size.x,
-                            size.y, size.z));
+    throw Error(fmt::format("{} generator: size must be positive, got {}x{}x{}", what, size.x, size.y, size.z));
   const uint64_t n = uint64_t(size.x) * uint64_t(size.y) * uint64_t(size.z);
   if (n > kMaxVolumeVoxels)
-    throw Error(fmt::format("{} generator: {}x{}x{} exceeds the {} voxel limit", what, size.x,
-                            size.y, size.z, kMaxVolumeVoxels));
+    throw Error(fmt::format("{} generator: {}x{}x{} exceeds the {} voxel limit", what, size.x, size.y, size.z,
+                            kMaxVolumeVoxels));
   Volume v;
   v.size = size;
   v.bits = bits;
@@ -59,8 +57,8 @@ glm::vec3 randomUnit(std::mt19937& rng) {
 // Rasterises a tapered capsule (p0, r0) -> (p1, r1) into `density` as max(old, profile), where
 // the profile falls linearly from 1 to 0 over one voxel around the surface: clamp(r + 0.5 - dist).
 // Only the capsule's bounding box is visited.
-void drawTube(std::vector<float>& density, glm::ivec3 size, glm::vec3 p0, float r0, glm::vec3 p1,
-              float r1, float peak) {
+void drawTube(std::vector<float>& density, glm::ivec3 size, glm::vec3 p0, float r0, glm::vec3 p1, float r1,
+              float peak) {
   const float reach = std::max(r0, r1) + 1.0f;
   const glm::vec3 lo = glm::min(p0, p1) - reach, hi = glm::max(p0, p1) + reach;
   const int x0 = std::max(0, int(std::floor(lo.x))), x1 = std::min(size.x - 1, int(std::ceil(hi.x)));
@@ -95,9 +93,9 @@ Volume makeChecker(glm::ivec3 size, int cube, int bits) {
       for (int x = 0; x < size.x; ++x) {
         const int cx = x / cube, cy = y / cube, cz = z / cube;
         uint16_t val = 0;
-        if (y < cube && (cx + cz) % 2 == 0) val = std::max(val, floorV);    // floor
-        if (x < cube && (cy + cz) % 2 == 0) val = std::max(val, wallV);     // left wall
-        if (z >= rear0 && (cx + cy) % 2 == 0) val = std::max(val, wallV);   // rear wall
+        if (y < cube && (cx + cz) % 2 == 0) val = std::max(val, floorV);   // floor
+        if (x < cube && (cy + cz) % 2 == 0) val = std::max(val, wallV);    // left wall
+        if (z >= rear0 && (cx + cy) % 2 == 0) val = std::max(val, wallV);  // rear wall
         v.voxels[v.index(x, y, z)] = val;
       }
   return v;
@@ -137,9 +135,9 @@ struct NeuronCanvas {
 struct Branch {
   glm::vec3 pos, dir;
   float radius;
-  float budget;   // remaining length, voxels
+  float budget;  // remaining length, voxels
   int depth;
-  bool rear;      // keeps heading to large z until it gets there
+  bool rear;  // keeps heading to large z until it gets there
 };
 
 // The dendrites leaving the soma (centre soma, radius somaR).
@@ -200,7 +198,7 @@ void growBranch(Branch b, std::mt19937& rng, NeuronCanvas& n, std::vector<Branch
       b.rear = false;  // arrived: wander a little further, then stop
       b.budget = std::min(b.budget, 4.0f);
     }
-    if (leaves) break;  // reached a face of the volume
+    if (leaves) break;                                               // reached a face of the volume
     if (b.depth < 3 && uniform01(rng) < (b.rear ? 0.08f : 0.12f)) {  // fork a thinner side branch
       Branch c = b;
       c.rear = false;

@@ -38,9 +38,7 @@ uint16_t quantise(double v, double lo, double hi, int bits) {
 
 namespace {
 
-[[noreturn]] void fail(const fs::path& file, const std::string& what) {
-  throw Error(file.string() + ": " + what);
-}
+[[noreturn]] void fail(const fs::path& file, const std::string& what) { throw Error(file.string() + ": " + what); }
 
 // One line: library messages may carry newlines.
 std::string oneLine(std::string s) {
@@ -121,10 +119,14 @@ std::string lower(std::string s) {
 Volume readRaw(const fs::path& file, glm::ivec3 size, const std::string& type, int bits) {
   checkBits(file, bits);
   int bytes = 0;
-  if (type == "u8") bytes = 1;
-  else if (type == "u16" || type == "u12") bytes = 2;
-  else if (type == "f32") bytes = 4;
-  else fail(file, fmt::format("unknown raw sample type '{}' (expected u8, u16, u12 or f32)", type));
+  if (type == "u8")
+    bytes = 1;
+  else if (type == "u16" || type == "u12")
+    bytes = 2;
+  else if (type == "f32")
+    bytes = 4;
+  else
+    fail(file, fmt::format("unknown raw sample type '{}' (expected u8, u16, u12 or f32)", type));
   const uint64_t actual = existingFileSize(file);
   if (size.x < 1 || size.y < 1 || size.z < 1)
     fail(file, fmt::format("raw dimensions must be positive, got {}x{}x{}", size.x, size.y, size.z));
@@ -133,15 +135,19 @@ Volume readRaw(const fs::path& file, glm::ivec3 size, const std::string& type, i
     fail(file, fmt::format("expected raw dimensions in 1..65535, got {}x{}x{}", size.x, size.y, size.z));
   const uint64_t expected = uint64_t(size.x) * uint64_t(size.y) * uint64_t(size.z) * uint64_t(bytes);
   if (actual != expected)
-    fail(file, fmt::format("expected {} bytes for a {}x{}x{} {} raw volume, got {}", expected,
-                           size.x, size.y, size.z, type, actual));
+    fail(file, fmt::format("expected {} bytes for a {}x{}x{} {} raw volume, got {}", expected, size.x, size.y, size.z,
+                           type, actual));
   Volume v = allocate(file, size.x, size.y, size.z, bits);
   const std::vector<unsigned char> buf = readBytes(file, actual);
   const unsigned char* p = buf.data();
-  if (type == "u8") quantiseInteger(v, 8, [&](size_t i) { return p[i]; });
-  else if (type == "u16") quantiseInteger(v, 16, [&](size_t i) { return le16(p + 2 * i); });
-  else if (type == "u12") quantiseInteger(v, 12, [&](size_t i) { return le16(p + 2 * i); });
-  else quantiseRange(v, [&](size_t i) { return double(std::bit_cast<float>(le32(p + 4 * i))); });
+  if (type == "u8")
+    quantiseInteger(v, 8, [&](size_t i) { return p[i]; });
+  else if (type == "u16")
+    quantiseInteger(v, 16, [&](size_t i) { return le16(p + 2 * i); });
+  else if (type == "u12")
+    quantiseInteger(v, 12, [&](size_t i) { return le16(p + 2 * i); });
+  else
+    quantiseRange(v, [&](size_t i) { return double(std::bit_cast<float>(le32(p + 4 * i))); });
   return v;
 }
 
@@ -160,25 +166,26 @@ Volume readDen(const fs::path& file, int bits) {
     fail(file, "cannot read the .den header");
   bool swap;  // true: big-endian file
   const uint16_t magic = le16(hdr);
-  if (magic == 1) swap = false;
-  else if (magic == 0x0100) swap = true;
-  else fail(file, fmt::format("not a VolPack .den file (bad magic 0x{:04x}, expected 0x0001)", magic));
-  if (actual < kHeader)
-    fail(file, fmt::format("truncated .den header: expected {} bytes, got {}", kHeader, actual));
+  if (magic == 1)
+    swap = false;
+  else if (magic == 0x0100)
+    swap = true;
+  else
+    fail(file, fmt::format("not a VolPack .den file (bad magic 0x{:04x}, expected 0x0001)", magic));
+  if (actual < kHeader) fail(file, fmt::format("truncated .den header: expected {} bytes, got {}", kHeader, actual));
   auto s16 = [&](int k) {
     const unsigned char* p = hdr + 2 * k;
     return int16_t(swap ? (p[0] << 8) | p[1] : (p[1] << 8) | p[0]);
   };
   const int lenX = s16(25), lenY = s16(26), lenZ = s16(27);  // map_len[3]
-  const unsigned char* q = hdr + 58;  // map_length
-  const uint32_t mapLength = swap ? (uint32_t(q[0]) << 24) | (uint32_t(q[1]) << 16) | (uint32_t(q[2]) << 8) | q[3]
-                                  : le32(q);
-  if (lenX < 1 || lenY < 1 || lenZ < 1)
-    fail(file, fmt::format("bad .den header: map_len {}x{}x{}", lenX, lenY, lenZ));
+  const unsigned char* q = hdr + 58;                         // map_length
+  const uint32_t mapLength =
+      swap ? (uint32_t(q[0]) << 24) | (uint32_t(q[1]) << 16) | (uint32_t(q[2]) << 8) | q[3] : le32(q);
+  if (lenX < 1 || lenY < 1 || lenZ < 1) fail(file, fmt::format("bad .den header: map_len {}x{}x{}", lenX, lenY, lenZ));
   const uint64_t n = uint64_t(lenX) * uint64_t(lenY) * uint64_t(lenZ);
   if (mapLength != n)
-    fail(file, fmt::format("inconsistent .den header: map_length {} but map_len {}x{}x{} = {}",
-                           mapLength, lenX, lenY, lenZ, n));
+    fail(file, fmt::format("inconsistent .den header: map_length {} but map_len {}x{}x{} = {}", mapLength, lenX, lenY,
+                           lenZ, n));
   if (actual < kHeader + n)
     fail(file, fmt::format("truncated .den file: expected {} bytes, got {}", kHeader + n, actual));
   Volume v = allocate(file, lenX, lenY, lenZ, bits);
@@ -215,8 +222,17 @@ Volume readNifti(const fs::path& file, int bits) {
   int nbyper = 0, swapsize = 0;
   nifti_datatype_sizes(nim->datatype, &nbyper, &swapsize);
   switch (nim->datatype) {
-    case DT_UINT8: case DT_INT8: case DT_INT16: case DT_UINT16: case DT_INT32: case DT_UINT32:
-    case DT_INT64: case DT_UINT64: case DT_FLOAT32: case DT_FLOAT64: break;
+    case DT_UINT8:
+    case DT_INT8:
+    case DT_INT16:
+    case DT_UINT16:
+    case DT_INT32:
+    case DT_UINT32:
+    case DT_INT64:
+    case DT_UINT64:
+    case DT_FLOAT32:
+    case DT_FLOAT64:
+      break;
     default:
       fail(file, fmt::format("unsupported NIfTI datatype {} ({}); expected a scalar integer or float type",
                              nim->datatype, niftiTypeName(nim->datatype)));
@@ -231,8 +247,8 @@ Volume readNifti(const fs::path& file, int bits) {
     fail(file, fmt::format("truncated NIfTI file: expected at least {} bytes, got {}",
                            uint64_t(nim->iname_offset) + want, fileBytes));
   if (gz && want > fileBytes * 1100)
-    fail(file, fmt::format("NIfTI header claims {}x{}x{} voxels, impossible for a {} byte gzip file",
-                           nx, ny, nz, fileBytes));
+    fail(file,
+         fmt::format("NIfTI header claims {}x{}x{} voxels, impossible for a {} byte gzip file", nx, ny, nz, fileBytes));
   Volume v = allocate(file, nx, ny, nz, bits);
 
   // The first 3-D volume only: dims[i] = -1 keeps that axis, an index picks one slab.
@@ -241,32 +257,53 @@ Volume readNifti(const fs::path& file, int bits) {
   const int64_t got = nifti_read_collapsed_image(nim.get(), dims, &raw);
   std::unique_ptr<void, decltype(&std::free)> hold(raw, &std::free);
   if (got < 0 || raw == nullptr || uint64_t(got) < want)
-    fail(file, fmt::format("cannot read the NIfTI voxel data (expected {} bytes of {})", want,
-                           niftiTypeName(nim->datatype)));
+    fail(file,
+         fmt::format("cannot read the NIfTI voxel data (expected {} bytes of {})", want, niftiTypeName(nim->datatype)));
 
   const double slope = nim->scl_slope, inter = nim->scl_inter;
-  const bool scaled = slope != 0 && std::isfinite(slope) && std::isfinite(inter) &&
-                      !(slope == 1 && inter == 0);
+  const bool scaled = slope != 0 && std::isfinite(slope) && std::isfinite(inter) && !(slope == 1 && inter == 0);
   auto run = [&](auto tag) {
     using T = decltype(tag);
     const T* p = static_cast<const T*>(raw);
     if constexpr (std::is_same_v<T, uint8_t>) {
       if (!scaled) return quantiseInteger(v, 8, [&](size_t i) { return p[i]; });
     }
-    if (scaled) quantiseRange(v, [&](size_t i) { return double(p[i]) * slope + inter; });
-    else quantiseRange(v, [&](size_t i) { return double(p[i]); });
+    if (scaled)
+      quantiseRange(v, [&](size_t i) { return double(p[i]) * slope + inter; });
+    else
+      quantiseRange(v, [&](size_t i) { return double(p[i]); });
   };
   switch (nim->datatype) {
-    case DT_UINT8: run(uint8_t{}); break;
-    case DT_INT8: run(int8_t{}); break;
-    case DT_INT16: run(int16_t{}); break;
-    case DT_UINT16: run(uint16_t{}); break;
-    case DT_INT32: run(int32_t{}); break;
-    case DT_UINT32: run(uint32_t{}); break;
-    case DT_INT64: run(int64_t{}); break;
-    case DT_UINT64: run(uint64_t{}); break;
-    case DT_FLOAT32: run(float{}); break;
-    case DT_FLOAT64: run(double{}); break;
+    case DT_UINT8:
+      run(uint8_t{});
+      break;
+    case DT_INT8:
+      run(int8_t{});
+      break;
+    case DT_INT16:
+      run(int16_t{});
+      break;
+    case DT_UINT16:
+      run(uint16_t{});
+      break;
+    case DT_INT32:
+      run(int32_t{});
+      break;
+    case DT_UINT32:
+      run(uint32_t{});
+      break;
+    case DT_INT64:
+      run(int64_t{});
+      break;
+    case DT_UINT64:
+      run(uint64_t{});
+      break;
+    case DT_FLOAT32:
+      run(float{});
+      break;
+    case DT_FLOAT64:
+      run(double{});
+      break;
   }
   return v;
 }
@@ -358,11 +395,12 @@ void checkClaimedSizes(const std::vector<Slice>& slices) {
     }
     if (sizeEc) fail(f, "cannot read file size (" + sizeEc.message() + ")");
     if (!compressed && claimed > double(fileBytes))
-      fail(f, fmt::format("truncated TIFF: its uncompressed pages need {:.0f} bytes, the file has {}",
-                          claimed, fileBytes));
+      fail(f, fmt::format("truncated TIFF: its uncompressed pages need {:.0f} bytes, the file has {}", claimed,
+                          fileBytes));
     if (compressed && claimed > double(fileBytes) * kMaxTiffExpansion)
       fail(f, fmt::format("TIFF pages claim {:.0f} bytes of samples, impossible for a {} byte file "
-                          "(at most {}:1 compression)", claimed, fileBytes, kMaxTiffExpansion));
+                          "(at most {}:1 compression)",
+                          claimed, fileBytes, kMaxTiffExpansion));
   }
 }
 
@@ -375,8 +413,8 @@ bool checkSlicesAgree(const std::vector<Slice>& slices) {
     const std::string where = s.subimage ? fmt::format("page {}: ", s.subimage) : std::string();
     if (s.spec.depth != 1) fail(s.file, where + fmt::format("expected a 2-D slice, got depth {}", s.spec.depth));
     if (s.spec.width != first.width || s.spec.height != first.height)
-      fail(s.file, where + fmt::format("slice is {}x{}, expected {}x{} like the first slice",
-                                       s.spec.width, s.spec.height, first.width, first.height));
+      fail(s.file, where + fmt::format("slice is {}x{}, expected {}x{} like the first slice", s.spec.width,
+                                       s.spec.height, first.width, first.height));
     if (s.spec.nchannels < 1) fail(s.file, where + "slice has no channels");
     if (s.spec.format != OIIO::TypeDesc::UINT8 && s.spec.format != OIIO::TypeDesc::UINT16) integer16 = false;
   }
@@ -399,15 +437,17 @@ void readSlices(const std::vector<Slice>& slices, bool integer16, Volume& v) {
       open = s.file;
     }
     void* dst = integer16 ? static_cast<void*>(ints.data() + z * plane) : floats.data() + z * plane;
-    const bool ok = in->read_image(s.subimage, 0, 0, 1,
-                                   integer16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::FLOAT, dst);
+    const bool ok =
+        in->read_image(s.subimage, 0, 0, 1, integer16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::FLOAT, dst);
     if (!ok) {
       const std::string why = oneLine(in->geterror());
       fail(s.file, fmt::format("cannot read slice {}{}", z, why.empty() ? "" : " (" + why + ")"));
     }
   }
-  if (integer16) quantiseInteger(v, 16, [&](size_t i) { return ints[i]; });
-  else quantiseRange(v, [&](size_t i) { return double(floats[i]); });
+  if (integer16)
+    quantiseInteger(v, 16, [&](size_t i) { return ints[i]; });
+  else
+    quantiseRange(v, [&](size_t i) { return double(floats[i]); });
 }
 }  // namespace
 
@@ -453,8 +493,9 @@ Volume loadVolume(const VolumeSpec& spec, int bits) {
   if (ends(".den")) return readDen(f, bits);
   if (ends(".raw")) return readRaw(f, spec.size, spec.type, bits);
   if (ends(".tif") || ends(".tiff")) return readTiffStack(f, bits);
-  fail(f, "unsupported volume file type (expected .nii, .nii.gz, .den, .raw, .tif, .tiff, or a "
-          "folder of TIFF slices)");
+  fail(f,
+       "unsupported volume file type (expected .nii, .nii.gz, .den, .raw, .tif, .tiff, or a "
+       "folder of TIFF slices)");
 }
 
 }  // namespace ercube

@@ -13,12 +13,10 @@ namespace ercube {
 
 struct Volume {
   glm::ivec3 size{0};
-  int bits = 8;                    // voxel width: values lie in 0 .. 2^bits - 1
-  std::vector<uint16_t> voxels;    // size.x * size.y * size.z values
+  int bits = 8;                  // voxel width: values lie in 0 .. 2^bits - 1
+  std::vector<uint16_t> voxels;  // size.x * size.y * size.z values
 
-  size_t index(int x, int y, int z) const {
-    return (static_cast<size_t>(z) * size.y + y) * size.x + x;
-  }
+  size_t index(int x, int y, int z) const { return (static_cast<size_t>(z) * size.y + y) * size.x + x; }
   uint16_t at(int x, int y, int z) const { return voxels[index(x, y, z)]; }
   uint16_t maxValue() const { return static_cast<uint16_t>((1u << bits) - 1); }
   size_t count() const { return voxels.size(); }
@@ -26,12 +24,12 @@ struct Volume {
 
 // What the [volume] table of a scene asks for.
 struct VolumeSpec {
-  std::string generator;           // "checker", "neuron", "impulse", "sphere" (or empty with file)
-  std::filesystem::path file;      // .nii, .nii.gz, .den, .raw, .tif/.tiff stack, or a folder of TIFFs
-  glm::ivec3 size{64, 64, 64};     // generator size, or raw-file dimensions
-  int cube = 5;                    // checker subcube edge in voxels
-  std::string type = "u8";         // raw sample type: u8, u16, u12 (in u16), f32
-  unsigned seed = 1;               // neuron generator
+  std::string generator;        // "checker", "neuron", "impulse", "sphere" (or empty with file)
+  std::filesystem::path file;   // .nii, .nii.gz, .den, .raw, .tif/.tiff stack, or a folder of TIFFs
+  glm::ivec3 size{64, 64, 64};  // generator size, or raw-file dimensions
+  int cube = 5;                 // checker subcube edge in voxels
+  std::string type = "u8";      // raw sample type: u8, u16, u12 (in u16), f32
+  unsigned seed = 1;            // neuron generator
 };
 
 // Generators. Densities are chosen so the default transfer functions colour them as in the paper.

@@ -182,8 +182,8 @@ int runSystemc(int p, std::uint64_t cycles) {
 
 // Runs the SystemC ring in a child process; returns module-cycles/s or 0.
 double childSystemc(int p, std::uint64_t cycles, const char* mode) {
-  std::string cmd = "SYSTEMC_DISABLE_COPYRIGHT_MESSAGE=1 /proc/" + std::to_string(::getpid()) +
-                    "/exe " + mode + " " + std::to_string(p) + " " + std::to_string(cycles);
+  std::string cmd = "SYSTEMC_DISABLE_COPYRIGHT_MESSAGE=1 /proc/" + std::to_string(::getpid()) + "/exe " + mode + " " +
+                    std::to_string(p) + " " + std::to_string(cycles);
   FILE* f = ::popen(cmd.c_str(), "r");
   if (!f) return 0;
   char line[512];
@@ -240,16 +240,15 @@ int realMain(int argc, char** argv) {
       }
 #endif
     }
-    auto best = [](const std::vector<double>& v) {
-      return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
-    };
+    auto best = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
     double e = best(es), c = best(cs), cf = best(cfs);
     // ratio: against the faster SystemC variant (sc_signal); ratio_fifo: against sc_fifo.
-    std::printf("{\"p\": %d, \"ercube_cycles\": %llu, \"systemc_cycles\": %llu, "
-                "\"ercube_module_cycles_per_s\": %.4g, \"systemc_module_cycles_per_s\": %.4g, "
-                "\"ratio\": %.3g, \"systemc_fifo_module_cycles_per_s\": %.4g, \"ratio_fifo\": %.3g}\n",
-                p, (unsigned long long)ec, (unsigned long long)(c > 0 ? sc : 0), e, c,
-                c > 0 ? e / c : 0.0, cf, cf > 0 ? e / cf : 0.0);
+    std::printf(
+        "{\"p\": %d, \"ercube_cycles\": %llu, \"systemc_cycles\": %llu, "
+        "\"ercube_module_cycles_per_s\": %.4g, \"systemc_module_cycles_per_s\": %.4g, "
+        "\"ratio\": %.3g, \"systemc_fifo_module_cycles_per_s\": %.4g, \"ratio_fifo\": %.3g}\n",
+        p, (unsigned long long)ec, (unsigned long long)(c > 0 ? sc : 0), e, c, c > 0 ? e / c : 0.0, cf,
+        cf > 0 ? e / cf : 0.0);
     std::fflush(stdout);
   }
   return 0;

@@ -21,9 +21,8 @@ namespace ercube::fuzz {
 inline const std::filesystem::path& scratch() {
   static const std::filesystem::path dir = [] {
     std::error_code ec;
-    std::filesystem::path base = std::filesystem::is_directory("/dev/shm", ec)
-                                     ? std::filesystem::path("/dev/shm")
-                                     : std::filesystem::temp_directory_path();
+    std::filesystem::path base = std::filesystem::is_directory("/dev/shm", ec) ? std::filesystem::path("/dev/shm")
+                                                                               : std::filesystem::temp_directory_path();
     std::filesystem::path d = base / ("ercube-fuzz-" + std::to_string(::getpid()));
     std::filesystem::create_directories(d);
     std::atexit([] {
@@ -54,8 +53,7 @@ void expectErrorOrSuccess(const std::string& names, F&& f) {
   } catch (const ercube::Error& e) {
     const std::string m = e.what();
     if (m.empty() || m.find('\n') != std::string::npos || m.find(names) == std::string::npos) {
-      std::fprintf(stderr, "fuzz: bad error message (expected one line naming '%s'): %s\n",
-                   names.c_str(), m.c_str());
+      std::fprintf(stderr, "fuzz: bad error message (expected one line naming '%s'): %s\n", names.c_str(), m.c_str());
       std::abort();
     }
   }

@@ -28,7 +28,6 @@ inline std::vector<glm::dvec4> normalised(const GoldenResult& g) {
   return out;
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // The error bound of docs/numerics.md, evaluated along every ray.
 //
@@ -80,7 +79,7 @@ class BoundTracker {
     return r;
   }
 
-  int64_t samples = 0;                  // samples renderDouble takes
+  int64_t samples = 0;                    // samples renderDouble takes
   int64_t undetermined_terminations = 0;  // ray-slice steps where the bound cannot decide early termination
 
  private:
@@ -96,8 +95,8 @@ class BoundTracker {
     }
   };
   struct Sample {
-    glm::dvec4 c, e;  // exact premultiplied sample and the bound on the fixed sample's error
-    double alpha, ea; // exact opacity and the bound on |a/amax - alpha|
+    glm::dvec4 c, e;   // exact premultiplied sample and the bound on the fixed sample's error
+    double alpha, ea;  // exact opacity and the bound on |a/amax - alpha|
   };
 
   double density(int x, int y, int s) const { return view_.at(x, y, s); }
@@ -237,7 +236,6 @@ class BoundTracker {
       }
   }
 
-
   Buf mergeBuf(const Buf& c, const Level& parent) const {
     Buf p(parent);
     for (int n = parent.n_lo; n <= parent.n_hi; ++n)
@@ -259,8 +257,14 @@ class BoundTracker {
 
   Buf splitBuf(const Buf& par, const Level& child) const {
     Buf c(child);
-    auto R = [&](int m, int n) { const int i = par.index(m, n); return i < 0 ? glm::dvec4(0) : par.R[i]; };
-    auto E = [&](int m, int n) { const int i = par.index(m, n); return i < 0 ? glm::dvec4(0) : par.E[i]; };
+    auto R = [&](int m, int n) {
+      const int i = par.index(m, n);
+      return i < 0 ? glm::dvec4(0) : par.R[i];
+    };
+    auto E = [&](int m, int n) {
+      const int i = par.index(m, n);
+      return i < 0 ? glm::dvec4(0) : par.E[i];
+    };
     const double half = 0.5 / mb_;
     for (int n = child.n_lo; n <= child.n_hi; ++n)
       for (int m = child.m_lo; m <= child.m_hi; ++m) {
@@ -296,7 +300,8 @@ struct Comparison {
 };
 
 // Golden (codes / (2^buffer_bits - 1)) against `other`, with the per-ray bounds.
-inline Comparison compare(const std::vector<glm::dvec4>& golden, const std::vector<glm::dvec4>& other, const RayBounds& b) {
+inline Comparison compare(const std::vector<glm::dvec4>& golden, const std::vector<glm::dvec4>& other,
+                          const RayBounds& b) {
   Comparison c;
   EXPECT_EQ(golden.size(), other.size());
   EXPECT_EQ(golden.size(), b.bound.size());
@@ -309,14 +314,15 @@ inline Comparison compare(const std::vector<glm::dvec4>& golden, const std::vect
       se += e * e;
       sb += bd * bd;
       if (e > bd) ++c.exceed;
-      if (bd > 0) c.worstRatio = std::max(c.worstRatio, e / bd);
-      else if (e > 0) c.worstRatio = 1e30;
+      if (bd > 0)
+        c.worstRatio = std::max(c.worstRatio, e / bd);
+      else if (e > 0)
+        c.worstRatio = 1e30;
     }
   const double count = 4.0 * std::max<size_t>(1, golden.size());
   c.rmsErr = std::sqrt(se / count);
   c.rmsBound = std::sqrt(sb / count);
   return c;
 }
-
 
 }  // namespace ercube::test

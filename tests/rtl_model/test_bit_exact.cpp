@@ -21,7 +21,8 @@ using rtltest::SceneSpec;
 
 // Samples the array did not issue because their ray had terminated (rtl_model/termination.h).
 int64_t notIssued(const nlohmann::json& report) {
-  return report.contains("early_termination") ? report["early_termination"]["array_samples_not_issued"].get<int64_t>() : 0;
+  return report.contains("early_termination") ? report["early_termination"]["array_samples_not_issued"].get<int64_t>()
+                                              : 0;
 }
 
 // A flipped bit on a link (a word chosen to reach the frame) and in the baseplane buffer are both
@@ -86,8 +87,8 @@ class AllPes : public ::testing::TestWithParam<std::tuple<int, std::string>> {};
 TEST_P(AllPes, BitExact) {
   const auto [sceneIndex, method] = GetParam();
   // Fig 6 near takes the full P list; the other families 2 and 7 (1 and 64 are covered by it).
-  const std::vector<int> pes = sceneIndex == 0 ? std::vector<int>(std::begin(kAllPes), std::end(kAllPes))
-                                               : std::vector<int>{2, 7};
+  const std::vector<int> pes =
+      sceneIndex == 0 ? std::vector<int>(std::begin(kAllPes), std::end(kAllPes)) : std::vector<int>{2, 7};
   for (int p : pes) expectBitExact(rtltest::scenes()[size_t(sceneIndex)], 4, method, p);
 }
 
@@ -135,8 +136,9 @@ TEST(SpaceLeaping, ArrayLeapsTheGoldenModelsSamplesAndKeepsTheFrame) {
         const auto without = simulateScene(off, SimOptions{});
         ASSERT_TRUE(without->bit_exact) << without->first_difference;
         for (int block : {1, 3, 8}) {
-          SCOPED_TRACE(fmt::format("scene {} view {} method {} P={} leap_block={}", rtltest::scenes()[size_t(family)].name,
-                                   rtltest::viewName(view), method, pesList[k % 5], block));
+          SCOPED_TRACE(fmt::format("scene {} view {} method {} P={} leap_block={}",
+                                   rtltest::scenes()[size_t(family)].name, rtltest::viewName(view), method,
+                                   pesList[k % 5], block));
           Scene on = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pesList[k % 5],
                                         {"render.space_leaping=true", fmt::format("arch.leap_block={}", block)});
           const auto with = simulateScene(on, SimOptions{});
@@ -176,8 +178,10 @@ TEST(SpaceLeaping, ArrayLeapsTheGoldenModelsSamplesAndKeepsTheFrame) {
 // The check still fails when the array is wrong with leaping on: a flipped bit on a link and in
 // the baseplane buffer are both caught.
 TEST(SpaceLeaping, BitExactCheckStillFails) {
-  const Scene scene = rtltest::makeScene(rtltest::scenes()[3], 4, "er", 7, {"render.space_leaping=true", "arch.leap_block=4"});
-  expectFaultsCaught(scene, [](const nlohmann::json& r) { return r["space_leaping"]["array_samples_leapt"].get<int64_t>(); });
+  const Scene scene =
+      rtltest::makeScene(rtltest::scenes()[3], 4, "er", 7, {"render.space_leaping=true", "arch.leap_block=4"});
+  expectFaultsCaught(scene,
+                     [](const nlohmann::json& r) { return r["space_leaping"]["array_samples_leapt"].get<int64_t>(); });
 }
 
 // --- early ray termination in the array ---------------------------------------------------------
@@ -203,7 +207,8 @@ TEST(EarlyTermination, ArrayPassesOverTerminatedRaysAndKeepsTheFrame) {
           const int pes = pesList[k++ % 5];
           SCOPED_TRACE(fmt::format("scene {} view {} method {} limit {} P={}", rtltest::scenes()[size_t(family)].name,
                                    rtltest::viewName(view), method, limit, pes));
-          const auto without = simulateScene(rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pes), SimOptions{});
+          const auto without =
+              simulateScene(rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pes), SimOptions{});
           ASSERT_TRUE(without->bit_exact) << without->first_difference;
           const Scene scene = rtltest::makeScene(rtltest::scenes()[size_t(family)], view, method, pes,
                                                  {fmt::format("render.early_termination={}", limit)});
@@ -228,10 +233,10 @@ TEST(EarlyTermination, ArrayPassesOverTerminatedRaysAndKeepsTheFrame) {
   // A far eye: the volume lies in one region, whose rays are retired into the readout.
   for (int pes : {2, 5}) {
     SCOPED_TRACE(fmt::format("far eye, P={}", pes));
-    const Scene scene = loadScene("", {"volume.generator=\"checker\"", "volume.size=[24,24,24]", "camera.eye=[12,12,-60]",
-                                       "camera.look_at=[12,12,12]", "camera.fov_deg=30", "camera.image=[24,24]",
-                                       "render.method=\"er-f2b\"", "render.early_termination=0.5", "render.threads=1",
-                                       fmt::format("arch.pes={}", pes)});
+    const Scene scene = loadScene(
+        "", {"volume.generator=\"checker\"", "volume.size=[24,24,24]", "camera.eye=[12,12,-60]",
+             "camera.look_at=[12,12,12]", "camera.fov_deg=30", "camera.image=[24,24]", "render.method=\"er-f2b\"",
+             "render.early_termination=0.5", "render.threads=1", fmt::format("arch.pes={}", pes)});
     const auto s = simulateScene(scene, SimOptions{});
     EXPECT_TRUE(s->bit_exact) << s->first_difference;
     const auto& r = s->report;
@@ -244,15 +249,17 @@ TEST(EarlyTermination, ArrayPassesOverTerminatedRaysAndKeepsTheFrame) {
   EXPECT_GT(singleLevel, 0);
   EXPECT_GT(multiLevel, 0);
   std::printf("%lld runs (%lld single-level): %lld rays terminated, %lld samples not issued; %lld in fewer cycles\n",
-              (long long)runs, (long long)singleLevel, (long long)terminated, (long long)notIssuedTotal, (long long)fasterRuns);
+              (long long)runs, (long long)singleLevel, (long long)terminated, (long long)notIssuedTotal,
+              (long long)fasterRuns);
 }
 
 // Termination and leaping together: both pass samples over, and the frame stays bit for bit.
 TEST(EarlyTermination, WithSpaceLeaping) {
   for (int pes : {2, 7}) {
     SCOPED_TRACE(pes);
-    const Scene scene = rtltest::makeScene(rtltest::scenes()[3], 4, "er-f2b", pes,
-                                           {"render.early_termination=0.8", "render.space_leaping=true", "arch.leap_block=3"});
+    const Scene scene =
+        rtltest::makeScene(rtltest::scenes()[3], 4, "er-f2b", pes,
+                           {"render.early_termination=0.8", "render.space_leaping=true", "arch.leap_block=3"});
     const auto s = simulateScene(scene, SimOptions{});
     EXPECT_TRUE(s->bit_exact) << s->first_difference;
     const auto& r = s->report;
@@ -271,12 +278,12 @@ TEST(EarlyTermination, WithSpaceLeaping) {
 // Served in Interp's order, pass-overs and samples alike, termination costs the ring nothing here.
 TEST(EarlyTermination, PassOversDoNotHoldTheRingBack) {
   auto frame = [](double limit) {
-    return simulateScene(loadScene("", {"volume.generator=\"checker\"", "volume.cube=3", "volume.size=[32,32,32]",
-                                        "camera.eye=[16.0,16.0,-16.0]", "camera.look_at=[16.0,16.0,16.0]",
-                                        "camera.fov_deg=90.0", "camera.image=[32,32]", "render.method=\"er-f2b\"",
-                                        fmt::format("render.early_termination={}", limit), "render.threads=1",
-                                        "arch.pes=16"}),
-                         SimOptions{});
+    return simulateScene(
+        loadScene("", {"volume.generator=\"checker\"", "volume.cube=3", "volume.size=[32,32,32]",
+                       "camera.eye=[16.0,16.0,-16.0]", "camera.look_at=[16.0,16.0,16.0]", "camera.fov_deg=90.0",
+                       "camera.image=[32,32]", "render.method=\"er-f2b\"",
+                       fmt::format("render.early_termination={}", limit), "render.threads=1", "arch.pes=16"}),
+        SimOptions{});
   };
   const auto without = frame(0.0), with = frame(0.95);
   ASSERT_TRUE(without->bit_exact && with->bit_exact) << without->first_difference << with->first_difference;
@@ -303,11 +310,11 @@ TEST(EarlyTermination, BitExactCheckStillFails) {
 // bit-exact, and both bounds (Fetch on the neighbours' gradient, Gradient on their interp) are
 // what held the neighbours back.
 TEST(NeighbourLead, ARunAheadNeighbourStaysInsideTheSliceBuffers) {
-  const Scene scene = loadScene("", {"volume.generator=\"neuron\"", "volume.size=[4,4,42]", "volume.seed=249111",
-                                     "camera.eye=[2.7744140625,-3.6767578125,-3.283203125]", "camera.look_at=[1.5,1.5,20.5]",
-                                     "camera.up=[0.0,0.0,1.0]", "camera.fov_deg=90.6083984375", "camera.image=[4,4]",
-                                     "render.method=\"over\"", "render.threads=1", "arch.pes=24", "arch.fifo_depth=5",
-                                     "arch.link_latency=3", "arch.memory_latency=1"});
+  const Scene scene = loadScene(
+      "", {"volume.generator=\"neuron\"", "volume.size=[4,4,42]", "volume.seed=249111",
+           "camera.eye=[2.7744140625,-3.6767578125,-3.283203125]", "camera.look_at=[1.5,1.5,20.5]",
+           "camera.up=[0.0,0.0,1.0]", "camera.fov_deg=90.6083984375", "camera.image=[4,4]", "render.method=\"over\"",
+           "render.threads=1", "arch.pes=24", "arch.fifo_depth=5", "arch.link_latency=3", "arch.memory_latency=1"});
   const auto s = simulateScene(scene, SimOptions{});
   EXPECT_TRUE(s->bit_exact) << s->first_difference;
   const auto& stalls = s->report["stall_cycles"];

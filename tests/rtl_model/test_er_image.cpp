@@ -42,9 +42,15 @@ TEST(ErImageArray, MagnifiedViewsBitExact) {
   for (const char* volume : {"volume.generator=\"checker\"", "volume.generator=\"neuron\""})
     for (const char* m : kMethods)
       for (int pes : {1, 3, 7, 16}) {
-        std::vector<std::string> o = {volume, "volume.cube=3", "volume.size=[20,20,20]", "camera.eye=[9.5,9.5,-3]",
-                                      "camera.look_at=[9.5,9.5,9.5]", "camera.fov_deg=100", "camera.image=[40,40]",
-                                      "render.threads=1", fmt::format("arch.pes={}", pes)};
+        std::vector<std::string> o = {volume,
+                                      "volume.cube=3",
+                                      "volume.size=[20,20,20]",
+                                      "camera.eye=[9.5,9.5,-3]",
+                                      "camera.look_at=[9.5,9.5,9.5]",
+                                      "camera.fov_deg=100",
+                                      "camera.image=[40,40]",
+                                      "render.threads=1",
+                                      fmt::format("arch.pes={}", pes)};
         for (auto& k : methodKeys(m)) o.push_back(k);
         expectBitExact(o, fmt::format("{} {} P={}", volume, m, pes));
       }
@@ -53,7 +59,13 @@ TEST(ErImageArray, MagnifiedViewsBitExact) {
 TEST(ErImageArray, EyeInsideBitExact) {
   const char* transfer =
       "transfer.points=[[0,0,0,0,0],[0.3,0,0,0,0],[0.4,1,0.6,0.3,0.6],[0.5,0.9,0.8,0.5,0.6],[0.6,0,0,0,0],[1,0,0,0,0]]";
-  struct Eye { const char* name; const char* eye; const char* look; const char* up; const char* fov; };
+  struct Eye {
+    const char* name;
+    const char* eye;
+    const char* look;
+    const char* up;
+    const char* fov;
+  };
   const Eye eyes[] = {
       {"on a voxel", "[9,14,6]", "[9,14,30]", "[0,1,0]", "60"},
       {"centre, diagonal", "[11.5,11.5,11.5]", "[30,30,30]", "[0,1,0]", "30"},
@@ -68,10 +80,16 @@ TEST(ErImageArray, EyeInsideBitExact) {
   for (const Eye& e : eyes)
     for (const char* m : kMethods) {
       const int pes = 2 + (view++ % 6);  // 2 to 7 PEs across the views
-      std::vector<std::string> o = {"volume.generator=\"ramp\"", "volume.size=[24,24,24]",
-                                    fmt::format("camera.eye={}", e.eye), fmt::format("camera.look_at={}", e.look),
-                                    fmt::format("camera.up={}", e.up), fmt::format("camera.fov_deg={}", e.fov),
-                                    "camera.image=[24,24]", "render.threads=1", transfer, fmt::format("arch.pes={}", pes)};
+      std::vector<std::string> o = {"volume.generator=\"ramp\"",
+                                    "volume.size=[24,24,24]",
+                                    fmt::format("camera.eye={}", e.eye),
+                                    fmt::format("camera.look_at={}", e.look),
+                                    fmt::format("camera.up={}", e.up),
+                                    fmt::format("camera.fov_deg={}", e.fov),
+                                    "camera.image=[24,24]",
+                                    "render.threads=1",
+                                    transfer,
+                                    fmt::format("arch.pes={}", pes)};
       for (auto& k : methodKeys(m)) o.push_back(k);
       expectBitExact(o, fmt::format("{} {} P={}", e.name, m, pes));
     }

@@ -18,8 +18,8 @@ namespace {
 // Dividends around the places a wrong magic number or shift would show first: 0, the multiples
 // of d and their neighbours, powers of two, and the top of the range.
 std::vector<int64_t> edgeDividends(int64_t d) {
-  std::vector<int64_t> n = {0, 1, 2, d - 1, d, d + 1, std::numeric_limits<int64_t>::max(),
-                            std::numeric_limits<int64_t>::max() - 1};
+  std::vector<int64_t> n = {
+      0, 1, 2, d - 1, d, d + 1, std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max() - 1};
   if (d <= std::numeric_limits<int64_t>::max() / 2) n.insert(n.end(), {2 * d - 1, 2 * d});
   for (int b = 1; b < 63; ++b) {
     const int64_t p = int64_t{1} << b;
@@ -49,7 +49,8 @@ TEST(Divisor, EqualsDivisionForEveryDatapathDivisor) {
   for (int64_t d = 1; d <= 70000; ++d) divisors.push_back(d);
   for (int a = 1; a <= 31; ++a)
     for (int b = 1; b <= 31; ++b) divisors.push_back(num::unormMax(a) * num::unormMax(b));
-  for (int b = 1; b <= 61; ++b) divisors.insert(divisors.end(), {int64_t{1} << b, (int64_t{1} << b) - 1, (int64_t{1} << b) + 1});
+  for (int b = 1; b <= 61; ++b)
+    divisors.insert(divisors.end(), {int64_t{1} << b, (int64_t{1} << b) - 1, (int64_t{1} << b) + 1});
   divisors.insert(divisors.end(), {(int64_t{1} << 62) - 1, int64_t{1} << 62});  // the largest allowed
   for (int64_t d : divisors) expectExact(d, edgeDividends(d));
 }
@@ -113,10 +114,11 @@ TEST(ShadingIndex, MatchesTheCubeMapRule) {
       const int shift = int(rng() % 18);  // every magnitude up to 2^17
       auto draw = [&] { return (int64_t(rng() % uint64_t(2 * lim + 1)) - lim) >> shift; };
       int64_t g[3] = {draw(), draw(), draw()};
-      if (i % 5 == 0) g[(i / 5) % 3] = g[(i / 5 + 1) % 3];             // equal components
-      if (i % 7 == 0) g[(i / 7) % 3] = -g[(i / 7 + 2) % 3];            // equal magnitudes, other sign
+      if (i % 5 == 0) g[(i / 5) % 3] = g[(i / 5 + 1) % 3];   // equal components
+      if (i % 7 == 0) g[(i / 7) % 3] = -g[(i / 7 + 2) % 3];  // equal magnitudes, other sign
       if (i % 11 == 0) g[i % 3] = 0;
-      ASSERT_EQ(num::shadingIndex(g[0], g[1], g[2], nb), rule(g[0], g[1], g[2], nb)) << g[0] << " " << g[1] << " " << g[2];
+      ASSERT_EQ(num::shadingIndex(g[0], g[1], g[2], nb), rule(g[0], g[1], g[2], nb))
+          << g[0] << " " << g[1] << " " << g[2];
     }
   EXPECT_EQ(num::shadingIndex(0, 0, 0, 5), 0);
 }
@@ -126,9 +128,10 @@ TEST(ShadingIndex, MatchesTheCubeMapRule) {
 TEST(FloorMod, AgreesWithTheDefinition) {
   auto reference = [](int64_t a, int p) { return int(((a % p) + p) % p); };
   for (int p : {1, 2, 3, 7, 16, 64, 1024})
-    for (int64_t a = -3000; a <= 3000; ++a) ASSERT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
-  for (int64_t a : {int64_t(INT32_MAX), int64_t(INT32_MAX) + 1, int64_t(INT32_MIN), int64_t(INT32_MIN) - 1, int64_t(1) << 40,
-                    -(int64_t(1) << 40) - 5})
+    for (int64_t a = -3000; a <= 3000; ++a)
+      ASSERT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
+  for (int64_t a : {int64_t(INT32_MAX), int64_t(INT32_MAX) + 1, int64_t(INT32_MIN), int64_t(INT32_MIN) - 1,
+                    int64_t(1) << 40, -(int64_t(1) << 40) - 5})
     for (int p : {1, 3, 64, 1000}) EXPECT_EQ(ercube::rtl::floorMod(a, p), reference(a, p)) << a << " mod " << p;
 }
 

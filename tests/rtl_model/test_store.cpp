@@ -18,8 +18,9 @@ namespace {
 // table placing entries by address, and by row in each level's lattice (as Composite's buffer).
 // `addressOf` spreads the 40 slots of the reference over the memory's addresses (default: the
 // first 40).
-void checkAgainstAnArray(std::vector<DirectMappedMemory<std::array<int64_t, 4>>::Lattice> layout,
-                         std::function<uint64_t(uint64_t)> addressOf = [](uint64_t i) { return i; }) {
+void checkAgainstAnArray(
+    std::vector<DirectMappedMemory<std::array<int64_t, 4>>::Lattice> layout,
+    std::function<uint64_t(uint64_t)> addressOf = [](uint64_t i) { return i; }) {
   sim::Simulator s;
   sim::Module m(s, "pe");
   using Value = std::array<int64_t, 4>;
@@ -41,7 +42,10 @@ void checkAgainstAnArray(std::vector<DirectMappedMemory<std::array<int64_t, 4>>:
       Value out{-1, -1, -1, -1};
       const bool held = ref[i] && ref[i]->first == tag;
       ASSERT_EQ(mem.take(a, tag, out), held) << "address " << a << " at step " << step;
-      if (held) { EXPECT_EQ(out, ref[i]->second); ref[i].reset(); }
+      if (held) {
+        EXPECT_EQ(out, ref[i]->second);
+        ref[i].reset();
+      }
     }
     ASSERT_EQ(mem.size(), size_t(std::count_if(ref.begin(), ref.end(), [](const auto& e) { return e.has_value(); })));
   }
@@ -127,7 +131,10 @@ void expectLookup(const int64_t* found, const std::map<uint64_t, int64_t>& ref, 
 template <class Flat>
 void expectHoldsExactly(const Flat& flat, const std::map<uint64_t, int64_t>& ref) {
   size_t visited = 0;
-  flat.forEach([&](uint64_t k, int64_t v) { ++visited; EXPECT_EQ(ref.at(k), v); });
+  flat.forEach([&](uint64_t k, int64_t v) {
+    ++visited;
+    EXPECT_EQ(ref.at(k), v);
+  });
   EXPECT_EQ(visited, ref.size());
 }
 
@@ -138,9 +145,15 @@ TEST(FlatMap, MatchesStdMapUnderRandomInsertEraseAndOverwrite) {
   for (int step = 0; step < 200000; ++step) {
     const uint64_t key = rng() % 3000;  // many collisions and re-inserts
     switch (rng() % 3) {
-      case 0: flat.put(key, int64_t(step)); ref[key] = step; break;
-      case 1: EXPECT_EQ(flat.erase(key), ref.erase(key) == 1); break;
-      default: expectLookup(flat.find(key), ref, key, step);
+      case 0:
+        flat.put(key, int64_t(step));
+        ref[key] = step;
+        break;
+      case 1:
+        EXPECT_EQ(flat.erase(key), ref.erase(key) == 1);
+        break;
+      default:
+        expectLookup(flat.find(key), ref, key, step);
     }
     ASSERT_EQ(flat.size(), ref.size());
   }
@@ -178,14 +191,17 @@ TEST(FlatMap, OrderedHomesMatchStdMapUnderFindOrInsertAndTakeIf) {
         int64_t out = -1;
         auto it = ref.find(key);
         const bool expect = it != ref.end() && (it->second & 1);
-        ASSERT_EQ(flat.takeIf(key, home, [](const int64_t& v) { return (v & 1) != 0; }, &out), expect);
+        ASSERT_EQ(flat.takeIf(
+                      key, home, [](const int64_t& v) { return (v & 1) != 0; }, &out),
+                  expect);
         if (expect) {
           EXPECT_EQ(out, it->second);
           ref.erase(it);
         }
         break;
       }
-      default: expectLookup(flat.find(key, home), ref, key, step);
+      default:
+        expectLookup(flat.find(key, home), ref, key, step);
     }
     ASSERT_EQ(flat.size(), ref.size());
   }
@@ -224,7 +240,11 @@ TEST(SetAssociativeMemory, MatchesAMapOfItsKeysWithinEachSetsWays) {
       case 1: {
         int64_t v = -1;
         ASSERT_EQ(mem.take(set, key, v), present);
-        if (present) { EXPECT_EQ(v, ref[key]); ref.erase(key); --live[set]; }
+        if (present) {
+          EXPECT_EQ(v, ref[key]);
+          ref.erase(key);
+          --live[set];
+        }
         break;
       }
       default: {

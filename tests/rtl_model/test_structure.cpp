@@ -54,13 +54,14 @@ TEST_P(FaultInjection, DetectedAndCleanRunIsExact) {
     faults.push_back({where, cycles / 4, c.pes - 1});
   }
   for (const FaultSpec& f : faults) {
-    SCOPED_TRACE(testing::Message() << (f.where == FaultSpec::Where::Link ? "link" : "buffer") << "@" << f.cycle
-                                    << ":" << f.pe);
+    SCOPED_TRACE(testing::Message() << (f.where == FaultSpec::Where::Link ? "link" : "buffer") << "@" << f.cycle << ":"
+                                    << f.pe);
     SimOptions o;
     o.fault = f;
     const auto s = simulateScene(scene, o);
     ASSERT_FALSE(s->run.fault.empty()) << "the fault never struck";
-    EXPECT_NE(s->run.fault.find(f.where == FaultSpec::Where::Link ? "link:" : "buffer:"), std::string::npos) << s->run.fault;
+    EXPECT_NE(s->run.fault.find(f.where == FaultSpec::Where::Link ? "link:" : "buffer:"), std::string::npos)
+        << s->run.fault;
     if (f.pe >= 0) {
       EXPECT_NE(s->run.fault.find(fmt::format("pe[{}]", f.pe)), std::string::npos) << s->run.fault;
     }
@@ -126,7 +127,8 @@ Programmed programmed(const Scene& scene) {
 
 std::unique_ptr<rtl::Array> makeArray(const Programmed& p) {
   const Volume& v = p.render->volume;
-  return std::make_unique<rtl::Array>(p.program, p.arch, rtl::skewVolume(v.voxels, v.size.x, v.size.y, v.size.z, p.arch.pes));
+  return std::make_unique<rtl::Array>(p.program, p.arch,
+                                      rtl::skewVolume(v.voxels, v.size.x, v.size.y, v.size.z, p.arch.pes));
 }
 
 class LinkOnly : public ::testing::TestWithParam<int> {};
@@ -208,7 +210,6 @@ struct Outcome {
   std::map<std::string, uint64_t> counters;  // all but the kernel's own bookkeeping
 };
 
-
 Outcome runWith(const Programmed& p, std::optional<uint64_t> seed, bool skipping) {
   auto array = makeArray(p);
   if (seed) array->simulator().setEvaluationOrderSeed(*seed);
@@ -238,8 +239,8 @@ void OrderIndependence::check() {
     std::optional<uint64_t> seed;
     bool skipping;
   };
-  for (const Variant& v : {Variant{1, true}, Variant{2, true}, Variant{0xC0FFEE, true}, Variant{std::nullopt, false},
-                           Variant{7, false}}) {
+  for (const Variant& v :
+       {Variant{1, true}, Variant{2, true}, Variant{0xC0FFEE, true}, Variant{std::nullopt, false}, Variant{7, false}}) {
     SCOPED_TRACE(testing::Message() << "seed " << (v.seed ? std::to_string(*v.seed) : "none") << ", skipping "
                                     << v.skipping);
     const Outcome o = runWith(p, v.seed, v.skipping);

@@ -33,7 +33,8 @@ void expectSameOnThreads(const Scene& scene, std::initializer_list<unsigned> thr
     size_t differing = 0;
     for (const auto& [name, c] : expect)
       if (counters.at(name).value() != c.value() && ++differing <= 5)
-        ADD_FAILURE() << name << ": " << counters.at(name).value() << " on " << t << " threads, " << c.value() << " on one";
+        ADD_FAILURE() << name << ": " << counters.at(name).value() << " on " << t << " threads, " << c.value()
+                      << " on one";
     EXPECT_EQ(differing, 0u);
   }
 }
@@ -48,10 +49,10 @@ TEST(Threads, EveryMethodOnTwoAndThreeGroups) {
 
 TEST(Threads, ViewsAndRingSizes) {
   const auto specs = rtltest::scenes(16);
-  expectSameOnThreads(rtltest::makeScene(specs[3], 1, "er", 16), {2, 5});      // the neuron from +x
-  expectSameOnThreads(rtltest::makeScene(specs[2], 3, "er-f2b", 3), {2, 3});   // one PE a group
-  expectSameOnThreads(rtltest::makeScene(specs[1], 0, "er", 2), {2, 4});       // more threads than PEs
-  expectSameOnThreads(rtltest::makeScene(specs[0], 5, "er-f2b-et", 1), {2});   // one PE: one thread
+  expectSameOnThreads(rtltest::makeScene(specs[3], 1, "er", 16), {2, 5});     // the neuron from +x
+  expectSameOnThreads(rtltest::makeScene(specs[2], 3, "er-f2b", 3), {2, 3});  // one PE a group
+  expectSameOnThreads(rtltest::makeScene(specs[1], 0, "er", 2), {2, 4});      // more threads than PEs
+  expectSameOnThreads(rtltest::makeScene(specs[0], 5, "er-f2b-et", 1), {2});  // one PE: one thread
 }
 
 }  // namespace

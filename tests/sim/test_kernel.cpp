@@ -144,9 +144,12 @@ struct Source : sim::Module {
       pushedAt.push_back(now);
       any = true;
     }
-    if (any) busy();
-    else if (next < total) stall("out_full");
-    else sleep();
+    if (any)
+      busy();
+    else if (next < total)
+      stall("out_full");
+    else
+      sleep();
   }
 };
 // Pops up to `perCycle` words per cycle, only in cycles where `popWhen(now)` is true.
@@ -165,8 +168,10 @@ struct Sink : sim::Module {
       gotAt.push_back(now);
       any = true;
     }
-    if (any) busy();
-    else stall("in_empty");
+    if (any)
+      busy();
+    else
+      stall("in_empty");
   }
 };
 }  // namespace
@@ -229,8 +234,10 @@ TEST(Channel, FrontAndDropTakeWhatPopWouldInTheSameCycles) {
       }
       // The cycle's width used: front() must say so, whatever is waiting.
       if (unsigned(k) == width && in.front() != nullptr) nullPastWidth = false;
-      if (k) busy();
-      else stall("in_empty");
+      if (k)
+        busy();
+      else
+        stall("in_empty");
     }
   };
   // A word a cycle (never more than the width), asleep while the channel is full: only the
@@ -430,8 +437,10 @@ struct Requester : sim::Module {
       ++outstanding;
       busy();
     }
-    if (outstanding) sleep("memory");
-    else sleep();
+    if (outstanding)
+      sleep("memory");
+    else
+      sleep();
   }
 };
 struct Memory : sim::Module {

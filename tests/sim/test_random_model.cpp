@@ -112,7 +112,7 @@ struct Model {
       if (rng() % 3 == 0) links.back()->preload(std::uint32_t(rng()));
     };
     for (int i = 0; i < n; ++i) link(i, (i + 1) % n);  // the ring
-    for (int k = 0; k < n; ++k) {                        // random chords, some backwards
+    for (int k = 0; k < n; ++k) {                      // random chords, some backwards
       int a = int(rng() % n), b = int(rng() % n);
       if (a != b) link(a, b);
     }
@@ -168,8 +168,7 @@ TEST(RandomModel, IdenticalResultsInEveryOrderAndWithoutSkipping) {
         auto got = m.result();
         ASSERT_EQ(got.size(), expect.size());
         for (auto& [k, v] : expect)
-          ASSERT_EQ(got.at(k), v) << k << " differs: topology " << topo << " seed " << seed
-                                  << " skipping " << skipping;
+          ASSERT_EQ(got.at(k), v) << k << " differs: topology " << topo << " seed " << seed << " skipping " << skipping;
         if (skipping) {
           EXPECT_LT(m.s.evaluations(), ref.s.evaluations()) << "sleeping saved nothing";
         }

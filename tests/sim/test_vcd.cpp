@@ -17,8 +17,8 @@ namespace {
 
 struct Vcd {
   std::string timescale;
-  std::map<std::string, std::string> idOf;   // full dotted name -> id
-  std::map<std::string, unsigned> widthOf;   // full dotted name -> width
+  std::map<std::string, std::string> idOf;                                              // full dotted name -> id
+  std::map<std::string, unsigned> widthOf;                                              // full dotted name -> width
   std::map<std::string, std::vector<std::pair<std::uint64_t, std::uint64_t>>> changes;  // by id
   std::vector<std::uint64_t> times;
   bool enddefs = false;
@@ -104,7 +104,8 @@ struct Counter : sim::Module {
 };
 
 std::string tmpPath(const char* name) {
-  return (std::filesystem::temp_directory_path() / (std::string(name) + "_" + std::to_string(::getpid()) + ".vcd")).string();
+  return (std::filesystem::temp_directory_path() / (std::string(name) + "_" + std::to_string(::getpid()) + ".vcd"))
+      .string();
 }
 
 }  // namespace
@@ -162,16 +163,20 @@ TEST(Vcd, ChannelOccupancyAndCustomTrace) {
     sim::Out<int> out{*this, "out"};
     using Module::Module;
     void evaluate(Cycle now) override {
-      if (now < 3) out.push(int(now)), busy();
-      else sleep();
+      if (now < 3)
+        out.push(int(now)), busy();
+      else
+        sleep();
     }
   };
   struct Dst : sim::Module {
     sim::In<int> in{*this, "in"};
     using Module::Module;
     void evaluate(Cycle) override {
-      if (in.canPop()) in.pop(), busy();
-      else sleep();
+      if (in.canPop())
+        in.pop(), busy();
+      else
+        sleep();
     }
   };
   {

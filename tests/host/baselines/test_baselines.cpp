@@ -28,9 +28,9 @@ Scene scene(std::vector<std::string> overrides) {
   return ercube::loadScene({}, overrides);
 }
 
-const std::vector<std::string> kChecker = {"volume.generator=\"checker\"", "volume.size=[48,48,48]", "volume.cube=3",
-                                           "camera.eye=[24,24,-6]", "camera.look_at=[24,24,24]",
-                                           "camera.fov_deg=120", "camera.image=[64,64]"};
+const std::vector<std::string> kChecker = {
+    "volume.generator=\"checker\"", "volume.size=[48,48,48]", "volume.cube=3",       "camera.eye=[24,24,-6]",
+    "camera.look_at=[24,24,24]",    "camera.fov_deg=120",     "camera.image=[64,64]"};
 
 TEST(Baselines, SampleCounts) {
   std::map<Method, int64_t> count;
@@ -63,7 +63,9 @@ TEST(Baselines, BoxMergeImpulseResponse) {
         const int plo = int(num::floorDiv(lo, 2)), phi = int(num::floorDiv(lo + width - 1, 2));
         const int pnhi = (height - 1) / 2;
         buf = ercube::boxMerge(buf, lo, 0, width, height, plo, phi, 0, pnhi);
-        lo = plo; width = phi - plo + 1; height = pnhi + 1;
+        lo = plo;
+        width = phi - plo + 1;
+        height = pnhi + 1;
       }
       for (int m = lo; m < lo + width; ++m) {
         const int64_t got = buf[size_t(m - lo)];
@@ -99,9 +101,10 @@ TEST(Baselines, ErBoxFixedMatchesDouble) {
 TEST(Baselines, NovinsFixedMatchesDouble) {
   // The same rays and splits in fixed point and in double: the difference is the datapath's
   // quantisation (LUT colour and normal, Q16 positions, 8-bit weights), not the method.
-  for (const auto& extra : {kChecker, std::vector<std::string>{"volume.generator=\"neuron\"", "volume.size=[48,48,48]",
-                                                              "camera.eye=[23.5,23.5,-16]", "camera.look_at=[23.5,23.5,23.5]",
-                                                              "camera.fov_deg=110", "camera.image=[64,64]"}}) {
+  for (const auto& extra :
+       {kChecker,
+        std::vector<std::string>{"volume.generator=\"neuron\"", "volume.size=[48,48,48]", "camera.eye=[23.5,23.5,-16]",
+                                 "camera.look_at=[23.5,23.5,23.5]", "camera.fov_deg=110", "camera.image=[64,64]"}}) {
     const Scene sc = scene(extra);
     ercube::Volume vol = ercube::loadVolume(sc.volume, sc.datapath.voxel_bits);
     const auto f = ercube::prepareFrame(sc, vol, Method::Novins);
@@ -134,8 +137,8 @@ TEST(Baselines, NovinsFixedMatchesDouble) {
 
 TEST(Baselines, NovinsSphereCloseToReference) {
   const std::vector<std::string> o = {"volume.generator=\"sphere\"", "volume.size=[48,48,48]", "camera.eye=[24,24,-24]",
-                                      "camera.look_at=[24,24,24]", "camera.fov_deg=70", "camera.image=[64,64]",
-                                      "reference.supersample=1", "reference.step=0.5"};
+                                      "camera.look_at=[24,24,24]",   "camera.fov_deg=70",      "camera.image=[64,64]",
+                                      "reference.supersample=1",     "reference.step=0.5"};
   auto on = o, oe = o;
   on.push_back("render.method=\"novins\"");
   oe.push_back("render.method=\"er\"");

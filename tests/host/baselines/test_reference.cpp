@@ -18,9 +18,10 @@ namespace {
 // fig6-left in small: the 48^3 checker with 3^3 subcubes, the image plane on the front face; the
 // rear wall's period (6 voxels at about 5 voxels per pixel) is past the pixel Nyquist limit.
 std::vector<std::string> fig6Small(std::vector<std::string> extra) {
-  std::vector<std::string> o = {"render.threads=2", "volume.generator=\"checker\"", "volume.size=[48,48,48]",
-                                "volume.cube=3", "camera.eye=[23.5,23.5,-12]", "camera.look_at=[23.5,23.5,23.5]",
-                                "camera.fov_deg=126.87", "camera.image=[48,48]", "render.method=\"er\""};
+  std::vector<std::string> o = {
+      "render.threads=2",      "volume.generator=\"checker\"", "volume.size=[48,48,48]",
+      "volume.cube=3",         "camera.eye=[23.5,23.5,-12]",   "camera.look_at=[23.5,23.5,23.5]",
+      "camera.fov_deg=126.87", "camera.image=[48,48]",         "render.method=\"er\""};
   o.insert(o.end(), extra.begin(), extra.end());
   return o;
 }
@@ -68,7 +69,8 @@ double highFrequencyShare(const std::vector<float>& g, int n) {
         for (int x = 0; x < n; ++x)
           s += (g[size_t(y) * n + x] - mean) * std::polar(1.0, -2 * M_PI * (double(kx) * x + double(ky) * y) / n);
       const double p = std::norm(s);
-      const double fx = std::abs((kx <= n / 2 ? kx : kx - n) / double(n)), fy = std::abs((ky <= n / 2 ? ky : ky - n) / double(n));
+      const double fx = std::abs((kx <= n / 2 ? kx : kx - n) / double(n)),
+                   fy = std::abs((ky <= n / 2 ? ky : ky - n) / double(n));
       all += p;
       if (std::max(fx, fy) > 0.25) hi += p;
     }
@@ -80,11 +82,12 @@ TEST(Reference, BoxIsUnchanged) {
   // host/baselines/reference.cpp rendered it before the filter and integration keys and the 16-bit volume
   // (this compiler and libm; a different toolchain may round the transfer or pow differently).
   // renderReference is called on the frame itself, whose volume has the datapath's 8 bits.
-  const ercube::Scene scene = ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""}));
+  const ercube::Scene scene =
+      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.integration=\"points\""}));
   const auto r = ercube::renderScene(scene, false);
   const auto def = ercube::renderReference(r->frame, scene.reference, 0);
-  const ercube::Scene boxScene =
-      ercube::loadScene({}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""}));
+  const ercube::Scene boxScene = ercube::loadScene(
+      {}, fig6Small({"reference.supersample=4", "reference.filter=\"box\"", "reference.integration=\"points\""}));
   const auto box = ercube::renderReference(r->frame, boxScene.reference, 0);
   EXPECT_EQ(fnv(def), fnv(box));
   EXPECT_EQ(fnv(box), 0x2a623a32654b086dull) << std::hex << fnv(box);
@@ -126,8 +129,10 @@ namespace {
 // The datapath's voxel_bits round the voxels the golden model and the array see; the reference
 // sees the volume at 16 bits whatever they are, so that their rounding is part of the error.
 TEST(Reference, SeesTheVolumeAtSixteenBitsWhateverTheDatapath) {
-  const auto at8 = ercube::renderScene(ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=8"})), true);
-  const auto at12 = ercube::renderScene(ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=12"})), true);
+  const auto at8 = ercube::renderScene(
+      ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=8"})), true);
+  const auto at12 = ercube::renderScene(
+      ercube::loadScene({}, fig6Small({"volume.generator=\"sphere\"", "datapath.voxel_bits=12"})), true);
   EXPECT_EQ(fnv(*at8->reference), fnv(*at12->reference));
   EXPECT_EQ(at8->report["reference"]["voxel_bits"].get<int>(), 16);
   EXPECT_NE(fnv(*at8->reference), 0u);

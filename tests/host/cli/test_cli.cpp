@@ -57,7 +57,8 @@ class Cli : public ::testing::Test {
   // Runs `ercube <args>` with stdout and stderr captured.
   RunResult ercube(const std::string& args) {
     const fs::path o = dir / "stdout.txt", e = dir / "stderr.txt";
-    const std::string cmd = std::string("'") + ERCUBE_BINARY + "' " + args + " >'" + o.string() + "' 2>'" + e.string() + "'";
+    const std::string cmd =
+        std::string("'") + ERCUBE_BINARY + "' " + args + " >'" + o.string() + "' 2>'" + e.string() + "'";
     RunResult r;
     const int status = std::system(cmd.c_str());
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -111,8 +112,9 @@ TEST_F(Cli, InfoPrintsTheMemoriesTheArrayNeeds) {
   }
   // The figure info gives is the one sim refuses below.
   const uint64_t need = j["array_memory_needs"]["readout"]["entries"].get<uint64_t>();
-  expectOneLineMessage("sim" + kSmall + " -p arch.readout_entries=" + std::to_string(need - 1) + " --out '" + (dir / "o").string() + "'",
-                       fmt::format("needs {} entries for this frame, the capacity is {}", need, need - 1));
+  expectOneLineMessage(
+      "sim" + kSmall + " -p arch.readout_entries=" + std::to_string(need - 1) + " --out '" + (dir / "o").string() + "'",
+      fmt::format("needs {} entries for this frame, the capacity is {}", need, need - 1));
   EXPECT_FALSE(fs::exists(dir / "o"));
 }
 
@@ -124,11 +126,13 @@ TEST_F(Cli, InfoGivesTheLutSizes) {
   EXPECT_EQ(post["preintegrated_entries"].get<int64_t>(), 0);
   EXPECT_EQ(post["shading_entries"].get<int64_t>(), 1 + 6 * 32 * 32);  // normal_bits 5
   EXPECT_EQ(post["host_words"].get<int64_t>(), 4 * 256 + 2 * (1 + 6 * 32 * 32));
-  const json pre = json::parse(ercube("info --json -p render.classification=preintegrated -p datapath.preint_bits=6" + kSmall).out)["luts"];
+  const json pre = json::parse(
+      ercube("info --json -p render.classification=preintegrated -p datapath.preint_bits=6" + kSmall).out)["luts"];
   EXPECT_EQ(pre["classification_entries"].get<int64_t>(), 0);
   EXPECT_EQ(pre["preintegrated_entries"].get<int64_t>(), 64 * 64);
   const RunResult text = ercube("info" + kSmall);
-  EXPECT_NE(text.out.find("LUTs a PE    classification 256 entries, shading 6145 entries"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("LUTs a PE    classification 256 entries, shading 6145 entries"), std::string::npos)
+      << text.out;
 }
 
 TEST_F(Cli, InfoJsonIsOneObject) {
@@ -154,7 +158,8 @@ TEST_F(Cli, InfoJsonIsOneObject) {
   const json ju = json::parse(u.out);
   EXPECT_EQ(ju["method"], "under");
   EXPECT_LT(ju["predicted_samples_total"].get<double>(), j["predicted_samples_total"].get<double>());
-  EXPECT_DOUBLE_EQ(ju["predicted_samples_total"].get<double>(), j["predicted_samples_by_method"]["under"].get<double>());
+  EXPECT_DOUBLE_EQ(ju["predicted_samples_total"].get<double>(),
+                   j["predicted_samples_by_method"]["under"].get<double>());
 }
 
 TEST_F(Cli, RenderWritesImagesSceneAndReport) {
@@ -167,7 +172,8 @@ TEST_F(Cli, RenderWritesImagesSceneAndReport) {
   }
   EXPECT_FALSE(fs::exists(out / "reference.png"));
   const json j = report(out);
-  for (const char* k : {"samples_total", "samples_per_slice", "predicted_samples_total", "seconds", "method", "regions"})
+  for (const char* k :
+       {"samples_total", "samples_per_slice", "predicted_samples_total", "seconds", "method", "regions"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_FALSE(j.contains("error"));
   const auto perSlice = j["samples_per_slice"].get<std::vector<int64_t>>();
@@ -181,7 +187,8 @@ TEST_F(Cli, RenderWritesImagesSceneAndReport) {
   const json info = json::parse(ercube("info --json" + kSmall).out);
   EXPECT_DOUBLE_EQ(j["predicted_samples_total"].get<double>(), info["predicted_samples_total"].get<double>());
   // Within the lattice tolerance of Eq. 12 (see test_geometry): the plan is a few % below it.
-  EXPECT_NEAR(double(sum), info["predicted_samples_total"].get<double>(), 0.1 * info["predicted_samples_total"].get<double>());
+  EXPECT_NEAR(double(sum), info["predicted_samples_total"].get<double>(),
+              0.1 * info["predicted_samples_total"].get<double>());
 }
 
 // `ercube sim --threads 2`: the same cycles, frame and counters as one thread, said at the end.
@@ -205,7 +212,8 @@ TEST_F(Cli, SimOnTwoThreadsGivesTheSameRun) {
 // With space leaping the summary says what was leapt, the figures are the report's, and the
 // run on two threads (the slice-progress sidebands crossing between them) is the same run.
 TEST_F(Cli, SimWithLeapingSaysWhatItLeaptOnAnyThreadCount) {
-  const std::string leap = kSmall + " -p volume.generator=\\\"neuron\\\" -p render.space_leaping=true -p arch.leap_block=4";
+  const std::string leap =
+      kSmall + " -p volume.generator=\\\"neuron\\\" -p render.space_leaping=true -p arch.leap_block=4";
   const fs::path one = dir / "l1", two = dir / "l2";
   const RunResult a = ercube("sim --pes 7" + leap + " --out '" + one.string() + "'");
   const RunResult b = ercube("sim --pes 7 --threads 2" + leap + " --out '" + two.string() + "'");
@@ -215,8 +223,10 @@ TEST_F(Cli, SimWithLeapingSaysWhatItLeaptOnAnyThreadCount) {
   const auto& l = r["space_leaping"];
   const int64_t leapt = l["array_samples_leapt"].get<int64_t>(), taken = r["samples"].get<int64_t>();
   ASSERT_GT(leapt, 0);
-  EXPECT_NE(a.out.find(fmt::format("space leaping: {} of {} samples leapt", leapt, leapt + taken)), std::string::npos) << a.out;
-  EXPECT_NE(a.out.find(fmt::format("{} voxel reads saved", l["array_voxels_leapt"].get<int64_t>())), std::string::npos) << a.out;
+  EXPECT_NE(a.out.find(fmt::format("space leaping: {} of {} samples leapt", leapt, leapt + taken)), std::string::npos)
+      << a.out;
+  EXPECT_NE(a.out.find(fmt::format("{} voxel reads saved", l["array_voxels_leapt"].get<int64_t>())), std::string::npos)
+      << a.out;
   json sa = json::parse(slurp(one / "stats.json"))["counters"], sb = json::parse(slurp(two / "stats.json"))["counters"];
   EXPECT_EQ(sa, sb);
   EXPECT_EQ(slurp(one / "baseplane.png"), slurp(two / "baseplane.png"));
@@ -257,7 +267,8 @@ TEST_F(Cli, ReferenceAddsErrorMeasures) {
   EXPECT_GE(e["rmse"].get<double>(), 0);
   EXPECT_LE(e["rmse"].get<double>(), e["max_abs"].get<double>());
   EXPECT_LE(e["max_abs"].get<double>(), 255);
-  EXPECT_LE(e["front_half"]["pixels"].get<int64_t>() + e["rear_half"]["pixels"].get<int64_t>(), e["pixels"].get<int64_t>());
+  EXPECT_LE(e["front_half"]["pixels"].get<int64_t>() + e["rear_half"]["pixels"].get<int64_t>(),
+            e["pixels"].get<int64_t>());
   EXPECT_EQ(e["pixels"].get<int64_t>(), 64 * 64);
 }
 
@@ -286,7 +297,9 @@ TEST_F(Cli, WrittenSceneReproducesTheRun) {
 // one-line message starting "ercube:" that names the offending key.
 TEST_F(Cli, BadInputFailsWithoutOutput) {
   expectFailure("render '" + (dir / "missing.toml").string() + "'", dir / "o1");
-  const struct { std::string args, mentions; } cases[] = {
+  const struct {
+    std::string args, mentions;
+  } cases[] = {
       {"render -p camera.fov_deg=abc" + kSmall, "camera.fov_deg"},
       {"render" + kSmall + " -p camera.eye=[16,16,16]", "camera.eye"},
       {"render -p camera.bogus=1" + kSmall, "camera.bogus"},
@@ -367,7 +380,8 @@ TEST_F(BadInput, UnknownKeysSuggestTheClosest) {
   expectError("render " + q(a), kDataErr, {a.string(), "arch.pse: unknown key; did you mean arch.pes?"});
   expectError("sim -p arch.interp.latncy=3" + kSmall, kDataErr,
               {"arch.interp.latncy: unknown key; did you mean arch.interp.latency?"});
-  expectError("info -p arch.link_widht=2" + kSmall, kDataErr, {"arch.link_widht: unknown key; did you mean arch.link_width?"});
+  expectError("info -p arch.link_widht=2" + kSmall, kDataErr,
+              {"arch.link_widht: unknown key; did you mean arch.link_width?"});
   // Sweep files: their own keys and the scene keys they set.
   const fs::path s1 = write("s1.toml", "bsae = \"x.toml\"\n");
   expectError("sweep " + q(s1), kDataErr, {s1.string(), "bsae: unknown key; did you mean base?"});
@@ -383,7 +397,8 @@ TEST_F(BadInput, WrongTypesNameTheKey) {
   expectError("render -p camera.fov_deg=wide" + kSmall, kDataErr, {"camera.fov_deg: expected a number, got", "wide"});
   const fs::path f = write("types.toml", "[camera]\nimage = \"large\"\n");
   expectError("render " + q(f), kDataErr, {f.string(), "camera.image: expected an array of 2 numbers"});
-  expectError("sim -p arch.pes=\\\"four\\\"" + kSmall, kDataErr, {"arch.pes: expected an integer in [1, 1024], got", "four"});
+  expectError("sim -p arch.pes=\\\"four\\\"" + kSmall, kDataErr,
+              {"arch.pes: expected an integer in [1, 1024], got", "four"});
   expectError("info -p datapath.color_bits=6.5", kDataErr, {"datapath.color_bits: expected an integer"});
   expectError("info -p camera=3", kDataErr, {"camera: expected a table"});
 }
@@ -391,7 +406,8 @@ TEST_F(BadInput, WrongTypesNameTheKey) {
 TEST_F(BadInput, MissingFilesAreNoInput) {
   expectError("render " + q(dir / "missing.toml"), kNoInput, {"missing.toml: cannot open scene file: no such file"});
   expectError("render " + q(dir), kNoInput, {dir.string() + ": cannot open scene file: is a folder"});
-  expectError("render -p volume.file=" + q(dir / "head.nii.gz"), kNoInput, {"volume.file", "head.nii.gz: no such file"});
+  expectError("render -p volume.file=" + q(dir / "head.nii.gz"), kNoInput,
+              {"volume.file", "head.nii.gz: no such file"});
   const fs::path rel = write("rel.toml", "[volume]\nfile = \"absent.raw\"\n");
   expectError("info " + q(rel), kNoInput, {rel.string(), "volume.file: absent.raw: no such file"});
   expectError("sweep " + q(dir / "missing-sweep.toml"), kNoInput, {"missing-sweep.toml: cannot open sweep file"});
@@ -408,7 +424,8 @@ TEST_F(BadInput, NonFiniteNumbersAreRefused) {
   const fs::path g = write("inf.toml", "[camera]\neye = [128.0, inf, -64.0]\n");
   expectError("render " + q(g), kDataErr, {g.string(), "camera.eye: expected finite numbers", "inf"});
   expectError("render" + kSmall + " -p camera.fov_deg=inf", kDataErr, {"camera.fov_deg", "got inf"});
-  expectError("render" + kSmall + " -p camera.eye=[nan,16,-8]", kDataErr, {"camera.eye: expected finite numbers", "nan"});
+  expectError("render" + kSmall + " -p camera.eye=[nan,16,-8]", kDataErr,
+              {"camera.eye: expected finite numbers", "nan"});
   expectError("render" + kSmall + " -p camera.look_at=[16,-inf,16]", kDataErr, {"camera.look_at: expected finite"});
   expectError("render" + kSmall + " -p light.direction=[nan,0,-1]", kDataErr, {"light.direction: expected finite"});
   expectError("render" + kSmall + " -p transfer.points=[[0,0,0,0,0],[1,nan,0,0,1]]", kDataErr,
@@ -460,17 +477,22 @@ TEST_F(BadInput, ProcessorCountInRange) {
   for (const char* p : {"0", "-1", "1025", "100000"})
     expectError(std::string("sim --pes ") + p + kSmall, kUsage, {"--pes"});
   for (const char* p : {"0", "1025"})
-    expectError(std::string("sim -p arch.pes=") + p + kSmall, kDataErr, {"arch.pes: expected an integer in [1, 1024], got " + std::string(p)});
+    expectError(std::string("sim -p arch.pes=") + p + kSmall, kDataErr,
+                {"arch.pes: expected an integer in [1, 1024], got " + std::string(p)});
   const fs::path f = write("p0.toml", "[arch]\npes = 0\n");
   expectError("render " + q(f), kDataErr, {f.string(), "arch.pes"});
 }
 
 TEST_F(BadInput, ThreadCountInRange) {
-  for (const char* t : {"0", "-2", "1025", "two"}) expectError(std::string("sim --threads ") + t + kSmall, kUsage, {"--threads"});
+  for (const char* t : {"0", "-2", "1025", "two"})
+    expectError(std::string("sim --threads ") + t + kSmall, kUsage, {"--threads"});
 }
 
 TEST_F(BadInput, DatapathWidthsInRange) {
-  const struct { const char* set; const char* mentions; } cases[] = {
+  const struct {
+    const char* set;
+    const char* mentions;
+  } cases[] = {
       {"datapath.voxel_bits=4", "datapath.voxel_bits: expected an integer in [8, 16], got 4"},
       {"datapath.voxel_bits=17", "datapath.voxel_bits"},
       {"datapath.weight_bits=0", "datapath.weight_bits: expected an integer in [1, 15]"},
@@ -486,27 +508,31 @@ TEST_F(BadInput, DatapathWidthsInRange) {
 
 // Sizes whose buffers would not fit are refused by the scene, before anything is allocated.
 TEST_F(BadInput, AbsurdSizesHitTheMemoryLimits) {
-  expectError("render" + kSmall + " -p camera.image=[0,64]", kDataErr, {"camera.image: expected two integers in [1, 16384]"});
+  expectError("render" + kSmall + " -p camera.image=[0,64]", kDataErr,
+              {"camera.image: expected two integers in [1, 16384]"});
   expectError("render" + kSmall + " -p camera.image=[16384,16384]", kDataErr,
               {"camera.image: 16384 x 16384 = 268435456 pixels exceeds the memory limit of 16777216 pixels"});
   expectError("render" + kSmall + " -p camera.image=[1000000,64]", kDataErr, {"camera.image"});
   expectError("render -p volume.size=[100000,100000,100000]", kDataErr,
               {"volume.size: 100000 x 100000 x 100000", "exceeds the memory limit of 1073741824 voxels"});
   expectError("sim -p volume.size=[4096,4096,4096]", kDataErr, {"volume.size", "memory limit"});
-  expectError("info -p volume.generator=neuron -p volume.size=[2048,2048,512]", kDataErr, {"volume.size", "memory limit"});
+  expectError("info -p volume.generator=neuron -p volume.size=[2048,2048,512]", kDataErr,
+              {"volume.size", "memory limit"});
   expectError("render -p volume.size=[0,64,64]", kDataErr, {"volume.size: expected three integers in [2, 4096]"});
   // A plan whose baseplane would hold 32753 x 32753 rays (eye far away, 8 rays per voxel).
   const auto t0 = std::chrono::steady_clock::now();
-  expectError("sim -p volume.size=[2048,2048,64] -p render.base_rate=8 -p camera.eye=[1024,1024,-4000] "
-              "-p camera.look_at=[1024,1024,32] -p camera.fov_deg=60", kDataErr,
-              {"render.base_rate: level 0 needs a 32753 x 32753 ray buffer, over the memory limit of 67108864 rays"});
+  expectError(
+      "sim -p volume.size=[2048,2048,64] -p render.base_rate=8 -p camera.eye=[1024,1024,-4000] "
+      "-p camera.look_at=[1024,1024,32] -p camera.fov_deg=60",
+      kDataErr, {"render.base_rate: level 0 needs a 32753 x 32753 ray buffer, over the memory limit of 67108864 rays"});
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);  // nothing generated
   expectError("render -p volume.generator=chekcer", kDataErr, {"volume.generator", "did you mean checker?"});
 }
 
 TEST_F(BadInput, UnwritableOutputFolderFailsBeforeTheWork) {
   const fs::path file = write("plain-file", "x");
-  expectError("render" + kSmall + " --out /proc/ercube-test", kCantCreate, {"/proc/ercube-test: cannot create the output folder"});
+  expectError("render" + kSmall + " --out /proc/ercube-test", kCantCreate,
+              {"/proc/ercube-test: cannot create the output folder"});
   expectError("render" + kSmall + " --out " + q(file / "out"), kCantCreate,
               {(file / "out").string() + ": cannot create the output folder: " + file.string() + " is not a folder"});
   expectError("sim" + kSmall + " --out " + q(file / "a" / "b"), kCantCreate, {"cannot create the output folder"});
@@ -555,14 +581,16 @@ static bool catchesSigint(pid_t pid) {
 
 TEST_F(BadInput, InterruptedRunLeavesNothing) {
   extern char** environ;
-  const struct { std::vector<std::string> args; } runs[] = {
+  const struct {
+    std::vector<std::string> args;
+  } runs[] = {
       // The default 256^3 scene with its reference at 512^2: about 12 s here (at 256^2, 4 s, the
       // golden model had grown fast enough to finish it once before the interrupt arrived).
       {{"render", "--reference", "-p", "camera.image=[512,512]"}},
       // The waveform is written as the array runs: removed too. 144^3 keeps the array busy for
       // several seconds (96^3 finished before the interrupt once the array got faster).
-      {{"sim", "-p", "volume.size=[144,144,144]", "-p", "camera.eye=[72,72,-36]", "-p", "camera.look_at=[72,72,72]", "--vcd",
-        (dir / "waves.vcd").string()}},
+      {{"sim", "-p", "volume.size=[144,144,144]", "-p", "camera.eye=[72,72,-36]", "-p", "camera.look_at=[72,72,72]",
+        "--vcd", (dir / "waves.vcd").string()}},
   };
   int k = 0;
   for (const auto& run : runs) {
@@ -588,8 +616,9 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     int status = 0;
-    ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << run.args[0] << " finished before the interrupt: the test's run is too small"
-                                                << " (exit " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1) << ")";
+    ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0)
+        << run.args[0] << " finished before the interrupt: the test's run is too small"
+        << " (exit " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1) << ")";
     kill(pid, SIGINT);
     ASSERT_EQ(waitpid(pid, &status, 0), pid);
     ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
@@ -607,8 +636,9 @@ TEST_F(BadInput, InterruptedRunLeavesNothing) {
 TEST_F(Cli, FaintFogWarnsButSucceeds) {
   // 0.0001 x 4095 = 0.41 rounds to zero at the default 12 bits; 0.0001 x 8191 = 0.82 does not.
   const std::string fog = kSmall + " -p 'transfer.points=[[0,1,1,1,0.0001],[1,1,1,1,0.0001]]'";
-  const std::string expected = "ercube: warning: <default>: datapath.alpha_bits = 12 rounds the opacity of 100.0 % of the "
-                               "visible density entries to zero: those samples vanish; datapath.alpha_bits = 13 keeps them\n";
+  const std::string expected =
+      "ercube: warning: <default>: datapath.alpha_bits = 12 rounds the opacity of 100.0 % of the "
+      "visible density entries to zero: those samples vanish; datapath.alpha_bits = 13 keeps them\n";
   for (const std::string cmd : {"info", "render", "sim --pes 2"}) {
     SCOPED_TRACE(cmd);
     const fs::path out = dir / ("out-" + cmd.substr(0, 4));

@@ -39,8 +39,7 @@ const std::set<std::string> kSimTimingKeys = {"seconds", "samples_per_second", "
                                               "golden_seconds"};
 // Values of the kernel's statistics that are wall-clock measurements (sim/kernel.cpp).
 const std::set<std::string> kStatsTimingValues = {"kernel.wall_seconds", "kernel.cycles_per_second",
-                                                  "kernel.module_cycles_per_second",
-                                                  "kernel.evaluations_per_second"};
+                                                  "kernel.module_cycles_per_second", "kernel.evaluations_per_second"};
 
 fs::path tempDir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("ercube_test_determinism_" + name + "_" + std::to_string(::getpid()));
@@ -131,8 +130,12 @@ void expectSameFiles(const std::map<std::string, std::string>& a, const std::map
 // rows over two threads (golden.cpp: one thread per 32768 samples of a slice, at least 4 rows
 // each), while staying small enough for the sanitizer build.
 std::vector<std::string> wideScene(const std::string& method, int threads) {
-  return {"volume.size=[256, 256, 6]", "camera.eye=[128.0, 128.0, -96.0]", "camera.look_at=[128.0, 128.0, 3.0]",
-          "camera.fov_deg=110.0",      "camera.image=[48, 48]",            "render.method=\"" + method + "\"",
+  return {"volume.size=[256, 256, 6]",
+          "camera.eye=[128.0, 128.0, -96.0]",
+          "camera.look_at=[128.0, 128.0, 3.0]",
+          "camera.fov_deg=110.0",
+          "camera.image=[48, 48]",
+          "render.method=\"" + method + "\"",
           "render.threads=" + std::to_string(threads)};
 }
 
@@ -193,7 +196,8 @@ std::string csvWithoutTiming(const fs::path& f) {
     const auto c = cells(line);
     if (keep.empty()) {
       for (const auto& name : c) keep.push_back(std::count(timingColumns().begin(), timingColumns().end(), name) == 0);
-      for (const auto& t : timingColumns()) EXPECT_NE(std::find(c.begin(), c.end(), t), c.end()) << t << " is not a column";
+      for (const auto& t : timingColumns())
+        EXPECT_NE(std::find(c.begin(), c.end(), t), c.end()) << t << " is not a column";
     }
     EXPECT_EQ(c.size(), keep.size()) << line;
     for (size_t i = 0; i < c.size() && i < keep.size(); ++i)

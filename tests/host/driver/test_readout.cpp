@@ -13,7 +13,8 @@ namespace {
 
 using testing_util::regressionScenes;
 
-std::unique_ptr<SimOutcome> runWith(const Scene& scene, rtl::FaultSpec::Where where, bool zeroOnly, sim::Cycle cycle = 0) {
+std::unique_ptr<SimOutcome> runWith(const Scene& scene, rtl::FaultSpec::Where where, bool zeroOnly,
+                                    sim::Cycle cycle = 0) {
   SimOptions o;
   o.fault = rtl::FaultSpec{where, cycle, -1, zeroOnly};
   return simulateScene(scene, o);

@@ -90,7 +90,8 @@ TEST(Storage, MemoryTooSmallForTheFrameIsRefusedBeforeTheRun) {
       const std::regex needs(R"(needs (\d+) entries)");
       std::smatch g;
       ASSERT_TRUE(std::regex_search(m, g, needs)) << m;
-      const auto s = simulateScene(loadScene(file, {fmt::format("arch.{}_entries={}", memory, g[1].str())}), SimOptions{});
+      const auto s =
+          simulateScene(loadScene(file, {fmt::format("arch.{}_entries={}", memory, g[1].str())}), SimOptions{});
       EXPECT_TRUE(s->bit_exact);
       EXPECT_EQ(s->report["memory_entries"][memory].get<uint64_t>(), std::stoull(g[1].str()));
     }
@@ -105,7 +106,8 @@ TEST(Storage, AutoAndNumbersAreTheOnlyEntryValues) {
     ADD_FAILURE() << "accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("arch.readout_entries: expected an integer in [1, 4294967296] or \"auto\""),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -120,8 +122,10 @@ TEST(Storage, LinksCarryAtMostTheirWidthInWords) {
     for (const auto& [name, c] : st.counters()) {
       if (!name.ends_with(".link.words_right") && !name.ends_with(".link.words_left")) continue;
       const std::string side = name.ends_with("right") ? "right" : "left";
-      const std::string link = name.substr(0, name.size() - std::string(".words_right").size() + (side == "left" ? 1 : 0));
-      const uint64_t words = c.value(), bits = st.get(link + ".bits_" + side), msgs = st.get(link + ".messages_" + side);
+      const std::string link =
+          name.substr(0, name.size() - std::string(".words_right").size() + (side == "left" ? 1 : 0));
+      const uint64_t words = c.value(), bits = st.get(link + ".bits_" + side),
+                     msgs = st.get(link + ".messages_" + side);
       EXPECT_LE(words, s->run.cycles_render * width) << name;
       EXPECT_GE(words * 32, bits) << name;
       EXPECT_LT(words * 32, bits + 32 * msgs) << name;  // each message rounds up by less than a word
@@ -175,7 +179,8 @@ TEST(Storage, WaveformsCarryEveryFillAndGtkwaveReadsThem) {
                             "to_readout", "accumulators", "to_composite", "queue_right", "queue_left", "baseplane"})
     EXPECT_NE(text.find(std::string("$scope module ") + scope + " $end\n$var wire 32 "), std::string::npos) << scope;
   EXPECT_NE(text.find("$var wire 1 "), std::string::npos);  // valid and stall bits
-  if (std::system("command -v vcd2fst >/dev/null 2>&1") != 0) GTEST_SKIP() << "vcd2fst (gtkwave) not installed; host/scripts/setup.sh installs it";
+  if (std::system("command -v vcd2fst >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "vcd2fst (gtkwave) not installed; host/scripts/setup.sh installs it";
   const std::string cmd = "vcd2fst '" + o.waveform.file + "' '" + (dir / "w.fst").string() + "' >/dev/null 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   EXPECT_GT(std::filesystem::file_size(dir / "w.fst"), 0u);

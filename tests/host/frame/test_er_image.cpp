@@ -73,7 +73,8 @@ TEST(ErImage, MinifiedViewIsThePapersEr) {
        "camera.fov_deg=140", "camera.image=[16,16]"},
   };
   for (const auto& o : views)
-    for (auto [image, paper] : {std::pair{Method::ErImage, Method::Er}, {Method::ErImageFrontToBack, Method::ErFrontToBack}}) {
+    for (auto [image, paper] :
+         {std::pair{Method::ErImage, Method::Er}, {Method::ErImageFrontToBack, Method::ErFrontToBack}}) {
       SCOPED_TRACE(fmt::format("{} {}", o[1], methodName(image)));
       const Scene scene = sceneOf(o);
       const Volume vol = loadVolume(scene.volume, 8);
@@ -150,7 +151,11 @@ TEST(ErImage, MagnifiedViewsOnTheParetoFront) {
     Frame truth = prepareFrame(base, vol, Method::Er);
     truth.volume = &fine;
     const ReferenceImage ref = renderReference(truth, base.reference, 2);
-    struct Point { std::string name; int64_t samples; double rmse; };
+    struct Point {
+      std::string name;
+      int64_t samples;
+      double rmse;
+    };
     auto measure = [&](Method m, double rate) {
       const Scene s = sceneOf(with(v.overrides, {"render.threads=2", fmt::format("render.base_rate={}", rate)}));
       const Frame f = prepareFrame(s, vol, m);
@@ -208,9 +213,9 @@ TEST(ErImage, EyeInsideTheVolume) {
   for (const View& v : insideViews(n))
     for (Method m : {Method::ErImage, Method::ErImageFrontToBack}) {
       SCOPED_TRACE(fmt::format("{} {}", v.name, methodName(m)));
-      const Scene scene = sceneOf(with(v.overrides, {"volume.generator=\"ramp\"", fmt::format("volume.size=[{0},{0},{0}]", n),
-                                                     "camera.fov_deg=60", "camera.image=[32,32]", "render.threads=2",
-                                                     kCavityTransfer}));
+      const Scene scene = sceneOf(
+          with(v.overrides, {"volume.generator=\"ramp\"", fmt::format("volume.size=[{0},{0},{0}]", n),
+                             "camera.fov_deg=60", "camera.image=[32,32]", "render.threads=2", kCavityTransfer}));
       const Volume vol = loadVolume(scene.volume, 8);
       const Frame f = prepareFrame(scene, vol, m);
       EXPECT_TRUE(f.geometry.eye_inside);
@@ -259,8 +264,8 @@ TEST(ErImage, OtherMethodsRefuseAnEyeInside) {
     }
   }
   // er-image accepts it, and refuses a volume wholly behind the near plane.
-  const Scene ok = sceneOf({"volume.size=[32,32,32]", "camera.eye=[16,16,16]", "camera.look_at=[16,16,40]",
-                            "render.method=\"er-image\""});
+  const Scene ok = sceneOf(
+      {"volume.size=[32,32,32]", "camera.eye=[16,16,16]", "camera.look_at=[16,16,40]", "render.method=\"er-image\""});
   EXPECT_NO_THROW(checkFrame(ok, ok.volume.size, ok.render.method));
   const Scene behind = sceneOf({"volume.size=[32,32,32]", "camera.eye=[16,16,30.5]", "camera.look_at=[16,16,40]",
                                 "render.method=\"er-image\"", "camera.near=2"});
@@ -271,7 +276,7 @@ TEST(ErImage, OtherMethodsRefuseAnEyeInside) {
 // in the reference alike: a near plane at 8 cuts the front third off the ramp's ball.
 TEST(CameraNear, ClipsTheSlicesInFrontOfIt) {
   const std::vector<std::string> o = {"volume.generator=\"ramp\"", "volume.size=[24,24,24]", "camera.eye=[12,12,-2]",
-                                      "camera.look_at=[12,12,12]", "camera.fov_deg=60", "camera.image=[24,24]",
+                                      "camera.look_at=[12,12,12]", "camera.fov_deg=60",      "camera.image=[24,24]",
                                       "render.threads=2"};
   for (Method m : {Method::Er, Method::Under, Method::ErImageFrontToBack}) {
     SCOPED_TRACE(methodName(m));

@@ -86,8 +86,10 @@ Camera faceCamera(int n, double e_z, double extra = 0.25) {
 // Lattice depth of a method's level for slice s (see geometry.h).
 double latticeDepth(const Geometry& g, Method m, int s) {
   switch (m) {
-    case Method::Under: return g.e_z;
-    case Method::Over: return g.e_z + g.slices() - 1;
+    case Method::Under:
+      return g.e_z;
+    case Method::Over:
+      return g.e_z + g.slices() - 1;
     default:
       for (const Region& r : g.regions)
         if (s >= r.first_slice && s <= r.last_slice) return r.rear_depth;
@@ -378,10 +380,10 @@ TEST(Geometry, PredictedSamplesClosedForms) {
   for (int s = 0; s < n; ++s) {
     EXPECT_NEAR(under[s], std::pow(n * e / (e + s), 2), 1e-9);
     EXPECT_NEAR(over[s], std::pow((n * n + n * e) / (e + s), 2), 1e-9);
-    EXPECT_GE(er[s], double(n) * n - 1e-9);   // Eq. 14
-    EXPECT_LE(er[s], 4.0 * n * n + 1e-9);     // Eq. 13
+    EXPECT_GE(er[s], double(n) * n - 1e-9);  // Eq. 14
+    EXPECT_LE(er[s], 4.0 * n * n + 1e-9);    // Eq. 13
   }
-  EXPECT_NEAR(er[0], 4.0 * n * n, 1e-9);      // region 0's front: two rays per voxel
-  EXPECT_NEAR(er[4], 4.0 * n * n, 1e-9);      // region 1's front (depth 8)
+  EXPECT_NEAR(er[0], 4.0 * n * n, 1e-9);  // region 0's front: two rays per voxel
+  EXPECT_NEAR(er[4], 4.0 * n * n, 1e-9);  // region 1's front (depth 8)
   EXPECT_NEAR(er[3], std::pow(n * 8.0 / 7, 2), 1e-9);
 }

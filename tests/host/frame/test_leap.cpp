@@ -43,7 +43,8 @@ Volume lumpyVolume(glm::ivec3 size, unsigned seed) {
     const int cx = x(rng), cy = y(rng), cz = z(rng), r = 1 + lump % 3;
     for (int k = std::max(0, cz - r); k <= std::min(size.z - 1, cz + r); ++k)
       for (int j = std::max(0, cy - r); j <= std::min(size.y - 1, cy + r); ++j)
-        for (int i = std::max(0, cx - r); i <= std::min(size.x - 1, cx + r); ++i) v.voxels[v.index(i, j, k)] = uint16_t(d(rng));
+        for (int i = std::max(0, cx - r); i <= std::min(size.x - 1, cx + r); ++i)
+          v.voxels[v.index(i, j, k)] = uint16_t(d(rng));
   }
   for (int i = 0; i < size.x; ++i) v.voxels[v.index(i, size.y / 2, 0)] = 200;  // a line on the front face
   return v;
@@ -109,9 +110,10 @@ std::vector<View> views(int n) {
   const double c = (n - 1) / 2.0;
   auto p = [](double x, double y, double z) { return fmt::format("[{},{},{}]", x, y, z); };
   const std::string at = "camera.look_at=" + p(c, c, c);
-  return {{"front, near (four regions)", {"camera.eye=" + p(c + 2, c - 1, -3), at, "camera.fov_deg=150"}},
-          {"from +x", {"camera.eye=" + p(3 * n, c + 3, c - 2), at, "camera.fov_deg=60"}},
-          {"from -y, oblique", {"camera.eye=" + p(c - 5, -2 * n, c + 7), at, "camera.up=[0,0,1]", "camera.fov_deg=80"}}};
+  return {
+      {"front, near (four regions)", {"camera.eye=" + p(c + 2, c - 1, -3), at, "camera.fov_deg=150"}},
+      {"from +x", {"camera.eye=" + p(3 * n, c + 3, c - 2), at, "camera.fov_deg=60"}},
+      {"from -y, oblique", {"camera.eye=" + p(c - 5, -2 * n, c + 7), at, "camera.up=[0,0,1]", "camera.fov_deg=80"}}};
 }
 
 Scene leapScene(const View& v, Method m, double termination, int block) {
@@ -130,7 +132,8 @@ TEST(Leap, SkippedSamplesGiveTheSameFrame) {
     const char* name;
     Volume volume;
   };
-  const std::vector<Case> cases = {{"lumps", lumpyVolume({N, N, N}, 3)}, {"sphere", ercube::makeSphere({N, N, N}, 8)},
+  const std::vector<Case> cases = {{"lumps", lumpyVolume({N, N, N}, 3)},
+                                   {"sphere", ercube::makeSphere({N, N, N}, 8)},
                                    {"neuron", ercube::makeNeuron({N, N, N}, 5, 8)}};
   int64_t leapt = 0;
   int frames = 0;
@@ -139,7 +142,8 @@ TEST(Leap, SkippedSamplesGiveTheSameFrame) {
       for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::ErImage})
         for (double et : m == Method::ErFrontToBack ? std::vector<double>{0, 0.6} : std::vector<double>{0})
           for (int block : {1, 3, 8}) {
-            SCOPED_TRACE(fmt::format("{}, {}, {}, termination {}, block {}", c.name, v.name, ercube::methodName(m), et, block));
+            SCOPED_TRACE(
+                fmt::format("{}, {}, {}, termination {}, block {}", c.name, v.name, ercube::methodName(m), et, block));
             Scene sc = leapScene(v, m, et, block);
             const Frame off = ercube::prepareFrame(sc, c.volume, m);
             sc.render.space_leaping = true;
@@ -150,8 +154,10 @@ TEST(Leap, SkippedSamplesGiveTheSameFrame) {
             ASSERT_EQ(a.baseplane.rays, b.baseplane.rays);
             EXPECT_EQ(a.counts.samples_leapt, 0);
             EXPECT_EQ(b.leap.block, block);
-            if (et == 0) EXPECT_EQ(b.counts.samples + b.counts.samples_leapt, a.counts.samples);
-            else EXPECT_LE(b.counts.samples, a.counts.samples);
+            if (et == 0)
+              EXPECT_EQ(b.counts.samples + b.counts.samples_leapt, a.counts.samples);
+            else
+              EXPECT_LE(b.counts.samples, a.counts.samples);
             leapt += b.counts.samples_leapt;
             ++frames;
           }
@@ -190,7 +196,8 @@ TEST(Leap, SceneKeys) {
     }
   };
   expectError({"render.space_leaping=1"}, "render.space_leaping: expected true or false");
-  expectError({"render.space_leaping=true", "render.classification=preintegrated"}, "render.space_leaping: expected false");
+  expectError({"render.space_leaping=true", "render.classification=preintegrated"},
+              "render.space_leaping: expected false");
   expectError({"render.space_leaping=true", "render.method=novins"}, "render.space_leaping: expected false");
   expectError({"arch.leap_block=0"}, "arch.leap_block: expected an integer in [1, 64]");
   expectError({"arch.leap_block=65"}, "arch.leap_block");

@@ -43,15 +43,16 @@ TEST(LutLoss, FaintFogWarnsWithTheKeyAndTheWidthThatKeepsIt) {
   EXPECT_EQ(loss.alpha_bits_needed, 9);  // 0.0015 x 511 = 0.77 rounds to 1
   const auto w = lutWarnings(loss, dp, "fog.toml");
   ASSERT_EQ(w.size(), 1u);
-  EXPECT_EQ(w[0], "fog.toml: datapath.alpha_bits = 8 rounds the opacity of 100.0 % of the visible density entries to zero: "
-                  "those samples vanish; datapath.alpha_bits = 9 keeps them");
+  EXPECT_EQ(w[0],
+            "fog.toml: datapath.alpha_bits = 8 rounds the opacity of 100.0 % of the visible density entries to zero: "
+            "those samples vanish; datapath.alpha_bits = 9 keeps them");
   EXPECT_EQ(w[0].find('\n'), std::string::npos);
 }
 
 TEST(LutLoss, OrdinaryTransferFunctionsLoseNothing) {
   num::Datapath dp;
-  const LutLoss loss = classificationLoss({{0.0, glm::dvec4(0, 0, 0, 0)}, {0.3, glm::dvec4(1, 0.5, 0.2, 0.2)},
-                                           {1.0, glm::dvec4(1, 1, 1, 0.9)}}, dp);
+  const LutLoss loss = classificationLoss(
+      {{0.0, glm::dvec4(0, 0, 0, 0)}, {0.3, glm::dvec4(1, 0.5, 0.2, 0.2)}, {1.0, glm::dvec4(1, 1, 1, 0.9)}}, dp);
   EXPECT_GT(loss.visible_entries, 0);
   EXPECT_DOUBLE_EQ(loss.lost_opacity_fraction, 0.0);  // the smallest, 0.2 / 255 / 0.3 x 255 = 0.67, rounds to 1
   EXPECT_DOUBLE_EQ(loss.lost_colour_fraction, 0.0);

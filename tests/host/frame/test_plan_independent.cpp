@@ -108,7 +108,8 @@ int pixelsOffTheBaseplane(const RayPlan& plan, const Geometry& g, const Camera& 
   int bad = 0;
   for (int j = 0; j < c.image.y; ++j)
     for (int i = 0; i < c.image.x; ++i) {
-      const glm::dvec3 d = forward + (2 * (i + 0.5) / c.image.x - 1) * t * aspect * right + (1 - 2 * (j + 0.5) / c.image.y) * t * up;
+      const glm::dvec3 d =
+          forward + (2 * (i + 0.5) / c.image.x - 1) * t * aspect * right + (1 - 2 * (j + 0.5) / c.image.y) * t * up;
       // Slab test against the volume's box [0, size - 1].
       double t0 = 0, t1 = 1e300;
       for (int k = 0; k < 3; ++k) {
@@ -123,7 +124,8 @@ int pixelsOffTheBaseplane(const RayPlan& plan, const Geometry& g, const Camera& 
       }
       if (t1 <= t0) continue;  // misses the volume
       // Where the pixel's ray crosses the front face s = 0, in slice coordinates.
-      glm::dvec3 ds = {d[g.frame.axis[0]], d[g.frame.axis[1]], g.frame.flip_s ? -d[g.frame.axis[2]] : d[g.frame.axis[2]]};
+      glm::dvec3 ds = {d[g.frame.axis[0]], d[g.frame.axis[1]],
+                       g.frame.flip_s ? -d[g.frame.axis[2]] : d[g.frame.axis[2]]};
       const double k = (0 - eye.z) / ds.z;
       const glm::dvec2 p = glm::dvec2(eye) + k * glm::dvec2(ds);
       // Covered: within one ray spacing of the lattice, the support of the warp's triangle
@@ -176,7 +178,8 @@ int windowDisagreements(const RayPlan& plan, const Geometry& g, const Camera& c)
       for (double sx : {-1.0, 1.0})
         for (double sy : {-1.0, 1.0}) {
           const glm::dvec3 d = forward + sx * t * aspect * right + sy * t * up;
-          const glm::dvec3 ds = {d[g.frame.axis[0]], d[g.frame.axis[1]], g.frame.flip_s ? -d[g.frame.axis[2]] : d[g.frame.axis[2]]};
+          const glm::dvec3 ds = {d[g.frame.axis[0]], d[g.frame.axis[1]],
+                                 g.frame.flip_s ? -d[g.frame.axis[2]] : d[g.frame.axis[2]]};
           const glm::dvec2 p = glm::dvec2(eye) + depth * glm::dvec2(ds) / ds.z;
           lo = glm::min(lo, p);
           hi = glm::max(hi, p);
@@ -212,8 +215,10 @@ TEST(PlanIndependent, EachSliceSamplesExactlyTheRaysInsideTheVolumeNearTheFrustu
       ASSERT_FALSE(l.slices.empty());
       SliceSetup& sl = l.slices[l.slices.size() / 2];
       if (sl.m_hi < sl.m_lo) continue;
-      if (edit == 0) sl.m_hi -= 1;
-      else sl.n_lo -= 1;
+      if (edit == 0)
+        sl.m_hi -= 1;
+      else
+        sl.n_lo -= 1;
       EXPECT_GT(windowDisagreements(broken, g, c), 0) << (edit == 0 ? "clamped" : "margin");
     }
   });

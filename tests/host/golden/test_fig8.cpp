@@ -36,11 +36,11 @@ auto rayAt(const Frame& f, const Rays& rays, int width, int m, int n) -> decltyp
 // width 8 on them (Eq. 7): in double precision to rounding error, in fixed point within the
 // roundings (three of half an LSB against one).
 TEST(Fig8, CascadeOfMergesIsOneWideBartlettFilter) {
-  const Scene scene = loadScene("", {"volume.size=[48,48,60]", "camera.eye=[23.5,23.5,-4]", "camera.look_at=[23.5,23.5,30]",
-                                     "camera.fov_deg=120", "camera.image=[48,48]",
-                                     "transfer.points=[[0,1,1,1,0],[1,1,1,1,0.5]]", "light.ambient=1", "light.diffuse=0",
-                                     "light.specular=0", "datapath.color_bits=12", "datapath.alpha_bits=12",
-                                     "datapath.buffer_bits=20", "render.threads=2"});
+  const Scene scene =
+      loadScene("", {"volume.size=[48,48,60]", "camera.eye=[23.5,23.5,-4]", "camera.look_at=[23.5,23.5,30]",
+                     "camera.fov_deg=120", "camera.image=[48,48]", "transfer.points=[[0,1,1,1,0],[1,1,1,1,0.5]]",
+                     "light.ambient=1", "light.diffuse=0", "light.specular=0", "datapath.color_bits=12",
+                     "datapath.alpha_bits=12", "datapath.buffer_bits=20", "render.threads=2"});
   Volume vol;
   vol.size = scene.volume.size;
   vol.bits = 8;
@@ -86,9 +86,9 @@ TEST(Fig8, CascadeOfMergesIsOneWideBartlettFilter) {
 // levels at most; plain oversampling (rays one per voxel at the rear slice, never merged) differs
 // tens of times more. The halves are the reference's mean depth.
 TEST(Fig8, RearHalvesOfErAndItsComparatorAreIdentical) {
-  const std::vector<std::string> o = {"volume.generator=\"checker\"", "volume.cube=3", "volume.size=[96,96,96]",
-                                      "camera.eye=[48,48,-48]", "camera.look_at=[48,48,48]", "camera.fov_deg=90",
-                                      "camera.image=[96,96]", "render.threads=2"};
+  const std::vector<std::string> o = {
+      "volume.generator=\"checker\"", "volume.cube=3",     "volume.size=[96,96,96]", "camera.eye=[48,48,-48]",
+      "camera.look_at=[48,48,48]",    "camera.fov_deg=90", "camera.image=[96,96]",   "render.threads=2"};
   auto render = [&](const char* method, bool reference) {
     std::vector<std::string> m = o;
     m.push_back(fmt::format("render.method=\"{}\"", method));
@@ -103,7 +103,10 @@ TEST(Fig8, RearHalvesOfErAndItsComparatorAreIdentical) {
     for (int k = 0; k < 3; ++k) sum += std::lround(std::clamp(double(px[k]), 0.0, 1.0) * 255);
     return sum;
   };
-  struct Half { int pixels = 0, identical = 0; double maxDiff = 0, sumDiff = 0; };
+  struct Half {
+    int pixels = 0, identical = 0;
+    double maxDiff = 0, sumDiff = 0;
+  };
   Half obRear, overRear;
   for (int y = 0; y < 96; ++y)
     for (int x = 0; x < 96; ++x) {
@@ -124,9 +127,10 @@ TEST(Fig8, RearHalvesOfErAndItsComparatorAreIdentical) {
   EXPECT_LE(obRear.maxDiff, 8);
   EXPECT_GT(overRear.sumDiff, 20 * obRear.sumDiff);
   if (std::getenv("ERCUBE_NUMERICS_TABLE"))
-    std::printf("rear half %d px: over-bartlett identical %d, max %.2f, mean %.4f; over identical %d, max %.2f, mean %.4f\n",
-                obRear.pixels, obRear.identical, obRear.maxDiff, obRear.sumDiff / obRear.pixels, overRear.identical,
-                overRear.maxDiff, overRear.sumDiff / overRear.pixels);
+    std::printf(
+        "rear half %d px: over-bartlett identical %d, max %.2f, mean %.4f; over identical %d, max %.2f, mean %.4f\n",
+        obRear.pixels, obRear.identical, obRear.maxDiff, obRear.sumDiff / obRear.pixels, overRear.identical,
+        overRear.maxDiff, overRear.sumDiff / overRear.pixels);
 }
 
 }  // namespace

@@ -30,10 +30,10 @@ using ercube::Scene;
 using ercube::Volume;
 namespace num = ercube::num;
 using ercube::test::BoundTracker;
-using ercube::test::Comparison;
-using ercube::test::RayBounds;
 using ercube::test::compare;
+using ercube::test::Comparison;
 using ercube::test::normalised;
+using ercube::test::RayBounds;
 
 namespace {
 
@@ -107,11 +107,13 @@ struct NumericsCase {
 
 std::vector<NumericsCase> numericsCases() {
   return {
-      {"sphere32", {"volume.size=[32,32,32]", "camera.eye=[19.3,13.9,-22]", "camera.look_at=[15.5,15.5,15.5]",
-                    "camera.fov_deg=80", "camera.image=[64,64]"},
+      {"sphere32",
+       {"volume.size=[32,32,32]", "camera.eye=[19.3,13.9,-22]", "camera.look_at=[15.5,15.5,15.5]", "camera.fov_deg=80",
+        "camera.image=[64,64]"},
        ercube::makeSphere({32, 32, 32}, 8)},
-      {"checker48", {"volume.size=[48,48,48]", "camera.eye=[30.2,27.7,-20]", "camera.look_at=[23.5,23.5,23.5]",
-                     "camera.fov_deg=100", "camera.image=[64,64]"},
+      {"checker48",
+       {"volume.size=[48,48,48]", "camera.eye=[30.2,27.7,-20]", "camera.look_at=[23.5,23.5,23.5]", "camera.fov_deg=100",
+        "camera.image=[64,64]"},
        ercube::makeChecker({48, 48, 48}, 4, 8)},
   };
 }
@@ -133,7 +135,8 @@ TEST(Bartlett, TwoMergesGiveEquationSeven) {
       // Parent (q, r) of the second merge sees child (j, k) at offset (j - 4q, k - 4r).
       for (int r = g.n_lo; r < g.n_lo + g.h; ++r)
         for (int q = g.m_lo; q < g.m_lo + g.w; ++q)
-          ASSERT_EQ(g.at(q, r), A / 256 * weight(j - 4 * q) * weight(k - 4 * r)) << j << "," << k << " -> " << q << "," << r;
+          ASSERT_EQ(g.at(q, r), A / 256 * weight(j - 4 * q) * weight(k - 4 * r))
+              << j << "," << k << " -> " << q << "," << r;
       EXPECT_EQ(g.sum(), A / 16) << j << "," << k;  // §3.1: total weight 4^-2
     }
   // The 1-D form: a row constant along v is filtered by 1,2,3,4,3,2,1 / 16 alone.
@@ -252,7 +255,7 @@ TEST(Bartlett, ImpulseFootprintThroughTheRenderer) {
     EXPECT_GT(sliceVar, prevVariance) << "footprint must widen with the region index";
     if (std::getenv("ERCUBE_NUMERICS_TABLE"))
       std::printf("impulse slice %d region %d: rms radius %.3f front-face voxels, %.3f slice voxels\n", z, region,
-                std::sqrt(var / 2), std::sqrt(sliceVar / 2));
+                  std::sqrt(var / 2), std::sqrt(sliceVar / 2));
     prevVariance = sliceVar;
     // Colour is white: premultiplied colour equals alpha.
     for (int y = 0; y < H; ++y)
@@ -265,7 +268,10 @@ TEST(Bartlett, ImpulseFootprintThroughTheRenderer) {
 
 TEST(Numerics, FixedPointWithinDerivedBound) {
   const bool print = std::getenv("ERCUBE_NUMERICS_TABLE") != nullptr;
-  if (print) std::printf("| scene | method | samples | max err | max bound | rms err | rms bound | worst err/bound |\n|---|---|---|---|---|---|---|---|\n");
+  if (print)
+    std::printf(
+        "| scene | method | samples | max err | max bound | rms err | rms bound | worst err/bound "
+        "|\n|---|---|---|---|---|---|---|---|\n");
   for (auto& c : numericsCases()) {
     const Scene sc = scene(c.overrides);
     for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack}) {
@@ -281,7 +287,8 @@ TEST(Numerics, FixedPointWithinDerivedBound) {
       // The tracker's exact rays are renderDouble's.
       double exactDiff = 0;
       for (size_t i = 0; i < b.exact.size(); ++i)
-        for (int k = 0; k < 4; ++k) exactDiff = std::max(exactDiff, std::abs(b.exact[i][k] - real.baseplane.rays[i][k]));
+        for (int k = 0; k < 4; ++k)
+          exactDiff = std::max(exactDiff, std::abs(b.exact[i][k] - real.baseplane.rays[i][k]));
       EXPECT_LT(exactDiff, 1e-12);
       const Comparison cmp = compare(normalised(golden), real.baseplane.rays, b);
       EXPECT_EQ(cmp.exceed, 0) << "worst ratio " << cmp.worstRatio;
@@ -291,9 +298,9 @@ TEST(Numerics, FixedPointWithinDerivedBound) {
       EXPECT_LT(cmp.rmsBound, 0.15);  // ...and the bound says something (see docs/numerics.md)
       EXPECT_LT(cmp.maxBound, 1.0);
       if (print)
-        std::printf("| %s | %s | %lld | %.4f | %.4f | %.5f | %.5f | %.3f |\n", c.name.c_str(), ercube::methodName(m).c_str(),
-                    static_cast<long long>(golden.counts.samples), cmp.maxErr, cmp.maxBound, cmp.rmsErr, cmp.rmsBound,
-                    cmp.worstRatio);
+        std::printf("| %s | %s | %lld | %.4f | %.4f | %.5f | %.5f | %.3f |\n", c.name.c_str(),
+                    ercube::methodName(m).c_str(), static_cast<long long>(golden.counts.samples), cmp.maxErr,
+                    cmp.maxBound, cmp.rmsErr, cmp.rmsBound, cmp.worstRatio);
     }
   }
 }
@@ -327,9 +334,11 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
       EXPECT_GT(weights.rmsBound, base.rmsBound);
       EXPECT_GT(colour.rmsBound, base.rmsBound);
       if (print)
-        std::printf("%s %s rms err/bound: base %.5f/%.5f, weight_bits 3 %.5f/%.5f, colour+alpha 4 %.5f/%.5f, normal_bits 2 %.5f/%.5f\n",
-                    c.name.c_str(), ercube::methodName(m).c_str(), base.rmsErr, base.rmsBound, weights.rmsErr,
-                    weights.rmsBound, colour.rmsErr, colour.rmsBound, normals.rmsErr, normals.rmsBound);
+        std::printf(
+            "%s %s rms err/bound: base %.5f/%.5f, weight_bits 3 %.5f/%.5f, colour+alpha 4 %.5f/%.5f, normal_bits 2 "
+            "%.5f/%.5f\n",
+            c.name.c_str(), ercube::methodName(m).c_str(), base.rmsErr, base.rmsBound, weights.rmsErr, weights.rmsBound,
+            colour.rmsErr, colour.rmsBound, normals.rmsErr, normals.rmsBound);
     }
     // A wrong datapath: the double renderer with the transfer function's opacities 5% higher,
     // or its densities shifted by 2 codes, against the golden model of the true scene.
@@ -342,10 +351,20 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
     // errors of a few % are invisible on the opaque sphere, whose rays saturate, so that one is
     // required of the semi-transparent checker walls only.)
     const bool checker = c.name.rfind("checker", 0) == 0;
-    struct Wrong { const char* what; bool required; std::function<void(Frame&)> change; };
+    struct Wrong {
+      const char* what;
+      bool required;
+      std::function<void(Frame&)> change;
+    };
     const Wrong wrongs[] = {
-        {"opacity x1.05", checker, [](Frame& w) { for (auto& p : w.transfer) p.rgba.a = std::min(1.0, p.rgba.a * 1.05); }},
-        {"density +2 codes", true, [](Frame& w) { for (auto& p : w.transfer) p.density += 2.0 / 255; }},
+        {"opacity x1.05", checker,
+         [](Frame& w) {
+           for (auto& p : w.transfer) p.rgba.a = std::min(1.0, p.rgba.a * 1.05);
+         }},
+        {"density +2 codes", true,
+         [](Frame& w) {
+           for (auto& p : w.transfer) p.density += 2.0 / 255;
+         }},
         {"no specular", true, [](Frame& w) { w.phong.params.specular = 0; }},
         {"diffuse x0.8", true, [](Frame& w) { w.phong.params.diffuse *= 0.8; }},
         {"no ambient", true, [](Frame& w) { w.phong.params.ambient = 0; }},
@@ -376,20 +395,23 @@ TEST(Numerics, BoundDetectsNarrowAndWrongDatapaths) {
 TEST(MajorAxis, SixSidesOfASphere) {
   const Volume vol = ercube::makeSphere({32, 32, 32}, 8);
   const glm::dvec3 c(15.5);
-  struct View { glm::dvec3 offset, up; int axis; bool flip; };
+  struct View {
+    glm::dvec3 offset, up;
+    int axis;
+    bool flip;
+  };
   const View views[] = {
-      {{0, 0, -39.5}, {0, 1, 0}, 2, false}, {{0, 0, 39.5}, {0, 1, 0}, 2, true},
-      {{-39.5, 0, 0}, {0, 1, 0}, 0, false}, {{39.5, 0, 0}, {0, 1, 0}, 0, true},
-      {{0, -39.5, 0}, {0, 0, 1}, 1, false}, {{0, 39.5, 0}, {0, 0, 1}, 1, true},
+      {{0, 0, -39.5}, {0, 1, 0}, 2, false}, {{0, 0, 39.5}, {0, 1, 0}, 2, true},   {{-39.5, 0, 0}, {0, 1, 0}, 0, false},
+      {{39.5, 0, 0}, {0, 1, 0}, 0, true},   {{0, -39.5, 0}, {0, 0, 1}, 1, false}, {{0, 39.5, 0}, {0, 0, 1}, 1, true},
   };
   std::vector<ercube::FixedBaseplane> headlight, world;
   std::vector<int64_t> samples;
   for (const View& v : views) {
     const glm::dvec3 eye = c + v.offset;
     SCOPED_TRACE("eye " + vec(eye));
-    const std::vector<std::string> base = {"volume.generator=sphere", "volume.size=[32,32,32]", "camera.eye=" + vec(eye),
-                                           "camera.look_at=" + vec(c), "camera.up=" + vec(v.up), "camera.fov_deg=90",
-                                           "camera.image=[48,48]"};
+    const std::vector<std::string> base = {
+        "volume.generator=sphere", "volume.size=[32,32,32]", "camera.eye=" + vec(eye), "camera.look_at=" + vec(c),
+        "camera.up=" + vec(v.up),  "camera.fov_deg=90",      "camera.image=[48,48]"};
     auto lit = base;
     lit.push_back("light.direction=" + vec(eye - c));
     const Frame f = ercube::prepareFrame(scene(lit), vol, Method::Er);
@@ -418,7 +440,8 @@ TEST(MajorAxis, SixSidesOfASphere) {
   bool anyDiffers = false;
   for (size_t i = 1; i < world.size(); ++i) {
     anyDiffers |= world[i].rays != world[0].rays;
-    for (size_t r = 0; r < world[i].rays.size(); ++r) ASSERT_EQ(world[i].rays[r][3], world[0].rays[r][3]) << "view " << i;
+    for (size_t r = 0; r < world[i].rays.size(); ++r)
+      ASSERT_EQ(world[i].rays[r][3], world[0].rays[r][3]) << "view " << i;
   }
   EXPECT_TRUE(anyDiffers);
 }

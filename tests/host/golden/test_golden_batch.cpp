@@ -37,13 +37,25 @@ struct Datapath {
 
 std::vector<Datapath> datapaths() {
   return {{"default", {}, 8, true},
-          {"narrow", {"datapath.weight_bits=1", "datapath.color_bits=4", "datapath.alpha_bits=4", "datapath.buffer_bits=8",
-                      "datapath.normal_bits=1"}, 8, true},
-          {"16-bit voxels, 13-bit weights", {"datapath.voxel_bits=16", "datapath.weight_bits=13", "datapath.normal_bits=8"}, 16, true},
-          {"colour 16 + alpha 16 + buffer 19", {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=19"}, 8, true},
+          {"narrow",
+           {"datapath.weight_bits=1", "datapath.color_bits=4", "datapath.alpha_bits=4", "datapath.buffer_bits=8",
+            "datapath.normal_bits=1"},
+           8,
+           true},
+          {"16-bit voxels, 13-bit weights",
+           {"datapath.voxel_bits=16", "datapath.weight_bits=13", "datapath.normal_bits=8"},
+           16,
+           true},
+          {"colour 16 + alpha 16 + buffer 19",
+           {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=19"},
+           8,
+           true},
           {"buffer 24", {"datapath.color_bits=12", "datapath.alpha_bits=12", "datapath.buffer_bits=24"}, 12, true},
           {"16-bit voxels, 15-bit weights (scalar)", {"datapath.voxel_bits=16", "datapath.weight_bits=15"}, 16, false},
-          {"colour 16 + alpha 16 + buffer 24 (scalar)", {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=24"}, 8, false}};
+          {"colour 16 + alpha 16 + buffer 24 (scalar)",
+           {"datapath.color_bits=16", "datapath.alpha_bits=16", "datapath.buffer_bits=24"},
+           8,
+           false}};
 }
 
 std::vector<std::vector<std::string>> cameras(int n) {
@@ -67,7 +79,8 @@ TEST(GoldenBatch, EqualsTheScalarLoop) {
   for (const Datapath& dp : datapaths())
     for (const std::string kind : {"sphere", "neuron", "checker"})
       for (size_t view = 0; view < 3; ++view)
-        for (Method m : {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::ErImage, Method::ErBox})
+        for (Method m :
+             {Method::Under, Method::Over, Method::Er, Method::ErFrontToBack, Method::ErImage, Method::ErBox})
           for (bool leap : {false, true}) {
             const double et = m == Method::ErFrontToBack && leap ? 0.6 : 0;
             SCOPED_TRACE(fmt::format("{}, {}, view {}, {}, leaping {}, termination {}", dp.name, kind, view,
@@ -162,8 +175,8 @@ TEST(GoldenBatch, ChannelBufferSplitsAsTheRayBuffer) {
     // The children the parents reach (2 m_lo .. 2 (m_lo + width - 1)), widened or narrowed by up to 3.
     const int cm_lo = 2 * m_lo + uniform(-3, 3), cm_hi = std::max(cm_lo - 1, 2 * (m_lo + width - 1) + uniform(-3, 3));
     const int cn_lo = 2 * n_lo + uniform(-3, 3), cn_hi = std::max(cn_lo - 1, 2 * (n_lo + height - 1) + uniform(-3, 3));
-    SCOPED_TRACE(fmt::format("trial {}: parents {} x {} from ({}, {}), children [{}, {}] x [{}, {}]", trial, width, height, m_lo,
-                             n_lo, cm_lo, cm_hi, cn_lo, cn_hi));
+    SCOPED_TRACE(fmt::format("trial {}: parents {} x {} from ({}, {}), children [{}, {}] x [{}, {}]", trial, width,
+                             height, m_lo, n_lo, cm_lo, cm_hi, cn_lo, cn_hi));
     const auto rays = ercube::bilinearSplit(false, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
     const auto channels = ercube::bilinearSplit(true, parent, m_lo, n_lo, width, height, cm_lo, cm_hi, cn_lo, cn_hi);
     ASSERT_EQ(rays.size(), size_t(cm_hi - cm_lo + 1) * size_t(cn_hi - cn_lo + 1));
@@ -192,8 +205,8 @@ TEST(GoldenBatch, ChannelBufferMergesAsTheRayBuffer) {
     const int pm_hi = std::max(pm_lo - 1, int(ercube::num::floorDiv(m_lo + width - 1, 2)) + uniform(-2, 2));
     const int pn_lo = int(ercube::num::floorDiv(n_lo, 2)) + uniform(-2, 2);
     const int pn_hi = std::max(pn_lo - 1, int(ercube::num::floorDiv(n_lo + height - 1, 2)) + uniform(-2, 2));
-    SCOPED_TRACE(fmt::format("trial {}: children {} x {} from ({}, {}), parents [{}, {}] x [{}, {}]", trial, width, height, m_lo,
-                             n_lo, pm_lo, pm_hi, pn_lo, pn_hi));
+    SCOPED_TRACE(fmt::format("trial {}: children {} x {} from ({}, {}), parents [{}, {}] x [{}, {}]", trial, width,
+                             height, m_lo, n_lo, pm_lo, pm_hi, pn_lo, pn_hi));
     const auto rays = ercube::bartlettMerge(false, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
     const auto channels = ercube::bartlettMerge(true, child, m_lo, n_lo, width, height, pm_lo, pm_hi, pn_lo, pn_hi);
     ASSERT_EQ(rays.size(), size_t(pm_hi - pm_lo + 1) * size_t(pn_hi - pn_lo + 1));
@@ -213,8 +226,9 @@ TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
   std::mt19937_64 rng(18);
   const int64_t top = (int64_t{1} << 51) - 1;
   int64_t checked = 0;
-  for (const int64_t den : {int64_t{1}, int64_t{2}, int64_t{3}, int64_t{15}, int64_t{255}, int64_t{4095}, int64_t{65535},
-                            int64_t{65535} * 65535, int64_t{4095} * 4095, int64_t{255} * 4095, int64_t{16777215}, int64_t{524287}}) {
+  for (const int64_t den :
+       {int64_t{1}, int64_t{2}, int64_t{3}, int64_t{15}, int64_t{255}, int64_t{4095}, int64_t{65535},
+        int64_t{65535} * 65535, int64_t{4095} * 4095, int64_t{255} * 4095, int64_t{16777215}, int64_t{524287}}) {
     SCOPED_TRACE(den);
     auto check = [&](int64_t n) {
       if (n < 0 || n > top || n / den >= (int64_t{1} << 31)) return;
@@ -233,10 +247,8 @@ TEST(GoldenBatch, ReciprocalQuotientIsTheIntegerQuotient) {
   EXPECT_GT(checked, 5000000);
   // Exact multiples whose plain product n (1 / den) falls just below q (found by search): the
   // half in quotient()'s dividend is what keeps them.
-  for (const auto& [n, den] : std::vector<std::pair<int64_t, int64_t>>{{45146348240400, 55005},
-                                                                       {179304661452540, 3225484106},
-                                                                       {7009118030592, 8046},
-                                                                       {3823810524617, 30157}})
+  for (const auto& [n, den] : std::vector<std::pair<int64_t, int64_t>>{
+           {45146348240400, 55005}, {179304661452540, 3225484106}, {7009118030592, 8046}, {3823810524617, 30157}})
     EXPECT_EQ(ercube::reciprocalQuotient(n, den), n / den) << n << " / " << den;
 }
 
@@ -390,7 +402,8 @@ TEST(GoldenBatch, LeapRunsEqualTheScalarLoop) {
           o.insert(o.end(), cam.begin(), cam.end());
           const Volume vol = volume("checker", N, 8);
           const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
-          ercube::LeapTable table = ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), block, f.classification);
+          ercube::LeapTable table =
+              ercube::buildLeapTable(ercube::SliceView(vol, f.geometry.frame), block, f.classification);
           ASSERT_EQ(table.transparent_blocks, 0);
           std::mt19937 rng(uint32_t(block * 100 + frames));
           for (auto& t : table.transparent) t = rng() % 2 == 0;
@@ -419,8 +432,11 @@ TEST(GoldenBatch, LazySlabRowsOnTwoThreadsEqualTheScalarLoop) {
   const Volume vol = ercube::makeChecker({256, 256, 12}, 16, 8);
   for (Method m : {Method::ErFrontToBack, Method::Er}) {
     SCOPED_TRACE(ercube::methodName(m));
-    std::vector<std::string> o = {"camera.eye=[128.0, 128.0, -96.0]", "camera.look_at=[128.0, 128.0, 6.0]", "camera.fov_deg=110.0",
-                                  "camera.image=[48, 48]", "render.space_leaping=true",
+    std::vector<std::string> o = {"camera.eye=[128.0, 128.0, -96.0]",
+                                  "camera.look_at=[128.0, 128.0, 6.0]",
+                                  "camera.fov_deg=110.0",
+                                  "camera.image=[48, 48]",
+                                  "render.space_leaping=true",
                                   "transfer.points=[[0,0,0,0,0],[0.4,0,0,0,0],[0.6,1,0.8,0.5,0.5],[1,1,1,1,0.6]]"};
     if (m == Method::ErFrontToBack) o.push_back("render.early_termination=0.95");
     const Frame f = ercube::prepareFrame(ercube::loadScene({}, o), vol, m);
@@ -448,8 +464,8 @@ TEST(GoldenBatch, LazySlabRowsOnTwoThreadsEqualTheScalarLoop) {
 // another frame.
 TEST(GoldenBatch, ADifferentLutEntryChangesTheFrame) {
   const int N = 20;
-  const Scene sc = ercube::loadScene({}, {"render.threads=2", "camera.image=[40,40]", cameras(N)[0][0], cameras(N)[0][1],
-                                          cameras(N)[0][2]});
+  const Scene sc = ercube::loadScene(
+      {}, {"render.threads=2", "camera.image=[40,40]", cameras(N)[0][0], cameras(N)[0][1], cameras(N)[0][2]});
   const Volume vol = ercube::makeSphere({N, N, N}, 8);
   const Frame f = ercube::prepareFrame(sc, vol, Method::Er);
   const auto scalar = ercube::renderGolden(f, 2, nullptr, GoldenKernel::Scalar);

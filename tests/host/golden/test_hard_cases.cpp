@@ -66,7 +66,9 @@ void expectRegionsPartition(const ercube::Geometry& g) {
   for (size_t i = 0; i < g.regions.size(); ++i) {
     const auto& r = g.regions[i];
     EXPECT_EQ(r.rear_depth, g.e_z * std::ldexp(1.0, int(i) + 1));
-    if (i > 0) { EXPECT_EQ(r.first_slice, g.regions[i - 1].last_slice + 1) << "region " << i; }
+    if (i > 0) {
+      EXPECT_EQ(r.first_slice, g.regions[i - 1].last_slice + 1) << "region " << i;
+    }
     for (int s = r.first_slice; s <= r.last_slice; ++s) {
       const double d = g.e_z + s;
       EXPECT_GE(d, g.e_z * std::ldexp(1.0, int(i))) << "slice " << s << " region " << i;
@@ -88,7 +90,8 @@ void expectPositionsInRange(const Frame& f) {
     for (const auto& ss : l.slices) {
       const double d = g.e_z + ss.slice;
       EXPECT_GT(ss.step, 0);
-      EXPECT_LE(std::abs(double(ss.step) - std::ldexp(d / (l.lattice_depth * f.plan.rate), num::kPositionFracBits)), 0.5);
+      EXPECT_LE(std::abs(double(ss.step) - std::ldexp(d / (l.lattice_depth * f.plan.rate), num::kPositionFracBits)),
+                0.5);
       if (ss.samples() == 0) continue;
       for (int64_t p : {ss.origin_u + ss.m_lo * ss.step, ss.origin_u + ss.m_hi * ss.step}) {
         EXPECT_GE(p, 0);
@@ -130,7 +133,9 @@ Checked checkWithinBound(const std::string& name, const Frame& f) {
   const RayBounds b = tracker.run();
   c.undetermined = tracker.undetermined_terminations;
   EXPECT_EQ(tracker.samples, c.real.counts.samples);
-  if (c.undetermined == 0) { EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples); }
+  if (c.undetermined == 0) {
+    EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples);
+  }
   EXPECT_EQ(b.width, c.golden.baseplane.width);
   EXPECT_EQ(b.height, c.golden.baseplane.height);
   double exactDiff = 0;
@@ -209,9 +214,9 @@ TEST(HardCases, HugeEzNearlyParallelRays) {
   for (double e_z : {3e4, 1e5}) {
     SCOPED_TRACE(fmt::format("e_z {}", e_z));
     const double fov = 2 * std::atan(24.0 / e_z) * 180 / M_PI;
-    const Scene sc = scene({"volume.size=[32,32,32]", "camera.eye=" + vec({15.7, 15.2, -e_z}),
-                            "camera.look_at=[15.5,15.5,15.5]", fmt::format("camera.fov_deg={}", fov),
-                            "camera.image=[32,32]"});
+    const Scene sc =
+        scene({"volume.size=[32,32,32]", "camera.eye=" + vec({15.7, 15.2, -e_z}), "camera.look_at=[15.5,15.5,15.5]",
+               fmt::format("camera.fov_deg={}", fov), "camera.image=[32,32]"});
     for (Method m : kBoundMethods) {
       const Frame f = ercube::prepareFrame(sc, vol, m);
       EXPECT_DOUBLE_EQ(f.geometry.e_z, e_z);
@@ -252,7 +257,9 @@ TEST(HardCases, EyeOnRegionBoundaryAndHalfVoxel) {
     // Slice 9 (depth 12) is the front of region 2 (D = 24): its step is exactly half a voxel.
     if (m == Method::Er || m == Method::ErFrontToBack)
       for (const auto& ss : f.plan.levels[2].slices)
-        if (ss.slice == 9) { EXPECT_EQ(ss.step, num::kPositionOne / 2); }
+        if (ss.slice == 9) {
+          EXPECT_EQ(ss.step, num::kPositionOne / 2);
+        }
     checkView("boundary e_z 3, eye x.5", f);
   }
 }
@@ -290,9 +297,9 @@ TEST(HardCases, RaysSteeperThan45Degrees) {
 // early_termination = 1 it must reach B itself), and a difference in the sample counts.
 TEST(HardCases, OpacitySaturatesEarly) {
   const Volume vol = ercube::makeSphere({32, 32, 32}, 8);
-  const std::vector<std::string> base = {"volume.size=[32,32,32]", "camera.eye=[17.2,13.9,-30]",
-                                         "camera.look_at=[15.5,15.5,15.5]", "camera.fov_deg=70",
-                                         "camera.image=[32,32]", "transfer.points=[[0,0.2,0.5,1,1],[1,1,0.5,0.2,1]]"};
+  const std::vector<std::string> base = {
+      "volume.size=[32,32,32]", "camera.eye=[17.2,13.9,-30]", "camera.look_at=[15.5,15.5,15.5]",
+      "camera.fov_deg=70",      "camera.image=[32,32]",       "transfer.points=[[0,0.2,0.5,1,1],[1,1,0.5,0.2,1]]"};
   const uint32_t B = uint32_t(num::unormMax(16));
   int64_t erSamples = 0;
   for (Method m : kBoundMethods) {
@@ -305,10 +312,14 @@ TEST(HardCases, OpacitySaturatesEarly) {
       const uint32_t a = c.golden.baseplane.rays[i][3];
       opaque += a == B;
       partial += a != 0 && a != B;
-      if (a == B) { EXPECT_EQ(c.real.baseplane.rays[i].a, 1.0); }
+      if (a == B) {
+        EXPECT_EQ(c.real.baseplane.rays[i].a, 1.0);
+      }
     }
     EXPECT_GT(opaque, int64_t(c.golden.baseplane.rays.size()) / 2) << ercube::methodName(m);
-    if (m == Method::Under || m == Method::Over) { EXPECT_EQ(partial, 0) << ercube::methodName(m); }
+    if (m == Method::Under || m == Method::Over) {
+      EXPECT_EQ(partial, 0) << ercube::methodName(m);
+    }
     if (m == Method::Er) erSamples = c.golden.counts.samples;
   }
   for (double et : {0.95, 1.0}) {
@@ -319,7 +330,9 @@ TEST(HardCases, OpacitySaturatesEarly) {
     const Checked c = checkWithinBound(fmt::format("alpha 1, et {}", et), f);
     EXPECT_EQ(c.golden.counts.samples, c.real.counts.samples);
     EXPECT_LT(c.golden.counts.samples, erSamples / 4) << "early termination did not stop the opaque rays";
-    if (et < 1) { EXPECT_EQ(c.undetermined, 0); }
+    if (et < 1) {
+      EXPECT_EQ(c.undetermined, 0);
+    }
   }
 }
 
@@ -333,10 +346,10 @@ TEST(HardCases, TerminationCompletesTheRay) {
   const int N = 32;
   Volume vol = ercube::makeImpulse({N, N, N}, 8);
   std::fill(vol.voxels.begin(), vol.voxels.end(), 255);
-  const std::vector<std::string> base = {"volume.size=[32,32,32]", "camera.eye=[16,16,-6]", "camera.look_at=[16,16,16]",
-                                         "camera.fov_deg=60", "camera.image=[32,32]",
-                                         "transfer.points=[[0,0.8,0.6,0.4,0.3],[1,0.8,0.6,0.4,0.3]]", "light.ambient=1",
-                                         "light.diffuse=0", "light.specular=0"};
+  const std::vector<std::string> base = {
+      "volume.size=[32,32,32]", "camera.eye=[16,16,-6]", "camera.look_at=[16,16,16]",
+      "camera.fov_deg=60",      "camera.image=[32,32]",  "transfer.points=[[0,0.8,0.6,0.4,0.3],[1,0.8,0.6,0.4,0.3]]",
+      "light.ambient=1",        "light.diffuse=0",       "light.specular=0"};
   auto terminating = base;
   terminating.push_back("render.early_termination=0.5");
   const Frame off = ercube::prepareFrame(scene(base), vol, Method::ErFrontToBack);
@@ -421,11 +434,11 @@ TEST(HardCases, LargestLutValuesAtWidestFormats) {
   EXPECT_EQ(num::scaleRound(C, A * Bm, C * A), Bm);
   EXPECT_EQ(num::scaleRound(Bm, Bm, Bm), Bm);
   const Volume vol = ercube::makeSphere({32, 32, 32}, 16);
-  const Scene sc = scene({"volume.size=[32,32,32]", "camera.eye=[19.3,13.9,-22]", "camera.look_at=[15.5,15.5,15.5]",
-                          "camera.fov_deg=60", "camera.image=[32,32]", "transfer.points=[[0,1,1,1,1],[1,1,1,1,1]]",
-                          "light.ambient=1", "light.diffuse=1", "light.specular=1", "datapath.color_bits=16",
-                          "datapath.alpha_bits=16", "datapath.buffer_bits=24", "datapath.weight_bits=15",
-                          "datapath.normal_bits=8"});
+  const Scene sc =
+      scene({"volume.size=[32,32,32]", "camera.eye=[19.3,13.9,-22]", "camera.look_at=[15.5,15.5,15.5]",
+             "camera.fov_deg=60", "camera.image=[32,32]", "transfer.points=[[0,1,1,1,1],[1,1,1,1,1]]",
+             "light.ambient=1", "light.diffuse=1", "light.specular=1", "datapath.color_bits=16",
+             "datapath.alpha_bits=16", "datapath.buffer_bits=24", "datapath.weight_bits=15", "datapath.normal_bits=8"});
   for (Method m : kBoundMethods) {
     const Frame f = ercube::prepareFrame(sc, vol, m);
     ASSERT_EQ(f.datapath.voxel_bits, 16);
@@ -442,7 +455,8 @@ TEST(HardCases, LargestLutValuesAtWidestFormats) {
       const auto& r = c.golden.baseplane.rays[i];
       if (m == Method::Under || m == Method::Over) {
         // No merges: a ray is empty or (B, B, B, B) exactly, in fixed point and in double.
-        ASSERT_TRUE(r == (ercube::FixedRay{0, 0, 0, 0}) || r == (ercube::FixedRay{uint32_t(Bm), uint32_t(Bm), uint32_t(Bm), uint32_t(Bm)}))
+        ASSERT_TRUE(r == (ercube::FixedRay{0, 0, 0, 0}) ||
+                    r == (ercube::FixedRay{uint32_t(Bm), uint32_t(Bm), uint32_t(Bm), uint32_t(Bm)}))
             << "ray " << i << ": " << r[0] << " " << r[1] << " " << r[2] << " " << r[3];
       }
       for (int k = 0; k < 3; ++k) ASSERT_EQ(r[k], r[3]) << "white: premultiplied colour equals opacity";
@@ -462,8 +476,8 @@ TEST(HardCases, EightMergesInNarrowestWidths) {
   const Volume vol = ercube::makeSphere({N, N, N}, 8);
   // camera.near = 0.25 keeps slice 0, a quarter voxel from the eye (the default near plane at 1 clips it).
   const Scene sc = scene({"volume.size=[66,66,66]", "camera.eye=[30.8,34.1,-0.25]", "camera.look_at=[32.5,32.5,32.5]",
-                          "camera.near=0.25", "camera.fov_deg=60", "camera.image=[32,32]", "datapath.color_bits=4", "datapath.alpha_bits=4",
-                          "datapath.buffer_bits=8", "datapath.weight_bits=1"});
+                          "camera.near=0.25", "camera.fov_deg=60", "camera.image=[32,32]", "datapath.color_bits=4",
+                          "datapath.alpha_bits=4", "datapath.buffer_bits=8", "datapath.weight_bits=1"});
   for (Method m : {Method::Er, Method::ErFrontToBack}) {
     const Frame f = ercube::prepareFrame(sc, vol, m);
     ASSERT_EQ(f.geometry.regions.size(), 9u);
@@ -483,8 +497,8 @@ TEST(HardCases, EightMergesInNarrowestWidths) {
 TEST(HardCases, EyeInsideTheVolumeIsRefused) {
   ercube::Camera cam;
   cam.look_at = {16, 16, 16};
-  for (glm::dvec3 eye : {glm::dvec3(16, 16, 16), glm::dvec3(3, 4, 5), glm::dvec3(16, 16, -0.2), glm::dvec3(16, 16, 31.2),
-                         glm::dvec3(0, 0, 0)}) {
+  for (glm::dvec3 eye : {glm::dvec3(16, 16, 16), glm::dvec3(3, 4, 5), glm::dvec3(16, 16, -0.2),
+                         glm::dvec3(16, 16, 31.2), glm::dvec3(0, 0, 0)}) {
     cam.eye = eye;
     SCOPED_TRACE(vec(eye));
     try {

@@ -22,8 +22,11 @@ namespace {
 namespace fs = std::filesystem;
 
 // Knots chosen so that no entry of the 8-bit tables lands on a rounding tie (an x.5 code).
-const std::vector<TransferPoint> kRamps = {
-    {0.0, {0, 0, 0, 0}}, {0.2037, {1, 0, 0, 0.0537}}, {0.5011, {0, 1, 0, 0.6137}}, {0.7019, {0, 0, 1, 1.0}}, {1.0, {1, 1, 1, 0.3137}}};
+const std::vector<TransferPoint> kRamps = {{0.0, {0, 0, 0, 0}},
+                                           {0.2037, {1, 0, 0, 0.0537}},
+                                           {0.5011, {0, 1, 0, 0.6137}},
+                                           {0.7019, {0, 0, 1, 1.0}},
+                                           {1.0, {1, 1, 1, 0.3137}}};
 
 // The segment integral by a plain Riemann sum of a million steps straight from the transfer
 // function: what SegmentIntegrator must agree with.
@@ -44,7 +47,8 @@ glm::dvec4 bruteForce(const std::vector<TransferPoint>& tf, double front, double
 
 TEST(Preintegrated, SegmentsAgreeWithABruteForceIntegral) {
   const SegmentIntegrator integrator(kRamps);
-  for (auto [f, b, len] : {std::tuple{0.1, 0.9, 1.0}, {0.9, 0.1, 1.0}, {0.3, 0.35, 0.25}, {0.65, 0.75, 2.0}, {0.0, 1.0, 1.0}}) {
+  for (auto [f, b, len] :
+       {std::tuple{0.1, 0.9, 1.0}, {0.9, 0.1, 1.0}, {0.3, 0.35, 0.25}, {0.65, 0.75, 2.0}, {0.0, 1.0, 1.0}}) {
     SCOPED_TRACE(fmt::format("{} -> {} over {}", f, b, len));
     const glm::dvec4 got = integrator.integrate(f, b, len), want = bruteForce(kRamps, f, b, len);
     for (int k = 0; k < 4; ++k) EXPECT_NEAR(got[k], want[k], 2e-3) << "channel " << k;
@@ -69,7 +73,8 @@ TEST(Preintegrated, ADensityOnItsOwnIsItsPostClassification) {
 TEST(Preintegrated, TheFrontOfASegmentHidesItsBack) {
   // Red and nearly opaque below 0.5, blue and nearly opaque above: a segment shows the colour of
   // its front end, and the table is not symmetric.
-  const std::vector<TransferPoint> tf = {{0.0, {1, 0, 0, 0.99}}, {0.49, {1, 0, 0, 0.99}}, {0.51, {0, 0, 1, 0.99}}, {1.0, {0, 0, 1, 0.99}}};
+  const std::vector<TransferPoint> tf = {
+      {0.0, {1, 0, 0, 0.99}}, {0.49, {1, 0, 0, 0.99}}, {0.51, {0, 0, 1, 0.99}}, {1.0, {0, 0, 1, 0.99}}};
   num::Datapath dp;
   dp.preint_bits = 6;
   const PreintegratedLut lut = buildPreintegratedLut(tf, dp);
@@ -90,7 +95,8 @@ Scene thinShell(const std::string& classification) {
 TEST(Preintegrated, TheThinShellIsDrawnWhereSamplesMissIt) {
   const auto post = renderScene(thinShell("post"), true);
   const auto pre = renderScene(thinShell("preintegrated"), true);
-  const double postRmse = post->report["error"]["rmse"].get<double>(), preRmse = pre->report["error"]["rmse"].get<double>();
+  const double postRmse = post->report["error"]["rmse"].get<double>(),
+               preRmse = pre->report["error"]["rmse"].get<double>();
   RecordProperty("rmse_post", std::to_string(postRmse));
   RecordProperty("rmse_preintegrated", std::to_string(preRmse));
   EXPECT_EQ(pre->golden.counts.samples, post->golden.counts.samples);  // the same samples
@@ -101,10 +107,11 @@ TEST(Preintegrated, TheThinShellIsDrawnWhereSamplesMissIt) {
 TEST(Preintegrated, TheReferenceConvergesOnTheThinShell) {
   // Segments converge as the step shrinks; point samples at the default step do not.
   auto withStep = [](const char* integration, double step) {
-    return renderScene(loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/hard/thin-shell.toml",
-                                 {std::string("reference.integration=\"") + integration + "\"",
-                                  fmt::format("reference.step={}", step), "reference.supersample=1", "render.threads=2"}),
-                       true);
+    return renderScene(
+        loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/hard/thin-shell.toml",
+                  {std::string("reference.integration=\"") + integration + "\"", fmt::format("reference.step={}", step),
+                   "reference.supersample=1", "render.threads=2"}),
+        true);
   };
   auto grey = [](const ReferenceImage& r) {
     std::vector<float> v(size_t(r.image.spec().width) * r.image.spec().height * 3);
@@ -126,9 +133,15 @@ TEST(Preintegrated, TheReferenceConvergesOnTheThinShell) {
 }
 
 std::vector<std::string> smallPreintegrated(const std::string& method) {
-  std::vector<std::string> o = {"volume.generator=\"neuron\"", "volume.size=[20,18,22]", "camera.eye=[9.5,8.5,-5]",
-                                "camera.look_at=[9.5,8.5,11]", "camera.fov_deg=100", "camera.image=[24,24]",
-                                "render.threads=1", "render.classification=\"preintegrated\"", "datapath.preint_bits=6",
+  std::vector<std::string> o = {"volume.generator=\"neuron\"",
+                                "volume.size=[20,18,22]",
+                                "camera.eye=[9.5,8.5,-5]",
+                                "camera.look_at=[9.5,8.5,11]",
+                                "camera.fov_deg=100",
+                                "camera.image=[24,24]",
+                                "render.threads=1",
+                                "render.classification=\"preintegrated\"",
+                                "datapath.preint_bits=6",
                                 "arch.pes=5"};
   if (method == "er-f2b-et") {
     o.push_back("render.method=\"er-f2b\"");
@@ -151,8 +164,10 @@ TEST(Preintegrated, TheArrayIsBitExactOnEveryMethod) {
       if (name.ends_with(".composite.samples")) composited += c.value();
     }
     EXPECT_GT(reads, 0u);
-    if (method != "er-f2b-et") EXPECT_EQ(reads, composited);
-    else EXPECT_LE(reads, composited);  // a terminated ray looks nothing up
+    if (method != "er-f2b-et")
+      EXPECT_EQ(reads, composited);
+    else
+      EXPECT_LE(reads, composited);  // a terminated ray looks nothing up
   }
 }
 
@@ -185,18 +200,23 @@ TEST(Preintegrated, StorageAndLinksCountTheIndex) {
   dp.preint_bits = 8;
   EXPECT_EQ(rtl::compositeEntryBytes(dp), 9u);
   EXPECT_EQ(rtl::accumulatorEntryBytes(dp), 12u);
-  const auto post = simulateScene(loadScene("", {"volume.size=[16,16,16]", "camera.eye=[8,8,-8]", "camera.look_at=[8,8,8]",
-                                                  "camera.image=[16,16]", "arch.pes=4"}), SimOptions{});
-  const auto pre = simulateScene(loadScene("", {"volume.size=[16,16,16]", "camera.eye=[8,8,-8]", "camera.look_at=[8,8,8]",
-                                                 "camera.image=[16,16]", "arch.pes=4", "render.classification=\"preintegrated\""}),
-                                 SimOptions{});
+  const auto post = simulateScene(loadScene("", {"volume.size=[16,16,16]", "camera.eye=[8,8,-8]",
+                                                 "camera.look_at=[8,8,8]", "camera.image=[16,16]", "arch.pes=4"}),
+                                  SimOptions{});
+  const auto pre =
+      simulateScene(loadScene("", {"volume.size=[16,16,16]", "camera.eye=[8,8,-8]", "camera.look_at=[8,8,8]",
+                                   "camera.image=[16,16]", "arch.pes=4", "render.classification=\"preintegrated\""}),
+                    SimOptions{});
   ASSERT_TRUE(pre->bit_exact) << pre->first_difference;
   // The 256 x 256 table replaces the 256-entry one: four 16-bit words an entry, loaded by the host.
   EXPECT_EQ(pre->run.host_words_load - post->run.host_words_load, 4u * (65536 - 256));
-  EXPECT_EQ(pre->report["storage_per_pe"]["luts"].get<uint64_t>() - post->report["storage_per_pe"]["luts"].get<uint64_t>(),
-            8u * (65536 - 256));
+  EXPECT_EQ(
+      pre->report["storage_per_pe"]["luts"].get<uint64_t>() - post->report["storage_per_pe"]["luts"].get<uint64_t>(),
+      8u * (65536 - 256));
   // Ray states and contributions carry the index: more link bits for the same traffic.
-  auto bits = [](const SimOutcome& s) { return s.report["link_bits"]["left"].get<uint64_t>() + s.report["link_bits"]["right"].get<uint64_t>(); };
+  auto bits = [](const SimOutcome& s) {
+    return s.report["link_bits"]["left"].get<uint64_t>() + s.report["link_bits"]["right"].get<uint64_t>();
+  };
   EXPECT_GT(bits(*pre), bits(*post));
 }
 

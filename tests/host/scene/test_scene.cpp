@@ -84,13 +84,13 @@ TEST(Scene, DefaultsLoad) {
 }
 
 TEST(Scene, Overrides) {
-  const Scene s = ercube::loadScene({}, {"camera.eye=[1,2,-3]", "render.method=over", "datapath.color_bits=6",
-                                         "volume.size=[16, 24, 32]", "camera.fov_deg=45", "render.method=under",
-                                         "light.direction=[0,0,-1]", "arch.pes=4"});
+  const Scene s = ercube::loadScene(
+      {}, {"camera.eye=[1,2,-3]", "render.method=over", "datapath.color_bits=6", "volume.size=[16, 24, 32]",
+           "camera.fov_deg=45", "render.method=under", "light.direction=[0,0,-1]", "arch.pes=4"});
   EXPECT_EQ(s.camera.eye, glm::dvec3(1, 2, -3));
   EXPECT_EQ(s.render.method, Method::Under);  // later overrides win
   EXPECT_EQ(s.datapath.color_bits, 6);
-  EXPECT_EQ(s.datapath.alpha_bits, 12);        // siblings untouched
+  EXPECT_EQ(s.datapath.alpha_bits, 12);  // siblings untouched
   EXPECT_EQ(s.volume.size, glm::ivec3(16, 24, 32));
   EXPECT_DOUBLE_EQ(s.camera.fov_deg, 45);
   EXPECT_EQ(s.light.direction, glm::dvec3(0, 0, -1));
@@ -159,7 +159,8 @@ TEST(Scene, WrongTypesAndRangesNameTheKey) {
 }
 
 TEST_F(SceneFiles, FileLayerBetweenDefaultsAndOverrides) {
-  const fs::path f = write("a.toml", "[camera]\neye = [10.0, 20.0, -30.0]\nfov_deg = 60.0\n[render]\nmethod = \"over\"\n");
+  const fs::path f =
+      write("a.toml", "[camera]\neye = [10.0, 20.0, -30.0]\nfov_deg = 60.0\n[render]\nmethod = \"over\"\n");
   const Scene s = ercube::loadScene(f, {"camera.fov_deg=30"});
   EXPECT_EQ(s.source, f.string());
   EXPECT_EQ(s.camera.eye, glm::dvec3(10, 20, -30));
@@ -193,7 +194,8 @@ TEST_F(SceneFiles, ResolvedSceneRoundTrips) {
   EXPECT_EQ(t.volume.size, glm::ivec3(8, 8, 8));
   EXPECT_EQ(t.transfer.size(), s.transfer.size());
   EXPECT_EQ(t.arch.get("pes")->value<int64_t>().value_or(-1), 4);
-  EXPECT_EQ(ercube::toToml(t).substr(ercube::toToml(t).find('\n')), ercube::toToml(s).substr(ercube::toToml(s).find('\n')));
+  EXPECT_EQ(ercube::toToml(t).substr(ercube::toToml(t).find('\n')),
+            ercube::toToml(s).substr(ercube::toToml(s).find('\n')));
 }
 
 TEST_F(SceneFiles, RelativeVolumeFileIsRelativeToTheScene) {
@@ -210,13 +212,15 @@ TEST(Scene, DidYouMeanPicksTheClosestKey) {
   EXPECT_EQ(ercube::didYouMean("fvo_deg", camera, "camera."), "; did you mean camera.fov_deg?");  // a swap is one edit
   EXPECT_EQ(ercube::didYouMean("lookat", camera), "; did you mean look_at?");
   EXPECT_EQ(ercube::didYouMean("imgae", camera), "; did you mean image?");
-  EXPECT_EQ(ercube::didYouMean("zoom", camera), "");      // nothing within a third of the length
+  EXPECT_EQ(ercube::didYouMean("zoom", camera), "");  // nothing within a third of the length
   EXPECT_EQ(ercube::didYouMean("x", {"y"}), "; did you mean y?");
   EXPECT_EQ(ercube::didYouMean("anything", {}), "");
   expectSceneError({}, {"camera.fvo_deg=90"}, {"camera.fvo_deg: unknown key; did you mean camera.fov_deg?"});
   expectSceneError({}, {"volum.size=[8,8,8]"}, {"volum: unknown key; did you mean volume?"});
-  expectSceneError({}, {"arch.memroy_latency=3"}, {"arch.memroy_latency: unknown key; did you mean arch.memory_latency?"});
-  expectSceneError({}, {"arch.shade.throughptu=2"}, {"arch.shade.throughptu: unknown key; did you mean arch.shade.throughput?"});
+  expectSceneError({}, {"arch.memroy_latency=3"},
+                   {"arch.memroy_latency: unknown key; did you mean arch.memory_latency?"});
+  expectSceneError({}, {"arch.shade.throughptu=2"},
+                   {"arch.shade.throughptu: unknown key; did you mean arch.shade.throughput?"});
 }
 
 TEST(Scene, ArchIsCheckedOnLoad) {
@@ -250,10 +254,11 @@ TEST(Scene, CameraNeedsAViewDirectionAndAnUp) {
 }
 
 TEST(Scene, SizesOverTheMemoryLimitsAreRefused) {
-  expectSceneError({}, {"volume.size=[100000,100000,100000]"},
-                   {"volume.size: 100000 x 100000 x 100000", "memory limit of 1073741824 voxels", "docs/scene-format.md"});
+  expectSceneError(
+      {}, {"volume.size=[100000,100000,100000]"},
+      {"volume.size: 100000 x 100000 x 100000", "memory limit of 1073741824 voxels", "docs/scene-format.md"});
   expectSceneError({}, {"volume.size=[2048,2048,257]"}, {"volume.size", "memory limit"});  // just over 2^30
-  EXPECT_NO_THROW(ercube::loadScene({}, {"volume.size=[2048,2048,256]"}));  // exactly 2^30: allowed
+  EXPECT_NO_THROW(ercube::loadScene({}, {"volume.size=[2048,2048,256]"}));                 // exactly 2^30: allowed
   expectSceneError({}, {"camera.image=[4097,4096]"}, {"camera.image: 4097 x 4096", "memory limit of 16777216 pixels"});
   EXPECT_NO_THROW(ercube::loadScene({}, {"camera.image=[4096,4096]"}));
   EXPECT_NO_THROW(ercube::loadScene({}, {"camera.image=[16384,1024]"}));
@@ -296,9 +301,11 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
   expectSceneError({}, {"arch.pes=0"}, {"-p arch.pes=0: arch.pes: expected an integer"});
   expectSceneError(write("a.toml", "[arch]\nfifo_depth = 1\n"), {"arch.pes=4"}, {"a.toml: arch.fifo_depth"});
   // A quoted key may hold ':' (corpus/fuzz_scene/override-arch-key-with-colon).
-  expectSceneError({}, {"arch.p!1979-05-27T07:32:00Zs=8"}, {"-p arch.p!1979-05-27T07:32:00Zs=8: arch.p!1979-05-27T07:32:00Zs: unknown key"});
+  expectSceneError({}, {"arch.p!1979-05-27T07:32:00Zs=8"},
+                   {"-p arch.p!1979-05-27T07:32:00Zs=8: arch.p!1979-05-27T07:32:00Zs: unknown key"});
   // An empty generator with no file was blamed on "<default>: volume" (corpus/fuzz_scene/override-empty-generator).
-  expectSceneError({}, {"camera.fov_deg=90", "volume.generator="}, {"-p volume.generator=: volume.generator: expected checker", "empty string"});
+  expectSceneError({}, {"camera.fov_deg=90", "volume.generator="},
+                   {"-p volume.generator=: volume.generator: expected checker", "empty string"});
   expectSceneError(write("e.toml", "[volume]\ngenerator = \"\"\n"), {}, {"e.toml: volume.generator: expected checker"});
 }
 
@@ -306,10 +313,12 @@ TEST_F(SceneFiles, ValidationErrorsNameTheLayerThatSetTheKey) {
 // gave a multi-line message (and its second line was silently ignored); TOML keys and strings with
 // escaped newlines did the same. Messages stay one line, with control characters written \n, \xNN.
 TEST_F(SceneFiles, MessagesStayOneLine) {
-  expectSceneError({}, {"camera.fov_deg=90\nvolume.generator=sphere"}, {"-p camera.fov_deg=90\\nvolume.generator=sphere",
-                                                                        "expected key=value on one line"});
-  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {}, {"camera.fov\\ndeg", "expected a key without control characters"});
+  expectSceneError({}, {"camera.fov_deg=90\nvolume.generator=sphere"},
+                   {"-p camera.fov_deg=90\\nvolume.generator=sphere", "expected key=value on one line"});
+  expectSceneError(write("k.toml", "[camera]\n\"fov\\ndeg\" = 1\n"), {},
+                   {"camera.fov\\ndeg", "expected a key without control characters"});
   // A NUL cut the message short (corpus/fuzz_scene/override-arch-key-with-nul): "<default>: arch.\x02".
-  expectSceneError({}, {std::string("arch.\x02\0pes=8", 12)}, {"-p arch.\\x02\\x00pes=8: arch.\\x02\\x00pes", "control characters"});
+  expectSceneError({}, {std::string("arch.\x02\0pes=8", 12)},
+                   {"-p arch.\\x02\\x00pes=8: arch.\\x02\\x00pes", "control characters"});
   expectSceneError(write("m.toml", "[render]\nmethod = \"e\\u0001r\\nx\"\n"), {}, {"render.method", "e\\x01r\\nx"});
 }

@@ -104,7 +104,8 @@ TEST(Difftest, ShrinkingFindsTheSmallestFailingNeighbour) {
 TEST(Difftest, ShrinkingStopsAtTheTryBudget) {
   const DiffCase c = randomCase(9);
   int calls = 0;
-  shrinkCase(c, [&](const DiffCase&) { return ++calls, true; }, 7);
+  shrinkCase(
+      c, [&](const DiffCase&) { return ++calls, true; }, 7);
   EXPECT_EQ(calls, 7);
 }
 

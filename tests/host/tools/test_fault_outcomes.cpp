@@ -17,8 +17,9 @@ namespace fs = std::filesystem;
 // voxels in front, 127 degrees, a 32^2 image. The default link fault strikes a ray that later
 // opaque samples cover: masked.
 Scene maskingScene(int pes = 4) {
-  return loadScene("", {"render.method=\"over\"", fmt::format("arch.pes={}", pes), "volume.size=[24,24,24]", "volume.cube=4",
-                        "camera.eye=[12,12,-6]", "camera.look_at=[12,12,12]", "camera.fov_deg=127", "camera.image=[32,32]"});
+  return loadScene(
+      "", {"render.method=\"over\"", fmt::format("arch.pes={}", pes), "volume.size=[24,24,24]", "volume.cube=4",
+           "camera.eye=[12,12,-6]", "camera.look_at=[12,12,12]", "camera.fov_deg=127", "camera.image=[32,32]"});
 }
 
 std::unique_ptr<SimOutcome> withFault(const Scene& scene, rtl::FaultSpec f) {
@@ -64,7 +65,8 @@ TEST(FaultOutcome, ALostMessageEndsAsAHangNamingTheStage) {
   const auto s = withFault(maskingScene(), {rtl::FaultSpec::Where::DropMessage, 0, -1});
   EXPECT_EQ(s->fault_outcome, "hang");
   EXPECT_FALSE(s->bit_exact);
-  EXPECT_NE(s->first_difference.find("the array hung after the fault: array deadlocked"), std::string::npos) << s->first_difference << " / " << s->run.fault;
+  EXPECT_NE(s->first_difference.find("the array hung after the fault: array deadlocked"), std::string::npos)
+      << s->first_difference << " / " << s->run.fault;
   EXPECT_NE(s->first_difference.find("before pe["), std::string::npos) << s->first_difference;
   EXPECT_NE(s->first_difference.find("composite level="), std::string::npos) << s->first_difference;
   EXPECT_EQ(s->report["fault"]["outcome"], "hang");
@@ -73,12 +75,14 @@ TEST(FaultOutcome, ALostMessageEndsAsAHangNamingTheStage) {
 // A message sent to the wrong PE: the PE it was meant for waits for the ray, the one it reached
 // holds a ray it never samples. Either way the run ends, as a hang naming a stage and a PE.
 TEST(FaultOutcome, AMisroutedMessageEndsAsAHangNamingTheStage) {
-  for (const Scene& scene : {maskingScene(), loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml", {})}) {
+  for (const Scene& scene :
+       {maskingScene(), loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml", {})}) {
     const auto s = withFault(scene, {rtl::FaultSpec::Where::MisrouteMessage, 0, -1});
     EXPECT_EQ(s->fault_outcome, "hang") << s->run.fault;
     EXPECT_NE(s->run.fault.find("instead of pe["), std::string::npos) << s->run.fault;
     EXPECT_NE(s->first_difference.find("pe["), std::string::npos) << s->first_difference;
-    EXPECT_TRUE(s->first_difference.find("composite") != std::string::npos || s->first_difference.find("deadlocked") != std::string::npos)
+    EXPECT_TRUE(s->first_difference.find("composite") != std::string::npos ||
+                s->first_difference.find("deadlocked") != std::string::npos)
         << s->first_difference;
   }
 }
@@ -109,7 +113,8 @@ TEST(FaultOutcome, TheBareLinkSiteIsDetectedOnTheRegressionScenes) {
   // The ninth, the sparse 37-PE front-to-back sphere, has an empty frame (every baseplane ray is
   // zero, and a zero ray hands nothing on): no link word carries anything into it.
   {
-    const Scene sparse = loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/sphere-f2b-sparse-p37.toml", {});
+    const Scene sparse =
+        loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/sphere-f2b-sparse-p37.toml", {});
     rtl::FaultSpec f{rtl::FaultSpec::Where::Link, 0, -1};
     f.choose = true;
     const auto s = withFault(sparse, f);

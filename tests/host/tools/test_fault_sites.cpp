@@ -22,7 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-Scene checkerScene() { return loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml", {}); }
+Scene checkerScene() {
+  return loadScene(fs::path(ERCUBE_SOURCE_DIR) / "traces/scenes/regress/checker-er-z-p4.toml", {});
+}
 
 std::unique_ptr<SimOutcome> withFault(const Scene& scene, rtl::FaultSpec f) {
   SimOptions o;
@@ -41,10 +43,12 @@ TEST(FaultSites, EverySiteStrikesAndSaysWhatItHit) {
   const Scene scene = checkerScene();
   for (const rtl::FaultSite& site : rtl::faultSites()) {
     SCOPED_TRACE(site.name);
-    if (rtl::faultFieldBits(site.where, scene.datapath) == 0) continue;  // link.index: pre-integration only (test_preintegrated)
+    if (rtl::faultFieldBits(site.where, scene.datapath) == 0)
+      continue;  // link.index: pre-integration only (test_preintegrated)
     const auto s = withFault(scene, {site.where, 0, -1});
     EXPECT_NE(s->fault_outcome, "did-not-strike");
-    EXPECT_TRUE(s->fault_outcome == "detected" || s->fault_outcome == "masked" || s->fault_outcome == "hang") << s->fault_outcome;
+    EXPECT_TRUE(s->fault_outcome == "detected" || s->fault_outcome == "masked" || s->fault_outcome == "hang")
+        << s->fault_outcome;
     EXPECT_EQ(s->report["fault"]["site"], site.name);
     EXPECT_EQ(s->run.fault.rfind(std::string(site.name) + ": bit ", 0), 0u) << s->run.fault;
     EXPECT_EQ(s->report["fault"]["bit"].get<int>(), rtl::faultFieldBits(site.where, scene.datapath) - 1);
@@ -57,7 +61,8 @@ TEST(FaultSites, EveryDataSiteReachesTheFrameAndATokenFaultIsAHang) {
   const Scene scene = checkerScene();
   for (const rtl::FaultSite& site : rtl::faultSites()) {
     SCOPED_TRACE(site.name);
-    if (rtl::faultFieldBits(site.where, scene.datapath) == 0) continue;  // link.index: pre-integration only (test_preintegrated)
+    if (rtl::faultFieldBits(site.where, scene.datapath) == 0)
+      continue;  // link.index: pre-integration only (test_preintegrated)
     if (site.where == rtl::FaultSpec::Where::LinkToken) {
       const auto s = withFault(scene, {site.where, 0, -1});
       EXPECT_EQ(s->fault_outcome, "hang");
@@ -124,7 +129,9 @@ TEST(FaultCampaign, ClassifiesEveryFaultIndependentlyOfTheJobsAndResumes) {
   std::string line, last;
   while (std::getline(summary, line)) last = line;
   int injected = 0, struck = 0, detected = 0, masked = 0, hang = 0, missed = 0;
-  ASSERT_EQ(std::sscanf(last.c_str(), "all,%d,%d,%d,%d,%d,%d", &injected, &struck, &detected, &masked, &hang, &missed), 6) << last;
+  ASSERT_EQ(std::sscanf(last.c_str(), "all,%d,%d,%d,%d,%d,%d", &injected, &struck, &detected, &masked, &hang, &missed),
+            6)
+      << last;
   EXPECT_EQ(injected, 16);
   EXPECT_EQ(detected + masked + hang + missed, injected);
   EXPECT_EQ(struck, injected - missed);

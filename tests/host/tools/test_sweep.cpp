@@ -55,9 +55,13 @@ std::vector<std::string> splitCsv(const std::string& line) {
   std::string cur;
   bool q = false;
   for (char c : line) {
-    if (c == '"') q = !q;
-    else if (c == ',' && !q) { out.push_back(cur); cur.clear(); }
-    else cur += c;
+    if (c == '"')
+      q = !q;
+    else if (c == ',' && !q) {
+      out.push_back(cur);
+      cur.clear();
+    } else
+      cur += c;
   }
   out.push_back(cur);
   return out;
@@ -251,14 +255,16 @@ TEST(Sweep, BadSweepFilesNameTheFileAndKey) {
   };
   const std::string f = (d / "sweep.toml").string();
   EXPECT_NE(message("[grid]\ncamera.fov = [90.0]\n").find(f + ": grid.camera.fov"), std::string::npos);
-  EXPECT_NE(message("[grid]\narch.pes = 4\n").find(f + ": grid.arch.pes: expected a non-empty array"), std::string::npos);
+  EXPECT_NE(message("[grid]\narch.pes = 4\n").find(f + ": grid.arch.pes: expected a non-empty array"),
+            std::string::npos);
   EXPECT_NE(message("[grid]\narch.bogus = [1]\n").find(f + ": grid.arch.bogus"), std::string::npos);
   EXPECT_NE(message("[[points]]\narch.pes = 2000\n").find(f + ": points[0].arch.pes"), std::string::npos);
   EXPECT_NE(message("gird = 1\n").find(f + ": gird: unknown key"), std::string::npos);
   EXPECT_NE(message("base = \"missing.toml\"\n").find(f + ": base: no such scene file"), std::string::npos);
   EXPECT_NE(message("clock_mhz = -1\n").find(f + ": clock_mhz"), std::string::npos);
   EXPECT_NE(message("energy = \"nope.toml\"\n").find("nope.toml: no such energy table"), std::string::npos);
-  EXPECT_NE(loadSweep(writeSweep(d, "energy = \"" ERCUBE_SOURCE_DIR "/traces/energy/horowitz45nm.toml\"\n")).energy.source.find("Horowitz"),
+  EXPECT_NE(loadSweep(writeSweep(d, "energy = \"" ERCUBE_SOURCE_DIR "/traces/energy/horowitz45nm.toml\"\n"))
+                .energy.source.find("Horowitz"),
             std::string::npos);
   fs::remove_all(d);
 }

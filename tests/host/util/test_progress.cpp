@@ -50,11 +50,13 @@ TEST(Progress, SimDrawsTheBarOnATerminalOnly) {
                            "' sim -p volume.size=[24,24,24] -p camera.eye=[12,12,-6] -p camera.look_at=[12,12,12] "
                            "-p camera.image=[32,32] --pes 4";
   const auto plain = dir / "plain.txt", tty = dir / "tty.txt";
-  ASSERT_EQ(std::system((args + " --out '" + (dir / "a").string() + "' >/dev/null 2>'" + plain.string() + "'").c_str()), 0);
+  ASSERT_EQ(std::system((args + " --out '" + (dir / "a").string() + "' >/dev/null 2>'" + plain.string() + "'").c_str()),
+            0);
   const std::string off = slurp(plain);
   EXPECT_EQ(off.find("simulating"), std::string::npos) << off;
   EXPECT_EQ(off.find('\r'), std::string::npos) << off;
-  const std::string viaPty = "script -qec \"" + args + " --out '" + (dir / "b").string() + "'\" /dev/null >'" + tty.string() + "' 2>&1";
+  const std::string viaPty =
+      "script -qec \"" + args + " --out '" + (dir / "b").string() + "'\" /dev/null >'" + tty.string() + "' 2>&1";
   ASSERT_EQ(std::system(viaPty.c_str()), 0);
   const std::string on = slurp(tty);
   EXPECT_NE(on.find("simulating ["), std::string::npos) << on;

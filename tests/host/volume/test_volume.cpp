@@ -37,8 +37,8 @@ class TempDir : public ::testing::Test {
   void SetUp() override {
     std::random_device rd;
     dir = fs::temp_directory_path() /
-          ("ercube_test_volume_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-           "_" + std::to_string(rd()));
+          ("ercube_test_volume_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+           std::to_string(rd()));
     fs::create_directories(dir);
   }
   void TearDown() override {
@@ -83,11 +83,11 @@ TEST(Quantise, IntegerAndRangeRule) {
   EXPECT_EQ(ercube::quantise(128, 0, 255, 12), intRule(128, 8, 12));
   EXPECT_EQ(ercube::quantise(1, 0, 255, 16), 257);
   EXPECT_EQ(ercube::quantise(32768, 0, 65535, 8), 128);
-  EXPECT_EQ(ercube::quantise(5000, 0, 4095, 8), 255);    // clamped
-  EXPECT_EQ(ercube::quantise(-3, -1, 3, 8), 0);          // clamped
-  EXPECT_EQ(ercube::quantise(1, -1, 3, 8), 128);         // 127.5 rounds up
+  EXPECT_EQ(ercube::quantise(5000, 0, 4095, 8), 255);  // clamped
+  EXPECT_EQ(ercube::quantise(-3, -1, 3, 8), 0);        // clamped
+  EXPECT_EQ(ercube::quantise(1, -1, 3, 8), 128);       // 127.5 rounds up
   EXPECT_EQ(ercube::quantise(std::nan(""), 0, 1, 8), 0);
-  EXPECT_EQ(ercube::quantise(7, 7, 7, 8), 0);            // degenerate range
+  EXPECT_EQ(ercube::quantise(7, 7, 7, 8), 0);  // degenerate range
   for (uint64_t v = 0; v < 65536; v += 97) EXPECT_EQ(ercube::quantise(double(v), 0, 65535, 10), intRule(v, 16, 10));
 }
 
@@ -100,24 +100,24 @@ TEST(Generators, CheckerCells) {
   ASSERT_EQ(v.bits, 8);
   ASSERT_EQ(v.count(), 8000u);
   const uint16_t floorV = 102, wallV = 230;  // round(0.4*255), round(0.9*255)
-  EXPECT_EQ(v.at(7, 2, 7), floorV);   // floor cell (1,1): even
+  EXPECT_EQ(v.at(7, 2, 7), floorV);          // floor cell (1,1): even
   EXPECT_EQ(v.at(5, 0, 5), floorV);
-  EXPECT_EQ(v.at(7, 2, 12), 0);       // floor cell (1,2): odd
-  EXPECT_EQ(v.at(7, 5, 7), 0);        // just above the floor layer
-  EXPECT_EQ(v.at(1, 12, 12), wallV);  // left wall cell (y2,z2): even
-  EXPECT_EQ(v.at(1, 12, 7), 0);       // left wall cell (y2,z1): odd
-  EXPECT_EQ(v.at(5, 12, 12), 0);      // beside the left wall layer
-  EXPECT_EQ(v.at(12, 12, 17), wallV); // rear wall cell (x2,y2): even
-  EXPECT_EQ(v.at(7, 12, 17), 0);      // rear wall cell (x1,y2): odd
-  EXPECT_EQ(v.at(12, 12, 14), 0);     // in front of the rear wall layer
-  EXPECT_EQ(v.at(2, 2, 2), wallV);    // floor and left wall overlap: the denser wins
-  for (int z = 5; z < 15; ++z)        // the interior is empty
+  EXPECT_EQ(v.at(7, 2, 12), 0);        // floor cell (1,2): odd
+  EXPECT_EQ(v.at(7, 5, 7), 0);         // just above the floor layer
+  EXPECT_EQ(v.at(1, 12, 12), wallV);   // left wall cell (y2,z2): even
+  EXPECT_EQ(v.at(1, 12, 7), 0);        // left wall cell (y2,z1): odd
+  EXPECT_EQ(v.at(5, 12, 12), 0);       // beside the left wall layer
+  EXPECT_EQ(v.at(12, 12, 17), wallV);  // rear wall cell (x2,y2): even
+  EXPECT_EQ(v.at(7, 12, 17), 0);       // rear wall cell (x1,y2): odd
+  EXPECT_EQ(v.at(12, 12, 14), 0);      // in front of the rear wall layer
+  EXPECT_EQ(v.at(2, 2, 2), wallV);     // floor and left wall overlap: the denser wins
+  for (int z = 5; z < 15; ++z)         // the interior is empty
     for (int y = 5; y < 20; ++y)
       for (int x = 5; x < 20; ++x) ASSERT_EQ(v.at(x, y, z), 0) << x << "," << y << "," << z;
   // 12-bit densities.
   const Volume w = ercube::makeChecker({20, 20, 20}, 5, 12);
-  EXPECT_EQ(w.at(7, 2, 7), 1638);   // round(0.4*4095)
-  EXPECT_EQ(w.at(1, 12, 12), 3686); // round(0.9*4095)
+  EXPECT_EQ(w.at(7, 2, 7), 1638);    // round(0.4*4095)
+  EXPECT_EQ(w.at(1, 12, 12), 3686);  // round(0.9*4095)
   // 3^3 subcubes, a size not divisible by the cube: the rear layer is the last 3 slices.
   const Volume c = ercube::makeChecker({16, 16, 16}, 3, 8);
   EXPECT_EQ(c.at(6, 6, 13), wallV);
@@ -150,12 +150,12 @@ TEST(Generators, SphereSymmetricWithFullCentre) {
         ASSERT_EQ(a, v.at(x, y, s.z - 1 - z));
       }
   // Radius 0.4*28 = 11.2 about (15.5, 14.5, 13.5): the edge is soft over ~1 voxel.
-  EXPECT_EQ(v.at(15, 14, 27), 0);  // d = 13.5 > 11.7
-  const Volume odd = ercube::makeSphere({21, 21, 21}, 8); // centre (10,10,10), radius 8.4
+  EXPECT_EQ(v.at(15, 14, 27), 0);                          // d = 13.5 > 11.7
+  const Volume odd = ercube::makeSphere({21, 21, 21}, 8);  // centre (10,10,10), radius 8.4
   EXPECT_EQ(odd.at(10, 10, 10), 255);
   EXPECT_NEAR(odd.at(10, 10, 2), 230, 1);  // d = 8: density 8.4 + 0.5 - 8 = 0.9
-  EXPECT_EQ(odd.at(10, 10, 1), 0);    // d = 9 > 8.9
-  EXPECT_EQ(odd.at(10, 10, 3), 255);  // d = 7 < 7.9
+  EXPECT_EQ(odd.at(10, 10, 1), 0);         // d = 9 > 8.9
+  EXPECT_EQ(odd.at(10, 10, 3), 255);       // d = 7 < 7.9
 }
 
 TEST(Generators, NeuronDeterministicWithRearFeatures) {
@@ -175,9 +175,9 @@ TEST(Generators, NeuronDeterministicWithRearFeatures) {
         if (val == 255 && z < s.z / 3 && std::abs(x - 32) < 8 && std::abs(y - 32) < 8) ++frontFull;
         if (val > 0 && val < 200) ++partial;
       }
-  EXPECT_GT(rear, 20u);       // thin dendrites reach the back quarter
-  EXPECT_GT(frontFull, 20u);  // the soma sits near the front centre
-  EXPECT_GT(partial, 100u);   // antialiased profiles, not binary
+  EXPECT_GT(rear, 20u);                      // thin dendrites reach the back quarter
+  EXPECT_GT(frontFull, 20u);                 // the soma sits near the front centre
+  EXPECT_GT(partial, 100u);                  // antialiased profiles, not binary
   for (unsigned seed : {1u, 2u, 3u, 99u}) {  // rear features exist whatever the seed
     const Volume n = ercube::makeNeuron({48, 40, 56}, seed, 12);
     EXPECT_EQ(n.maxValue(), 4095);
@@ -263,8 +263,11 @@ TEST_F(RawReader, Errors) {
 // and were only stopped by the allocator's check; they are now refused first, with their own message.
 TEST_F(RawReader, DimensionsAreCheckedBeforeTheByteCount) {
   const fs::path empty = write("empty.raw", {});
-  expectError([&] { ercube::readRaw(empty, {1 << 21, 1 << 21, 1 << 22}, "u8", 8); },
-              {"empty.raw", "expected raw dimensions in 1..65535", "2097152x2097152x4194304"});
+  expectError(
+      [&] {
+        ercube::readRaw(empty, {1 << 21, 1 << 21, 1 << 22}, "u8", 8);
+      },
+      {"empty.raw", "expected raw dimensions in 1..65535", "2097152x2097152x4194304"});
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -277,8 +280,10 @@ std::vector<unsigned char> denFile(int nx, int ny, int nz, const std::vector<uns
   std::vector<unsigned char> out;
   auto put16 = [&](int v) {
     const uint16_t u = uint16_t(v);
-    if (swap) out.push_back(uint8_t(u >> 8)), out.push_back(uint8_t(u));
-    else out.push_back(uint8_t(u)), out.push_back(uint8_t(u >> 8));
+    if (swap)
+      out.push_back(uint8_t(u >> 8)), out.push_back(uint8_t(u));
+    else
+      out.push_back(uint8_t(u)), out.push_back(uint8_t(u >> 8));
   };
   put16(magic);
   for (int rep = 0; rep < 3; ++rep) {  // orig, extr, map: min, max, len
@@ -335,8 +340,8 @@ TEST_F(DenReader, Errors) {
 namespace {
 // Writes a NIfTI-1 file with libnifti; name ends .nii or .nii.gz.
 template <class T>
-void writeNifti(const fs::path& p, std::vector<int> dimsXYZT, int datatype, const std::vector<T>& vals,
-                float slope = 0, float inter = 0) {
+void writeNifti(const fs::path& p, std::vector<int> dimsXYZT, int datatype, const std::vector<T>& vals, float slope = 0,
+                float inter = 0) {
   int dims[8] = {int(dimsXYZT.size()), 1, 1, 1, 1, 1, 1, 1};
   for (size_t i = 0; i < dimsXYZT.size(); ++i) dims[i + 1] = dimsXYZT[i];
   nifti_image* nim = nifti_make_new_nim(dims, datatype, 1);
@@ -477,8 +482,8 @@ TEST_F(TiffReader, FolderSortedByNameAndFloat) {
   const Volume v = ercube::readTiffStack(folder, 8);
   ASSERT_EQ(v.size, glm::ivec3(2, 2, 3));
   // Range -4..4 -> (f+4)*255/8.
-  EXPECT_EQ(v.at(0, 0, 0), 128);   // 127.5
-  EXPECT_EQ(v.at(1, 1, 0), 223);   // 223.125
+  EXPECT_EQ(v.at(0, 0, 0), 128);  // 127.5
+  EXPECT_EQ(v.at(1, 1, 0), 223);  // 223.125
   EXPECT_EQ(v.at(0, 0, 1), 0);
   EXPECT_EQ(v.at(1, 1, 1), 128);
   EXPECT_EQ(v.at(1, 0, 2), 255);
@@ -489,7 +494,8 @@ TEST_F(TiffReader, FolderSortedByNameAndFloat) {
 }
 
 TEST_F(TiffReader, RgbTakesChannelZero) {
-  writeTiffPages(dir / "rgb.tif", 2, 1, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>{{10, 20, 30, 40, 50, 60}}, 3);
+  writeTiffPages(dir / "rgb.tif", 2, 1, OIIO::TypeDesc::UINT8,
+                 std::vector<std::vector<uint8_t>>{{10, 20, 30, 40, 50, 60}}, 3);
   const Volume v = ercube::readTiffStack(dir / "rgb.tif", 8);
   ASSERT_EQ(v.size, glm::ivec3(2, 1, 1));
   EXPECT_EQ(v.at(0, 0, 0), 10);
@@ -499,10 +505,13 @@ TEST_F(TiffReader, RgbTakesChannelZero) {
 TEST_F(TiffReader, Errors) {
   const fs::path folder = dir / "mixed";
   fs::create_directories(folder);
-  writeTiffPages(folder / "s0.tif", 4, 4, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(16)});
-  writeTiffPages(folder / "s1.tif", 4, 3, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(12)});
+  writeTiffPages(folder / "s0.tif", 4, 4, OIIO::TypeDesc::UINT8,
+                 std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(16)});
+  writeTiffPages(folder / "s1.tif", 4, 3, OIIO::TypeDesc::UINT8,
+                 std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(12)});
   expectError([&] { ercube::readTiffStack(folder, 8); }, {"s1.tif", "4x3", "expected 4x4"});
-  writeTiffPages(dir / "pages.tif", 2, 2, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(4)});
+  writeTiffPages(dir / "pages.tif", 2, 2, OIIO::TypeDesc::UINT8,
+                 std::vector<std::vector<uint8_t>>{std::vector<uint8_t>(4)});
   {  // append a page of another size
     auto out = OIIO::ImageOutput::create((dir / "pages2.tif").string());
     OIIO::ImageSpec a(2, 2, 1, OIIO::TypeDesc::UINT8), b(3, 2, 1, OIIO::TypeDesc::UINT8);
@@ -519,7 +528,8 @@ TEST_F(TiffReader, Errors) {
   expectError([&] { ercube::readTiffStack(empty, 8); }, {"empty", "no .tif"});
   expectError([&] { ercube::readTiffStack(write("garbage.tif", {'I', 'I', 42, 0, 9, 9, 9}), 8); }, {"garbage.tif"});
   // A real TIFF cut short.
-  writeTiffPages(dir / "big.tif", 64, 64, OIIO::TypeDesc::UINT8, std::vector<std::vector<uint8_t>>(2, std::vector<uint8_t>(4096, 77)));
+  writeTiffPages(dir / "big.tif", 64, 64, OIIO::TypeDesc::UINT8,
+                 std::vector<std::vector<uint8_t>>(2, std::vector<uint8_t>(4096, 77)));
   fs::resize_file(dir / "big.tif", fs::file_size(dir / "big.tif") / 3);
   expectError([&] { ercube::readTiffStack(dir / "big.tif", 8); }, {"big.tif"});
 }
@@ -527,7 +537,8 @@ TEST_F(TiffReader, Errors) {
 namespace {
 // A minimal little-endian TIFF: one page, one strip, 8-bit grey, the given compression tag, whose
 // header may claim far more pixels than the strip holds (tests/fuzz/make_seeds.py writes the same).
-std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression, const std::vector<unsigned char>& strip) {
+std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression,
+                                    const std::vector<unsigned char>& strip) {
   std::vector<unsigned char> t = {'I', 'I', 42, 0, 8, 0, 0, 0};
   // Appended, not t.insert(t.end(), ...): GCC 12 at -O3 takes that for a copy past the 8-byte
   // header (a -Warray-bounds false positive).
@@ -535,9 +546,11 @@ std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression
   if (t.size() % 2) t.push_back(0);
   const uint32_t ifd = uint32_t(t.size());
   t[4] = uint8_t(ifd), t[5] = uint8_t(ifd >> 8), t[6] = uint8_t(ifd >> 16), t[7] = uint8_t(ifd >> 24);
-  const uint32_t e[][3] = {{256, 4, w}, {257, 4, h}, {258, 3, 8}, {259, 3, compression}, {262, 3, 1},
+  const uint32_t e[][3] = {{256, 4, w}, {257, 4, h}, {258, 3, 8}, {259, 3, compression},           {262, 3, 1},
                            {273, 4, 8}, {277, 3, 1}, {278, 4, h}, {279, 4, uint32_t(strip.size())}};
-  auto put = [&](uint32_t v, int n) { for (int i = 0; i < n; ++i) t.push_back(uint8_t(v >> (8 * i))); };
+  auto put = [&](uint32_t v, int n) {
+    for (int i = 0; i < n; ++i) t.push_back(uint8_t(v >> (8 * i)));
+  };
   put(std::size(e), 2);
   for (const auto& x : e) put(x[0], 2), put(x[1], 2), put(1, 4), put(x[2], 4);
   put(0, 4);
@@ -549,15 +562,18 @@ std::vector<unsigned char> tinyTiff(uint32_t w, uint32_t h, uint16_t compression
 // header claims a 10592x60000 page made the reader allocate ~2.5 GB before libtiff noticed the
 // strip was missing. The claimed samples are now checked against the file size first.
 TEST_F(TiffReader, HeaderClaimingMoreThanTheFileHolds) {
-  expectError([&] { ercube::readTiffStack(write("huge.tif", tinyTiff(10592, 60000, 1, std::vector<unsigned char>(16))), 8); },
-              {"huge.tif", "truncated TIFF", "635520000 bytes", "the file has"});
-  expectError([&] { ercube::readTiffStack(write("hugez.tif", tinyTiff(30000, 30000, 8, std::vector<unsigned char>(16))), 8); },
-              {"hugez.tif", "900000000 bytes", "impossible for a", "2048:1"});
+  expectError(
+      [&] { ercube::readTiffStack(write("huge.tif", tinyTiff(10592, 60000, 1, std::vector<unsigned char>(16))), 8); },
+      {"huge.tif", "truncated TIFF", "635520000 bytes", "the file has"});
+  expectError(
+      [&] { ercube::readTiffStack(write("hugez.tif", tinyTiff(30000, 30000, 8, std::vector<unsigned char>(16))), 8); },
+      {"hugez.tif", "900000000 bytes", "impossible for a", "2048:1"});
   // The same check on a slice of a folder names the slice.
   const fs::path folder = dir / "stack";
   fs::create_directories(folder);
   const auto bad = tinyTiff(4000, 4000, 1, std::vector<unsigned char>(16));
-  std::ofstream(folder / "b.tif", std::ios::binary).write(reinterpret_cast<const char*>(bad.data()), std::streamsize(bad.size()));
+  std::ofstream(folder / "b.tif", std::ios::binary)
+      .write(reinterpret_cast<const char*>(bad.data()), std::streamsize(bad.size()));
   expectError([&] { ercube::readTiffStack(folder, 8); }, {"b.tif", "truncated TIFF"});
   // A well-formed tiny file still reads.
   const Volume v = ercube::readTiffStack(write("ok.tif", tinyTiff(4, 2, 1, {0, 1, 2, 3, 4, 5, 6, 255})), 8);
