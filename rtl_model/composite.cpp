@@ -312,7 +312,7 @@ void Composite::composite(const SampleToken& s, RayValue& ray) const {
   ray[num::kDensityChannel] = s.preint_index;
 }
 
-// Early ray termination completes the ray this sample made opaque (docs/numerics.md, "Early ray
+// Early ray termination completes the ray this sample made opaque (docs/numerics.md, section 7, "Early ray
 // termination"): the light its later samples would have added through the remaining
 // transparency is taken to be this sample's lit colour, and the ray becomes fully opaque. One
 // more multiply-add a channel, once a ray.

@@ -632,7 +632,7 @@ struct FixedArith {
     if (opaque(r)) complete(r.data(), s.lit.data());
     carry(r, s);
   }
-  // Early ray termination's completion (docs/numerics.md, "Early ray termination"): the light
+  // Early ray termination's completion (docs/numerics.md, section 7, "Early ray termination"): the light
   // the ray's later samples would have added through its remaining transparency is taken to be
   // the colour of the sample that made it opaque, and the ray becomes fully opaque. Dropping that
   // light instead darkened every terminated ray by up to (1 - threshold).
