@@ -59,7 +59,9 @@ CLI::App* addSimCommand(CLI::App& app, ercube::SimArgs& simArgs) {
 
 CLI::App* addSweepCommand(CLI::App& app, ercube::SweepArgs& sweep) {
   auto* sweepCmd = app.add_subcommand(
-      "sweep", "run an architecture-exploration sweep (docs/exploration.md); resumes where it stopped");
+      "sweep",
+      "run an architecture-exploration sweep (docs/exploration.md); resumes where it stopped (points another build "
+      "ran are run again)");
   sweepCmd->add_option("sweep", sweep.sweep, "sweep file (TOML)")->required();
   sweepCmd->add_option("--jobs,-j", sweep.jobs, "points run in parallel (default: all cores)")
       ->check(CLI::Range(1, 4096));

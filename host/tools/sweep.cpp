@@ -336,6 +336,26 @@ void frameColumns(nlohmann::json& row, const nlohmann::json& rep, const Scene& s
   }
 }
 
+}  // namespace
+
+// FNV-1a (64 bits) of the running executable's bytes, in hex; "" where /proc/self/exe cannot be
+// read. Computed once (about 20 ms for the 20 MB binary).
+const std::string& buildId() {
+  static const std::string id = [] {
+    std::ifstream in("/proc/self/exe", std::ios::binary);
+    if (!in) return std::string();
+    uint64_t h = 14695981039346656037ull;
+    std::vector<char> buf(size_t{1} << 20);
+    while (in.read(buf.data(), std::streamsize(buf.size())) || in.gcount() > 0) {
+      for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ uint8_t(buf[size_t(i)])) * 1099511628211ull;
+    }
+    return fmt::format("{:016x}", h);
+  }();
+  return id;
+}
+
+namespace {
+
 // A point file's fields that say which point it is, before anything has run.
 nlohmann::json pointIdentity(const SweepSpec& spec, const SweepPoint& p) {
   nlohmann::json j;
@@ -348,6 +368,7 @@ nlohmann::json pointIdentity(const SweepSpec& spec, const SweepPoint& p) {
   j["overrides"] = p.overrides;
   j["base"] = spec.base.empty() ? "<default>" : spec.base.string();
   j["ercube_version"] = kErcubeVersion;
+  j["build"] = buildId();
   return j;
 }
 
@@ -859,18 +880,33 @@ namespace {
 // The shard's points, and those of them that have no point file yet.
 struct ShardWork {
   std::vector<const SweepPoint*> mine, todo;
-  int skipped = 0;  // mine with a point file already
+  int skipped = 0;  // mine with a point file of this build already
+  int stale = 0;    // mine with a point file of another build (or none recorded): run again
 };
+
+// Whether a point file was written by this executable. A file from another build (an older
+// model, another commit) would mix its figures into this run's table, so it is run again.
+bool writtenByThisBuild(const fs::path& file) {
+  try {
+    const auto j = nlohmann::json::parse(readText(file));
+    return j.value("build", std::string()) == buildId();
+  } catch (const std::exception&) {
+    return false;  // unreadable: run it again
+  }
+}
 
 ShardWork shardWork(const SweepSpec& spec, const SweepRunOptions& options, const fs::path& pointsDir) {
   ShardWork w;
   for (const auto& p : spec.points) {
     if (p.index % options.shards != options.shard) continue;
     w.mine.push_back(&p);
-    if (fs::exists(pointsDir / (p.id + ".json")))
+    const fs::path file = pointsDir / (p.id + ".json");
+    if (fs::exists(file) && writtenByThisBuild(file)) {
       ++w.skipped;
-    else
-      w.todo.push_back(&p);
+      continue;
+    }
+    if (fs::exists(file)) ++w.stale;
+    w.todo.push_back(&p);
   }
   return w;
 }
@@ -964,10 +1000,15 @@ SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options) {
   SweepRunResult res;
   const ShardWork work = shardWork(spec, options, pointsDir);
   res.skipped = work.skipped;
+  res.stale = work.stale;
   res.total = int(work.mine.size());
   int jobs = options.jobs > 0 ? options.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
   jobs = std::max(1, std::min<int>(jobs, int(work.todo.size())));
   const bool tty = !options.quiet && isatty(fileno(stderr));
+  if (!options.quiet && work.stale > 0)
+    std::fprintf(stderr,
+                 "ercube sweep: %d point files in %s were written by another ercube build: running them again\n",
+                 work.stale, pointsDir.string().c_str());
   if (!options.quiet)
     std::fprintf(stderr, "ercube sweep: %zu points in this shard, %d already done, %zu to run on %d jobs\n",
                  work.mine.size(), res.skipped, work.todo.size(), work.todo.empty() ? 0 : jobs);

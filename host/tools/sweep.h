@@ -65,13 +65,19 @@ struct SweepRunOptions {
 struct SweepRunResult {
   int total = 0;    // points in this shard
   int ran = 0;      // simulated now
-  int skipped = 0;  // already had a point file
+  int skipped = 0;  // already had a point file written by this build
+  int stale = 0;    // had a point file of another build, run again (counted in ran too)
   int failed = 0;   // point files holding an "error" (this run's or earlier ones)
 };
 
-// Runs the shard's points that have no point file yet, then writes results.{csv,json} of the
-// shard's points.
+// Runs the shard's points that have no point file of this build yet (a file written by another
+// executable is run again: its figures may come from another model), then writes
+// results.{csv,json} of the shard's points.
 SweepRunResult runSweep(const SweepSpec& spec, const SweepRunOptions& options);
+
+// A hash of the running executable's bytes (FNV-1a, 16 hex digits; "" where it cannot be read),
+// recorded in every point file as "build".
+const std::string& buildId();
 
 // Reads every DIR/points/*.json of `dirs` and writes out/results.{csv,json} as one run would.
 // Returns the number of failed points.

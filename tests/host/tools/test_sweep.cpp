@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "host/util/error.h"
 #include "host/tools/sweep.h"
@@ -148,6 +149,37 @@ TEST(Sweep, ResumeRunsOnlyTheMissingPoint) {
   EXPECT_EQ(r.skipped, 3);
   EXPECT_EQ(deterministicCsv(d / "out" / "results.csv"), before);
   EXPECT_TRUE(fs::exists(d / "out" / "points" / (s.points[0].id + ".scene.toml")));
+  fs::remove_all(d);
+}
+
+// A point file another executable wrote (another commit, another model) is run again, so that a
+// resumed sweep never mixes two builds' figures; one with no build recorded (older files) too.
+TEST(Sweep, PointFilesOfAnotherBuildAreRunAgain) {
+  const fs::path d = tempDir("rebuild");
+  const SweepSpec s = loadSweep(writeSweep(d, kTiny));
+  auto r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.ran, 4);
+  ASSERT_FALSE(ercube::buildId().empty());
+  const std::string before = deterministicCsv(d / "out" / "results.csv");
+  auto rewrite = [&](const SweepPoint& p, auto change) {
+    const fs::path f = d / "out" / "points" / (p.id + ".json");
+    std::ifstream in(f);
+    nlohmann::json j = nlohmann::json::parse(in);
+    in.close();
+    EXPECT_EQ(j["build"], ercube::buildId());
+    change(j);
+    std::ofstream(f) << j.dump();
+  };
+  rewrite(s.points[1], [](nlohmann::json& j) { j["build"] = "0123456789abcdef"; });
+  rewrite(s.points[3], [](nlohmann::json& j) { j.erase("build"); });
+  r = runSweep(s, quiet(d / "out"));
+  EXPECT_EQ(r.ran, 2);
+  EXPECT_EQ(r.stale, 2);
+  EXPECT_EQ(r.skipped, 2);
+  EXPECT_EQ(deterministicCsv(d / "out" / "results.csv"), before);
+  r = runSweep(s, quiet(d / "out"));  // now every file is this build's
+  EXPECT_EQ(r.ran, 0);
+  EXPECT_EQ(r.stale, 0);
   fs::remove_all(d);
 }
 
