@@ -44,6 +44,27 @@ void expectExact(int64_t d, const std::vector<int64_t>& dividends) {
 
 // Every divisor the datapath uses at any width: 2^b - 1 (colour, alpha, buffer maxima), their
 // products (colour x alpha), and every d up to 70,000 besides.
+// Position: the voxel is the floor also left of the volume (the footprint at -1 reads the ring
+// of zeros), the fraction is what lies past it, and the weight truncates the fraction; ofRay is
+// origin + index x step exactly. Would catch a truncation toward zero (voxel 0 for -0.25) or a
+// rounded weight.
+TEST(Position, FloorFractionAndWeight) {
+  const int64_t one = num::kPositionOne;
+  const num::Position a{3 * one + one / 4};  // 3.25
+  EXPECT_EQ(a.voxel(), 3);
+  EXPECT_EQ(a.fraction(), one / 4);
+  EXPECT_EQ(a.weight(8), 64);
+  const num::Position b{-one / 4};  // -0.25
+  EXPECT_EQ(b.voxel(), -1);
+  EXPECT_EQ(b.fraction(), 3 * one / 4);
+  EXPECT_EQ(b.weight(2), 3);
+  const num::Position c{one - 1};  // just below 1: the weight truncates, never reaching 1.0
+  EXPECT_EQ(c.voxel(), 0);
+  EXPECT_EQ(c.weight(8), 255);
+  EXPECT_EQ(num::Position::ofRay(-5 * one, 3 * one / 2, 7).q, -5 * one + 7 * (3 * one / 2));
+  EXPECT_EQ(num::Position::ofRay(-5 * one, 3 * one / 2, 7).voxel(), 5);  // -5 + 10.5
+}
+
 TEST(Divisor, EqualsDivisionForEveryDatapathDivisor) {
   std::vector<int64_t> divisors;
   for (int64_t d = 1; d <= 70000; ++d) divisors.push_back(d);
