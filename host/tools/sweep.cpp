@@ -109,8 +109,17 @@ std::string quoted(const std::string& s) {
   return out + "\"";
 }
 
+// A float as the shortest text that reads back as the same double (0.95, not
+// 0.94999999999999996), kept a TOML float (1.0, not 1).
+std::string floatText(double x) {
+  std::string s = fmt::format("{}", x);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";  // 'n': inf and nan
+  return s;
+}
+
 std::string valueText(const toml::node& n) {
   if (const auto* s = n.as_string()) return quoted(s->get());
+  if (const auto* d = n.as_floating_point()) return floatText(d->get());
   std::ostringstream os;
   if (const auto* a = n.as_array())
     os << toml::toml_formatter(*a, toml::format_flags::none);

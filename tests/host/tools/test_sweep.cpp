@@ -136,6 +136,23 @@ TEST(Sweep, GridExpandsToTheCartesianProductWithStableIds) {
   fs::remove_all(d);
 }
 
+// Swept floats are written as the shortest text that reads back as the same double, in the
+// point's values, its overrides and the progress line: 0.95, not 0.94999999999999996; and stay
+// floats (1.0, not 1).
+TEST(Sweep, FloatValuesAreShortAndStayFloats) {
+  const fs::path d = tempDir("floats");
+  const SweepSpec s = loadSweep(writeSweep(d, "reference = false\n" + kTinySet + R"([grid]
+render.early_termination = [0.95, 0.98, 1.0]
+)"));
+  ASSERT_EQ(s.points.size(), 3u);
+  EXPECT_EQ(s.points[0].values[0].second, "0.95");
+  EXPECT_EQ(s.points[1].values[0].second, "0.98");
+  EXPECT_EQ(s.points[2].values[0].second, "1.0");
+  const auto& o = s.points[0].overrides;
+  EXPECT_NE(std::find(o.begin(), o.end(), "render.early_termination=0.95"), o.end());
+  fs::remove_all(d);
+}
+
 TEST(Sweep, ResumeRunsOnlyTheMissingPoint) {
   const fs::path d = tempDir("resume");
   const SweepSpec s = loadSweep(writeSweep(d, kTiny));
