@@ -1636,21 +1636,22 @@ struct BufferArith {
   }
 };
 
+// A level holding only the lattice [m_lo, m_hi] x [n_lo, n_hi] (the buffers' extent), for the
+// exposed merges and splits below.
+Level latticeOnly(int m_lo, int m_hi, int n_lo, int n_hi) {
+  Level l;
+  l.m_lo = m_lo, l.m_hi = m_hi, l.n_lo = n_lo, l.n_hi = n_hi;
+  return l;
+}
+
 // `from`'s rays (width x height from (m_lo, n_lo), four channels) into `Buffer`, through `resample`
 // (a split or a merge) to the rays [to_m_lo, to_m_hi] x [to_n_lo, to_n_hi], row-major.
 template <class Buffer, class Resample>
 std::vector<std::array<int64_t, 4>> resampled(const std::vector<std::array<int64_t, 4>>& from, int m_lo, int n_lo,
                                               int width, int height, int to_m_lo, int to_m_hi, int to_n_lo, int to_n_hi,
                                               Resample resample) {
-  Level fromLevel, toLevel;
-  fromLevel.m_lo = m_lo;
-  fromLevel.m_hi = m_lo + width - 1;
-  fromLevel.n_lo = n_lo;
-  fromLevel.n_hi = n_lo + height - 1;
-  toLevel.m_lo = to_m_lo;
-  toLevel.m_hi = to_m_hi;
-  toLevel.n_lo = to_n_lo;
-  toLevel.n_hi = to_n_hi;
+  const Level fromLevel = latticeOnly(m_lo, m_lo + width - 1, n_lo, n_lo + height - 1);
+  const Level toLevel = latticeOnly(to_m_lo, to_m_hi, to_n_lo, to_n_hi);
   Buffer buffer(fromLevel, BufferArith::Ray{});
   for (int n = n_lo; n < n_lo + height; ++n)
     for (int m = m_lo; m < m_lo + width; ++m) {
@@ -1706,15 +1707,8 @@ std::vector<int64_t> scalarMerge(bool box, const std::vector<int64_t>& child, in
     void addWeighted(Ray& acc, const Ray& x, int w) const { acc[0] += w * x[0]; }
     Ray finishMerge(const Ray& s) const { return {num::roundShift(s[0], num::kBartlettShift)}; }
   };
-  Level childLevel, parentLevel;
-  childLevel.m_lo = m_lo;
-  childLevel.m_hi = m_lo + width - 1;
-  childLevel.n_lo = n_lo;
-  childLevel.n_hi = n_lo + height - 1;
-  parentLevel.m_lo = pm_lo;
-  parentLevel.m_hi = pm_hi;
-  parentLevel.n_lo = pn_lo;
-  parentLevel.n_hi = pn_hi;
+  const Level childLevel = latticeOnly(m_lo, m_lo + width - 1, n_lo, n_lo + height - 1);
+  const Level parentLevel = latticeOnly(pm_lo, pm_hi, pn_lo, pn_hi);
   RayBuffer<Scalar::Ray> c(childLevel, {0});
   for (size_t i = 0; i < child.size(); ++i) c.rays[i] = {child[i]};
   const auto p = box ? boxMergeBuffer(c, parentLevel, Scalar{}) : bartlettMergeBuffer(c, parentLevel, Scalar{});

@@ -910,11 +910,12 @@ ShardWork shardWork(const SweepSpec& spec, const SweepRunOptions& options, const
     if (p.index % options.shards != options.shard) continue;
     w.mine.push_back(&p);
     const fs::path file = pointsDir / (p.id + ".json");
-    if (fs::exists(file) && writtenByThisBuild(file)) {
+    const bool exists = fs::exists(file);
+    if (exists && writtenByThisBuild(file)) {
       ++w.skipped;
       continue;
     }
-    if (fs::exists(file)) ++w.stale;
+    w.stale += exists;
     w.todo.push_back(&p);
   }
   return w;
