@@ -29,6 +29,7 @@
 
 #include "host/cli/commands.h"
 #include "host/util/error.h"
+#include "host/util/huge_pages.h"
 #include "host/util/interrupt.h"
 #include "host/driver/run.h"
 
@@ -465,8 +466,8 @@ int runBench(const BenchArgs& args) {
     for (auto& c : cases)
       if (c.kind == "sim") c.pes = 4;
 
-  std::fprintf(stderr, "bench: %zu cases, each in its own process (%d cores; threads=all is %d)\n", cases.size(),
-               allThreads, allThreads);
+  std::fprintf(stderr, "bench: %zu cases, each in its own process (%d cores; threads=all is %d; heap huge pages: %s)\n",
+               cases.size(), allThreads, allThreads, hugePagesName(hugePagesState()));
   const double floorMib = floorRssMib();
   std::fprintf(stderr, "bench: a case's process starts at %.1f MiB resident (libraries and their relocations)\n",
                floorMib);

@@ -2,14 +2,22 @@
 #include <cstdio>
 #include <exception>
 #include <new>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 
 #include "host/cli/commands.h"
 #include "host/util/error.h"
+#include "host/util/huge_pages.h"
 #include "host/util/interrupt.h"
 
 namespace {
+
+bool isArrayCommand(std::string_view command) {
+  for (const char* c : {"sim", "sweep", "bench", "difftest", "faults", "regress"})
+    if (command == c) return true;
+  return false;
+}
 
 void addSceneOptions(CLI::App* cmd, ercube::SceneArgs& a) {
   // The scene loader reports a missing file itself, in the one-line "ercube: FILE: ..." form.
@@ -179,6 +187,10 @@ CLI::App* addBenchCommand(CLI::App& app, ercube::BenchArgs& bench) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First: the commands that run the array may execute ercube again with huge pages for the heap
+  // (host/util/huge_pages.h), which cut the array's time by a fifth. The others are short, and a
+  // second start of the process (265 shared libraries: about 0.3 s) would cost them more.
+  if (argc > 1 && isArrayCommand(argv[1])) ercube::useHugePages(argv);
   CLI::App app{"ercube: cycle-accurate simulator of a Cube-style ER-Perspective volume-rendering array"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "ercube 0.1.0");

@@ -19,6 +19,7 @@
 #include "host/driver/program.h"
 #include "host/scene/arch.h"
 #include "host/scene/resolve.h"
+#include "host/util/huge_pages.h"
 #include "rtl_model/storage.h"
 #include "rtl_model/termination.h"
 
@@ -262,6 +263,7 @@ std::unique_ptr<RenderOutcome> renderScene(const Scene& scene, bool reference) {
   if (novins) report["novins"] = {{"rays", novins->rays}, {"max_split_depth", novins->max_split_depth}};
   report["seconds"] = r->golden.counts.seconds;
   if (!novins) report["golden_kernel"] = r->golden.kernel_name;
+  report["huge_pages"] = hugePagesName(hugePagesState());  // the heap's pages: they change the speed only
   if (r->frame.leap_block > 0) {
     const LeapSummary& l = r->golden.leap;
     report["space_leaping"] = {{"block", l.block},

@@ -1,0 +1,110 @@
+// When ercube executes itself again with huge pages for its heap, and what it then reports
+// (host/util/huge_pages.h).
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "host/util/huge_pages.h"
+
+namespace ercube {
+namespace {
+
+HugePageEnvironment madvise() {
+  HugePageEnvironment e;
+  e.thp_policy = "always [madvise] never";
+  return e;
+}
+
+TEST(HugePages, MadvisePolicyExecutesAgainWithTheTunable) {
+  const HugePagePlan p = planHugePages(madvise());
+  EXPECT_TRUE(p.reexec);
+  EXPECT_EQ(p.state, HugePages::Advised);
+  EXPECT_EQ(p.tunables, "glibc.malloc.hugetlb=1");
+}
+
+TEST(HugePages, OtherTunablesAreKept) {
+  HugePageEnvironment e = madvise();
+  e.glibc_tunables = "glibc.malloc.arena_max=2";
+  const HugePagePlan p = planHugePages(e);
+  ASSERT_TRUE(p.reexec);
+  EXPECT_EQ(p.tunables, "glibc.malloc.arena_max=2:glibc.malloc.hugetlb=1");
+}
+
+TEST(HugePages, ATunableAlreadySetIsNeverExecutedAgain) {
+  // Set by ercube's own exec (so no loop), or by the user, whose value stands.
+  HugePageEnvironment e = madvise();
+  e.glibc_tunables = "glibc.malloc.arena_max=2:glibc.malloc.hugetlb=1";
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Advised);
+  e.glibc_tunables = "glibc.malloc.hugetlb=0";
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  e.glibc_tunables = "glibc.malloc.hugetlb=1:glibc.malloc.hugetlb=0";  // glibc takes the last
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+}
+
+TEST(HugePages, OtherPoliciesNeedNoExec) {
+  HugePageEnvironment e;
+  e.thp_policy = "[always] madvise never";
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::KernelAlways);
+  e.thp_policy = "always madvise [never]";
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
+  e.thp_policy = "";  // no /sys/kernel/mm/transparent_hugepage (not Linux, or a container without it)
+  EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
+}
+
+TEST(HugePages, TurnedOffByTheUserASanitizerOrValgrind) {
+  HugePageEnvironment e = madvise();
+  e.opt_out = "0";
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  e = madvise();
+  e.opt_out = "1";  // anything but 0 leaves it on
+  EXPECT_TRUE(planHugePages(e).reexec);
+  e = madvise();
+  e.sanitized = true;
+  EXPECT_FALSE(planHugePages(e).reexec);
+  e = madvise();
+  e.ld_preload = "/usr/libexec/valgrind/vgpreload_core-amd64-linux.so";  // it would not follow the exec
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+}
+
+// The real binary: its report says what its heap has, as the policy of this machine decides.
+// With the variables cleared, `sim` on a "madvise" machine must report "advised", which only the
+// exec can give it; with ERCUBE_HUGE_PAGES=0 it must report "off", and so must `render`, which
+// does not execute itself again (the golden model advises its own large buffers).
+TEST(HugePages, TheBinaryReportsWhatItsHeapHas) {
+  const HugePageEnvironment here = currentHugePageEnvironment();
+  HugePageEnvironment clean;
+  clean.thp_policy = here.thp_policy;
+  clean.sanitized = here.sanitized;
+  const HugePages expected = planHugePages(clean).state;
+  const HugePages withoutExec = expected == HugePages::Advised ? HugePages::Off : expected;
+  const std::string out = testing::TempDir() + "huge_pages_report";
+  struct Run {
+    const char* command;
+    bool optOut;
+    HugePages want;
+  };
+  for (const Run& run :
+       {Run{"sim", false, expected}, Run{"sim", true, withoutExec}, Run{"render", false, withoutExec}}) {
+    const std::string cmd = std::string("env -u GLIBC_TUNABLES -u LD_PRELOAD ") +
+                            (run.optOut ? "ERCUBE_HUGE_PAGES=0 " : "-u ERCUBE_HUGE_PAGES ") + ERCUBE_BINARY + " " +
+                            run.command + " -p volume.size=[8,8,8] -p camera.image=[8,8] --out " + out +
+                            " > /dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::ifstream in(out + "/report.json");
+    const auto report = nlohmann::json::parse(in);
+    EXPECT_EQ(report.at("huge_pages").get<std::string>(), hugePagesName(run.want)) << cmd;
+  }
+}
+
+}  // namespace
+}  // namespace ercube
