@@ -188,7 +188,7 @@ CLI::App* addBenchCommand(CLI::App& app, ercube::BenchArgs& bench) {
 
 int main(int argc, char** argv) {
   // First: the commands that run the array may execute ercube again with huge pages for the heap
-  // (host/util/huge_pages.h), which cut the array's time by a fifth. The others are short, and a
+  // (host/util/huge_pages.h), which take up to a fifth off the array's time. The others are short, and a
   // second start of the process (265 shared libraries: about 0.3 s) would cost them more.
   if (argc > 1 && isArrayCommand(argv[1])) ercube::useHugePages(argv);
   CLI::App app{"ercube: cycle-accurate simulator of a Cube-style ER-Perspective volume-rendering array"};

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <sys/auxv.h>
 #include <unistd.h>
 
 namespace ercube {
@@ -46,11 +47,7 @@ const char* hugePagesName(HugePages state) {
 
 HugePagePlan planHugePages(const HugePageEnvironment& env) {
   HugePagePlan plan;
-  if (const auto v = env.glibc_tunables ? tunableValue(*env.glibc_tunables) : std::nullopt) {
-    // Set already: by ercube's own exec, or by the user, whose choice stands.
-    plan.state = *v != "0" ? HugePages::Advised : HugePages::Off;
-    return plan;
-  }
+  // The kernel's policy first: the tunable only asks, and "always" gives huge pages unasked.
   if (policyIs(env.thp_policy, "always")) {
     plan.state = HugePages::KernelAlways;
     return plan;
@@ -59,12 +56,17 @@ HugePagePlan planHugePages(const HugePageEnvironment& env) {
     plan.state = HugePages::Unavailable;
     return plan;
   }
-  const bool underValgrind = env.ld_preload && env.ld_preload->find("vgpreload") != std::string::npos;
-  if ((env.opt_out && *env.opt_out == "0") || env.sanitized || underValgrind) {
-    // valgrind does not follow an exec unless told to, and a sanitizer's allocator is its own.
-    plan.state = HugePages::Off;
+  plan.state = HugePages::Off;
+  if (env.sanitized) return plan;  // a sanitizer's allocator is its own: the tunable does nothing
+  if (const auto v = env.glibc_tunables ? tunableValue(*env.glibc_tunables) : std::nullopt) {
+    // Set already, by ercube's own exec or by the user, whose choice stands.
+    if (std::strtol(v->c_str(), nullptr, 0) != 0) plan.state = HugePages::Advised;
     return plan;
   }
+  const bool underValgrind = env.ld_preload && env.ld_preload->find("vgpreload") != std::string::npos;
+  // After ercube's own exec the tunable is gone only if glibc dropped it (secure mode): never a
+  // second exec. valgrind does not follow an exec unless told to.
+  if (env.executed_again || env.secure || underValgrind || (env.opt_out && *env.opt_out == "0")) return plan;
   plan.state = HugePages::Advised;
   plan.reexec = true;
   plan.tunables = env.glibc_tunables && !env.glibc_tunables->empty() ? *env.glibc_tunables + ":" : "";
@@ -81,6 +83,8 @@ HugePageEnvironment currentHugePageEnvironment() {
   e.glibc_tunables = env("GLIBC_TUNABLES");
   e.opt_out = env("ERCUBE_HUGE_PAGES");
   e.ld_preload = env("LD_PRELOAD");
+  e.executed_again = std::getenv(kExecutedAgain) != nullptr;
+  e.secure = ::getauxval(AT_SECURE) != 0;
   std::ifstream policy("/sys/kernel/mm/transparent_hugepage/enabled");
   std::getline(policy, e.thp_policy);
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
@@ -94,21 +98,23 @@ void useHugePages(char** argv) {
   if (!plan.reexec) return;
   const char* old = std::getenv("GLIBC_TUNABLES");
   const std::optional<std::string> saved = old ? std::optional<std::string>(old) : std::nullopt;
-  if (::setenv("GLIBC_TUNABLES", plan.tunables.c_str(), 1) != 0) return;
-  ::execv("/proc/self/exe", argv);
+  if (::setenv("GLIBC_TUNABLES", plan.tunables.c_str(), 1) == 0 && ::setenv(kExecutedAgain, "1", 1) == 0)
+    ::execv("/proc/self/exe", argv);
   // Still here: the exec failed. Run on without huge pages, with the environment as it was (so
   // that hugePagesState() says "off" and children do not inherit a tunable this process lacks).
   if (saved)
     ::setenv("GLIBC_TUNABLES", saved->c_str(), 1);
   else
     ::unsetenv("GLIBC_TUNABLES");
+  ::unsetenv(kExecutedAgain);
 }
 
-// A process whose plan still says "execute again" did not (useHugePages was not called, or its
-// exec failed): its heap has no huge pages.
 HugePages hugePagesState() {
   const HugePagePlan plan = planHugePages(currentHugePageEnvironment());
-  return plan.reexec ? HugePages::Off : plan.state;
+  // A plan that still says "execute again" was not carried out (useHugePages was not called,
+  // or its exec failed): this heap asked for nothing.
+  const bool execSkippedOrFailed = plan.reexec;
+  return execSkippedOrFailed ? HugePages::Off : plan.state;
 }
 
 }  // namespace ercube

@@ -7,18 +7,20 @@
 // transparent huge pages when the tunable glibc.malloc.hugetlb=1 is set, but it reads
 // GLIBC_TUNABLES only when a process starts. So when the kernel gives huge pages on request
 // (THP policy "madvise") and the tunable is not set, ercube executes itself again, once, with it
-// added, before it does anything else. ERCUBE_HUGE_PAGES=0 in the environment turns this off.
-// Nothing depends on it but the speed: the cycles, frames and counters are the same either way.
+// added, before it reads its arguments (only the libraries' static initialisers have run by
+// then). ERCUBE_HUGE_PAGES=0 in the environment turns this off. Nothing depends on it but the
+// speed: the cycles, frames and counters are the same either way.
 #include <optional>
 #include <string>
 
 namespace ercube {
 
 enum class HugePages {
-  Advised,       // glibc.malloc.hugetlb set to a non-zero value: the heap asks for huge pages
+  Advised,       // policy "madvise" and glibc.malloc.hugetlb non-zero: the heap asks for huge pages
   KernelAlways,  // the kernel's THP policy is "always": every anonymous mapping has them anyway
   Unavailable,   // the policy is "never", or not readable
-  Off,           // turned off: ERCUBE_HUGE_PAGES=0, glibc.malloc.hugetlb=0, a sanitizer or valgrind
+  Off,           // not asked for: ERCUBE_HUGE_PAGES=0, glibc.malloc.hugetlb=0, a sanitizer, valgrind,
+                 // a secure-mode process, or an exec that did not happen
 };
 const char* hugePagesName(HugePages state);  // "advised", "kernel-always", "unavailable", "off"
 
@@ -27,9 +29,15 @@ struct HugePageEnvironment {
   std::optional<std::string> glibc_tunables;  // GLIBC_TUNABLES
   std::optional<std::string> opt_out;         // ERCUBE_HUGE_PAGES
   std::optional<std::string> ld_preload;      // LD_PRELOAD (valgrind preloads its vgpreload_*.so)
+  bool executed_again = false;                // kExecutedAgain is set: this image is ercube's own exec
   std::string thp_policy;  // /sys/kernel/mm/transparent_hugepage/enabled, e.g. "always [madvise] never"
   bool sanitized = false;  // built with a sanitizer (its allocator is not glibc's)
+  bool secure = false;     // AT_SECURE (setuid, file capabilities): glibc drops the tunable
 };
+
+// Set in the environment of the exec: the new image never executes itself again, whatever
+// glibc made of the tunable.
+inline constexpr const char* kExecutedAgain = "ERCUBE_HUGE_PAGES_EXECUTED";
 
 // What the process has, and whether it should execute itself again with `tunables` as its
 // GLIBC_TUNABLES to get it. No side effects.

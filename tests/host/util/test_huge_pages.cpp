@@ -2,8 +2,11 @@
 // (host/util/huge_pages.h).
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
+
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -47,6 +50,34 @@ TEST(HugePages, ATunableAlreadySetIsNeverExecutedAgain) {
   EXPECT_EQ(planHugePages(e).state, HugePages::Off);
 }
 
+TEST(HugePages, TheTunablesValueIsANumberOfItsOwnName) {
+  HugePageEnvironment e = madvise();
+  e.glibc_tunables = "glibc.malloc.hugetlb=2";  // hugetlbfs pages: asked for too
+  EXPECT_EQ(planHugePages(e).state, HugePages::Advised);
+  e.glibc_tunables = "glibc.malloc.hugetlb=0x0";
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  e.glibc_tunables = "glibc.malloc.hugetlb=";
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  EXPECT_FALSE(planHugePages(e).reexec);
+  // Another tunable whose name starts the same, and an entry without a value, are not it.
+  e.glibc_tunables = "glibc.malloc.hugetlbX=0:glibc.malloc.hugetlb";
+  EXPECT_TRUE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).tunables, "glibc.malloc.hugetlbX=0:glibc.malloc.hugetlb:glibc.malloc.hugetlb=1");
+}
+
+// The image ercube executed never executes again: not even when glibc dropped the tunable (a
+// secure-mode process, setuid or with file capabilities), which would otherwise loop for ever.
+TEST(HugePages, NeverASecondExec) {
+  HugePageEnvironment e = madvise();
+  e.executed_again = true;
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  e = madvise();
+  e.secure = true;
+  EXPECT_FALSE(planHugePages(e).reexec);
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+}
+
 TEST(HugePages, OtherPoliciesNeedNoExec) {
   HugePageEnvironment e;
   e.thp_policy = "[always] madvise never";
@@ -56,6 +87,13 @@ TEST(HugePages, OtherPoliciesNeedNoExec) {
   EXPECT_FALSE(planHugePages(e).reexec);
   EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
   e.thp_policy = "";  // no /sys/kernel/mm/transparent_hugepage (not Linux, or a container without it)
+  EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
+  // The policy decides over the tunable, which only asks.
+  e.thp_policy = "[always] madvise never";
+  e.glibc_tunables = "glibc.malloc.hugetlb=0";
+  EXPECT_EQ(planHugePages(e).state, HugePages::KernelAlways);
+  e.thp_policy = "always madvise [never]";
+  e.glibc_tunables = "glibc.malloc.hugetlb=1";
   EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
 }
 
@@ -70,6 +108,8 @@ TEST(HugePages, TurnedOffByTheUserASanitizerOrValgrind) {
   e = madvise();
   e.sanitized = true;
   EXPECT_FALSE(planHugePages(e).reexec);
+  e.glibc_tunables = "glibc.malloc.hugetlb=1";  // the sanitizer's allocator ignores it
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
   e = madvise();
   e.ld_preload = "/usr/libexec/valgrind/vgpreload_core-amd64-linux.so";  // it would not follow the exec
   EXPECT_FALSE(planHugePages(e).reexec);
@@ -87,7 +127,7 @@ TEST(HugePages, TheBinaryReportsWhatItsHeapHas) {
   clean.sanitized = here.sanitized;
   const HugePages expected = planHugePages(clean).state;
   const HugePages withoutExec = expected == HugePages::Advised ? HugePages::Off : expected;
-  const std::string out = testing::TempDir() + "huge_pages_report";
+  const std::string out = testing::TempDir() + "ercube_huge_pages_" + std::to_string(::getpid());
   struct Run {
     const char* command;
     bool optOut;
@@ -95,15 +135,16 @@ TEST(HugePages, TheBinaryReportsWhatItsHeapHas) {
   };
   for (const Run& run :
        {Run{"sim", false, expected}, Run{"sim", true, withoutExec}, Run{"render", false, withoutExec}}) {
-    const std::string cmd = std::string("env -u GLIBC_TUNABLES -u LD_PRELOAD ") +
-                            (run.optOut ? "ERCUBE_HUGE_PAGES=0 " : "-u ERCUBE_HUGE_PAGES ") + ERCUBE_BINARY + " " +
-                            run.command + " -p volume.size=[8,8,8] -p camera.image=[8,8] --out " + out +
-                            " > /dev/null 2>&1";
+    const std::string cmd = std::string("env -u GLIBC_TUNABLES -u LD_PRELOAD -u ") + kExecutedAgain + " " +
+                            (run.optOut ? "ERCUBE_HUGE_PAGES=0 " : "-u ERCUBE_HUGE_PAGES ") + "'" + ERCUBE_BINARY +
+                            "' " + run.command + " -p 'volume.size=[8,8,8]' -p 'camera.image=[8,8]' --out '" + out +
+                            "' > /dev/null 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     std::ifstream in(out + "/report.json");
     const auto report = nlohmann::json::parse(in);
     EXPECT_EQ(report.at("huge_pages").get<std::string>(), hugePagesName(run.want)) << cmd;
   }
+  std::filesystem::remove_all(out);
 }
 
 }  // namespace
