@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include <sys/auxv.h>
 #include <unistd.h>
@@ -11,7 +12,7 @@ namespace ercube {
 
 namespace {
 
-constexpr const char* kTunable = "glibc.malloc.hugetlb";
+constexpr std::string_view kTunable = "glibc.malloc.hugetlb";
 
 // The value of glibc.malloc.hugetlb in a GLIBC_TUNABLES string (tunables are name=value,
 // separated by colons), if it is there.
@@ -70,7 +71,7 @@ HugePagePlan planHugePages(const HugePageEnvironment& env) {
   plan.state = HugePages::Advised;
   plan.reexec = true;
   plan.tunables = env.glibc_tunables && !env.glibc_tunables->empty() ? *env.glibc_tunables + ":" : "";
-  plan.tunables += std::string(kTunable) + "=1";
+  plan.tunables.append(kTunable).append("=1");
   return plan;
 }
 

@@ -22,6 +22,13 @@ HugePageEnvironment madvise() {
   return e;
 }
 
+// The plan for `e` executes nothing and says the heap has `state`.
+void expectNoExec(const HugePageEnvironment& e, HugePages state) {
+  const HugePagePlan p = planHugePages(e);
+  EXPECT_FALSE(p.reexec);
+  EXPECT_EQ(p.state, state);
+}
+
 TEST(HugePages, MadvisePolicyExecutesAgainWithTheTunable) {
   const HugePagePlan p = planHugePages(madvise());
   EXPECT_TRUE(p.reexec);
@@ -41,11 +48,9 @@ TEST(HugePages, ATunableAlreadySetIsNeverExecutedAgain) {
   // Set by ercube's own exec (so no loop), or by the user, whose value stands.
   HugePageEnvironment e = madvise();
   e.glibc_tunables = "glibc.malloc.arena_max=2:glibc.malloc.hugetlb=1";
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Advised);
+  expectNoExec(e, HugePages::Advised);
   e.glibc_tunables = "glibc.malloc.hugetlb=0";
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  expectNoExec(e, HugePages::Off);
   e.glibc_tunables = "glibc.malloc.hugetlb=1:glibc.malloc.hugetlb=0";  // glibc takes the last
   EXPECT_EQ(planHugePages(e).state, HugePages::Off);
 }
@@ -70,22 +75,18 @@ TEST(HugePages, TheTunablesValueIsANumberOfItsOwnName) {
 TEST(HugePages, NeverASecondExec) {
   HugePageEnvironment e = madvise();
   e.executed_again = true;
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  expectNoExec(e, HugePages::Off);
   e = madvise();
   e.secure = true;
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  expectNoExec(e, HugePages::Off);
 }
 
 TEST(HugePages, OtherPoliciesNeedNoExec) {
   HugePageEnvironment e;
   e.thp_policy = "[always] madvise never";
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::KernelAlways);
+  expectNoExec(e, HugePages::KernelAlways);
   e.thp_policy = "always madvise [never]";
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
+  expectNoExec(e, HugePages::Unavailable);
   e.thp_policy = "";  // no /sys/kernel/mm/transparent_hugepage (not Linux, or a container without it)
   EXPECT_EQ(planHugePages(e).state, HugePages::Unavailable);
   // The policy decides over the tunable, which only asks.
@@ -100,8 +101,7 @@ TEST(HugePages, OtherPoliciesNeedNoExec) {
 TEST(HugePages, TurnedOffByTheUserASanitizerOrValgrind) {
   HugePageEnvironment e = madvise();
   e.opt_out = "0";
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  expectNoExec(e, HugePages::Off);
   e = madvise();
   e.opt_out = "1";  // anything but 0 leaves it on
   EXPECT_TRUE(planHugePages(e).reexec);
@@ -112,8 +112,7 @@ TEST(HugePages, TurnedOffByTheUserASanitizerOrValgrind) {
   EXPECT_EQ(planHugePages(e).state, HugePages::Off);
   e = madvise();
   e.ld_preload = "/usr/libexec/valgrind/vgpreload_core-amd64-linux.so";  // it would not follow the exec
-  EXPECT_FALSE(planHugePages(e).reexec);
-  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  expectNoExec(e, HugePages::Off);
 }
 
 // The real binary: its report says what its heap has, as the policy of this machine decides.
