@@ -60,8 +60,10 @@ HugePagePlan planHugePages(const HugePageEnvironment& env) {
   plan.state = HugePages::Off;
   if (env.sanitized) return plan;  // a sanitizer's allocator is its own: the tunable does nothing
   if (const auto v = env.glibc_tunables ? tunableValue(*env.glibc_tunables) : std::nullopt) {
-    // Set already, by ercube's own exec or by the user, whose choice stands.
-    if (std::strtol(v->c_str(), nullptr, 0) != 0) plan.state = HugePages::Advised;
+    // Set already, by ercube's own exec or by the user, whose choice stands. Only 1 asks for
+    // transparent huge pages; 2 asks for hugetlbfs pages, which glibc silently goes without
+    // when the machine reserves none (vm.nr_hugepages = 0 here: measured, no huge page at all).
+    if (std::strtol(v->c_str(), nullptr, 0) == 1) plan.state = HugePages::Advised;
     return plan;
   }
   const bool underValgrind = env.ld_preload && env.ld_preload->find("vgpreload") != std::string::npos;

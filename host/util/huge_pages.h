@@ -16,10 +16,10 @@
 namespace ercube {
 
 enum class HugePages {
-  Advised,       // policy "madvise" and glibc.malloc.hugetlb non-zero: the heap asks for huge pages
+  Advised,       // policy "madvise" and glibc.malloc.hugetlb=1: the heap asks for huge pages
   KernelAlways,  // the kernel's THP policy is "always": every anonymous mapping has them anyway
   Unavailable,   // the policy is "never", or not readable
-  Off,           // not asked for: ERCUBE_HUGE_PAGES=0, glibc.malloc.hugetlb=0, a sanitizer, valgrind,
+  Off,           // not asked for: ERCUBE_HUGE_PAGES=0, glibc.malloc.hugetlb other than 1, a sanitizer, valgrind,
                  // a secure-mode process, or an exec that did not happen
 };
 const char* hugePagesName(HugePages state);  // "advised", "kernel-always", "unavailable", "off"

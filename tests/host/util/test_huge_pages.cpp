@@ -57,7 +57,10 @@ TEST(HugePages, ATunableAlreadySetIsNeverExecutedAgain) {
 
 TEST(HugePages, TheTunablesValueIsANumberOfItsOwnName) {
   HugePageEnvironment e = madvise();
-  e.glibc_tunables = "glibc.malloc.hugetlb=2";  // hugetlbfs pages: asked for too
+  // 2 asks for hugetlbfs pages, not transparent ones: with none reserved glibc uses plain pages.
+  e.glibc_tunables = "glibc.malloc.hugetlb=2";
+  EXPECT_EQ(planHugePages(e).state, HugePages::Off);
+  e.glibc_tunables = "glibc.malloc.hugetlb=0x1";
   EXPECT_EQ(planHugePages(e).state, HugePages::Advised);
   e.glibc_tunables = "glibc.malloc.hugetlb=0x0";
   EXPECT_EQ(planHugePages(e).state, HugePages::Off);
