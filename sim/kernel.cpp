@@ -8,6 +8,7 @@
 #include <immintrin.h>
 #endif
 
+#include "sim/kind.h"
 #include "sim/vcd.h"
 
 namespace sim {
@@ -86,6 +87,14 @@ std::uint64_t Module::stallCycles(std::string_view cause) const {
 }
 
 std::uint64_t Module::idleCycles() const { return sim_->now_ - busy_ - stallCycles(); }
+
+void Module::reportStats(Stats& s) const {
+  const std::string& p = path();
+  s.counter(p + ".busy").set(busyCycles());
+  s.counter(p + ".idle").set(idleCycles());
+  s.counter(p + ".stall").set(stallCycles());
+  for (const std::string& cause : stallCauses()) s.counter(p + ".stall." + cause).set(stallCycles(cause));
+}
 
 Counter& Module::counter(const std::string& name) {
   std::string path = this->path() + "." + name;
@@ -231,6 +240,7 @@ void Simulator::applyPartitions() {
     c->tailSnap_ = c->tail_;
     if (!c->cross_) c->refreshHeadArrival();  // not kept while the channel joined partitions
   }
+  for (const detail::LaneBase* l : lanes_) l->checkWiring();
   partitioned_ = true;
 }
 
@@ -240,6 +250,7 @@ void Simulator::elaborate() {
       throw ModelError("port '" + p->path() + "' of module '" + p->owner().path() + "' is not connected");
   for (auto* c : channels_)
     if (!c->writerPort()) throw ModelError("channel '" + c->path() + "' is never connected");
+  for (const detail::LaneBase* l : lanes_) l->checkWiring();
   elaborated_ = true;
 }
 
@@ -617,21 +628,18 @@ void Simulator::closeVcdAt(Cycle at) {
 Stats Simulator::stats() const {
   Stats s = registry_;
   for (const auto& [name, c] : counterIndex_) s.counter(name).set(c->value());
+  std::uint64_t evaluating = 0;
   for (const Module* m : modules_) {
     if (!m->evaluates_) continue;
-    const std::string& p = m->path();
-    s.counter(p + ".busy").set(m->busyCycles());
-    s.counter(p + ".idle").set(m->idleCycles());
-    s.counter(p + ".stall").set(m->stallCycles());
-    for (const std::string& cause : m->stallCauses()) s.counter(p + ".stall." + cause).set(m->stallCycles(cause));
+    m->reportStats(s);
+    evaluating += m->instanceCount();
   }
   for (const detail::ChannelBase* c : channels_) {
     s.counter(c->path() + ".words").set(c->words());
     s.counter(c->path() + ".transfers").set(c->transfers());
     s.counter(c->path() + ".max_occupancy").set(c->maxOccupancy());
   }
-  std::uint64_t evaluating = 0;
-  for (const Module* m : modules_) evaluating += m->evaluates_ ? 1 : 0;
+  for (const detail::LaneBase* l : lanes_) l->reportStats(s);
   s.counter("kernel.cycles").set(now_);
   s.counter("kernel.modules").set(evaluating);
   s.counter("kernel.evaluations").set(evaluations());

@@ -34,11 +34,13 @@
 //   sim/register.h   Register<T> (Signal<T>)
 //   sim/channel.h    Channel<T>, Fifo<T>, In<T>, Out<T>
 //   sim/queue.h      Queue<T>, a bounded queue inside one module
+//   sim/kind.h       Kind<D>, Lane<T>: a module type's instances in one typed loop, their channels in arrays
 //   sim/stats.h      Counter, Histogram, Stats
-// This header includes the first four.
+// This header includes the first four and sim/kind.h.
 #pragma once
 
 #include "sim/channel.h"
+#include "sim/kind.h"
 #include "sim/module.h"
 #include "sim/register.h"
 #include "sim/simulator.h"

@@ -57,6 +57,7 @@ class WakeSource {
 };
 class PortBase;
 class ChannelBase;
+class LaneBase;
 // What of a port only wiring and error messages need, kept by the simulator, out of the ports'
 // cache lines.
 struct PortInfo {
@@ -117,8 +118,16 @@ class Module {
   std::uint64_t idleCycles() const;  // simulated cycles - busy - stall
   const std::vector<std::string>& stallCauses() const { return cold_->causes; }
 
+ protected:
+  // What stats() reports for it: busy, idle, stall and stall.<cause> under its path (a kind
+  // reports its instances' instead), and how many modules it counts as in kernel.modules.
+  virtual void reportStats(Stats& s) const;
+  virtual std::size_t instanceCount() const { return 1; }
+
  private:
   friend class Simulator;
+  friend class KindBase;
+  friend class detail::LaneBase;
   friend class detail::PortBase;
   friend class detail::ChannelBase;
   template <class T>
@@ -162,7 +171,9 @@ class Module {
 class StallCause {
  public:
   constexpr explicit StallCause(std::string_view name) : name_(name) {}
-  int id(Module& m) {
+  // M: the module, or a kind (sim/kind.h), whose own stallCause() interns for all its instances.
+  template <class M>
+  int id(M& m) {
     if (id_ < 0) id_ = m.stallCause(name_);
     return id_;
   }

@@ -106,6 +106,8 @@ class Simulator {
   friend class Register;
   template <class T>
   friend class Channel;
+  friend class KindBase;
+  friend class detail::LaneBase;
 
   struct Wake {
     Cycle cycle;
@@ -174,6 +176,7 @@ class Simulator {
   bool partitioned_ = true;  // modules are in the partitions partitionOf_ gives
   std::vector<detail::PortBase*> ports_;
   std::vector<detail::ChannelBase*> channels_;
+  std::vector<detail::LaneBase*> lanes_;
   std::vector<std::unique_ptr<Module>> owned_;
   Stats registry_;
   // Module counters, in the order they were made: a module's counters (and its PE's) share a
