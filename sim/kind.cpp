@@ -2,6 +2,7 @@
 #include "sim/kind.h"
 
 #include <algorithm>
+#include <cstdint>
 
 namespace sim {
 
@@ -23,18 +24,11 @@ LaneBase::LaneBase(Simulator& sim, std::vector<std::string> paths, unsigned late
   while (slots < cap) slots <<= 1, ++shift_;
   mask_ = std::uint32_t(slots - 1);
   const std::size_t n = paths_.size();
-  headArrival_.assign(n, kNever);
-  head_.assign(n, 0);
-  tail_.assign(n, 0);
-  base_.assign(n, 0);
-  pushStamp_.assign(n, kNever);
-  popStamp_.assign(n, kNever);
-  pushBase_.assign(n, 0);
-  popBase_.assign(n, 0);
-  maxOcc_.assign(n, 0);
-  transfers_.assign(n, 0);
-  preloaded_.assign(n, 0);
-  arrival_.assign(n << shift_, kNever);
+  hotStore_.resize(n + 1);  // one more: the first 64-byte boundary in it starts hot_
+  hot_ = reinterpret_cast<Hot*>((reinterpret_cast<std::uintptr_t>(hotStore_.data()) + 63) & ~std::uintptr_t(63));
+  arrivalStore_.assign(n << shift_, kNever);
+  arrival_ = arrivalStore_.data();
+  counts_.resize(n);
   writer_.resize(n);
   reader_.resize(n);
   sim.lanes_.push_back(this);
@@ -48,17 +42,19 @@ void LaneBase::connect(std::size_t k, LaneEnd writer, LaneEnd reader) {
   if (writer_[k].module || reader_[k].module) throw ModelError("lane channel '" + paths_[k] + "' connected twice");
   if (writer.module->sim_ != sim_ || reader.module->sim_ != sim_)
     throw ModelError("lane channel '" + paths_[k] + "' connects modules of another simulator");
+  for (const LaneEnd* end : {&writer, &reader})
+    if (end->kind && end->instance >= end->kind->size())
+      throw ModelError("lane channel '" + paths_[k] + "': instance " + std::to_string(end->instance) + " of kind '" +
+                       end->kind->path() + "', which has " + std::to_string(end->kind->size()));
   writer_[k] = writer;
   reader_[k] = reader;
+  hot_[k].writerAsleep = writer.kind ? writer.kind->asleepFlag(writer.instance) : &writer.module->asleep_;
+  hot_[k].readerAsleep = reader.kind ? reader.kind->asleepFlag(reader.instance) : &reader.module->asleep_;
   auto attach = [&](const LaneEnd& end, bool input) {
-    if (end.kind) {
-      if (end.instance >= end.kind->size())
-        throw ModelError("lane channel '" + paths_[k] + "': instance " + std::to_string(end.instance) + " of kind '" +
-                         end.kind->path() + "' with " + std::to_string(end.kind->size()));
+    if (end.kind)
       end.kind->addSource(end.instance, *this, k, input);
-    } else {
+    else
       end.module->wakeSources_.push_back(&sources_.emplace_back(*this, k, input));
-    }
   };
   attach(writer, false);
   attach(reader, true);
@@ -75,73 +71,27 @@ void LaneBase::checkWiring() const {
 }
 
 Cycle LaneBase::nextArrivalAfter(std::size_t k, Cycle now) const {
-  for (std::uint64_t i = head_[k]; i != tail_[k]; ++i) {
+  for (std::uint32_t i = hot_[k].head; i != hot_[k].tail; ++i) {
     const Cycle a = arrival_[slot(k, i)];
     if (a > now) return a;
   }
   return kNever;
 }
 
-void LaneBase::wake(const LaneEnd& end, Cycle c) const {
-  if (end.kind)
-    end.kind->wakeInstance(end.instance, c);
-  else if (end.module->asleep_)
-    sim_->schedule(end.module, c);
-}
-
-std::size_t LaneBase::beginPush(std::size_t k) {
-  const Cycle now = sim_->now_;
-  const std::uint32_t occ = writerOccupancy(k, now);
-  if (occ >= cap_) failPush(k);
-  if (pushStamp_[k] != now) {
-    pushStamp_[k] = now;
-    pushBase_[k] = std::uint32_t(tail_[k]);
-    ++transfers_[k];
-  } else if (std::uint32_t(tail_[k]) - pushBase_[k] >= width_) {
-    failPush(k);
-  }
-  const std::size_t s = slot(k, tail_[k]);
-  const Cycle arrival = now + latency_;
-  arrival_[s] = arrival;
-  if (head_[k] == tail_[k]) headArrival_[k] = arrival;
-  ++tail_[k];
-  if (occ + 1 > maxOcc_[k]) maxOcc_[k] = occ + 1;  // as the writer sees it: order-independent
-  wake(reader_[k], arrival);
-  return s;
-}
-
-void LaneBase::finishPop(std::size_t k) {
-  const Cycle now = sim_->now_;
-  if (popStamp_[k] != now) {
-    popStamp_[k] = now;
-    popBase_[k] = std::uint32_t(head_[k]);
-  }
-  // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
-  if (std::uint32_t(tail_[k]) - popBase_[k] == cap_) wake(writer_[k], now + 1);
-  arrival_[slot(k, head_[k])] = kNever;
-  ++head_[k];
-  if (head_[k] == tail_[k]) {
-    base_[k] = head_[k];  // the next word starts at slot 0 again (Channel<T> says why)
-    headArrival_[k] = kNever;
-  } else {
-    headArrival_[k] = arrival_[slot(k, head_[k])];
-  }
-}
-
 std::size_t LaneBase::beginPreload(std::size_t k) {
   if (sim_->current_) throw ModelError("lane channel '" + paths_[k] + "': preload() during evaluate");
-  if (tail_[k] - head_[k] + 1 > cap_) throw ModelError("lane channel '" + paths_[k] + "': preload beyond capacity");
-  const std::size_t s = slot(k, tail_[k]);
+  Hot& h = hot_[k];
+  if (h.tail - h.head + 1 > cap_) throw ModelError("lane channel '" + paths_[k] + "': preload beyond capacity");
+  const std::size_t s = slot(k, h.tail);
   arrival_[s] = sim_->now_;
-  if (head_[k] == tail_[k]) headArrival_[k] = sim_->now_;
-  ++tail_[k];
-  ++preloaded_[k];
+  if (h.head == h.tail) h.headArrival = sim_->now_;
+  ++h.tail;
   return s;
 }
 
 void LaneBase::failPush(std::size_t k) const {
   const Cycle now = sim_->now_;
-  std::string why = (pushStamp_[k] == now && std::uint32_t(tail_[k]) - pushBase_[k] >= width_)
+  std::string why = (hot_[k].pushStamp == now && hot_[k].tail - hot_[k].pushBase >= width_)
                         ? "more than width=" + std::to_string(width_) + " words in one cycle"
                         : "channel full (capacity " + std::to_string(cap_) + ")";
   const LaneEnd& w = writer_[k];
@@ -152,7 +102,7 @@ void LaneBase::failPush(std::size_t k) const {
 
 void LaneBase::failPop(std::size_t k) const {
   const Cycle now = sim_->now_;
-  std::string why = (popStamp_[k] == now && std::uint32_t(head_[k]) - popBase_[k] >= width_)
+  std::string why = (hot_[k].popStamp == now && hot_[k].head - hot_[k].popBase >= width_)
                         ? "more than width=" + std::to_string(width_) + " words in one cycle"
                         : "nothing visible (empty)";
   const LaneEnd& r = reader_[k];
@@ -177,16 +127,15 @@ KindBase::KindBase(Module& parent, std::string name, std::vector<std::string> in
     : Module(parent, std::move(name)), paths_(std::move(instancePaths)) {
   if (paths_.empty()) throw ModelError("kind '" + path() + "' with no instances");
   const std::size_t n = paths_.size();
-  asleep_.assign(n, 0);
+  asleep_ = std::make_unique<bool[]>(n);
   sleepRequested_.assign(n, 0);
   wake_.assign(n, kNever);
-  markCycle_.assign(n, kNever);
+  marks_.resize(n);
+  count_ = Index(n);
   sleepLimit_.assign(n, kNever);
   sleepSince_.assign(n, 0);
-  markKind_.assign(n, 0);
   sleepCause_.assign(n, -1);
   reqCause_.assign(n, -1);
-  busy_.assign(n, 0);
   used_.assign(n, 0);
   sources_.resize(n);
   awake_ = n;
@@ -235,16 +184,10 @@ std::uint64_t KindBase::stallCycles(Index i, std::string_view cause) const {
   return 0;
 }
 
-void KindBase::wakeInstance(Index i, Cycle c) {
-  if (!asleep_[i] || c >= wake_[i]) return;
-  wake_[i] = c;
-  if (Module::asleep_) sim_->schedule(this, c);
-}
-
 void KindBase::wakeUp(Index i, Cycle now) {
   if (sleepCause_[i] >= 0) stalls_[std::size_t(sleepCause_[i])][i] += now - sleepSince_[i];
   sleepCause_[i] = -1;
-  asleep_[i] = 0;
+  asleep_[i] = false;
   wake_[i] = kNever;
   ++awake_;
 }
@@ -262,7 +205,7 @@ void KindBase::finishSleep(Index i, Cycle now) {
   Cycle w = limit <= now ? now + 1 : limit;
   for (const Source& s : sources_[i])
     w = std::min(w, s.input ? s.lane->nextArrivalAfter(s.k, now) : s.lane->nextSpaceAfter(s.k, now));
-  asleep_[i] = 1;
+  asleep_[i] = true;
   wake_[i] = w;
   --awake_;
 }

@@ -39,6 +39,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -61,7 +62,7 @@ struct LaneEnd {
   std::uint32_t instance = 0;
 };
 
-// Lane<T> without the words: every channel's counters, in arrays indexed by channel.
+// Lane<T> without the words: every channel's state, one cache line a channel, in one array.
 class LaneBase {
  public:
   LaneBase(Simulator& sim, std::vector<std::string> paths, unsigned latency, unsigned width, std::size_t capacity);
@@ -76,69 +77,86 @@ class LaneBase {
   unsigned latency() const { return latency_; }
   unsigned width() const { return width_; }
   std::size_t capacity() const { return cap_; }
-  std::uint64_t words(std::size_t k) const { return tail_[k] - preloaded_[k]; }
-  std::uint64_t transfers(std::size_t k) const { return transfers_[k]; }
-  std::size_t maxOccupancy(std::size_t k) const { return maxOcc_[k]; }
-  std::size_t occupancy(std::size_t k) const { return std::size_t(tail_[k] - head_[k]); }
+  std::uint64_t words(std::size_t k) const { return counts_[k].words; }
+  std::uint64_t transfers(std::size_t k) const { return counts_[k].transfers; }
+  std::size_t maxOccupancy(std::size_t k) const { return hot_[k].maxOcc; }
+  std::size_t occupancy(std::size_t k) const { return hot_[k].tail - hot_[k].head; }
 
-  // As a Channel: a word is visible to the reader, within the per-cycle width.
-  bool canPop(std::size_t k) const {
-    const Cycle now = sim_->now_;
-    if (headArrival_[k] > now) return false;  // also when empty (kNever)
-    return popStamp_[k] != now || std::uint32_t(head_[k]) - popBase_[k] < width_;
+  // As a Channel: a word is visible to the reader, within the per-cycle width. Every call that
+  // takes `now` must be given the simulator's now() (a kind's step has it in a register; the
+  // overloads without it read it from the simulator).
+  bool canPop(std::size_t k, Cycle now) const {
+    assert(now == sim_->now_);
+    const Hot& h = hot_[k];
+    if (h.headArrival > now) return false;  // also when empty (kNever)
+    return h.popStamp != now || h.head - h.popBase < width_;
   }
-  bool canPush(std::size_t k) const {
-    const Cycle now = sim_->now_;
-    if (writerOccupancy(k, now) >= cap_) return false;
-    return pushStamp_[k] != now || std::uint32_t(tail_[k]) - pushBase_[k] < width_;
+  bool canPush(std::size_t k, Cycle now) const {
+    assert(now == sim_->now_);
+    const Hot& h = hot_[k];
+    if (writerOccupancy(h, now) >= cap_) return false;
+    return h.pushStamp != now || h.tail - h.pushBase < width_;
   }
+  bool canPop(std::size_t k) const { return canPop(k, sim_->now()); }
+  bool canPush(std::size_t k) const { return canPush(k, sim_->now()); }
   // For a sleeping end: the first cycle after `now` in which its view of channel k changes.
   Cycle nextArrivalAfter(std::size_t k, Cycle now) const;
   Cycle nextSpaceAfter(std::size_t k, Cycle now) const {
-    return (popStamp_[k] == now && std::uint32_t(head_[k]) != popBase_[k] &&
-            std::uint32_t(tail_[k]) - popBase_[k] >= cap_)
-               ? now + 1
-               : kNever;
+    const Hot& h = hot_[k];
+    return (h.popStamp == now && h.head != h.popBase && h.tail - h.popBase >= cap_) ? now + 1 : kNever;
   }
 
  protected:
   friend class sim::Simulator;  // statistics and the wiring checks
   ~LaneBase() = default;
 
-  std::size_t slot(std::size_t k, std::uint64_t i) const {
-    return (k << shift_) | std::size_t((i - base_[k]) & mask_);
-  }
-  std::uint32_t writerOccupancy(std::size_t k, Cycle now) const {
-    return std::uint32_t(tail_[k]) - (popStamp_[k] == now ? popBase_[k] : std::uint32_t(head_[k]));
+  // What Channel<T> keeps on its first line, for one channel (the same rules: sim/channel.h),
+  // with word numbers modulo 2^32 (differences stay exact while fewer than 2^31 are in flight)
+  // and, instead of the ends' objects, where their asleep flags are: a push tests one byte.
+  struct alignas(64) Hot {
+    Cycle headArrival = kNever;
+    Cycle pushStamp = kNever, popStamp = kNever;
+    std::uint32_t head = 0, tail = 0;
+    std::uint32_t pushBase = 0, popBase = 0, maxOcc = 0;
+    const bool* writerAsleep = nullptr;
+    const bool* readerAsleep = nullptr;
+  };
+  struct Counts {
+    std::uint64_t words = 0, transfers = 0;
+  };
+
+  // Word i of channel k. (Channel<T> restarts an emptied ring at slot 0, so that a channel of
+  // large words that rarely holds more than one keeps touching one line; a lane's slots are a
+  // few small words side by side, and the restart cost more instructions than it saved lines.)
+  std::size_t slot(std::size_t k, std::uint32_t i) const { return (k << shift_) | (i & mask_); }
+  static std::uint32_t writerOccupancy(const Hot& h, Cycle now) {
+    return h.tail - (h.popStamp == now ? h.popBase : h.head);
   }
   // The bookkeeping of a push into slot(k, tail) and of a pop of slot(k, head); Lane<T> moves the word.
-  std::size_t beginPush(std::size_t k);
-  std::size_t beginPop(std::size_t k) const {
-    if (!canPop(k)) failPop(k);
-    return slot(k, head_[k]);
+  std::size_t beginPush(std::size_t k, Cycle now);
+  std::size_t beginPop(std::size_t k, Cycle now) const {
+    if (!canPop(k, now)) failPop(k);
+    return slot(k, hot_[k].head);
   }
-  void finishPop(std::size_t k);
+  void finishPop(std::size_t k, Cycle now);
   std::size_t beginPreload(std::size_t k);
   [[noreturn]] void failPush(std::size_t k) const;
   [[noreturn]] void failPop(std::size_t k) const;
-  void wake(const LaneEnd& end, Cycle c) const;
-  void checkWiring() const;  // every channel connected, both ends in one partition
+  void wake(const LaneEnd& end, Cycle c) const;  // the end is asleep: its wake-up, no later than c
+  void checkWiring() const;                      // every channel connected, both ends in one partition
   void reportStats(Stats& s) const;
 
   Simulator* sim_;
-  // Hot, one entry a channel (see Channel<T> for the meaning of each: the same fields, laid out
-  // by channel instead of by object).
-  std::vector<Cycle> headArrival_;
-  std::vector<std::uint64_t> head_, tail_, base_;
-  std::vector<Cycle> pushStamp_, popStamp_;
-  std::vector<std::uint32_t> pushBase_, popBase_, maxOcc_;
-  std::vector<std::uint64_t> transfers_, preloaded_;
-  std::vector<Cycle> arrival_;  // [k << shift_ | slot]
-  std::vector<LaneEnd> writer_, reader_;
+  Hot* hot_;        // hotStore_, aligned
+  Cycle* arrival_;  // [k << shift_ | slot]
   std::uint32_t cap_, mask_ = 0, shift_ = 0;
   std::uint16_t width_;
   unsigned latency_;
+  std::vector<Counts> counts_;
+  std::vector<LaneEnd> writer_, reader_;
   // Cold.
+  std::vector<Hot> hotStore_;
+  std::vector<Cycle> arrivalStore_;
   std::vector<std::string> paths_;
   // A plain module's wake source for one channel (a kind's instances keep theirs in the kind,
   // without a virtual call).
@@ -163,20 +181,24 @@ class Lane : public detail::LaneBase {
  public:
   Lane(Simulator& sim, std::vector<std::string> paths, unsigned latency = 1, unsigned width = 1,
        std::size_t capacity = 0)
-      : LaneBase(sim, std::move(paths), latency, width, capacity), values_(arrival_.size()) {}
+      : LaneBase(sim, std::move(paths), latency, width, capacity), values_(arrivalStore_.size()) {}
 
-  void push(std::size_t k, const T& v) { values_[beginPush(k)] = v; }
+  void push(std::size_t k, const T& v, Cycle now) { values_[beginPush(k, now)] = v; }
   // The word pop(k) would return, or nullptr where canPop(k) is false; take it with drop(k).
-  const T* front(std::size_t k) const { return canPop(k) ? &values_[slot(k, head_[k])] : nullptr; }
-  void drop(std::size_t k) {
-    assert(canPop(k));
-    finishPop(k);
+  const T* front(std::size_t k, Cycle now) const { return canPop(k, now) ? &values_[slot(k, hot_[k].head)] : nullptr; }
+  void drop(std::size_t k, Cycle now) {
+    assert(canPop(k, now));
+    finishPop(k, now);
   }
-  T pop(std::size_t k) {
-    T v = std::move(values_[beginPop(k)]);
-    finishPop(k);
+  T pop(std::size_t k, Cycle now) {
+    T v = std::move(values_[beginPop(k, now)]);
+    finishPop(k, now);
     return v;
   }
+  void push(std::size_t k, const T& v) { push(k, v, sim_->now()); }
+  const T* front(std::size_t k) const { return front(k, sim_->now()); }
+  void drop(std::size_t k) { drop(k, sim_->now()); }
+  T pop(std::size_t k) { return pop(k, sim_->now()); }
   // Put a word in before the run (or between runs); it is visible to the reader immediately.
   void preload(std::size_t k, const T& v) { values_[beginPreload(k)] = v; }
 
@@ -221,30 +243,30 @@ class KindBase : public Module, private detail::WakeSource {
   // One instance per path (its statistics' prefix, as a module's path).
   KindBase(Module& parent, std::string name, std::vector<std::string> instancePaths);
 
-  std::size_t size() const { return paths_.size(); }
+  std::size_t size() const { return count_; }
   const std::string& instancePath(Index i) const { return paths_[i]; }
 
   // An instance's Module::busy(), stall(), sleep() and the rest, with the same rules.
   void busy(Index i) {
-    const Cycle n = now();
-    if (markCycle_[i] == n) {
-      if (markKind_[i] >= 0) {
-        --stalls_[std::size_t(markKind_[i])][i];
-        ++busy_[i];
-        markKind_[i] = -1;
+    Mark& m = marks_[i];
+    if (m.cycle == cycle_) {
+      if (m.kind >= 0) {
+        --stalls_[std::size_t(m.kind)][i];
+        ++m.busy;
+        m.kind = -1;
       }
       return;
     }
-    markCycle_[i] = n;
-    markKind_[i] = -1;
-    ++busy_[i];
+    m.cycle = cycle_;
+    m.kind = -1;
+    ++m.busy;
   }
   void stall(Index i, int cause) {
     used_[i] |= 1u << cause;
-    const Cycle n = now();
-    if (markCycle_[i] == n) return;
-    markCycle_[i] = n;
-    markKind_[i] = cause;
+    Mark& m = marks_[i];
+    if (m.cycle == cycle_) return;
+    m.cycle = cycle_;
+    m.kind = cause;
     ++stalls_[std::size_t(cause)][i];
   }
   // A cause interned once for all instances (StallCause::id calls it); an instance reports it
@@ -262,16 +284,16 @@ class KindBase : public Module, private detail::WakeSource {
     if (c < sleepLimit_[i]) sleepLimit_[i] = c;
     sleep(i);
   }
-  bool asleep(Index i) const { return asleep_[i] != 0; }
+  bool asleep(Index i) const { return asleep_[i]; }
 
   // Statistics under an instance's path ("<instance path>.<name>"), as Module::counter().
   Counter& counter(Index i, const std::string& name);
   Histogram& histogram(Index i, const std::string& name, double lo, double hi, std::size_t bins);
 
-  std::uint64_t busyCycles(Index i) const { return busy_[i]; }
+  std::uint64_t busyCycles(Index i) const { return marks_[i].busy; }
   std::uint64_t stallCycles(Index i) const;
   std::uint64_t stallCycles(Index i, std::string_view cause) const;
-  std::uint64_t idleCycles(Index i) const { return now() - busy_[i] - stallCycles(i); }
+  std::uint64_t idleCycles(Index i) const { return now() - marks_[i].busy - stallCycles(i); }
 
  protected:
   // Runs step(i) for every instance due in this cycle, in index order, and puts the instances
@@ -279,7 +301,8 @@ class KindBase : public Module, private detail::WakeSource {
   // lane's event later in the cycle wakes them as it would wake a sleeping module).
   template <class Step>
   void evaluateInstances(Cycle now, Step&& step) {
-    const Index n = Index(paths_.size());
+    const Index n = count_;
+    cycle_ = now;
     std::uint64_t evaluated = 0;
     for (Index i = 0; i < n; ++i) {
       if (asleep_[i]) {
@@ -301,9 +324,12 @@ class KindBase : public Module, private detail::WakeSource {
     std::size_t k;
     bool input;
   };
-  void addSource(Index i, const detail::LaneBase& lane, std::size_t k, bool input) { sources_[i].push_back({&lane, k, input}); }
+  void addSource(Index i, const detail::LaneBase& lane, std::size_t k, bool input) {
+    sources_[i].push_back({&lane, k, input});
+  }
   // A lane's event for instance i in cycle c: lowers a sleeping instance's wake-up.
   void wakeInstance(Index i, Cycle c);
+  const bool* asleepFlag(Index i) const { return &asleep_[i]; }
   void wakeUp(Index i, Cycle now);
   void finishSleep(Index i, Cycle now);
   void countEvaluations(std::uint64_t evaluated);
@@ -312,10 +338,20 @@ class KindBase : public Module, private detail::WakeSource {
   std::size_t instanceCount() const override { return paths_.size(); }
 
   // Hot, one entry an instance.
-  std::vector<std::uint8_t> asleep_, sleepRequested_;
-  std::vector<Cycle> wake_, markCycle_, sleepLimit_, sleepSince_;
-  std::vector<int> markKind_, sleepCause_, reqCause_;
-  std::vector<std::uint64_t> busy_;
+  std::unique_ptr<bool[]> asleep_;  // not a vector: the lanes keep pointers to the flags
+  std::vector<std::uint8_t> sleepRequested_;
+  // The cycle a busy() or stall() classified last, and how (-1 busy, >= 0 a stall cause), as
+  // Module's markCycle_ and markKind_; with the busy cycles, on one line for the three.
+  struct Mark {
+    Cycle cycle = kNever;
+    std::uint64_t busy = 0;
+    int kind = 0;
+  };
+  Index count_;
+  Cycle cycle_ = kNever;  // the cycle being evaluated
+  std::vector<Mark> marks_;
+  std::vector<Cycle> wake_, sleepLimit_, sleepSince_;
+  std::vector<int> sleepCause_, reqCause_;
   std::vector<std::vector<std::uint64_t>> stalls_;  // [cause][instance]
   std::vector<std::uint32_t> used_;                 // the causes an instance has stalled on, a bit each
   std::size_t awake_;
@@ -336,8 +372,61 @@ class Kind : public KindBase {
   }
 };
 
+// ------------------------------------------------------------- inline: every word passes here
+
+inline void KindBase::wakeInstance(Index i, Cycle c) {
+  if (!asleep_[i] || c >= wake_[i]) return;
+  wake_[i] = c;
+  if (Module::asleep_) sim_->schedule(this, c);
+}
+
 namespace detail {
+
 inline LaneEnd::LaneEnd(KindBase& k, std::uint32_t i) : module(&k), kind(&k), instance(i) {}
+
+inline void LaneBase::wake(const LaneEnd& end, Cycle c) const {
+  if (end.kind)
+    end.kind->wakeInstance(end.instance, c);
+  else
+    sim_->schedule(end.module, c);
+}
+
+inline std::size_t LaneBase::beginPush(std::size_t k, Cycle now) {
+  assert(now == sim_->now_);
+  Hot& h = hot_[k];
+  const std::uint32_t occ = writerOccupancy(h, now);
+  if (occ >= cap_) failPush(k);
+  if (h.pushStamp != now) {
+    h.pushStamp = now;
+    h.pushBase = h.tail;
+    ++counts_[k].transfers;
+  } else if (h.tail - h.pushBase >= width_) {
+    failPush(k);
+  }
+  ++counts_[k].words;
+  const std::size_t s = slot(k, h.tail);
+  const Cycle arrival = now + latency_;
+  arrival_[s] = arrival;
+  if (h.head == h.tail) h.headArrival = arrival;
+  ++h.tail;
+  if (occ + 1 > h.maxOcc) h.maxOcc = occ + 1;  // as the writer sees it: order-independent
+  if (*h.readerAsleep) wake(reader_[k], arrival);
+  return s;
+}
+
+inline void LaneBase::finishPop(std::size_t k, Cycle now) {
+  assert(now == sim_->now_);
+  Hot& h = hot_[k];
+  if (h.popStamp != now) {
+    h.popStamp = now;
+    h.popBase = h.head;
+  }
+  // A sleeping writer only cares if this pop ends "full": canPush() turns true next cycle.
+  if (h.tail - h.popBase == cap_ && *h.writerAsleep) wake(writer_[k], now + 1);
+  ++h.head;  // (a freed slot's arrival is never read: no clearing it)
+  h.headArrival = h.head == h.tail ? kNever : arrival_[slot(k, h.head)];
+}
+
 }  // namespace detail
 
 }  // namespace sim

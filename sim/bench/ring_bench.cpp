@@ -1,5 +1,6 @@
 // Token ring: P modules in a ring of latency-1 channels, one token per module, so every module
-// pops, adds and pushes every cycle. The same ring in SystemC 2.3 (SC_METHOD on the clock's
+// pops, adds and pushes every cycle; and the same ring as one kind of P instances and one lane
+// (sim/kind.h), which must carry the same tokens. The same ring in SystemC 2.3 (SC_METHOD on the clock's
 // posedge, sc_signal between neighbours) runs in a child process (SystemC elaborates once per
 // process): this binary re-executes itself with --systemc P CYCLES.
 //
@@ -65,6 +66,50 @@ double runErcube(int p, std::uint64_t cycles, std::uint64_t& checksum) {
   for (auto& n : nodes) {
     if (n->busyCycles() != cycles + 1) throw std::runtime_error("ercube ring: a module was not busy every cycle");
     checksum += n->sum;
+  }
+  return double(p) * double(cycles) / dt;
+}
+
+// The same ring as one kind (sim/kind.h): the P nodes' state in arrays, the P links one lane.
+struct NodeKind : sim::Kind<NodeKind> {
+  static std::vector<std::string> names(const sim::Module& parent, const char* stem, int p) {
+    std::vector<std::string> n;
+    for (int i = 0; i < p; ++i) n.push_back(parent.path() + "." + sim::indexed(stem, std::size_t(i)));
+    return n;
+  }
+  NodeKind(sim::Module& parent, int p)
+      : Kind(parent, "nodes", names(parent, "node", p)), link(parent.simulator(), names(parent, "link", p), 1, 1),
+        sum(std::size_t(p), 0) {
+    for (int i = 0; i < p; ++i) link.connect(std::size_t(i), {*this, Index(i)}, {*this, Index((i + 1) % p)});
+  }
+  sim::Lane<std::uint32_t> link;  // link[i] runs from node i to node i+1
+  std::vector<std::uint64_t> sum;
+  void step(Index i, sim::Cycle now) {
+    const std::size_t from = i == 0 ? size() - 1 : i - 1;
+    if (const std::uint32_t* v = link.front(from, now)) {
+      const std::uint32_t w = *v;
+      link.drop(from, now);
+      sum[i] += w;
+      link.push(i, w + 1, now);
+      busy(i);
+    }
+  }
+};
+
+double runErcubeKind(int p, std::uint64_t cycles, std::uint64_t& checksum) {
+  sim::Simulator s;
+  sim::Module ring(s, "ring");
+  NodeKind nodes(ring, p);
+  for (int i = 0; i < p; ++i) nodes.link.preload(std::size_t(i), std::uint32_t(i));
+  s.run(1);
+  auto t0 = std::chrono::steady_clock::now();
+  s.run(cycles);
+  double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  checksum = 0;
+  for (int i = 0; i < p; ++i) {
+    if (nodes.busyCycles(sim::KindBase::Index(i)) != cycles + 1)
+      throw std::runtime_error("ercube kind ring: a node was not busy every cycle");
+    checksum += nodes.sum[std::size_t(i)];
   }
   return double(p) * double(cycles) / dt;
 }
@@ -229,10 +274,12 @@ int realMain(int argc, char** argv) {
     auto sc = std::uint64_t(std::max(100.0, scale * 5e7 / p));
     // Best of `repeat` runs each, ercube and SystemC interleaved: on a shared machine other load
     // only ever slows a run down, so the fastest run is the least disturbed one.
-    std::vector<double> es, cs, cfs;
+    std::vector<double> es, ks, cs, cfs;
     for (int r = 0; r < repeat; ++r) {
-      std::uint64_t checksum = 0;
+      std::uint64_t checksum = 0, kindChecksum = 0;
       es.push_back(runErcube(p, ec, checksum));
+      ks.push_back(runErcubeKind(p, ec, kindChecksum));
+      if (kindChecksum != checksum) throw std::runtime_error("the kind ring's tokens differ from the module ring's");
 #ifdef ERCUBE_HAVE_SYSTEMC
       if (systemc) {
         cs.push_back(childSystemc(p, sc, "--systemc"));
@@ -241,14 +288,16 @@ int realMain(int argc, char** argv) {
 #endif
     }
     auto best = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
-    double e = best(es), c = best(cs), cf = best(cfs);
-    // ratio: against the faster SystemC variant (sc_signal); ratio_fifo: against sc_fifo.
+    double e = best(es), k = best(ks), c = best(cs), cf = best(cfs);
+    // ratio: the module ring against the faster SystemC variant (sc_signal); ratio_fifo: against
+    // sc_fifo; kind_ratio: the kind ring against sc_signal.
     std::printf(
         "{\"p\": %d, \"ercube_cycles\": %llu, \"systemc_cycles\": %llu, "
         "\"ercube_module_cycles_per_s\": %.4g, \"systemc_module_cycles_per_s\": %.4g, "
-        "\"ratio\": %.3g, \"systemc_fifo_module_cycles_per_s\": %.4g, \"ratio_fifo\": %.3g}\n",
+        "\"ratio\": %.3g, \"systemc_fifo_module_cycles_per_s\": %.4g, \"ratio_fifo\": %.3g, "
+        "\"ercube_kind_module_cycles_per_s\": %.4g, \"kind_ratio\": %.3g}\n",
         p, (unsigned long long)ec, (unsigned long long)(c > 0 ? sc : 0), e, c, c > 0 ? e / c : 0.0, cf,
-        cf > 0 ? e / cf : 0.0);
+        cf > 0 ? e / cf : 0.0, k, c > 0 ? k / c : 0.0);
     std::fflush(stdout);
   }
   return 0;

@@ -315,7 +315,9 @@ struct NodeKind : sim::Kind<NodeKind> {
     std::vector<End>& in = ins[i];
     if (hasPending[i]) {
       std::size_t o = 0;
-      while (o < out.size() && !out[(pendingOut[i] + o) % out.size()].lane->canPush(out[(pendingOut[i] + o) % out.size()].k)) ++o;
+      while (o < out.size() &&
+             !out[(pendingOut[i] + o) % out.size()].lane->canPush(out[(pendingOut[i] + o) % out.size()].k))
+        ++o;
       if (o == out.size()) return sleepStalled(i, stallId);
       const End& e = out[(pendingOut[i] + o) % out.size()];
       e.lane->push(e.k, pending[i]);
@@ -402,7 +404,8 @@ struct KindModel {
       r[p + "=received"] = nodes->received[i];
       r[p + "=pending"] = nodes->hasPending[i] ? nodes->pending[i] : 0;
     }
-    for (std::size_t l = 0; l < linkEnds.size(); ++l) r[linkPaths[l] + "=occupancy"] = linkEnds[l].lane->occupancy(linkEnds[l].k);
+    for (std::size_t l = 0; l < linkEnds.size(); ++l)
+      r[linkPaths[l] + "=occupancy"] = linkEnds[l].lane->occupancy(linkEnds[l].k);
     return r;
   }
 };
