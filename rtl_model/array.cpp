@@ -4,6 +4,7 @@
 #include <chrono>
 #include <sstream>
 #include <type_traits>
+#include <unordered_map>
 #include <stdexcept>
 
 #include "rtl_model/skew.h"
@@ -21,7 +22,8 @@ std::vector<std::vector<uint16_t>> skewVolume(const std::vector<uint16_t>& voxel
   return mem;
 }
 
-Array::Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory)
+Array::Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory,
+             unsigned threads)
     : program_(program), arch_(arch), control_(program, arch.pes) {
   if (arch.pes < 1 || arch.pes > 1024) throw std::invalid_argument("arch.pes: expected 1 .. 1024");
   // "auto" (0) entries are sized here unless the host resolved them already (checkStorage).
@@ -32,6 +34,15 @@ Array::Array(const Program& program, const ArchParams& arch, std::vector<std::ve
   for (int k = 0; k < arch.pes; ++k) {
     pes_.push_back(std::make_unique<ProcessingElement>(*top_, k, control_, arch_));
     pes_.back()->memory.words = std::move(memory[size_t(k)]);
+  }
+  // The thread groups' sample pipelines: contiguous PEs, group g holding PE k when
+  // k * groups / P == g (partitionThreads puts them on the same thread).
+  const unsigned groups = std::min(std::max(1u, threads), unsigned(arch.pes));
+  for (unsigned g = 0; g < groups; ++g) {
+    std::vector<ProcessingElement*> members;
+    for (int k = 0; k < arch.pes; ++k)
+      if (unsigned(k) * groups / unsigned(arch.pes) == g) members.push_back(pes_[size_t(k)].get());
+    groups_.push_back(std::make_unique<SampleStages>(*top_, int(g), members, program_, arch_));
   }
   // The ring: pe[k].right_out -> pe[k+1].left_in and pe[k+1].left_out -> pe[k].right_in.
   for (int k = 0; k < arch.pes; ++k) {
@@ -309,7 +320,8 @@ void Array::installFault(const FaultSpec& f, ArrayResult& result) {
         };
         break;
       case W::Register:
-        pe->shade.on_output = [=](SampleToken& s, sim::Cycle now) {
+        groupOfPeStages(idx).shade().on_output[size_t(idx - groupOfPeStages(idx).first())] = [=](SampleToken& s,
+                                                                                                 sim::Cycle now) {
           if (!hook->strikes(idx, now)) return;
           hook->flip(s.colour[0]);
           hook->describe("the red channel of the sample of ray (" + std::to_string(s.m) + ", " + std::to_string(s.n) +
@@ -486,19 +498,46 @@ void Array::traceWaveforms(const Waveform& wave) {
           return v;
         });
     }
-  for (auto& pe : pes_)
-    for (FillProbe& probe : pe->fillProbes())
-      if (wanted(probe.path + ".fill")) sim_.trace(probe.path + ".fill", 32, probe.fill);
+  for (const auto& group : groups_)
+    for (const SampleStages::Instance& st : group->instances()) {
+      auto lastBusy = std::make_shared<uint64_t>(0);
+      auto lastStall = std::make_shared<uint64_t>(0);
+      if (wanted(st.path() + ".valid"))
+        sim_.trace(st.path() + ".valid", 1, [st, lastBusy] {
+          const uint64_t b = st.busyCycles(), v = b != *lastBusy;
+          *lastBusy = b;
+          return v;
+        });
+      if (wanted(st.path() + ".stall"))
+        sim_.trace(st.path() + ".stall", 1, [st, lastStall] {
+          const uint64_t s = st.stallCycles(), v = s != *lastStall;
+          *lastStall = s;
+          return v;
+        });
+    }
+  std::vector<FillProbe> probes;
+  for (auto& pe : pes_) {
+    std::vector<FillProbe> own = pe->fillProbes();
+    probes.insert(probes.end(), own.begin(), own.end());
+  }
+  for (const auto& group : groups_) group->fillProbes(probes);
+  for (FillProbe& probe : probes)
+    if (wanted(probe.path + ".fill")) sim_.trace(probe.path + ".fill", 32, probe.fill);
 }
 
 // Threads: contiguous groups of PEs, so that only the links at the groups' edges cross. A run
 // with a fault runs on one: the fault's trigger is shared by every PE.
 void Array::partitionThreads(bool faulted) {
-  threadsUsed_ = faulted ? 1u : std::min<unsigned>(threads_, unsigned(pes_.size()));
-  const unsigned groups = threadsUsed_, P = unsigned(pes_.size());
-  sim_.setPartitions(groups, [groups, P](const sim::Module& m) {
+  threadsUsed_ = faulted ? 1u : unsigned(groups_.size());
+  const unsigned threads = threadsUsed_;
+  std::unordered_map<const sim::Module*, unsigned> kinds;  // a group's kinds: its thread
+  for (unsigned g = 0; g < groups_.size(); ++g)
+    for (const sim::Module* m : {&groups_[g]->classifyModule(), &groups_[g]->shadeModule()})
+      kinds[m] = threads == 1 ? 0 : g;
+  sim_.setPartitions(threads, [this, threads, kinds = std::move(kinds)](const sim::Module& m) {
+    if (auto it = kinds.find(&m); it != kinds.end()) return it->second;
     for (const sim::Module* p = &m; p; p = p->parent())
-      if (const auto* pe = dynamic_cast<const ProcessingElement*>(p)) return unsigned(pe->index) * groups / P;
+      if (const auto* pe = dynamic_cast<const ProcessingElement*>(p)) return threads == 1 ? 0u : groupOfPe(pe->index);
     return 0u;
   });
 }
@@ -531,6 +570,8 @@ std::string Array::unfinishedReport(size_t first, sim::Cycle cycles) const {
   bool allAsleep = true;
   for (auto& p : pes_)
     for (sim::Module* m : p->stages()) allAsleep = allAsleep && m->asleep();
+  for (const auto& group : groups_)
+    for (const SampleStages::Instance& st : group->instances()) allAsleep = allAsleep && st.asleep();
   if (allAsleep)
     os << "array deadlocked (every module waits, nothing is in flight)";
   else

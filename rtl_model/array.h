@@ -15,6 +15,7 @@
 #include "rtl_model/messages.h"
 #include "rtl_model/params.h"
 #include "rtl_model/pe.h"
+#include "rtl_model/sample_stages.h"
 #include "rtl_model/program.h"
 #include "sim/kernel.h"
 
@@ -105,8 +106,14 @@ struct ArrayResult {
 
 class Array {
  public:
-  // memory[k] is PE k's memory image (skew.h).
-  Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory);
+  // memory[k] is PE k's memory image (skew.h). The array is simulated on `threads` threads: the
+  // ring split into that many contiguous groups of PEs (at most one group per PE), run in lock
+  // step (sim::Simulator::setPartitions). The cycles, the frame and every counter are the same
+  // for every count. A run with a fault injected runs on one thread: the fault's trigger is
+  // shared by every PE. (The groups are built with the array: each has its own Classify and
+  // Shade kinds, sample_stages.h.)
+  Array(const Program& program, const ArchParams& arch, std::vector<std::vector<uint16_t>> memory,
+        unsigned threads = 1);
   ~Array();
 
   // `progress` (optional) is called every few thousand cycles with the current cycle and the
@@ -115,11 +122,6 @@ class Array {
   ArrayResult run(const Waveform& waveform = {}, std::optional<FaultSpec> fault = std::nullopt,
                   sim::Cycle maxCycles = sim::kNever, Progress progress = {});
 
-  // Simulate on `threads` threads: the ring split into that many contiguous groups of PEs (at
-  // most one group per PE), run in lock step (sim::Simulator::setPartitions). The cycles, the
-  // frame and every counter are the same for every count. A run with a fault injected runs on
-  // one thread: the fault's trigger is shared by every PE.
-  void setThreads(unsigned threads) { threads_ = std::max(1u, threads); }
   unsigned threadsUsed() const { return threadsUsed_; }
 
   int pes() const { return int(pes_.size()); }
@@ -150,7 +152,11 @@ class Array {
   std::vector<std::unique_ptr<ProcessingElement>> pes_;
   std::vector<std::unique_ptr<sim::Channel<Message>>> ring_;
   std::vector<std::unique_ptr<sim::Channel<int>>> progress_;  // the links' slice-progress sidebands
-  unsigned threads_ = 1, threadsUsed_ = 1;
+  std::vector<std::unique_ptr<SampleStages>> groups_;         // one a thread group
+  unsigned threadsUsed_ = 1;
+  // The thread group of PE k; of a group's kinds, that group.
+  unsigned groupOfPe(int k) const { return unsigned(k) * unsigned(groups_.size()) / unsigned(pes_.size()); }
+  SampleStages& groupOfPeStages(int k) { return *groups_[groupOfPe(k)]; }
 };
 
 // Host-side helper: the skewed memory images of a volume stored x fastest, then y, then z.

@@ -31,7 +31,7 @@ class Composite : public sim::Module {
   };
   Composite(sim::Module& parent, const std::string& name, const Control& control, int pe, Params params);
 
-  sim::In<SampleToken> samples{*this, "samples"};
+  sim::LaneIn<SampleToken> samples;              // from Shade (a lane of the thread group: sample_stages.h)
   sim::In<Message> rays{*this, "rays"};          // ray states from other PEs
   sim::In<Deposit> deposits{*this, "deposits"};  // merged or split rays
   sim::In<Message> loop_in{*this, "loop_in"};    // own ray states, after the stage latency

@@ -28,7 +28,7 @@ class Interp : public sim::Module {
 
   sim::In<VoxelRecord> own{*this, "own"};
   sim::In<VoxelRecord> neighbours{*this, "neighbours"};
-  sim::Out<SampleToken> out{*this, "out"};
+  sim::LaneOut<SampleToken> out;                       // to Classify (a lane of the thread group: sample_stages.h)
   sim::Out<PassOver> passed_out{*this, "passed_out"};  // samples of opaque rays not issued, to Composite
   sim::Register<int> slice{*this, "slice", 0};         // slice t being sampled (for the gradient stage)
   ProgressOut progress{*this, "progress"};             // the same, to the neighbours' gradient (progress.h)

@@ -4,48 +4,26 @@
 
 namespace ercube::rtl {
 
-void PipelineStage::evaluate(sim::Cycle) {
-  unsigned moved = 0;
-  for (const SampleToken* front; moved < throughput_ && (front = in.front());) {
-    if (!out.canPush()) {
-      if (moved) busy();
-      return sleepStalled(outFull_.id(*this));
-    }
-    SampleToken s = *front;
-    in.drop();
-    if (!s.marker) {
-      apply(s);
-      if (on_output) on_output(s, now());
-    }
-    out.push(s);
-    ++moved;
-  }
-  if (moved)
-    busy();
-  else
-    sleep();
-}
-
-void Classify::apply(SampleToken& s) const {
-  const num::Datapath& dp = program_.datapath;
+void ClassifyLut::operator()(SampleToken& s) const {
+  const num::Datapath& dp = program_->datapath;
   if (dp.preint_bits > 0) {  // the segment is classified where the ray is (Composite)
     s.preint_index = int32_t(num::preintIndex(s.density, dp.voxel_bits, dp.preint_bits));
     return;
   }
-  const auto& e = program_.classification[size_t(s.density)];
+  const auto& e = program_->classification[size_t(s.density)];
   for (int k = 0; k < 4; ++k) s.rgba[k] = e[k];
 }
 
-Shade::Shade(sim::Module& parent, const std::string& name, const Program& program, unsigned throughput)
-    : PipelineStage(parent, name, program, throughput), byC_(num::unormMax(program.datapath.color_bits)),
+ShadeLut::ShadeLut(const Program& program)
+    : program_(&program), byC_(num::unormMax(program.datapath.color_bits)),
       byCA_(num::unormMax(program.datapath.color_bits) * num::unormMax(program.datapath.alpha_bits)),
       byA_(num::unormMax(program.datapath.alpha_bits)) {}
 
-void Shade::apply(SampleToken& s) const {
-  const num::Datapath& dp = program_.datapath;
+void ShadeLut::operator()(SampleToken& s) const {
+  const num::Datapath& dp = program_->datapath;
   const int64_t mb = num::unormMax(dp.buffer_bits), mc = num::unormMax(dp.color_bits);
   const auto& lut =
-      program_.shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
+      program_->shading[size_t(num::shadingIndex(s.gradient[0], s.gradient[1], s.gradient[2], dp.normal_bits))];
   if (dp.preint_bits > 0) {  // lit in the compositing stage, once the segment's entry is known
     s.shade = {lut[0], lut[1]};
     return;

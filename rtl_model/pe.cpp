@@ -19,8 +19,6 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
       fetch(*this, "fetch", control, i, {a.memory_bandwidth, a.slice_lead}),
       gradient(*this, "gradient", control, i, {a.gradient.throughput, a.slice_lead, a.entries.voxel_fifo}),
       interp(*this, "interp", control, i, {a.interp.throughput, a.slice_lead}),
-      classify(*this, "classify", control.program(), a.classify.throughput),
-      shade(*this, "shade", control.program(), a.shade.throughput),
       composite(*this, "composite", control, i,
                 {a.composite.throughput, a.outbox_depth, a.buffer_ports, a.entries.composite_buffer}),
       merge(*this, "merge", control, i, {a.merge.throughput, a.outbox_depth, a.buffer_ports, a.entries.accumulators}),
@@ -38,9 +36,8 @@ ProcessingElement::ProcessingElement(sim::Module& array, int i, const Control& c
   channel("link_to_gradient", link.to_gradient, gradient.neighbours, 1, 2 * a.link_width, 4 * depth);
   channel("link_to_interp", link.to_interp, interp.neighbours, 1, 2 * a.link_width, 4 * depth);
   channel("interp_to_composite", interp.passed_out, composite.passed, 1, 1, depth);
-  channel("interp_to_classify", interp.out, classify.in, a.interp.latency, a.interp.throughput, depth);
-  channel("classify_to_shade", classify.out, shade.in, a.classify.latency, a.classify.throughput, depth);
-  channel("shade_to_composite", shade.out, composite.samples, a.shade.latency, a.shade.throughput, depth);
+  // interp_to_classify, classify_to_shade and shade_to_composite: the thread group's lanes
+  // (sample_stages.h).
   channel("composite_loop", composite.loop_out, composite.loop_in, a.composite.latency, a.composite.throughput, depth);
   channel("composite_to_link", composite.to_link, link.from_composite, 1, 2, depth);
   channel("composite_to_merge", composite.to_merge, merge.from_composite, 1, 4, depth);
@@ -74,7 +71,7 @@ std::vector<FillProbe> ProcessingElement::fillProbes() const {
 }
 
 std::vector<sim::Module*> ProcessingElement::stages() {
-  return {&memory, &fetch, &gradient, &interp, &classify, &shade, &composite, &merge, &link, &readout};
+  return {&memory, &fetch, &gradient, &interp, &composite, &merge, &link, &readout};
 }
 
 }  // namespace ercube::rtl

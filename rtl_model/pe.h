@@ -10,7 +10,6 @@
 #include "rtl_model/gradient.h"
 #include "rtl_model/interp.h"
 #include "rtl_model/link.h"
-#include "rtl_model/lut_stages.h"
 #include "rtl_model/memory.h"
 #include "rtl_model/merge.h"
 #include "rtl_model/params.h"
@@ -31,14 +30,14 @@ class ProcessingElement : public sim::Module {
   Fetch fetch;
   Gradient gradient;
   Interp interp;
-  Classify classify;
-  Shade shade;
+  // (Classify and Shade, between Interp and Composite, are kinds of the PE's thread group:
+  // sample_stages.h.)
   Composite composite;
   Merge merge;
   Link link;
   Readout readout;
 
-  // The stage modules, for statistics and waveforms.
+  // The stage modules, for statistics and waveforms (Classify and Shade: SampleStages::instances).
   std::vector<sim::Module*> stages();
   // Every queue's and memory's fill and every channel's occupancy, for waveforms.
   std::vector<FillProbe> fillProbes() const;

@@ -81,6 +81,9 @@ class LaneBase {
   std::uint64_t transfers(std::size_t k) const { return counts_[k].transfers; }
   std::size_t maxOccupancy(std::size_t k) const { return hot_[k].maxOcc; }
   std::size_t occupancy(std::size_t k) const { return hot_[k].tail - hot_[k].head; }
+  // Channel k's ends, for structural checks of a model.
+  const LaneEnd& writerEnd(std::size_t k) const { return writer_[k]; }
+  const LaneEnd& readerEnd(std::size_t k) const { return reader_[k]; }
 
   // As a Channel: a word is visible to the reader, within the per-cycle width. Every call that
   // takes `now` must be given the simulator's now() (a kind's step has it in a register; the
@@ -97,6 +100,8 @@ class LaneBase {
     if (writerOccupancy(h, now) >= cap_) return false;
     return h.pushStamp != now || h.tail - h.pushBase < width_;
   }
+  // A word is visible, whatever this cycle's pops (In<T>::anyVisible).
+  bool anyVisible(std::size_t k) const { return hot_[k].headArrival <= sim_->now(); }
   bool canPop(std::size_t k) const { return canPop(k, sim_->now()); }
   bool canPush(std::size_t k) const { return canPush(k, sim_->now()); }
   // For a sleeping end: the first cycle after `now` in which its view of channel k changes.
@@ -195,6 +200,10 @@ class Lane : public detail::LaneBase {
     finishPop(k, now);
     return v;
   }
+  const T& peek(std::size_t k) const {
+    if (!canPop(k)) failPop(k);
+    return values_[slot(k, hot_[k].head)];
+  }
   void push(std::size_t k, const T& v) { push(k, v, sim_->now()); }
   const T* front(std::size_t k) const { return front(k, sim_->now()); }
   void drop(std::size_t k) { drop(k, sim_->now()); }
@@ -214,6 +223,8 @@ class LaneIn {
   LaneIn(Lane<T>& lane, std::size_t k) : lane_(&lane), k_(k) {}
   bool canPop() const { return lane_->canPop(k_); }
   const T* front() const { return lane_->front(k_); }
+  const T& peek() const { return lane_->peek(k_); }
+  bool anyVisible() const { return lane_->anyVisible(k_); }
   void drop() { lane_->drop(k_); }
   T pop() { return lane_->pop(k_); }
 

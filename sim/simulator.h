@@ -93,6 +93,8 @@ class Simulator {
   const std::vector<Module*>& modules() const { return modules_; }
   // Every channel, in construction order (read-only: for structural checks of a model).
   const std::vector<detail::ChannelBase*>& channels() const { return channels_; }
+  // Every lane (sim/kind.h), in construction order.
+  const std::vector<detail::LaneBase*>& lanes() const { return lanes_; }
   Module* find(std::string_view path) const;
 
   // The module whose evaluate() is running on this thread (nullptr outside the evaluate phase).

@@ -619,8 +619,7 @@ std::unique_ptr<SimOutcome> simulateScene(const Scene& scene, const SimOptions& 
   const bool tty = options.progress && isatty(fileno(stderr));
   const sim::Cycle watchdog = watchdogCycles(g, program, arch, options.fault.has_value());
   auto runArray = [&](const std::optional<rtl::FaultSpec>& fault) {
-    rtl::Array array(program, arch, memories);
-    array.setThreads(options.threads);
+    rtl::Array array(program, arch, memories, options.threads);
     return array.run(options.waveform, fault, watchdog,
                      tty ? terminalProgress(frame.plan.samples()) : rtl::Array::Progress{});
   };

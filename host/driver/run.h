@@ -52,7 +52,7 @@ struct SimOptions {
   std::optional<rtl::FaultSpec> fault;
   bool reference = false;  // also measure the error of the array's image against the reference
   bool progress = false;   // a cycle counter on stderr
-  unsigned threads = 1;    // the array's PE groups on threads (rtl::Array::setThreads)
+  unsigned threads = 1;    // the array's PE groups on threads (rtl::Array's constructor)
 };
 
 struct SimOutcome {

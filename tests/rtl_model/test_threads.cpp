@@ -1,4 +1,4 @@
-// The array on threads (Array::setThreads, `ercube sim --threads T`): the ring split into
+// The array on threads (the Array's thread count, `ercube sim --threads T`): the ring split into
 // contiguous PE groups run in lock step must give the single-threaded run exactly: the cycles of
 // every phase, the frame, the cycle each level ended, and every counter of the run (the stages'
 // busy, idle and stall cycles, the memories' and links' figures, the kernel's evaluations),
