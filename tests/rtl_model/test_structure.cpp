@@ -102,6 +102,13 @@ TEST(FaultInjection, MissingPeIsAnError) {
 // --- the link-only rule ----------------------------------------------------------------------
 
 // The PE a module belongs to: the index k of its "array.pe[k]" ancestor, or -1.
+// The PE a path names: k of its leading "array.pe[k]", or -1.
+int peOfPath(const std::string& path) {
+  static const std::regex re(R"(array\.pe\[(\d+)\](\..*)?)");
+  std::smatch match;
+  return std::regex_match(path, match, re) ? std::stoi(match[1]) : -1;
+}
+
 int peOf(const sim::Module* m) {
   static const std::regex re(R"(array\.pe\[(\d+)\])");
   for (; m; m = m->parent()) {
@@ -141,10 +148,17 @@ TEST_P(LinkOnly, EveryChannelStaysInOnePeExceptTheRing) {
   sim.elaborate();
 
   // Every evaluating module lives inside a PE.
-  for (const sim::Module* m : sim.modules())
-    if (m->path() != "array") {
-      EXPECT_GE(peOf(m), 0) << m->path();
+  // Every evaluating module lives inside a PE, or is a kind of stages each of which does (a
+  // thread group's Classify or Shade: rtl_model/sample_stages.h).
+  for (const sim::Module* m : sim.modules()) {
+    if (m->path() == "array") continue;
+    if (const auto* kind = dynamic_cast<const sim::KindBase*>(m)) {
+      for (sim::KindBase::Index i = 0; i < kind->size(); ++i)
+        EXPECT_GE(peOfPath(kind->instancePath(i)), 0) << kind->instancePath(i);
+      continue;
     }
+    EXPECT_GE(peOf(m), 0) << m->path();
+  }
 
   int ring = 0, sidebands = 0;
   std::map<int, int> local;  // PE -> channels inside it
@@ -191,6 +205,19 @@ TEST_P(LinkOnly, EveryChannelStaysInOnePeExceptTheRing) {
       leftLinks.insert({a, b});
     }
   }
+  // A lane's channels each join two stages of one PE.
+  ASSERT_FALSE(sim.lanes().empty());
+  auto peOfEnd = [](const sim::detail::LaneEnd& e) {
+    return e.kind ? peOfPath(e.kind->instancePath(e.instance)) : peOf(e.module);
+  };
+  for (const sim::detail::LaneBase* lane : sim.lanes())
+    for (size_t k = 0; k < lane->size(); ++k) {
+      const int a = peOfEnd(lane->writerEnd(k)), b = peOfEnd(lane->readerEnd(k));
+      EXPECT_GE(a, 0) << lane->path(k);
+      EXPECT_EQ(a, b) << lane->path(k);
+      EXPECT_EQ(peOfPath(lane->path(k)), a) << lane->path(k) << " is named after another PE";
+      ++local[a];
+    }
   EXPECT_EQ(ring, 2 * P);
   EXPECT_EQ(sidebands, 4 * P);
   EXPECT_EQ(int(rightLinks.size()), P);
