@@ -19,17 +19,22 @@
 // Statistics, evaluation counts and skipped stretches are therefore those of the same model built
 // from modules and channels (tests/sim/test_kind.cpp builds both and compares them key by key).
 //
-//   struct Node : sim::Kind<Node> {
-//     sim::Lane<int> next;  // next[i] runs from instance i to instance i+1
+//   struct Node : sim::Kind<Node> {          // a ring: instance i passes a word to i + 1
+//     sim::Lane<int> next;                   // next's channel i runs from instance i to i + 1
+//     sim::StallCause full_{"out_full"};
 //     Node(sim::Module& parent, std::vector<std::string> paths, std::vector<std::string> links);
-//     void step(Index i, sim::Cycle) {
-//       const int* v = next.front(left(i));
-//       if (!v) return sleep(i);
-//       if (!next.canPush(i)) return sleepStalled(i, full_.id(*this));
-//       int w = *v + 1; next.drop(left(i)); next.push(i, w); busy(i);
+//     void step(Index i, sim::Cycle now) {   // called by Kind<Node>::evaluate for each instance due
+//       const Index from = i ? i - 1 : Index(size() - 1);
+//       const int* v = next.front(from, now);
+//       if (!v) return sleep(i);             // woken by the next word on next[from]
+//       if (!next.canPush(i, now)) return sleepStalled(i, full_.id(*this));
+//       const int w = *v + 1;
+//       next.drop(from, now);
+//       next.push(i, w, now);
+//       busy(i);
 //     }
-//     void evaluate(sim::Cycle now) override { evaluateInstances(now); }
 //   };
+//   // wiring: next.connect(i, {node, i}, {node, (i + 1) % P}) for every i
 //
 // Limits (each a ModelError where it can be detected): a lane's two ends are in one partition;
 // an instance's wake sources are its lanes and sleepUntil (a register cannot wake an instance).

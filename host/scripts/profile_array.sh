@@ -30,10 +30,11 @@ ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", f"{out}/cg"], cap
 total = int(re.search(r"([\d,]+) \(100.0%\)\s+PROGRAM TOTALS", ann).group(1).replace(",", ""))
 print(f"samples {samples}, render cycles {c['kernel.cycles']}, evaluations {c['kernel.evaluations']}")
 print(f"Array::run: {total:,} instructions, {total / samples:.0f} a sample; {words / samples:.2f} channel words a sample")
-for stage in ["Link", "Interp", "Composite", "Gradient", "PipelineStage", "VoxelMemory", "Fetch", "Merge", "Readout"]:
-    m = re.search(r"([\d,]+) \([ \d.]+%\)\s+\S*ercube::rtl::" + stage + r"::evaluate", ann)
-    if m:
-        n = int(m.group(1).replace(",", ""))
+# A stage module's evaluate, or a kind's (Classify and Shade: sim::Kind<ercube::rtl::LutStages<...> >).
+for stage in ["Link", "Interp", "Composite", "Gradient", "PipelineStage", "LutStages", "VoxelMemory", "Fetch", "Merge", "Readout"]:
+    pattern = r"([\d,]+) \([ \d.]+%\)\s+\S*ercube::rtl::" + stage + (r"<.*>\s*>::evaluate" if stage == "LutStages" else r"::evaluate")
+    n = sum(int(m.group(1).replace(",", "")) for m in re.finditer(pattern, ann))
+    if n:
         print(f"  {stage:14s} {n / samples:6.0f} a sample ({100 * n / total:4.1f} %)")
 PY
 if [ "$N" -le 96 ]; then
