@@ -65,13 +65,13 @@ class LutStages final : public sim::Kind<LutStages<Lut>> {
         if (moved) this->busy(i);
         return this->sleepStalled(i, outFull_.id(*this));
       }
-      SampleToken s = *front;
+      SampleToken& s = out_->pushSlot(i, now);  // the output register, filled in place
+      s = *front;
       in_->drop(i, now);
       if (!s.marker) {
         lut_(s);
         if (on_output[i]) on_output[i](s, now);
       }
-      out_->push(i, s, now);
       ++moved;
     }
     if (moved)

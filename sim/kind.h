@@ -194,6 +194,9 @@ class Lane : public detail::LaneBase {
       : LaneBase(sim, std::move(paths), latency, width, capacity), values_(arrivalStore_.size()) {}
 
   void push(std::size_t k, const T& v, Cycle now) { values_[beginPush(k, now)] = v; }
+  // push() of a word built in place: the slot it occupies, to be filled in this cycle (no reader
+  // sees it before now + L). A stage that passes a transformed copy on saves the copy.
+  T& pushSlot(std::size_t k, Cycle now) { return values_[beginPush(k, now)]; }
   // The word pop(k) would return, or nullptr where canPop(k) is false; take it with drop(k).
   const T* front(std::size_t k, Cycle now) const { return canPop(k, now) ? &values_[slot(k, hot_[k].head)] : nullptr; }
   void drop(std::size_t k, Cycle now) {

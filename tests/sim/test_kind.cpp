@@ -302,3 +302,46 @@ TEST(Kind, RunsInAPartitionOfItsOwn) {
   };
   EXPECT_EQ(run(2), run(1));
 }
+
+// pushSlot() is push() with the word written in place: the same words in the same cycles.
+TEST(Lane, PushSlotIsAPushWithTheWordWrittenInPlace) {
+  struct Writer : sim::Kind<Writer> {
+    sim::Lane<int>* out = nullptr;
+    bool inPlace = false;
+    int next = 0;
+    Writer(sim::Module& parent) : Kind(parent, "writer", {"top.w[0]"}) {}
+    void step(Index i, Cycle now) {
+      if (next == 12) return sleep(i);
+      if (!out->canPush(i, now)) return sleepStalled(i, stallCause("out_full"));
+      if (inPlace)
+        out->pushSlot(i, now) = 10 * next++;
+      else
+        out->push(i, 10 * next++, now);
+      busy(i);
+    }
+  };
+  auto run = [](bool inPlace) {
+    sim::Simulator s;
+    sim::Module top(s, "top");
+    Writer w(top);
+    Sinks snk(top, 1);
+    snk.popWhen = [](Cycle c) { return c % 3 == 0; };
+    sim::Lane<int> lane(s, {"top.ch"}, 2, 1, 2);
+    lane.connect(0, {w, 0}, {snk, 0});
+    w.out = snk.in = &lane;
+    w.inPlace = inPlace;
+    s.run(60);
+    const sim::Stats st = s.stats();
+    std::map<std::string, std::uint64_t> r;
+    for (const auto& [k, c] : st.counters()) r[k] = c.value();
+    for (std::size_t k = 0; k < snk.got[0].size(); ++k) {
+      r["got" + std::to_string(k)] = std::uint64_t(snk.got[0][k]);
+      r["at" + std::to_string(k)] = snk.gotAt[0][k];
+    }
+    return r;
+  };
+  const auto pushed = run(false);
+  EXPECT_EQ(pushed.at("got11"), 110u);
+  EXPECT_GT(pushed.at("top.w[0].stall.out_full"), 0u);
+  EXPECT_EQ(run(true), pushed);
+}
