@@ -480,40 +480,26 @@ void Array::traceWaveforms(const Waveform& wave) {
     return wave.signals.empty() || std::any_of(wave.signals.begin(), wave.signals.end(),
                                                [&](const std::string& s) { return name.find(s) != std::string::npos; });
   };
+  // valid: the stage did work this cycle; stall: it was stalled (any cause). `cycles` gives the
+  // stage's busy or stall cycles so far.
+  auto traceChange = [&](const std::string& signal, std::function<uint64_t()> cycles) {
+    if (!wanted(signal)) return;
+    auto last = std::make_shared<uint64_t>(0);
+    sim_.trace(signal, 1, [cycles = std::move(cycles), last] {
+      const uint64_t c = cycles(), v = c != *last;
+      *last = c;
+      return v;
+    });
+  };
   for (auto& pe : pes_)
     for (sim::Module* m : pe->stages()) {
-      // valid: the stage did work this cycle; stall: it was stalled (any cause).
-      auto lastBusy = std::make_shared<uint64_t>(0);
-      auto lastStall = std::make_shared<uint64_t>(0);
-      if (wanted(m->path() + ".valid"))
-        sim_.trace(m->path() + ".valid", 1, [m, lastBusy] {
-          const uint64_t b = m->busyCycles(), v = b != *lastBusy;
-          *lastBusy = b;
-          return v;
-        });
-      if (wanted(m->path() + ".stall"))
-        sim_.trace(m->path() + ".stall", 1, [m, lastStall] {
-          const uint64_t s = m->stallCycles(), v = s != *lastStall;
-          *lastStall = s;
-          return v;
-        });
+      traceChange(m->path() + ".valid", [m] { return m->busyCycles(); });
+      traceChange(m->path() + ".stall", [m] { return m->stallCycles(); });
     }
   for (const auto& group : groups_)
     for (const SampleStages::Instance& st : group->instances()) {
-      auto lastBusy = std::make_shared<uint64_t>(0);
-      auto lastStall = std::make_shared<uint64_t>(0);
-      if (wanted(st.path() + ".valid"))
-        sim_.trace(st.path() + ".valid", 1, [st, lastBusy] {
-          const uint64_t b = st.busyCycles(), v = b != *lastBusy;
-          *lastBusy = b;
-          return v;
-        });
-      if (wanted(st.path() + ".stall"))
-        sim_.trace(st.path() + ".stall", 1, [st, lastStall] {
-          const uint64_t s = st.stallCycles(), v = s != *lastStall;
-          *lastStall = s;
-          return v;
-        });
+      traceChange(st.path() + ".valid", [st] { return st.busyCycles(); });
+      traceChange(st.path() + ".stall", [st] { return st.stallCycles(); });
     }
   std::vector<FillProbe> probes;
   for (auto& pe : pes_) {

@@ -87,6 +87,18 @@ struct Node : sim::Module {
   }
 };
 
+// Every counter (without the kernel's own work counters) and every histogram's bins, by name.
+std::map<std::string, std::uint64_t> observableStats(const sim::Stats& st) {
+  std::map<std::string, std::uint64_t> r;
+  for (const auto& [k, c] : st.counters())
+    if (k != "kernel.evaluations" && k != "kernel.skipped_cycles") r[k] = c.value();
+  for (const auto& [k, h] : st.histograms()) {
+    r[k + ".count"] = h.count();
+    for (std::size_t i = 0; i < h.bins().size(); ++i) r[k + ".bin" + std::to_string(i)] = h.bins()[i];
+  }
+  return r;
+}
+
 // One channel of the random topology.
 struct LinkSpec {
   int from, to;
@@ -151,14 +163,7 @@ struct Model {
 
   // Everything observable: statistics (without the kernel's own work counters) and values.
   std::map<std::string, std::uint64_t> result() {
-    std::map<std::string, std::uint64_t> r;
-    auto st = s.stats();
-    for (const auto& [k, c] : st.counters())
-      if (k != "kernel.evaluations" && k != "kernel.skipped_cycles") r[k] = c.value();
-    for (const auto& [k, h] : st.histograms()) {
-      r[k + ".count"] = h.count();
-      for (std::size_t i = 0; i < h.bins().size(); ++i) r[k + ".bin" + std::to_string(i)] = h.bins()[i];
-    }
+    std::map<std::string, std::uint64_t> r = observableStats(s.stats());
     for (auto& nd : nodes) {
       r[nd->path() + "=acc"] = nd->acc.read();
       r[nd->path() + "=received"] = nd->received;
@@ -390,14 +395,7 @@ struct KindModel {
   }
 
   std::map<std::string, std::uint64_t> result() {
-    std::map<std::string, std::uint64_t> r;
-    auto st = s.stats();
-    for (const auto& [k, c] : st.counters())
-      if (k != "kernel.evaluations" && k != "kernel.skipped_cycles") r[k] = c.value();
-    for (const auto& [k, h] : st.histograms()) {
-      r[k + ".count"] = h.count();
-      for (std::size_t i = 0; i < h.bins().size(); ++i) r[k + ".bin" + std::to_string(i)] = h.bins()[i];
-    }
+    std::map<std::string, std::uint64_t> r = observableStats(s.stats());
     for (std::size_t i = 0; i < nodes->size(); ++i) {
       const std::string& p = nodes->instancePath(sim::KindBase::Index(i));
       r[p + "=acc"] = nodes->acc[i];
