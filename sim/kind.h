@@ -6,9 +6,9 @@
 // A model of P identical elements built from modules has P objects a stage and a channel object
 // for every pair of stages: every cycle visits each one's lines through a virtual call. A kind
 // keeps the P instances' state in arrays and evaluates them in one non-virtual loop; a lane keeps
-// its P channels' counters in arrays, so that the loop walks them in order, a cache line for
-// eight instances' counter instead of a line or two for each. The rules are the module's and the
-// channel's, exactly:
+// its P channels' state in one array, a cache line a channel, and their words in another, so
+// that the loop walks them in order without a port or a channel object between. The rules are
+// the module's and the channel's, exactly:
 //   - an instance is evaluated in exactly the cycles a module would be: it sleeps with sleep(i)
 //     and wakes when a word becomes visible on a lane it reads, space frees on a lane it writes
 //     (after a full cycle), or at sleepUntil(i, c);
